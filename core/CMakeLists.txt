@@ -8,11 +8,15 @@ add_library(brrdf_core STATIC
   src/colour.cpp
   src/cie_tables.cpp
   src/hdr.cpp
+  src/metering.cpp
   src/geometry.cpp
   src/rusinkiewicz.cpp
   src/table.cpp
   src/diffusion.cpp
   src/metrics.cpp
+  src/pca.cpp
+  src/pair_selection.cpp
+  src/reconstruction.cpp
 )
 add_library(brrdf::core ALIAS brrdf_core)
 target_include_directories(brrdf_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)

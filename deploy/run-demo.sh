@@ -8,4 +8,4 @@ cd "$(dirname "$0")/.."
 ./deploy/install-deps.sh
 cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo
 cmake --build build -j "$(nproc)" --target brrdf-demo
-./build/tools/brrdf-demo --out out/demo
+./build/tools/demo/brrdf-demo --out out/demo

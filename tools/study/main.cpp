@@ -1,0 +1,406 @@
+// main.cpp — brrdf-study: the PCA study's experiments, written as CSV (and PNG charts through
+// plot_study.py) into a report folder. docs/study.md explains the experiments and the figures.
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <functional>
+#include <iomanip>
+#include <iostream>
+#include <regex>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include <CLI/CLI.hpp>
+
+#include "brrdf/sim/material_file.hpp"
+#include "study.hpp"
+
+namespace fs = std::filesystem;
+using namespace brrdf;
+using namespace brrdf::study;
+
+namespace {
+
+struct Csv {
+  std::ofstream out;
+  Csv(const fs::path& path, const std::string& header) : out(path) {
+    if (!out) throw std::runtime_error("cannot write " + path.string());
+    out << header << "\n";
+    out << std::setprecision(6);
+  }
+  template <typename... T>
+  void row(const T&... fields) {
+    std::size_t i = 0;
+    ((out << (i++ ? "," : "") << fields), ...);
+    out << "\n";
+    out.flush();
+  }
+};
+
+struct Settings {
+  fs::path out = "out/study";
+  bool full = false;
+  std::vector<std::string> materials;
+  std::string sweepMaterial;
+  int widthPx = 0, heightPx = 0;
+  bool sweeps = true;
+  bool plots = true;
+  OursOptions ours;
+};
+
+double hours(const sim::RigTimeBreakdown& b) { return b.totalS() / 3600.0; }
+double exposureHours(const sim::RigTimeBreakdown& b) { return b.exposureS / 3600.0; }
+
+StudyPlan defaultPlan(bool full) {
+  StudyPlan plan;
+  for (double b = 5; b <= 150; b += 5) plan.anglesDeg.push_back(b);
+  // The paper's basis angles are 0°, 70°, 150°; the stage's lower limit here is 5°.
+  plan.basisAnglesDeg = {5, 70, 150};
+  if (full) {
+    for (double b = 15; b <= 145; b += 10) plan.evalAnglesDeg.push_back(b);
+  } else {
+    plan.evalAnglesDeg = {35, 110};
+  }
+  return plan;
+}
+
+std::string fmtAngles(const std::vector<double>& a) {
+  std::ostringstream s;
+  for (std::size_t i = 0; i < a.size(); ++i) s << (i ? "/" : "") << a[i];
+  return s.str();
+}
+
+// Same-angle residual energy after projection on n components, in the data domain (the
+// saturated PCA is projected in its own domain and mapped back), for n = 0 … maxN.
+std::vector<double> projectedResidual(const PcaModel& model, const Saturation& sat,
+                                      const std::vector<const AngleSamples*>& angles, std::size_t maxN) {
+  std::vector<double> err(maxN + 1, 0.0);
+  double total = 0;
+  const Eigen::MatrixXd b = model.basis(maxN);
+  for (const AngleSamples* a : angles)
+    for (Eigen::Index i = 0; i < a->f.rows(); ++i) {
+      if (!a->variance.row(i).allFinite()) continue;
+      const Eigen::VectorXd x = a->f.row(i).transpose().cast<double>();
+      const Eigen::VectorXd c = b.transpose() * (sat.forward(x) - model.mean);
+      Eigen::VectorXd proj = model.mean;
+      total += x.squaredNorm();
+      for (std::size_t n = 0; n <= maxN; ++n) {
+        if (n > 0) proj += b.col(static_cast<Eigen::Index>(n - 1)) * c[static_cast<Eigen::Index>(n - 1)];
+        err[n] += (x - sat.inverse(proj)).squaredNorm();
+      }
+    }
+  for (double& e : err) e /= total;
+  return err;
+}
+
+// Ours' reconstruction on the fixed-bracket data (Fig. 10): QR pairs, weighted MAP, saturated.
+Eigen::MatrixXf oursOnFixedData(StudyRig& rig, FixedBracketData& data, const std::vector<double>& basisAngles,
+                                double evalAngle, std::size_t n, std::size_t k, std::string& note) {
+  std::vector<const AngleSamples*> basis;
+  for (double b : basisAngles) basis.push_back(&data.full(b));
+  const Saturation sat(diffuseLevel(basis, rig.pairs()));
+  const PcaModel model = computePca(accumulateSamples(basis, sat));
+  const PairSelection sel = selectQrPivot(model.basis(n), k);
+  ReconstructionOptions ro;
+  ro.rank = n;
+  const Reconstructor rec(model, sat, sel.pairs, ro);
+  const AngleReconstruction est = reconstructAngle(rec, data.pairs(evalAngle, sel.pairs));
+  note = "cond " + std::to_string(sel.conditionNumber) + ", " + toString(est.status);
+  return est.estimate;
+}
+
+struct MaterialSummary {
+  std::string material;
+  double fullH, paperH, oursH, oracleH;
+  Score full, paper, ours;
+  std::string oursLabel, oursStatus;
+  bool oursMeetsPaper;
+};
+
+MaterialSummary studyMaterial(const Settings& settings, const std::string& name, const StudyConditions& conditions,
+                              const StudyPlan& plan, Csv& residualCsv, Csv& componentsCsv, Csv& fig10Csv,
+                              Csv& speedCsv, Csv& orderCsv, std::ofstream& decisions) {
+  const auto started = std::chrono::steady_clock::now();
+  const sim::Material material = sim::loadMaterial(name);
+  StudyRig rig(material, conditions);
+  FixedBracketData data(rig);
+  decisions << "== " << name << " (" << conditions.widthPx << "×" << conditions.heightPx << " px)\n";
+
+  // --- Fig. 6: residual energy vs basis vectors, standard and saturated -----------------------
+  std::vector<const AngleSamples*> basis;
+  for (double b : plan.basisAnglesDeg) basis.push_back(&data.full(b));
+  const Saturation sat(diffuseLevel(basis, rig.pairs()));
+  for (const bool saturated : {false, true}) {
+    const Saturation s = saturated ? sat : Saturation::identity();
+    const PcaModel model = computePca(accumulateSamples(basis, s));
+    const std::vector<double> r = projectedResidual(model, s, basis, 40);
+    const char* domain = saturated ? "saturated" : "standard";
+    std::size_t n1 = r.size(), n01 = r.size();
+    for (std::size_t n = 0; n < r.size(); ++n) {
+      residualCsv.row(name, domain, n, r[n]);
+      if (r[n] <= 0.01 && n1 == r.size()) n1 = n;
+      if (r[n] <= 0.001 && n01 == r.size()) n01 = n;
+    }
+    componentsCsv.row(name, domain, n1, n01);
+  }
+
+  // --- Fig. 10: 35° from a basis at 5° and 70°, 5 pairs ---------------------------------------
+  {
+    StudyPlan p10;
+    p10.anglesDeg = plan.anglesDeg;
+    p10.basisAnglesDeg = {5, 70};
+    p10.evalAnglesDeg = {35};
+    const Eigen::MatrixXd w = renderWeightsD65(rig.pairs());
+    const Eigen::MatrixXf truth = rig.truth(35);
+    for (const bool saturated : {false, true}) {
+      PaperOptions po;
+      po.k = 5;
+      po.saturated = saturated;
+      const PlanResult r = runPaper(rig, data, p10, po);
+      const Score s = scoreAngle(rig.view(35), truth, r.estimates.at(35), w);
+      fig10Csv.row(name, saturated ? "saturated-pca" : "standard-pca", 5, 5, s.psnrHighlightDb, s.psnrRestDb, s.deltaE,
+                   s.residual);
+    }
+    std::string note;
+    const Eigen::MatrixXf ours = oursOnFixedData(rig, data, {5, 70}, 35, 5, 5, note);
+    const Score s = scoreAngle(rig.view(35), truth, ours, w);
+    fig10Csv.row(name, "ours", 5, 5, s.psnrHighlightDb, s.psnrRestDb, s.deltaE, s.residual);
+    decisions << "fig10 ours: " << note << "\n";
+  }
+
+  // --- speed against accuracy -----------------------------------------------------------------
+  auto emit = [&](const PlanResult& r, const Score& s) {
+    speedCsv.row(name, r.strategy, r.label, hours(r.rigTime), exposureHours(r.rigTime), s.psnrHighlightDb, s.psnrRestDb,
+                 s.deltaE, s.residual, r.status);
+  };
+  const PlanResult full = runFull(rig, data, plan);
+  const Score fullScore = scorePlan(rig, full);
+  emit(full, fullScore);
+  PlanResult paper5;
+  Score paper5Score;
+  for (std::size_t k = 3; k <= 15; k += (k < 8 ? 1 : 2)) {
+    PaperOptions po;
+    po.k = k;
+    const PlanResult r = runPaper(rig, data, plan, po);
+    const Score s = scorePlan(rig, r);
+    emit(r, s);
+    if (k == 5) {
+      paper5 = r;
+      paper5Score = s;
+      for (const std::string& d : r.decisions) decisions << "paper k=5: " << d << "\n";
+    }
+  }
+  for (std::uint64_t seed = 1; seed <= 3; ++seed) {
+    PaperOptions po;
+    po.k = 5;
+    po.selection = SelectionMethod::kRandom;
+    po.randomSeed = seed;
+    PlanResult r = runPaper(rig, data, plan, po);
+    r.label = "paper k=5 seed " + std::to_string(seed);
+    emit(r, scorePlan(rig, r));
+  }
+  std::vector<ModelOrderCandidate> order;
+  const PlanResult ours = runOurs(rig, plan, settings.ours, &order);
+  const Score oursScore = scorePlan(rig, ours);
+  emit(ours, oursScore);
+  for (const std::string& d : ours.decisions) decisions << "ours: " << d << "\n";
+  for (const ModelOrderCandidate& c : order)
+    orderCsv.row(name, c.saturated ? "saturated" : "standard", c.heldOutDeg, c.rank, c.pairs, c.score.psnrHighlightDb, c.score.psnrRestDb, c.score.residual,
+                 c.estimatedRigHours, c.meetsTarget ? 1 : 0, c.chosen ? 1 : 0);
+  {
+    OursOptions ro = settings.ours;
+    ro.randomPairs = true;
+    ro.fixedRank = ours.rank;
+    ro.fixedPairs = ours.pairsPerAngle;
+    ro.fixedSaturated = ours.saturated;
+    ro.computeOracle = false;
+    PlanResult r = runOurs(rig, plan, ro);
+    r.label = "ours' model; random pairs";
+    emit(r, scorePlan(rig, r));
+  }
+  const double nan = std::nan("");
+  const double oracleH = ours.oracleRigTime ? hours(*ours.oracleRigTime) : nan;
+  speedCsv.row(name, "oracle", "ours' plan, oracle brackets", oracleH,
+               ours.oracleRigTime ? exposureHours(*ours.oracleRigTime) : nan, nan, nan, nan, nan, "-");
+  speedCsv.row(name, "paper-published", "45 h", 45.0, 45.0, fullScore.psnrHighlightDb, fullScore.psnrRestDb,
+               fullScore.deltaE, fullScore.residual, "-");
+  speedCsv.row(name, "paper-published", "5.5 h", 5.5, 5.5, paper5Score.psnrHighlightDb, paper5Score.psnrRestDb,
+               paper5Score.deltaE, paper5Score.residual, "-");
+
+  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
+  decisions << "frames rendered " << rig.framesRendered() << ", " << seconds << " s\n\n";
+  decisions.flush();
+  std::printf("%-20s full %6.1f h  paper(k=5) %5.2f h  ours %5.2f h (%s, oracle %5.2f h)  rest PSNR full %.1f paper %.1f ours %.1f dB  [%.0f s]\n",
+              name.c_str(), hours(full.rigTime), hours(paper5.rigTime), hours(ours.rigTime), ours.label.c_str(), oracleH,
+              fullScore.psnrRestDb, paper5Score.psnrRestDb, oursScore.psnrRestDb, seconds);
+  std::fflush(stdout);
+  MaterialSummary m{name, hours(full.rigTime), hours(paper5.rigTime), hours(ours.rigTime), oracleH,
+                    fullScore, paper5Score, oursScore, ours.label, ours.status,
+                    oursScore.psnrRestDb >= paper5Score.psnrRestDb && oursScore.psnrHighlightDb >= paper5Score.psnrHighlightDb};
+  return m;
+}
+
+// A material with its coat's roughness replaced (the roughness sweep).
+sim::Material withRoughness(const std::string& name, double roughness) {
+  const fs::path file = sim::defaultMaterialsDir() / (name + ".toml");
+  std::ifstream in(file);
+  std::stringstream text;
+  text << in.rdbuf();
+  const std::string edited = std::regex_replace(text.str(), std::regex(R"(roughness\s*=\s*[0-9.eE+-]+)"),
+                                                "roughness = " + std::to_string(roughness));
+  return sim::parseMaterial(edited, file.string() + " (roughness " + std::to_string(roughness) + ")");
+}
+
+void sweep(const Settings& settings, const std::string& sweepName, const std::string& value, const sim::Material& material,
+           const StudyConditions& conditions, const StudyPlan& plan, Csv& csv, std::ofstream& decisions) {
+  StudyRig rig(material, conditions);
+  FixedBracketData data(rig);
+  for (const bool saturated : {false, true}) {
+    PaperOptions po;
+    po.k = 5;
+    po.saturated = saturated;
+    const PlanResult r = runPaper(rig, data, plan, po);
+    const Score s = scorePlan(rig, r);
+    csv.row(sweepName, value, saturated ? "saturated-pca" : "standard-pca", s.psnrHighlightDb, s.psnrRestDb, s.deltaE,
+            r.conditionNumber, 0, 0, hours(r.rigTime));
+  }
+  OursOptions o = settings.ours;
+  o.computeOracle = false;
+  const PlanResult ours = runOurs(rig, plan, o);
+  const Score s = scorePlan(rig, ours);
+  csv.row(sweepName, value, "ours", s.psnrHighlightDb, s.psnrRestDb, s.deltaE, ours.conditionNumber, ours.flagged ? 1 : 0,
+          ours.recovered ? 1 : 0, hours(ours.rigTime));
+  decisions << "== sweep " << sweepName << " = " << value << " (" << material.name() << ")\n";
+  for (const std::string& d : ours.decisions) decisions << "ours: " << d << "\n";
+  decisions.flush();
+  std::printf("sweep %-16s %-10s ours %s %5.2f h rest %.1f dB hl %.1f dB%s%s\n", sweepName.c_str(), value.c_str(),
+              ours.label.c_str(), hours(ours.rigTime), s.psnrRestDb, s.psnrHighlightDb, ours.flagged ? " flagged" : "",
+              ours.recovered ? " recovered" : "");
+  std::fflush(stdout);
+}
+
+void runSweeps(const Settings& settings, const StudyConditions& base, const StudyPlan& plan, Csv& csv,
+               std::ofstream& decisions) {
+  const std::string name = settings.sweepMaterial;
+  const sim::Material material = sim::loadMaterial(name);
+  auto point = [&](const std::string& sweepName, const std::string& value, const std::function<void(StudyConditions&)>& edit) {
+    StudyConditions c = base;
+    edit(c);
+    sweep(settings, sweepName, value, material, c, plan, csv, decisions);
+  };
+  const std::vector<double> photon = settings.full ? std::vector<double>{0.003, 0.03, 0.3, 1, 3} : std::vector<double>{0.01, 1};
+  for (double v : photon) point("photon-budget", std::to_string(v), [v](StudyConditions& c) { c.photonScale = v; });
+  const std::vector<double> read = settings.full ? std::vector<double>{2.4, 10, 40, 160} : std::vector<double>{40};
+  for (double v : read) point("read-noise", std::to_string(v), [v](StudyConditions& c) { c.readNoiseDn = v; });
+  const std::vector<double> angle = settings.full ? std::vector<double>{0.25, 1, 2, 5} : std::vector<double>{2};
+  for (double v : angle) point("angle-error-deg", std::to_string(v), [v](StudyConditions& c) { c.angleErrorDeg = v; });
+  const std::vector<double> leak = settings.full ? std::vector<double>{1e-4, 1e-3, 1e-2, 5e-2} : std::vector<double>{1e-2};
+  for (double v : leak) point("crosstalk", std::to_string(v), [v](StudyConditions& c) { c.filterLeakage = v; });
+  std::vector<std::vector<double>> placements = {{5, 150}, {5, 10, 15}};
+  if (settings.full) placements = {{5, 150}, {5, 70, 150}, {5, 40, 80, 120, 150}, {5, 10, 15}, {70}};
+  for (const auto& basis : placements) {
+    StudyPlan p = plan;
+    p.basisAnglesDeg = basis;
+    p.evalAnglesDeg.clear();
+    for (double b : plan.evalAnglesDeg)
+      if (std::find(basis.begin(), basis.end(), b) == basis.end()) p.evalAnglesDeg.push_back(b);
+    sweep(settings, "basis-angles", fmtAngles(basis), material, base, p, csv, decisions);
+  }
+  const std::vector<double> rough = settings.full ? std::vector<double>{0.01, 0.02, 0.05, 0.1, 0.2} : std::vector<double>{0.02};
+  for (double v : rough)
+    sweep(settings, "roughness", std::to_string(v), withRoughness(name, v), base, plan, csv, decisions);
+  sweep(settings, "material", "speckled", sim::loadMaterial("speckled"), base, plan, csv, decisions);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) try {
+  Settings settings;
+  CLI::App app{"brrdf-study: the PCA-steered acquisition study on the simulator (docs/study.md)"};
+  app.add_option("--out", settings.out, "report folder")->capture_default_str();
+  app.add_flag("--full", settings.full, "the published run: 340×256 px, every fluorescent material, "
+                                        "13 evaluation angles, full sweeps");
+  app.add_option("--materials", settings.materials, "materials to study (default: CI set, or all with --full)")
+      ->delimiter(',');
+  app.add_option("--width", settings.widthPx, "camera width in px (default 170, --full 340)");
+  app.add_option("--height", settings.heightPx, "camera height in px (default 128, --full 256)");
+  app.add_option("--sweep-material", settings.sweepMaterial, "material of the stability sweeps");
+  app.add_flag("!--no-sweeps", settings.sweeps, "skip the stability sweeps");
+  app.add_flag("!--no-plots", settings.plots, "skip the PNG charts");
+  app.add_option("--target-rest-db", settings.ours.targetRestDb, "ours: held-out PSNR target, rest of sphere")
+      ->capture_default_str();
+  app.add_option("--target-highlight-db", settings.ours.targetHighlightDb, "ours: held-out PSNR target, highlight")
+      ->capture_default_str();
+  app.add_option("--snr", settings.ours.metering.snr, "ours: metering SNR at the basis angles")->capture_default_str();
+  app.add_option("--steered-snr", settings.ours.metering.steeredSnr, "ours: metering SNR of the k pairs elsewhere")
+      ->capture_default_str();
+  app.add_option("--floor", settings.ours.metering.floorFraction,
+                 "ours: noise floor as a fraction of the diffuse level")->capture_default_str();
+  CLI11_PARSE(app, argc, argv);
+
+  if (settings.materials.empty())
+    settings.materials = settings.full ? std::vector<std::string>{"fluorescent-yellow", "fluorescent-orange",
+                                                                  "fluorescent-red", "dayglo-red", "green", "pink",
+                                                                  "white-paper", "white-cloth", "speckled"}
+                                       : std::vector<std::string>{"fluorescent-yellow"};
+  if (settings.sweepMaterial.empty()) settings.sweepMaterial = "fluorescent-yellow";
+  StudyConditions conditions;
+  conditions.widthPx = settings.widthPx > 0 ? settings.widthPx : (settings.full ? 340 : 170);
+  conditions.heightPx = settings.heightPx > 0 ? settings.heightPx : (settings.full ? 256 : 128);
+  const StudyPlan plan = defaultPlan(settings.full);
+
+  fs::create_directories(settings.out);
+  Csv residualCsv(settings.out / "residual_energy.csv", "material,domain,n,residual");
+  Csv componentsCsv(settings.out / "components_needed.csv", "material,domain,n_for_1pct,n_for_0.1pct");
+  Csv fig10Csv(settings.out / "fig10.csv", "material,method,k,n,psnr_highlight_db,psnr_rest_db,delta_e,residual");
+  Csv speedCsv(settings.out / "speed_accuracy.csv",
+               "material,strategy,label,rig_hours,exposure_hours,psnr_highlight_db,psnr_rest_db,delta_e,residual,status");
+  Csv orderCsv(settings.out / "model_order.csv",
+               "material,domain,heldout_deg,n,k,psnr_highlight_db,psnr_rest_db,residual,rig_hours_est,meets_target,chosen");
+  Csv summaryCsv(settings.out / "summary.csv",
+                 "material,full_hours,paper_hours,ours_hours,oracle_hours,full_over_ours,paper_over_ours,ours_over_oracle,"
+                 "full_rest_db,full_highlight_db,paper_rest_db,paper_highlight_db,ours_rest_db,ours_highlight_db,"
+                 "paper_delta_e,ours_delta_e,ours_model,ours_status,ours_at_least_paper");
+  std::ofstream decisions(settings.out / "decisions.txt");
+  std::printf("brrdf-study: %zu material(s), %d×%d px, plan %zu angles (basis %s), evaluated at %s°\n",
+              settings.materials.size(), conditions.widthPx, conditions.heightPx, plan.anglesDeg.size(),
+              fmtAngles(plan.basisAnglesDeg).c_str(), fmtAngles(plan.evalAnglesDeg).c_str());
+  const auto started = std::chrono::steady_clock::now();
+  for (const std::string& m : settings.materials) {
+    const MaterialSummary s = studyMaterial(settings, m, conditions, plan, residualCsv, componentsCsv, fig10Csv, speedCsv,
+                                            orderCsv, decisions);
+    summaryCsv.row(s.material, s.fullH, s.paperH, s.oursH, s.oracleH, s.fullH / s.oursH, s.paperH / s.oursH,
+                   s.oursH / s.oracleH, s.full.psnrRestDb, s.full.psnrHighlightDb, s.paper.psnrRestDb,
+                   s.paper.psnrHighlightDb, s.ours.psnrRestDb, s.ours.psnrHighlightDb, s.paper.deltaE, s.ours.deltaE,
+                   s.oursLabel, s.oursStatus, s.oursMeetsPaper ? 1 : 0);
+  }
+  if (settings.sweeps) {
+    Csv stabilityCsv(settings.out / "stability.csv",
+                     "sweep,value,method,psnr_highlight_db,psnr_rest_db,delta_e,cond,flagged,recovered,rig_hours");
+    StudyConditions sweepConditions = conditions;
+    if (!settings.full) {  // the CI run sweeps at a coarser resolution
+      sweepConditions.widthPx = 128;
+      sweepConditions.heightPx = 96;
+    }
+    StudyPlan sweepPlan = plan;
+    sweepPlan.evalAnglesDeg = {35, 110};
+    runSweeps(settings, sweepConditions, sweepPlan, stabilityCsv, decisions);
+  }
+  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
+  std::printf("study done in %.0f s; report in %s\n", seconds, fs::absolute(settings.out).c_str());
+  if (settings.plots) {
+    const std::string cmd = std::string("/usr/bin/python3 '") + BRRDF_STUDY_PLOT_SCRIPT + "' '" +
+                            fs::absolute(settings.out).string() + "'";
+    if (std::system(cmd.c_str()) != 0) {
+      std::fprintf(stderr, "brrdf-study: the charts failed (%s)\n", cmd.c_str());
+      return 2;
+    }
+  }
+  return 0;
+} catch (const std::exception& e) {
+  std::fprintf(stderr, "brrdf-study: %s\n", e.what());
+  return 1;
+}

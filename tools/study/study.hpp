@@ -1,0 +1,251 @@
+// study.hpp — the PCA study: the simulator's image formation → HDR merge → calibration → PCA →
+// pair selection → reconstruction, scored against the simulator's ground truth, with every
+// plan's rig time charged on the simulator's clock model (sim::RigTimeLedger).
+//
+// Everything runs in-process: no servers, no daemon. A StudyRig stands for one material on the
+// virtual rig; the strategies (full, the paper's PCA-steered plan, ours, random) measure through
+// it exactly as a run engine would — frame by frame, with dark frames, through HdrMerger — and
+// return what they reconstructed at the evaluation angles together with their rig time.
+#pragma once
+
+#include <cstdint>
+#include <map>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "brrdf/core/hdr.hpp"
+#include "brrdf/core/metering.hpp"
+#include "brrdf/core/pair_selection.hpp"
+#include "brrdf/core/pca.hpp"
+#include "brrdf/core/reconstruction.hpp"
+#include "brrdf/core/spectral.hpp"
+#include "brrdf/sim/ground_truth.hpp"
+#include "brrdf/sim/material.hpp"
+#include "brrdf/sim/render.hpp"
+#include "brrdf/sim/rig_config.hpp"
+#include "brrdf/sim/rig_time.hpp"
+
+namespace brrdf::study {
+
+/// The physical conditions of one run (what the stability sweeps vary).
+struct StudyConditions {
+  int widthPx = 170;               ///< camera read out at this resolution (full: 1360×1024)
+  int heightPx = 128;
+  double photonScale = 1.0;        ///< × the rig's electronsPerSPerUnit (light budget)
+  double readNoiseDn = -1.0;       ///< < 0: the sensor's default
+  double filterLeakage = -1.0;     ///< < 0: the rig's default (1e-4, OD 4); both filters
+  double angleErrorDeg = 0.0;      ///< the turntable stands this far off the commanded angle
+  std::uint64_t seed = 2010;
+};
+
+/// The sphere pixels at one turntable angle and their calibration.
+struct AngleView {
+  double betaDeg = 0.0;
+  std::vector<std::uint32_t> pixels;  ///< frame indices of the sphere pixels above the horizon
+  Eigen::VectorXd geometric;          ///< cosθi · (d₀/d)² per sphere pixel
+};
+
+/// Calibrated bispectral samples at one angle: f (sr⁻¹) and its variance per sphere pixel
+/// (rows) and wavelength pair (columns). Unmeasured or clipped entries have infinite variance.
+struct AngleSamples {
+  double betaDeg = 0.0;
+  Eigen::MatrixXf f;
+  Eigen::MatrixXf variance;
+  std::vector<bool> measured;  ///< per pair
+};
+
+/// The per-pixel accuracy of an estimate against the truth at one angle.
+struct Score {
+  double psnrHighlightDb = 0.0;  ///< D65 rendering (linear sRGB), highlight = > ½ of the peak
+  double psnrRestDb = 0.0;
+  double deltaE = 0.0;           ///< mean CIEDE2000 of the D65 renderings over the sphere
+  double residual = 0.0;         ///< residual energy over all 170 pairs and pixels
+};
+/// The mean of several scores (PSNR averaged in dB).
+[[nodiscard]] Score meanScore(const std::vector<Score>& scores);
+
+/// What to require of every metered (β, pair) measurement.
+struct MeteringPolicy {
+  double snr = 50.0;            ///< merged r/σ on pixels above the floor, at the basis angles …
+  double steeredSnr = 200.0;    ///< … and for the k pairs at every other angle, which carry the
+                                ///< whole reconstruction there (their noise is its noise)
+  double floorFraction = 0.05;  ///< the floor, as a fraction of the material's diffuse level
+  double headroom = 0.7;
+};
+
+/// One material on the virtual rig.
+class StudyRig {
+public:
+  StudyRig(const sim::Material& material, const StudyConditions& conditions);
+
+  [[nodiscard]] const PairSet& pairs() const { return pairs_; }
+  [[nodiscard]] const sim::SimRigConfig& config() const { return config_; }
+  [[nodiscard]] const SensorNoiseModel& noise() const { return noise_; }
+  [[nodiscard]] const StudyConditions& conditions() const { return conditions_; }
+  [[nodiscard]] const sim::Material& material() const { return material_; }
+
+  [[nodiscard]] const AngleView& view(double betaDeg);
+  /// The exact f at every sphere pixel and pair (noise-free image formation, calibrated).
+  [[nodiscard]] Eigen::MatrixXf truth(double betaDeg);
+  /// The noise-free signal rate (DN/s) of a pair at the sphere pixels: the oracle's knowledge.
+  [[nodiscard]] Eigen::VectorXf trueRate(double betaDeg, std::size_t pair);
+  /// DN/s that f = 1 sr⁻¹ gives on a pixel of geometric factor 1 for this pair (the Spectralon
+  /// calibration, known exactly here).
+  [[nodiscard]] double calibration(std::size_t pair) const;
+  [[nodiscard]] double darkRateDnPerS() const;
+
+  /// Exposes and merges one pair at one angle with the given exposures (µs), writing column
+  /// `pair` of `out` (which must be sized for the angle). Dark frames are rendered once per
+  /// exposure time and reused. Returns the number of frames taken.
+  std::size_t capture(double betaDeg, std::size_t pair, const std::vector<double>& exposuresUs,
+                      AngleSamples& out);
+  /// An empty AngleSamples for an angle (all unmeasured).
+  [[nodiscard]] AngleSamples emptySamples(double betaDeg);
+
+  /// Closed-loop metered capture: meters from `predictedRate` (DN/s per sphere pixel; empty =
+  /// no prediction: a 16 ms probe frame first), captures, re-meters from what it measured for
+  /// the pixels still short of the target (clipped or too noisy) and adds exposures until none
+  /// is (at most 4 rounds). Returns the exposures used, in capture order.
+  std::vector<double> captureMetered(double betaDeg, std::size_t pair, const Eigen::VectorXf& predictedRate,
+                                     const MeteringTarget& target, AngleSamples& out);
+
+  [[nodiscard]] std::uint64_t framesRendered() const { return frameIndex_; }
+
+private:
+  const std::vector<std::uint16_t>& dark(double exposureUs);
+  [[nodiscard]] sim::FrameState stateFor(double betaDeg, std::size_t pair, double exposureUs) const;
+
+  sim::Material material_;
+  StudyConditions conditions_;
+  sim::SimRigConfig config_;
+  PairSet pairs_;
+  SensorNoiseModel noise_;
+  std::unique_ptr<sim::Renderer> renderer_;
+  Eigen::VectorXd normalisation_;
+  std::map<double, AngleView> views_;
+  std::map<double, std::vector<std::uint16_t>> darks_;
+  std::uint64_t frameIndex_ = 0;
+};
+
+/// The D65 rendering weights: linear-sRGB contribution of f_pair for a white-normalised D65
+/// (a white diffuser renders at Y = 1). 170 × 3.
+[[nodiscard]] Eigen::MatrixXd renderWeightsD65(const PairSet& pairs);
+/// Scores an estimate (pixels × pairs) against the truth at one angle.
+[[nodiscard]] Score scoreAngle(const AngleView& view, const Eigen::MatrixXf& truth,
+                               const Eigen::MatrixXf& estimate, const Eigen::MatrixXd& renderWeights);
+
+// ---------------------------------------------------------------------------------------------
+// Strategies
+
+/// A plan's outcome: reconstructions at the evaluation angles and the rig time spent.
+struct PlanResult {
+  std::string strategy;
+  std::string label;
+  sim::RigTimeBreakdown rigTime;
+  std::map<double, Eigen::MatrixXf> estimates;  ///< evaluation angle → pixels × pairs
+  std::vector<std::string> decisions;           ///< what the adaptive plan decided, and why
+  std::string status = "stable";                ///< worst reconstruction status seen
+  double conditionNumber = 0.0;                 ///< of the (last) design
+  bool flagged = false;                         ///< an instability was detected …
+  bool recovered = false;                       ///< … and measured around
+  std::size_t pairsPerAngle = 0;
+  std::size_t rank = 0;
+  bool saturated = false;                       ///< the PCA's domain
+  std::optional<sim::RigTimeBreakdown> oracleRigTime;  ///< ours: the same plan with oracle brackets
+};
+
+/// The plan's turntable angles and the data the fixed-bracket strategies share: every pair
+/// measured with the paper's 15-exposure bracket at the basis and evaluation angles (measured
+/// on demand, cached).
+struct StudyPlan {
+  std::vector<double> anglesDeg;       ///< every angle of the plan, ascending (5…150° by 5°)
+  std::vector<double> basisAnglesDeg;  ///< fully measured angles (the paper: 0°, 70°, 150°)
+  std::vector<double> evalAnglesDeg;   ///< non-basis angles scored against the truth
+};
+
+class FixedBracketData {
+public:
+  explicit FixedBracketData(StudyRig& rig) : rig_(rig) {}
+  /// All 170 pairs at an angle with the paper's bracket.
+  const AngleSamples& full(double betaDeg);
+  /// Only the given pairs (a subset measurement, cached per pair).
+  const AngleSamples& pairs(double betaDeg, const std::vector<std::size_t>& pairs);
+
+private:
+  StudyRig& rig_;
+  std::map<double, AngleSamples> samples_;
+};
+
+/// Rig time of a plan that measures, at each angle, the given pairs with a fixed bracket.
+[[nodiscard]] sim::RigTimeBreakdown fixedPlanRigTime(const StudyRig& rig, const StudyPlan& plan,
+                                                     const std::vector<std::size_t>& pairsAtOtherAngles);
+
+/// Accumulates a PCA over the pixels of some fully measured angles (saturated if given).
+[[nodiscard]] CovarianceAccumulator accumulateSamples(const std::vector<const AngleSamples*>& angles,
+                                                      const Saturation& saturation);
+/// The saturation scale of a material: the median over the pixels of their mean diagonal f.
+[[nodiscard]] double diffuseLevel(const std::vector<const AngleSamples*>& angles, const PairSet& pairs);
+
+/// Reconstructs every pixel of an angle from the measured columns `pairs` of `measured`.
+struct AngleReconstruction {
+  Eigen::MatrixXf estimate;
+  ReconstructionStatus status = ReconstructionStatus::kStable;
+  double medianChi2PerDof = 0.0;
+};
+[[nodiscard]] AngleReconstruction reconstructAngle(const Reconstructor& reconstructor,
+                                                   const AngleSamples& measured);
+
+struct FullStrategy { };
+[[nodiscard]] PlanResult runFull(StudyRig& rig, FixedBracketData& data, const StudyPlan& plan);
+
+/// The paper: basis from the fixed-bracket basis angles (saturated or standard PCA), greedy
+/// pairs, k = n, unweighted P⁺, fixed bracket everywhere.
+struct PaperOptions {
+  std::size_t k = 5;
+  bool saturated = true;
+  SelectionMethod selection = SelectionMethod::kGreedyCondition;
+  std::uint64_t randomSeed = 1;
+};
+[[nodiscard]] PlanResult runPaper(StudyRig& rig, FixedBracketData& data, const StudyPlan& plan,
+                                  const PaperOptions& options);
+
+/// Ours: metered brackets everywhere, saturated PCA with a per-material scale, n and k chosen
+/// from held-out basis angles to meet the target, cost-aware QR pairs, weighted MAP
+/// reconstruction, and on an unstable or mismatched angle more pairs (then a full measurement
+/// that joins the basis).
+struct OursOptions {
+  MeteringPolicy metering;
+  double targetRestDb = 70.0;       ///< held-out D65 PSNR (rest of sphere) to reach …
+  double targetHighlightDb = 45.0;  ///< … and in the highlight
+  std::size_t maxRank = 10;
+  std::size_t maxPairs = 12;
+  /// 0: choose n and k from the data; else use these.
+  std::size_t fixedRank = 0;
+  std::size_t fixedPairs = 0;
+  bool fixedSaturated = true;
+  bool randomPairs = false;         ///< the random baseline with ours' machinery
+  std::uint64_t randomSeed = 1;
+  bool computeOracle = true;
+};
+/// One (n, k) candidate of the model-order search, scored on a held-out basis angle.
+struct ModelOrderCandidate {
+  bool saturated = false;          ///< the PCA's domain
+  double heldOutDeg = 0.0;
+  std::size_t rank = 0;
+  std::size_t pairs = 0;
+  Score score;
+  double estimatedRigHours = 0.0;  ///< of the plan with this k
+  bool meetsTarget = false;
+  bool chosen = false;
+};
+[[nodiscard]] PlanResult runOurs(StudyRig& rig, const StudyPlan& plan, const OursOptions& options,
+                                 std::vector<ModelOrderCandidate>* modelOrder = nullptr);
+
+/// Scores a plan at the evaluation angles against the truth (mean over the angles).
+[[nodiscard]] Score scorePlan(StudyRig& rig, const PlanResult& result);
+
+}  // namespace brrdf::study

@@ -1,0 +1,275 @@
+// study_rig.cpp — one material on the virtual rig: views, truth, frames, merges, calibration,
+// metered capture, and the per-angle score.
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <stdexcept>
+
+#include "brrdf/core/colour.hpp"
+#include "brrdf/core/geometry.hpp"
+#include "brrdf/core/metrics.hpp"
+#include "brrdf/sim/sensor.hpp"
+#include "study.hpp"
+
+namespace brrdf::study {
+
+namespace {
+constexpr double kPi = 3.14159265358979323846;
+constexpr float kInfF = std::numeric_limits<float>::infinity();
+}  // namespace
+
+StudyRig::StudyRig(const sim::Material& material, const StudyConditions& conditions)
+    : material_(material), conditions_(conditions) {
+  sim::SimRigConfig config = sim::SimRigConfig::defaults().withResolution(conditions.widthPx, conditions.heightPx);
+  config.electronsPerSPerUnit *= conditions.photonScale;
+  if (conditions.readNoiseDn >= 0.0) config.sensor.readNoiseDn = conditions.readNoiseDn;
+  if (conditions.filterLeakage >= 0.0) {
+    config.illuminationFilter.leakage = conditions.filterLeakage;
+    config.detectionFilter.leakage = conditions.filterLeakage;
+  }
+  config.validate();
+  config_ = config;
+  noise_ = config_.sensor.noiseModel();
+  renderer_ = std::make_unique<sim::Renderer>(config_, material_, conditions.seed);
+  const sim::GroundTruth truth(material_, pairs_, renderer_->bandSet(pairs_));
+  normalisation_ = truth.normalisation();
+}
+
+double StudyRig::calibration(std::size_t pair) const {
+  return config_.electronsPerSPerUnit * normalisation_[static_cast<Eigen::Index>(pair)] *
+         config_.sensor.conversionGainDnPerElectron;
+}
+
+double StudyRig::darkRateDnPerS() const {
+  return config_.sensor.darkCurrentEPerS * config_.sensor.conversionGainDnPerElectron;
+}
+
+const AngleView& StudyRig::view(double betaDeg) {
+  if (auto it = views_.find(betaDeg); it != views_.end()) return it->second;
+  // The pipeline's geometry: the commanded angle (an angle error is the rig's, not the model's).
+  RigGeometry rig = config_.geometry;
+  rig.betaDeg = betaDeg;
+  const SphereView sphere = computeSphereView(rig);
+  const Eigen::Vector3d centre = rig.sphereCentreMm, light = rig.lightPositionMm();
+  const double d0 = (light - centre).norm();
+  AngleView v;
+  v.betaDeg = betaDeg;
+  std::vector<double> geometric;
+  for (std::size_t i = 0; i < sphere.mask.size(); ++i) {
+    if (!sphere.mask[i]) continue;
+    const Eigen::Vector3d normal = sphere.normal[i].cast<double>();
+    const double cosI = normal.dot(sphere.wi[i].cast<double>());
+    const double cosO = normal.dot(sphere.wo[i].cast<double>());
+    // Grazing pixels carry almost no light and a calibration that divides by ~0: leave out
+    // the outermost rim (cos < 0.05, θ > 87°) as a real pipeline would.
+    if (cosI < 0.05 || cosO < 0.05) continue;
+    const Eigen::Vector3d point = centre + rig.sphereRadiusMm * normal;
+    v.pixels.push_back(static_cast<std::uint32_t>(i));
+    geometric.push_back(cosI * d0 * d0 / (light - point).squaredNorm());
+  }
+  if (v.pixels.empty()) throw std::runtime_error("study: no sphere pixel at β = " + std::to_string(betaDeg));
+  v.geometric = Eigen::Map<const Eigen::VectorXd>(geometric.data(), static_cast<Eigen::Index>(geometric.size()));
+  return views_.emplace(betaDeg, std::move(v)).first->second;
+}
+
+sim::FrameState StudyRig::stateFor(double betaDeg, std::size_t pair, double exposureUs) const {
+  const WavelengthPair& p = pairs_[pair];
+  sim::FrameState s;
+  s.betaDeg = betaDeg + conditions_.angleErrorDeg;
+  s.wheelSlot = config_.slotForExcitation(p.excitationNm);
+  if (s.wheelSlot < 0)
+    throw std::runtime_error("study: no excitation at " + std::to_string(p.excitationNm) + " nm");
+  s.illuminationNm = s.wheelSlot == config_.wheel.openSlot ? p.excitationNm : config_.illuminationFilter.minNm;
+  s.detectionNm = p.emissionNm;
+  s.exposureUs = exposureUs;
+  return s;
+}
+
+Eigen::VectorXf StudyRig::trueRate(double betaDeg, std::size_t pair) {
+  const AngleView& v = view(betaDeg);
+  const std::vector<float> rate = renderer_->signalRate(stateFor(betaDeg, pair, 1.0));
+  Eigen::VectorXf out(static_cast<Eigen::Index>(v.pixels.size()));
+  const auto k = static_cast<float>(config_.sensor.conversionGainDnPerElectron);
+  for (std::size_t i = 0; i < v.pixels.size(); ++i) out[static_cast<Eigen::Index>(i)] = rate[v.pixels[i]] * k;
+  return out;
+}
+
+Eigen::MatrixXf StudyRig::truth(double betaDeg) {
+  const AngleView& v = view(betaDeg);
+  Eigen::MatrixXf t(static_cast<Eigen::Index>(v.pixels.size()), static_cast<Eigen::Index>(pairs_.size()));
+  // The truth is what the pipeline should report at the commanded angle.
+  const double saved = conditions_.angleErrorDeg;
+  conditions_.angleErrorDeg = 0.0;
+  for (std::size_t p = 0; p < pairs_.size(); ++p) {
+    const Eigen::VectorXf rate = trueRate(betaDeg, p);
+    t.col(static_cast<Eigen::Index>(p)) =
+        (rate.cast<double>().array() / (v.geometric.array() * calibration(p))).cast<float>();
+  }
+  conditions_.angleErrorDeg = saved;
+  return t;
+}
+
+AngleSamples StudyRig::emptySamples(double betaDeg) {
+  const AngleView& v = view(betaDeg);
+  AngleSamples s;
+  s.betaDeg = betaDeg;
+  s.f = Eigen::MatrixXf::Zero(static_cast<Eigen::Index>(v.pixels.size()), static_cast<Eigen::Index>(pairs_.size()));
+  s.variance = Eigen::MatrixXf::Constant(s.f.rows(), s.f.cols(), kInfF);
+  s.measured.assign(pairs_.size(), false);
+  return s;
+}
+
+const std::vector<std::uint16_t>& StudyRig::dark(double exposureUs) {
+  if (auto it = darks_.find(exposureUs); it != darks_.end()) return it->second;
+  const std::size_t n = static_cast<std::size_t>(config_.sensor.widthPx) * static_cast<std::size_t>(config_.sensor.heightPx);
+  const std::vector<float> zero(n, 0.0f);
+  std::vector<std::uint16_t> frame(n);
+  sim::exposeFrame(zero, exposureUs * 1e-6, config_.sensor, conditions_.seed, frameIndex_++, frame);
+  return darks_.emplace(exposureUs, std::move(frame)).first->second;
+}
+
+std::size_t StudyRig::capture(double betaDeg, std::size_t pair, const std::vector<double>& exposuresUs,
+                              AngleSamples& out) {
+  const AngleView& v = view(betaDeg);
+  const std::vector<float> rate = renderer_->signalRate(stateFor(betaDeg, pair, 1.0));
+  HdrMerger merger(config_.sensor.widthPx, config_.sensor.heightPx, noise_);
+  std::vector<std::uint16_t> frame(rate.size());
+  for (const double t : exposuresUs) {
+    const std::vector<std::uint16_t>& d = dark(t);
+    sim::exposeFrame(rate, t * 1e-6, config_.sensor, conditions_.seed, frameIndex_++, frame);
+    merger.add(frame, d, t);
+  }
+  const HdrImage hdr = merger.result();
+  const double scale = calibration(pair);
+  const auto col = static_cast<Eigen::Index>(pair);
+  for (std::size_t i = 0; i < v.pixels.size(); ++i) {
+    const std::uint32_t px = v.pixels[i];
+    const double denom = scale * v.geometric[static_cast<Eigen::Index>(i)];
+    const auto row = static_cast<Eigen::Index>(i);
+    if (hdr.flags[px] & kHdrClipped) {
+      out.f(row, col) = static_cast<float>(hdr.radianceDnPerS[px] / denom);
+      out.variance(row, col) = kInfF;
+    } else {
+      out.f(row, col) = static_cast<float>(hdr.radianceDnPerS[px] / denom);
+      out.variance(row, col) = static_cast<float>(hdr.varianceDn2PerS2[px] / (denom * denom));
+    }
+  }
+  out.measured[pair] = true;
+  return exposuresUs.size();
+}
+
+std::vector<double> StudyRig::captureMetered(double betaDeg, std::size_t pair, const Eigen::VectorXf& predictedRate,
+                                             const MeteringTarget& target, AngleSamples& out) {
+  const AngleView& v = view(betaDeg);
+  const ExposureLadder ladder = ExposureLadder::paper();
+  const double scale = calibration(pair);
+  const auto col = static_cast<Eigen::Index>(pair);
+  std::vector<double> taken;
+  Eigen::VectorXf rates = predictedRate;
+  if (rates.size() == 0) {
+    taken.push_back(16000.0);  // a probe frame: 16 ms shows the highlight of any material here
+  } else {
+    const Bracket b = meterBracket(std::span<const float>(rates.data(), static_cast<std::size_t>(rates.size())),
+                                   ladder, noise_, target);
+    taken = b.exposuresUs;
+  }
+  capture(betaDeg, pair, taken, out);
+  for (int round = 0; round < 4; ++round) {
+    // What the merge says each pixel's rate is, and which pixels are still short of the target:
+    // clipped (rate unknown: at least what would saturate the shortest frame taken) or too noisy.
+    const double shortestUs = *std::min_element(taken.begin(), taken.end());
+    const double saturatingRate = (noise_.saturationDn - noise_.blackLevelDn) / (shortestUs * 1e-6);
+    std::vector<float> shortRates;
+    for (std::size_t i = 0; i < v.pixels.size(); ++i) {
+      const auto row = static_cast<Eigen::Index>(i);
+      const double denom = scale * v.geometric[row];
+      const double var = double{out.variance(row, col)} * denom * denom;
+      const double r = std::max(0.0, double{out.f(row, col)} * denom);
+      if (!std::isfinite(var)) {
+        shortRates.push_back(static_cast<float>(4.0 * saturatingRate));
+        continue;
+      }
+      const double need = std::max(r, target.floorRateDnPerS) / target.snr;
+      if (std::sqrt(var) > need * 1.05) shortRates.push_back(static_cast<float>(r));
+    }
+    if (shortRates.empty()) break;
+    const Bracket more = meterBracket(shortRates, ladder, noise_, target);
+    std::vector<double> added;
+    for (double t : more.exposuresUs)
+      if (std::find(taken.begin(), taken.end(), t) == taken.end()) added.push_back(t);
+    if (added.empty()) break;  // the target is out of reach (cap, full well): best effort taken
+    taken.insert(taken.end(), added.begin(), added.end());
+    std::sort(taken.begin(), taken.end());
+    capture(betaDeg, pair, taken, out);  // re-merge everything taken (the frames are re-exposed identically)
+  }
+  return taken;
+}
+
+// --- scoring ---------------------------------------------------------------------------------
+
+Eigen::MatrixXd renderWeightsD65(const PairSet& pairs) {
+  const CieObserver& cmf = cie1931Observer();
+  const SampledSpectrum& d65 = cieD65();
+  double whiteY = 0;
+  for (double lo : pairs.emissionGrid().wavelengthsNm()) whiteY += d65(lo) * cmf.y(lo) * 20.0;
+  Eigen::MatrixXd w(static_cast<Eigen::Index>(pairs.size()), 3);
+  for (std::size_t p = 0; p < pairs.size(); ++p) {
+    const double lo = pairs[p].emissionNm;
+    // L(λo) = Σ f(λo, λi) E(λi) cosθi; a white diffuser (f = 1/π on the diagonal) gives Y = 1.
+    const double e = d65(pairs[p].excitationNm) * kPi * 20.0 / whiteY;
+    const Eigen::Vector3d rgb = xyzToLinearSrgb(Eigen::Vector3d{e * cmf.x(lo), e * cmf.y(lo), e * cmf.z(lo)});
+    w.row(static_cast<Eigen::Index>(p)) = rgb.transpose();
+  }
+  return w;
+}
+
+Score scoreAngle(const AngleView& view, const Eigen::MatrixXf& truth, const Eigen::MatrixXf& estimate,
+                 const Eigen::MatrixXd& renderWeights) {
+  if (truth.rows() != estimate.rows() || truth.cols() != estimate.cols())
+    throw std::invalid_argument("score: estimate and truth differ in size");
+  Score s;
+  const Eigen::MatrixXd t = truth.cast<double>(), e = estimate.cast<double>();
+  s.residual = (t - e).squaredNorm() / t.squaredNorm();
+  // Renderings under D65, lit by the rig's light (cosθi · falloff).
+  const Eigen::MatrixXd rgbT = (t * renderWeights).array().colwise() * view.geometric.array();
+  const Eigen::MatrixXd rgbE = (e * renderWeights).array().colwise() * view.geometric.array();
+  std::vector<float> refV, estV;
+  refV.reserve(static_cast<std::size_t>(rgbT.size()));
+  estV.reserve(static_cast<std::size_t>(rgbT.size()));
+  const Eigen::Matrix3d& toXyz = linearSrgbToXyzMatrix();
+  double deltaE = 0;
+  for (Eigen::Index i = 0; i < rgbT.rows(); ++i) {
+    for (int c = 0; c < 3; ++c) {
+      refV.push_back(static_cast<float>(rgbT(i, c)));
+      estV.push_back(static_cast<float>(rgbE(i, c)));
+    }
+    const Eigen::Vector3d labT = xyzToLab(toXyz * rgbT.row(i).transpose(), srgbWhiteXyz());
+    const Eigen::Vector3d labE = xyzToLab(toXyz * rgbE.row(i).transpose(), srgbWhiteXyz());
+    deltaE += ciede2000(labT, labE);
+  }
+  s.deltaE = deltaE / static_cast<double>(rgbT.rows());
+  const std::vector<std::uint8_t> mask(refV.size(), 1);
+  const HighlightPsnr split = psnrHighlightSplit(refV, estV, mask, 0.5);
+  s.psnrHighlightDb = split.highlightDb;
+  s.psnrRestDb = split.restDb;
+  return s;
+}
+
+Score meanScore(const std::vector<Score>& scores) {
+  Score m;
+  if (scores.empty()) return m;
+  for (const Score& s : scores) {
+    m.psnrHighlightDb += s.psnrHighlightDb;
+    m.psnrRestDb += s.psnrRestDb;
+    m.deltaE += s.deltaE;
+    m.residual += s.residual;
+  }
+  const auto n = static_cast<double>(scores.size());
+  m.psnrHighlightDb /= n;
+  m.psnrRestDb /= n;
+  m.deltaE /= n;
+  m.residual /= n;
+  return m;
+}
+
+}  // namespace brrdf::study
