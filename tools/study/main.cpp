@@ -1,5 +1,6 @@
 // main.cpp — brrdf-study: the PCA study's experiments, written as CSV (and PNG charts through
 // plot_study.py) into a report folder. docs/study.md explains the experiments and the figures.
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -31,10 +32,17 @@ struct Csv {
     out << header << "\n";
     out << std::setprecision(6);
   }
+  // Fields are unquoted: a comma inside a string field becomes ';' so the columns stay put.
+  static std::string field(std::string s) {
+    std::replace(s.begin(), s.end(), ',', ';');
+    return s;
+  }
+  template <typename T>
+  static const T& field(const T& v) { return v; }
   template <typename... T>
   void row(const T&... fields) {
     std::size_t i = 0;
-    ((out << (i++ ? "," : "") << fields), ...);
+    ((out << (i++ ? "," : "") << field(fields)), ...);
     out << "\n";
     out.flush();
   }
@@ -60,7 +68,7 @@ StudyPlan defaultPlan(bool full) {
   // The paper's basis angles are 0°, 70°, 150°; the stage's lower limit here is 5°.
   plan.basisAnglesDeg = {5, 70, 150};
   if (full) {
-    for (double b = 15; b <= 145; b += 10) plan.evalAnglesDeg.push_back(b);
+    plan.evalAnglesDeg = {15, 35, 55, 95, 115, 135};
   } else {
     plan.evalAnglesDeg = {35, 110};
   }
@@ -223,7 +231,7 @@ MaterialSummary studyMaterial(const Settings& settings, const std::string& name,
   }
   const double nan = std::nan("");
   const double oracleH = ours.oracleRigTime ? hours(*ours.oracleRigTime) : nan;
-  speedCsv.row(name, "oracle", "ours' plan, oracle brackets", oracleH,
+  speedCsv.row(name, "oracle", "ours' plan with oracle brackets", oracleH,
                ours.oracleRigTime ? exposureHours(*ours.oracleRigTime) : nan, nan, nan, nan, nan, "-");
   speedCsv.row(name, "paper-published", "45 h", 45.0, 45.0, fullScore.psnrHighlightDb, fullScore.psnrRestDb,
                fullScore.deltaE, fullScore.residual, "-");
@@ -321,12 +329,12 @@ int main(int argc, char** argv) try {
   Settings settings;
   CLI::App app{"brrdf-study: the PCA-steered acquisition study on the simulator (docs/study.md)"};
   app.add_option("--out", settings.out, "report folder")->capture_default_str();
-  app.add_flag("--full", settings.full, "the published run: 340×256 px, every fluorescent material, "
-                                        "13 evaluation angles, full sweeps");
+  app.add_flag("--full", settings.full, "the published run: 256×192 px, every fluorescent material, "
+                                        "6 evaluation angles, full sweeps");
   app.add_option("--materials", settings.materials, "materials to study (default: CI set, or all with --full)")
       ->delimiter(',');
-  app.add_option("--width", settings.widthPx, "camera width in px (default 170, --full 340)");
-  app.add_option("--height", settings.heightPx, "camera height in px (default 128, --full 256)");
+  app.add_option("--width", settings.widthPx, "camera width in px (default 170, --full 256)");
+  app.add_option("--height", settings.heightPx, "camera height in px (default 128, --full 192)");
   app.add_option("--sweep-material", settings.sweepMaterial, "material of the stability sweeps");
   app.add_flag("!--no-sweeps", settings.sweeps, "skip the stability sweeps");
   app.add_flag("!--no-plots", settings.plots, "skip the PNG charts");
@@ -337,6 +345,11 @@ int main(int argc, char** argv) try {
   app.add_option("--snr", settings.ours.metering.snr, "ours: metering SNR at the basis angles")->capture_default_str();
   app.add_option("--steered-snr", settings.ours.metering.steeredSnr, "ours: metering SNR of the k pairs elsewhere")
       ->capture_default_str();
+  app.add_flag("--ours-saturated", settings.ours.saturated, "ours: saturated PCA instead of the standard one");
+  app.add_flag("--ours-search-domain", settings.ours.searchDomain,
+               "ours: let the held-out evidence choose the PCA's domain");
+  app.add_option("--steered-floor", settings.ours.metering.steeredFloorFraction,
+                 "ours: noise floor of the k pairs, as a fraction of the diffuse level")->capture_default_str();
   app.add_option("--floor", settings.ours.metering.floorFraction,
                  "ours: noise floor as a fraction of the diffuse level")->capture_default_str();
   CLI11_PARSE(app, argc, argv);
@@ -348,8 +361,8 @@ int main(int argc, char** argv) try {
                                        : std::vector<std::string>{"fluorescent-yellow"};
   if (settings.sweepMaterial.empty()) settings.sweepMaterial = "fluorescent-yellow";
   StudyConditions conditions;
-  conditions.widthPx = settings.widthPx > 0 ? settings.widthPx : (settings.full ? 340 : 170);
-  conditions.heightPx = settings.heightPx > 0 ? settings.heightPx : (settings.full ? 256 : 128);
+  conditions.widthPx = settings.widthPx > 0 ? settings.widthPx : (settings.full ? 256 : 170);
+  conditions.heightPx = settings.heightPx > 0 ? settings.heightPx : (settings.full ? 192 : 128);
   const StudyPlan plan = defaultPlan(settings.full);
 
   fs::create_directories(settings.out);
@@ -381,10 +394,8 @@ int main(int argc, char** argv) try {
     Csv stabilityCsv(settings.out / "stability.csv",
                      "sweep,value,method,psnr_highlight_db,psnr_rest_db,delta_e,cond,flagged,recovered,rig_hours");
     StudyConditions sweepConditions = conditions;
-    if (!settings.full) {  // the CI run sweeps at a coarser resolution
-      sweepConditions.widthPx = 128;
-      sweepConditions.heightPx = 96;
-    }
+    sweepConditions.widthPx = settings.full ? 170 : 128;  // the sweeps run coarser
+    sweepConditions.heightPx = settings.full ? 128 : 96;
     StudyPlan sweepPlan = plan;
     sweepPlan.evalAnglesDeg = {35, 110};
     runSweeps(settings, sweepConditions, sweepPlan, stabilityCsv, decisions);

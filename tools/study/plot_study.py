@@ -426,7 +426,7 @@ def _sa_panel(ax, rows, metric, ylabel, maximise, title, show_legend_handles):
                         textcoords="offset points", fontsize=7, color="red")
     # non-ok status
     for r in rows:
-        if r["strategy"] == "oracle" or r["status"].lower() in ("ok", "-"):
+        if r["strategy"] == "oracle" or r["status"].lower() in ("ok", "-", "stable"):
             continue
         y, _ = yval(r[metric])
         if math.isnan(y) or not (r["rig_hours"] > 0):

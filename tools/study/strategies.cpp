@@ -3,6 +3,8 @@
 #include <cmath>
 #include <limits>
 #include <numeric>
+
+#include <Eigen/Cholesky>
 #include <set>
 #include <tuple>
 #include <sstream>
@@ -53,6 +55,93 @@ double median(std::vector<double> v) {
   return *mid;
 }
 
+
+// What the steered plan would score at a held-out basis angle with this model, estimated from
+// the data alone. The reconstruction of the held-out angle from its k pairs is compared with
+// that angle's own measurement over the pairs it did not use, so that the reference noise and
+// the input noise are independent; both are known (the reference's variances, the posterior
+// covariance for the inputs) and subtracted, leaving the model's own (transfer + truncation)
+// error. To it comes the noise the steered measurement of the k pairs will have (variances
+// (max(f, floor)/snr)²), carried through the posterior into the rendering. Per rendering
+// channel value, split into highlight (> ½ the peak) and rest as scoreAngle splits.
+Score predictSteeredScore(const AngleView& view, const AngleSamples& ref, const AngleReconstruction& est,
+                          const PcaModel& model, const Saturation& domain, std::size_t n,
+                          const std::vector<std::size_t>& chosen, const Eigen::MatrixXd& weights,
+                          double steeredFloorF, double floorGeometric, double steeredSnr) {
+  const Eigen::MatrixXd b = model.basis(n);
+  const auto dim = b.rows();
+  const auto k = static_cast<Eigen::Index>(chosen.size());
+  const Eigen::Index rest = model.eigenvalues.size() - static_cast<Eigen::Index>(n);
+  Eigen::VectorXd tau(dim);
+  for (Eigen::Index r = 0; r < dim; ++r)
+    tau[r] = rest > 0 ? (model.components.row(r).tail(rest).array().square() * model.eigenvalues.tail(rest).transpose().array()).sum() : 0.0;
+  const Eigen::VectorXd priorPrecision =
+      model.eigenvalues.head(static_cast<Eigen::Index>(n)).cwiseMax(model.eigenvalues[0] * 1e-14).cwiseInverse();
+  Eigen::MatrixXd unmeasuredWeights = weights;
+  Eigen::MatrixXd p(k, static_cast<Eigen::Index>(n));
+  for (Eigen::Index j = 0; j < k; ++j) {
+    const auto row = static_cast<Eigen::Index>(chosen[static_cast<std::size_t>(j)]);
+    unmeasuredWeights.row(row).setZero();
+    p.row(j) = b.row(row);
+  }
+  const Eigen::MatrixXd rgbRef = (ref.f.cast<double>() * weights).array().colwise() * view.geometric.array();
+  double peak = 0;
+  for (Eigen::Index i = 0; i < rgbRef.rows(); ++i)
+    if (ref.variance.row(i).allFinite()) peak = std::max(peak, rgbRef.row(i).maxCoeff());
+  // Sums per region (0 rest, 1 highlight): observed MSE over unmeasured pairs, its reference
+  // and input noise, the steered noise; and the count of channel values.
+  double observed[2] = {0, 0}, refNoise[2] = {0, 0}, inNoise[2] = {0, 0}, steered[2] = {0, 0}, count[2] = {0, 0};
+  Eigen::MatrixXd aIn(n, n), aSt(n, n);
+  for (Eigen::Index i = 0; i < ref.f.rows(); ++i) {
+    if (!ref.variance.row(i).allFinite()) continue;
+    const double g = view.geometric[i];
+    const Eigen::VectorXd x = est.estimate.row(i).transpose().cast<double>();
+    const Eigen::VectorXd f = ref.f.row(i).transpose().cast<double>();
+    const Eigen::VectorXd var = ref.variance.row(i).transpose().cast<double>();
+    Eigen::VectorXd wIn(k), wSt(k);
+    for (Eigen::Index j = 0; j < k; ++j) {
+      const auto c = static_cast<Eigen::Index>(chosen[static_cast<std::size_t>(j)]);
+      const double slope = domain.derivative(f[c]);
+      const double floorF = steeredFloorF * floorGeometric / g;
+      const double vSteered = std::pow(std::max(f[c], floorF) / steeredSnr, 2);
+      wIn[j] = 1.0 / (slope * slope * var[c] + tau[c]);
+      wSt[j] = 1.0 / (slope * slope * vSteered + tau[c]);
+    }
+    aIn.noalias() = p.transpose() * wIn.asDiagonal() * p;
+    aSt.noalias() = p.transpose() * wSt.asDiagonal() * p;
+    aIn.diagonal() += priorPrecision;
+    aSt.diagonal() += priorPrecision;
+    const Eigen::LLT<Eigen::MatrixXd> inLlt(aIn), stLlt(aSt);
+    // Data-domain error per saturated-domain error: 1/sat'(x̂) per entry.
+    Eigen::VectorXd jacobian(dim);
+    for (Eigen::Index r = 0; r < dim; ++r) jacobian[r] = 1.0 / domain.derivative(x[r]);
+    const Eigen::MatrixXd uUnmeasured = b.transpose() * (jacobian.asDiagonal() * unmeasuredWeights);
+    const Eigen::MatrixXd uAll = b.transpose() * (jacobian.asDiagonal() * weights);
+    const Eigen::RowVector3d diff = (x - f).transpose() * unmeasuredWeights * g;
+    const Eigen::RowVector3d refVar = var.transpose() * unmeasuredWeights.cwiseAbs2() * (g * g);
+    for (int c = 0; c < 3; ++c) {
+      const int region = rgbRef(i, c) > 0.5 * peak ? 1 : 0;
+      observed[region] += diff[c] * diff[c];
+      refNoise[region] += refVar[c];
+      inNoise[region] += g * g * uUnmeasured.col(c).dot(inLlt.solve(uUnmeasured.col(c)));
+      steered[region] += g * g * uAll.col(c).dot(stLlt.solve(uAll.col(c)));
+      count[region] += 1;
+    }
+  }
+  Score score;
+  double psnr[2];
+  for (int r = 0; r < 2; ++r) {
+    if (count[r] == 0) {
+      psnr[r] = std::numeric_limits<double>::quiet_NaN();
+      continue;
+    }
+    const double modelError = std::max(observed[r] - refNoise[r] - inNoise[r], 0.0);
+    psnr[r] = 10.0 * std::log10(peak * peak / ((modelError + steered[r]) / count[r]));
+  }
+  score.psnrRestDb = psnr[0];
+  score.psnrHighlightDb = psnr[1];
+  return score;
+}
 }  // namespace
 
 // --- shared fixed-bracket data ----------------------------------------------------------------
@@ -196,13 +285,20 @@ private:
   MeteringTarget targetFor(double beta, std::size_t pair) {
     MeteringTarget t;
     t.snr = isBasis(plan_, beta) || fullAngle_ ? options_.metering.snr : options_.metering.steeredSnr;
+    if (floorF_ == 0.0) t.snr = options_.metering.snr;  // the reference shot
     t.headroom = options_.metering.headroom;
     t.darkRateDnPerS = rig_.darkRateDnPerS();
     t.readoutS = rig_.config().sensor.readoutS;
+    const bool steered = !(isBasis(plan_, beta) || fullAngle_);
+    const double floorF = steered ? floorF_ / options_.metering.floorFraction * options_.metering.steeredFloorFraction : floorF_;
+    t.floorRateDnPerS = floorF * rig_.calibration(pair) * medianGeometric(beta);
+    return t;
+  }
+
+  double medianGeometric(double beta) {
     const AngleView& v = rig_.view(beta);
     std::vector<double> g(v.geometric.data(), v.geometric.data() + v.geometric.size());
-    t.floorRateDnPerS = floorF_ * rig_.calibration(pair) * median(g);
-    return t;
+    return median(g);
   }
 
   // One metered pair measurement, charged to ours and (with the truth) to the oracle.
@@ -216,14 +312,50 @@ private:
       oracle_.ledger.selectPair(wp.excitationNm, wp.emissionNm);
       MeteringTarget exact = target;
       exact.headroom = 1.0;  // the oracle knows every rate: no margin needed
-      const Eigen::VectorXf rate = rig_.trueRate(beta, p);
-      const Bracket b = meterBracket(std::span<const float>(rate.data(), static_cast<std::size_t>(rate.size())),
-                                     oracleLadder_, rig_.noise(), exact);
-      oracle_.frames(b.exposuresUs);
+      oracle_.frames(oracleBracket(rig_.trueRate(beta, p), exact));
     }
     double cost = 0;
     for (double t : taken) cost += t * 1e-6 + rig_.config().sensor.readoutS;
     lastCostS_ = cost;
+    return taken;
+  }
+
+  // The oracle: the same requirement met from the true rates — the cheapest set of exposures on
+  // a fine ladder (2^¼ steps), then repeats of a frame where one frame's well cannot reach the
+  // SNR, exactly as the closed loop does but without probes, margins or prediction errors.
+  std::vector<double> oracleBracket(const Eigen::VectorXf& rate, const MeteringTarget& target) const {
+    const Bracket b = meterBracket(std::span<const float>(rate.data(), static_cast<std::size_t>(rate.size())),
+                                   oracleLadder_, rig_.noise(), target);
+    std::vector<double> taken = b.exposuresUs;
+    const SensorNoiseModel& noise = rig_.noise();
+    for (int round = 0; round < 4 && taken.size() < 16; ++round) {
+      std::map<double, std::size_t> votes;
+      std::vector<double> ratios;
+      for (Eigen::Index i = 0; i < rate.size(); ++i) {
+        const double r = std::max(double{rate[i]}, 0.0);
+        const double need = std::max(r, target.floorRateDnPerS) / target.snr;
+        const double var = predictedMergedVariance(r, taken, noise, target.darkRateDnPerS);
+        if (!(var > need * need * 1.1025)) continue;
+        double best = 0;
+        for (double t : taken)
+          if ((r + target.darkRateDnPerS) * t * 1e-6 < target.headroom * (noise.saturationDn - noise.blackLevelDn) &&
+              t <= target.maxExposureUs / 8.0)  // as the closed loop: no repeats of long frames
+            best = std::max(best, t);
+        if (best > 0) ++votes[best];
+        ratios.push_back(var / (need * need));
+      }
+      if (votes.empty()) break;
+      const double t = std::max_element(votes.begin(), votes.end(), [](const auto& a, const auto& c) {
+                         return a.second < c.second;
+                       })->first;
+      std::sort(ratios.begin(), ratios.end());
+      const double ratio = ratios[ratios.size() * 9 / 10];
+      const auto have = static_cast<std::size_t>(std::count(taken.begin(), taken.end(), t));
+      const auto want = static_cast<std::size_t>(std::ceil(static_cast<double>(have) * ratio));
+      const std::size_t add = std::min(want > have ? want - have : 0, std::size_t{16} - taken.size());
+      if (add == 0) break;
+      taken.insert(taken.end(), add, t);
+    }
     return taken;
   }
 
@@ -273,7 +405,8 @@ private:
   ExposureLadder oracleLadder_ = ExposureLadder::geometric(1000.0, 16.384e6, std::pow(2.0, 0.25));
   Eigen::VectorXd pairCostS_;
   double lastCostS_ = 0.0;
-  bool fullAngle_ = false;  // measuring a non-basis angle fully (recovery): the basis SNR
+  bool fullAngle_ = false;
+  double basisHours_ = 0.0;  // measuring a non-basis angle fully (recovery): the basis SNR
   double floorF_ = 0.0;
   std::map<double, AngleSamples> basisSamples_;
   std::map<double, CovarianceAccumulator> accumulators_[2];  // per basis angle: standard, saturated
@@ -283,6 +416,8 @@ private:
   std::size_t rank_ = 0, pairs_ = 0;
   PlanResult result_;
 };
+
+constexpr std::size_t kDenoiseRank = 12;
 
 void OursRun::chooseModelOrder(std::vector<ModelOrderCandidate>* modelOrder) {
   if (options_.fixedRank > 0) {
@@ -295,25 +430,51 @@ void OursRun::chooseModelOrder(std::vector<ModelOrderCandidate>* modelOrder) {
   }
   // Evidence only from held-out angles that lie between other basis angles: the plan
   // interpolates between its basis angles, and extrapolating hold-outs (the first and last
-  // angle) would judge a task the plan never asks of the basis. With no interior angle, all.
+  // angle) would judge a task the plan never asks of the basis — a 2-angle basis at the far
+  // ends predicts them badly and would push the choice to a wrong model. With no interior
+  // angle there is no evidence of angle transfer at all: each basis angle is then
+  // reconstructed from its k pairs with the basis of all of them (in-sample: it tells k and n,
+  // not how the basis transfers), and the plan says so.
   std::vector<double> heldOutAngles;
   const double lo = plan_.basisAnglesDeg.front(), hi = plan_.basisAnglesDeg.back();
   for (double b : plan_.basisAnglesDeg)
     if (b > lo && b < hi) heldOutAngles.push_back(b);
   const bool interpolating = !heldOutAngles.empty();
-  if (!interpolating) heldOutAngles = plan_.basisAnglesDeg;
+  if (!interpolating) {
+    heldOutAngles = plan_.basisAnglesDeg;
+    result_.flagged = true;
+  }
   std::vector<ModelOrderCandidate> candidates;
   const std::size_t otherAngles = plan_.anglesDeg.size() - plan_.basisAnglesDeg.size();
   const double basisHours = ours_.ledger.totalS() / 3600.0;
-  for (const bool saturated : {false, true}) {
+  std::vector<bool> domains;
+  if (options_.searchDomain) domains = {false, true};
+  else domains = {options_.saturated};
+  for (const bool saturated : domains) {
     const Saturation domain = saturated ? *saturationScale_ : Saturation::identity();
     for (const double heldOut : heldOutAngles) {
       CovarianceAccumulator others(rig_.pairs().size());
       for (const auto& [beta, acc] : accumulators_[saturated ? 1 : 0])
-        if (beta != heldOut) others.merge(acc);
+        if (beta != heldOut || !interpolating) others.merge(acc);
       if (others.sampleCount() < 2) continue;
       const PcaModel model = computePca(others);
-      const AngleSamples& samples = basisSamples_.at(heldOut);
+      // The held-out angle's own measurement, denoised: projected on the first kDenoiseRank
+      // components of the basis of all angles. Its noise spreads over 170 dimensions and
+      // this keeps kDenoiseRank/170 of it (and of any merge bias outside them), while the
+      // signal — of a rank the search never exceeds — stays: without it, the reference's
+      // noise caps every candidate's score and biases the choice.
+      AngleSamples samples = basisSamples_.at(heldOut);
+      {
+        CovarianceAccumulator all(rig_.pairs().size());
+        for (const auto& [beta, acc] : accumulators_[saturated ? 1 : 0]) all.merge(acc);
+        const PcaModel full = computePca(all);
+        const Eigen::MatrixXd top = full.basis(std::min<std::size_t>(kDenoiseRank, full.dimension()));
+        for (Eigen::Index i = 0; i < samples.f.rows(); ++i) {
+          const Eigen::VectorXd x = domain.forward(samples.f.row(i).transpose().cast<double>()) - full.mean;
+          samples.f.row(i) = domain.inverse(full.mean + top * (top.transpose() * x)).transpose().cast<float>();
+        }
+        samples.variance *= static_cast<float>(static_cast<double>(kDenoiseRank) / static_cast<double>(rig_.pairs().size()));
+      }
       for (std::size_t n = 1; n <= options_.maxRank; ++n)
         // k ≥ n + 1: one redundant pair per angle, so that χ² can reveal a basis that does not
         // describe the angle (with k = n any basis fits the measured pairs exactly).
@@ -326,9 +487,11 @@ void OursRun::chooseModelOrder(std::vector<ModelOrderCandidate>* modelOrder) {
           c.heldOutDeg = heldOut;
           c.rank = n;
           c.pairs = k;
-          // Scored against the held-out angle's own measurement: the study's truth is not
-          // available to a real plan.
-          c.score = scoreAngle(rig_.view(heldOut), samples.f, est.estimate, weights_);
+          // Predicted from the held-out angle's own measurement (the study's truth is not
+          // available to a real plan): model error + the steered measurement's noise.
+          c.score = predictSteeredScore(rig_.view(heldOut), samples, est, model, domain, n, sel.pairs, weights_,
+                                        floorF_ / options_.metering.floorFraction * options_.metering.steeredFloorFraction,
+                                        medianGeometric(heldOut), options_.metering.steeredSnr);
           c.estimatedRigHours = basisHours + static_cast<double>(otherAngles) * sel.costS / 3600.0;
           candidates.push_back(c);
         }
@@ -337,7 +500,7 @@ void OursRun::chooseModelOrder(std::vector<ModelOrderCandidate>* modelOrder) {
   if (candidates.empty()) {
     rank_ = std::min<std::size_t>(2, options_.maxRank);
     pairs_ = rank_ + 3;
-    saturated_ = false;
+    saturated_ = options_.saturated;
     result_.decisions.push_back("one basis angle: no held-out evidence; n = " + std::to_string(rank_) + ", k = " +
                                 std::to_string(pairs_) + " by default");
     result_.flagged = true;
@@ -365,12 +528,20 @@ void OursRun::chooseModelOrder(std::vector<ModelOrderCandidate>* modelOrder) {
   }
   const double restTarget = std::min(options_.targetRestDb, bestRest - 1.0);
   const double highlightTarget = std::min(options_.targetHighlightDb, bestHighlight - 1.0);
+  // The domain first: the saturated PCA only when its best model beats the standard one's by
+  // more than 1 dB on the worse of the two margins (the simpler model otherwise).
+  double domainMargin[2] = {-1e300, -1e300};
+  for (const auto& [key, w] : worst)
+    domainMargin[std::get<2>(key) ? 1 : 0] =
+        std::max(domainMargin[std::get<2>(key) ? 1 : 0], std::min(w.rest - restTarget, w.highlight - highlightTarget));
+  const bool saturatedDomain =
+      options_.searchDomain ? domainMargin[1] > domainMargin[0] + 1.0 : options_.saturated;
   auto meets = [&](const Worst& w) { return w.rest >= restTarget && w.highlight >= highlightTarget; };
   // The cheapest plan that meets it; among equally cheap ones (1 %) the smaller n, then the
   // standard PCA (the simpler model).
   std::optional<Key> best;
   for (const auto& [key, w] : worst) {
-    if (!meets(w)) continue;
+    if (!meets(w) || std::get<2>(key) != saturatedDomain) continue;
     if (!best) {
       best = key;
       continue;
@@ -382,6 +553,19 @@ void OursRun::chooseModelOrder(std::vector<ModelOrderCandidate>* modelOrder) {
         (w.hours <= b.hours * 1.01 && std::make_tuple(n, sat) < std::make_tuple(bn, bsat)))
       best = key;
   }
+  const bool met = best.has_value();
+  if (!met) {  // no model meets both at once: the best compromise, and say so
+    double bestMargin = -1e300;
+    for (const auto& [key, w] : worst) {
+      if (std::get<2>(key) != saturatedDomain) continue;
+      const double margin = std::min(w.rest - restTarget, w.highlight - highlightTarget);
+      if (margin > bestMargin) {
+        bestMargin = margin;
+        best = key;
+      }
+    }
+    result_.flagged = true;
+  }
   for (ModelOrderCandidate& c : candidates) {
     const Key key{c.pairs, c.rank, c.saturated};
     c.meetsTarget = meets(worst[key]);
@@ -392,13 +576,13 @@ void OursRun::chooseModelOrder(std::vector<ModelOrderCandidate>* modelOrder) {
   std::ostringstream s;
   s << "model order from held-out basis angle(s)";
   for (double h : heldOutAngles) s << " " << h << "°";
-  s << (interpolating ? "" : " (extrapolating: no interior basis angle)") << ": " << (saturated_ ? "saturated" : "standard")
+  s << (interpolating ? "" : " (in-sample: no interior basis angle, so no evidence of angle transfer)") << ": " << (saturated_ ? "saturated" : "standard")
     << " PCA, n = " << rank_ << ", k = " << pairs_ << " (worst held-out PSNR rest " << w.rest << " dB, highlight "
     << w.highlight << " dB; target " << restTarget << " / " << highlightTarget << " dB";
   if (restTarget < options_.targetRestDb || highlightTarget < options_.targetHighlightDb)
     s << ", lowered from " << options_.targetRestDb << " / " << options_.targetHighlightDb
       << " dB to 1 dB below the best the held-out measurement can show";
-  s << ")";
+  s << (met ? "" : "; NO model meets both targets: best compromise taken") << ")";
   result_.decisions.push_back(s.str());
   if (modelOrder) *modelOrder = std::move(candidates);
 }
@@ -425,16 +609,72 @@ PlanResult OursRun::run(std::vector<ModelOrderCandidate>* modelOrder) {
   }
 
   // 1. The basis angles, every pair, metered (no prediction: a probe frame each).
+  // At the first angle the diagonal pairs go first: the brightest of them sets the material's
+  // diffuse level, and with it the noise floor of every later measurement (the 560 nm shot
+  // alone would put the floor of a red paint, dark at 560 nm, far too low and cost hours).
+  std::vector<std::size_t> firstOrder = pairs.diagonalIndices();
+  for (std::size_t p : pairs.offDiagonalIndices()) firstOrder.push_back(p);
   for (double beta : plan_.basisAnglesDeg) {
     moveTo(beta);
     AngleSamples samples = rig_.emptySamples(beta);
-    for (std::size_t p = 0; p < pairs.size(); ++p) {
+    const bool firstAngle = beta == first;
+    const std::vector<std::size_t> order = firstAngle ? firstOrder : allPairs(pairs);
+    for (std::size_t i = 0; i < order.size(); ++i) {
+      const std::size_t p = order[i];
       measure(beta, p, Eigen::VectorXf(), samples);
       pairCostS_[static_cast<Eigen::Index>(p)] += lastCostS_ / static_cast<double>(plan_.basisAnglesDeg.size());
+      if (firstAngle && i + 1 == pairs.diagonalIndices().size()) {
+        double level = 0;
+        for (std::size_t d : pairs.diagonalIndices()) {
+          const auto col = samples.f.col(static_cast<Eigen::Index>(d));
+          level = std::max(level, median(std::vector<double>(col.data(), col.data() + col.size())));
+        }
+        floorF_ = options_.metering.floorFraction * level;
+        std::ostringstream s;
+        s << "diffuse level (brightest diagonal pair, median over the sphere) " << level << " sr⁻¹: noise floor "
+          << floorF_ << " sr⁻¹ at the basis angles, "
+          << level * options_.metering.steeredFloorFraction << " sr⁻¹ for the steered pairs";
+        result_.decisions.push_back(s.str());
+      }
     }
     basisSamples_.emplace(beta, std::move(samples));
   }
-  // Switching overhead per pair (a filter settle at least) on top of its exposures.
+  {
+    std::vector<std::size_t> order = allPairs(pairs);
+    std::sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) {
+      return pairCostS_[static_cast<Eigen::Index>(a)] > pairCostS_[static_cast<Eigen::Index>(b)];
+    });
+    std::ostringstream s;
+    s << "basis angles measured: " << ours_.ledger.totalS() / 3600.0 << " h rig time ("
+      << ours_.ledger.breakdown().exposureS / 3600.0 << " h exposing); mean metered bracket per pair "
+      << pairCostS_.mean() << " s (paper: " << fixedBracket(ExposureLadder::paper(), targetFor(first, 0)).costS
+      << " s); dearest pairs";
+    for (std::size_t i = 0; i < 5; ++i)
+      s << " " << pairs[order[i]].excitationNm << "/" << pairs[order[i]].emissionNm << " ("
+        << pairCostS_[static_cast<Eigen::Index>(order[i])] << " s)";
+    result_.decisions.push_back(s.str());
+  }
+  basisHours_ = ours_.ledger.totalS() / 3600.0;
+  // What each pair will cost at the steered angles: its bracket metered for the steered target
+  // from the basis measurements (mean over the basis angles), plus a filter settle at least.
+  pairCostS_.setZero();
+  for (const auto& [beta, samples] : basisSamples_) {
+    const double gMedian = medianGeometric(beta);
+    const AngleView& v = rig_.view(beta);
+    for (std::size_t p = 0; p < pairs.size(); ++p) {
+      MeteringTarget t = targetFor(beta, p);
+      t.snr = options_.metering.steeredSnr;
+      t.floorRateDnPerS = floorF_ / options_.metering.floorFraction * options_.metering.steeredFloorFraction *
+                          rig_.calibration(p) * gMedian;
+      Eigen::VectorXf rate(static_cast<Eigen::Index>(v.pixels.size()));
+      for (Eigen::Index i = 0; i < rate.size(); ++i)
+        rate[i] = static_cast<float>(std::max(double{samples.f(i, static_cast<Eigen::Index>(p))}, 0.0) *
+                                     rig_.calibration(p) * v.geometric[i]);
+      const Bracket b = meterBracket(std::span<const float>(rate.data(), static_cast<std::size_t>(rate.size())),
+                                     ExposureLadder::paper(), rig_.noise(), t);
+      pairCostS_[static_cast<Eigen::Index>(p)] += b.costS / static_cast<double>(basisSamples_.size());
+    }
+  }
   pairCostS_.array() += rig_.config().detectionFilter.settleMinS;
 
   // 2. The saturated PCA, one accumulator per angle (the hold-out merges the others).
@@ -519,10 +759,18 @@ PlanResult OursRun::run(std::vector<ModelOrderCandidate>* modelOrder) {
       if (static_cast<int>(est.status) > static_cast<int>(worstStatus)) worstStatus = est.status;
     }
     if (std::find(plan_.evalAnglesDeg.begin(), plan_.evalAnglesDeg.end(), beta) != plan_.evalAnglesDeg.end())
+    {
       result_.estimates[beta] = est.estimate;
+      result_.measured[beta] = samples;
+    }
     last = std::move(samples);
     last.f = est.estimate;  // the next angle meters from the full reconstruction
     previous = &last;
+  }
+  {
+    std::ostringstream s;
+    s << "steered angles: " << ours_.ledger.totalS() / 3600.0 - basisHours_ << " h rig time";
+    result_.decisions.push_back(s.str());
   }
   result_.status = toString(worstStatus);
   result_.rigTime = ours_.ledger.breakdown();

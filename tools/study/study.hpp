@@ -71,8 +71,10 @@ struct Score {
 /// What to require of every metered (β, pair) measurement.
 struct MeteringPolicy {
   double snr = 50.0;            ///< merged r/σ on pixels above the floor, at the basis angles …
-  double steeredSnr = 200.0;    ///< … and for the k pairs at every other angle, which carry the
+  double steeredSnr = 400.0;    ///< … and for the k pairs at every other angle, which carry the
                                 ///< whole reconstruction there (their noise is its noise)
+  double steeredFloorFraction = 1.0;  ///< their floor: PSNR weighs absolute error, so pixels
+                                      ///< well below the diffuse level need no more than this
   double floorFraction = 0.05;  ///< the floor, as a fraction of the material's diffuse level
   double headroom = 0.7;
 };
@@ -147,6 +149,7 @@ struct PlanResult {
   std::string label;
   sim::RigTimeBreakdown rigTime;
   std::map<double, Eigen::MatrixXf> estimates;  ///< evaluation angle → pixels × pairs
+  std::map<double, AngleSamples> measured;      ///< ours: what it measured at the evaluation angles
   std::vector<std::string> decisions;           ///< what the adaptive plan decided, and why
   std::string status = "stable";                ///< worst reconstruction status seen
   double conditionNumber = 0.0;                 ///< of the (last) design
@@ -219,8 +222,13 @@ struct PaperOptions {
 /// that joins the basis).
 struct OursOptions {
   MeteringPolicy metering;
-  double targetRestDb = 70.0;       ///< held-out D65 PSNR (rest of sphere) to reach …
-  double targetHighlightDb = 45.0;  ///< … and in the highlight
+  double targetRestDb = 65.0;       ///< held-out D65 PSNR (rest of sphere) to reach …
+  double targetHighlightDb = 52.0;  ///< … and in the highlight
+  /// The PCA's domain. Standard by default: the held-out evidence of a metered basis cannot
+  /// tell the domains apart reliably (docs/study.md), and the saturation is a non-linearity a
+  /// linear low-rank scene does not need. searchDomain lets the held-out evidence choose.
+  bool saturated = false;
+  bool searchDomain = false;
   std::size_t maxRank = 10;
   std::size_t maxPairs = 12;
   /// 0: choose n and k from the data; else use these.

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <map>
 #include <stdexcept>
 
 #include "brrdf/core/colour.hpp"
@@ -180,6 +181,7 @@ std::vector<double> StudyRig::captureMetered(double betaDeg, std::size_t pair, c
     const double shortestUs = *std::min_element(taken.begin(), taken.end());
     const double saturatingRate = (noise_.saturationDn - noise_.blackLevelDn) / (shortestUs * 1e-6);
     std::vector<float> shortRates;
+    std::vector<double> shortVarianceRatio;  // merged variance / required, for unclipped short pixels
     for (std::size_t i = 0; i < v.pixels.size(); ++i) {
       const auto row = static_cast<Eigen::Index>(i);
       const double denom = scale * v.geometric[row];
@@ -190,13 +192,46 @@ std::vector<double> StudyRig::captureMetered(double betaDeg, std::size_t pair, c
         continue;
       }
       const double need = std::max(r, target.floorRateDnPerS) / target.snr;
-      if (std::sqrt(var) > need * 1.05) shortRates.push_back(static_cast<float>(r));
+      if (std::sqrt(var) > need * 1.05) {
+        shortRates.push_back(static_cast<float>(r));
+        shortVarianceRatio.push_back(var / (need * need));
+      }
     }
     if (shortRates.empty()) break;
     const Bracket more = meterBracket(shortRates, ladder, noise_, target);
     std::vector<double> added;
     for (double t : more.exposuresUs)
       if (std::find(taken.begin(), taken.end(), t) == taken.end()) added.push_back(t);
+    if (added.empty() && !shortVarianceRatio.empty()) {
+      // Beyond what one frame's well holds (SNR ≈ √(well · headroom) ≈ 400 here) or the cap:
+      // repeat the frame that serves the short pixels, as often as the 90th percentile of their
+      // variance excess asks, up to kMaxFrames per pair. The merge averages the repeats.
+      constexpr std::size_t kMaxFrames = 16;
+      std::map<double, std::size_t> votes;
+      for (std::size_t i = 0; i < shortRates.size(); ++i) {
+        // Only frames well below the cap repeat: those of pixels limited by the well. A pixel
+        // short at the cap is too dim for its target, and repeating 16 s frames for it would
+        // cost more than the whole fixed bracket.
+        double best = 0;
+        for (double t : taken)
+          if ((double{shortRates[i]} + target.darkRateDnPerS) * t * 1e-6 <
+                  target.headroom * (noise_.saturationDn - noise_.blackLevelDn) &&
+              t <= target.maxExposureUs / 8.0)
+            best = std::max(best, t);
+        if (best > 0) ++votes[best];
+      }
+      if (!votes.empty()) {
+        const double t = std::max_element(votes.begin(), votes.end(), [](const auto& a, const auto& b) {
+                           return a.second < b.second;
+                         })->first;
+        std::sort(shortVarianceRatio.begin(), shortVarianceRatio.end());
+        const double ratio = shortVarianceRatio[shortVarianceRatio.size() * 9 / 10];
+        const auto have = static_cast<std::size_t>(std::count(taken.begin(), taken.end(), t));
+        const auto want = static_cast<std::size_t>(std::ceil(static_cast<double>(have) * ratio));
+        const std::size_t room = kMaxFrames > taken.size() ? kMaxFrames - taken.size() : 0;
+        added.assign(std::min(want > have ? want - have : 0, room), t);
+      }
+    }
     if (added.empty()) break;  // the target is out of reach (cap, full well): best effort taken
     taken.insert(taken.end(), added.begin(), added.end());
     std::sort(taken.begin(), taken.end());

@@ -1,0 +1,14 @@
+# brrdf_study_tests — the study's pipeline: calibration against the simulator's truth, metered
+# capture, held-out reconstruction against a noise-derived floor, the plans' rig time.
+file(GLOB study_test_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
+add_executable(brrdf_study_tests ${study_test_sources})
+target_link_libraries(brrdf_study_tests PRIVATE brrdf_study brrdf_catch_main brrdf::options)
+catch_discover_tests(brrdf_study_tests TEST_PREFIX "study: " PROPERTIES TIMEOUT 600)
+
+# The default study run, as CI runs it (the --full run makes docs/study.md's figures). Not
+# under the sanitizers: it is a long numerical run, and the suite above covers its code there.
+if(NOT BRRDF_SANITIZE)
+  add_test(NAME "study: brrdf-study default run"
+           COMMAND brrdf-study --out ${CMAKE_BINARY_DIR}/study-default)
+  set_tests_properties("study: brrdf-study default run" PROPERTIES TIMEOUT 1800)
+endif()

@@ -1,0 +1,229 @@
+// test_study.cpp — the study pipeline against the simulator's physics.
+#include <algorithm>
+#include <cmath>
+#include <numeric>
+
+#include <catch2/catch.hpp>
+#include <Eigen/SVD>
+
+#include "brrdf/core/geometry.hpp"
+#include "brrdf/core/metrics.hpp"
+#include "brrdf/sim/material_file.hpp"
+#include "study.hpp"
+
+using namespace brrdf;
+using namespace brrdf::study;
+
+namespace {
+
+StudyConditions small() {
+  StudyConditions c;
+  c.widthPx = 96;
+  c.heightPx = 72;
+  return c;
+}
+
+StudyPlan paperPlan() {
+  StudyPlan plan;
+  for (double b = 5; b <= 150; b += 5) plan.anglesDeg.push_back(b);
+  plan.basisAnglesDeg = {5, 70, 150};
+  plan.evalAnglesDeg = {35};
+  return plan;
+}
+
+}  // namespace
+
+TEST_CASE("Study truth is the simulator's ground truth at each sphere pixel", "[study]") {
+  const sim::Material material = sim::loadMaterial("fluorescent-yellow");
+  StudyRig rig(material, small());
+  const double beta = 35;
+  const AngleView& view = rig.view(beta);
+  const Eigen::MatrixXf truth = rig.truth(beta);
+  // The same pixels' directions from the geometry, evaluated by GroundTruth directly.
+  RigGeometry geometry = rig.config().geometry;
+  geometry.betaDeg = beta;
+  const SphereView sphere = computeSphereView(geometry);
+  sim::Renderer renderer(rig.config(), material, 1);
+  const sim::GroundTruth reference(material, rig.pairs(), renderer.bandSet(rig.pairs()));
+  for (std::size_t i = 0; i < view.pixels.size(); i += 97) {
+    const std::uint32_t px = view.pixels[i];
+    const Eigen::Vector3d n = sphere.normal[px].cast<double>(), wi = sphere.wi[px].cast<double>(),
+                          wo = sphere.wo[px].cast<double>(), h = (wi + wo).normalized();
+    sim::Dirs dirs;
+    dirs.cosThetaI = n.dot(wi);
+    dirs.cosThetaO = n.dot(wo);
+    dirs.cosThetaH = n.dot(h);
+    dirs.cosThetaD = wi.dot(h);
+    const Eigen::VectorXd expected = reference.sample(dirs);
+    for (std::size_t p = 0; p < rig.pairs().size(); ++p) {
+      const double e = expected[static_cast<Eigen::Index>(p)];
+      CHECK(double{truth(static_cast<Eigen::Index>(i), static_cast<Eigen::Index>(p))} ==
+            Approx(e).epsilon(2e-4).margin(1e-7));
+    }
+  }
+}
+
+TEST_CASE("Calibrated HDR measurements are unbiased and their variance is calibrated", "[study]") {
+  StudyRig rig(sim::loadMaterial("fluorescent-orange"), small());
+  const double beta = 35;
+  AngleSamples samples = rig.emptySamples(beta);
+  const Eigen::MatrixXf truth = rig.truth(beta);
+  const std::size_t diagonal = *rig.pairs().indexOf(560, 560), fluorescent = *rig.pairs().indexOf(480, 600);
+  for (std::size_t p : {diagonal, fluorescent}) {
+    rig.capture(beta, p, ExposureLadder::paper().exposuresUs, samples);
+    double sum = 0, sum2 = 0;
+    std::size_t n = 0;
+    for (Eigen::Index i = 0; i < samples.f.rows(); ++i) {
+      const double var = samples.variance(i, static_cast<Eigen::Index>(p));
+      if (!std::isfinite(var)) continue;
+      const double z = (double{samples.f(i, static_cast<Eigen::Index>(p))} - double{truth(i, static_cast<Eigen::Index>(p))}) /
+                       std::sqrt(var);
+      sum += z;
+      sum2 += z * z;
+      ++n;
+    }
+    REQUIRE(n > 1000);
+    const double mean = sum / static_cast<double>(n), sd = std::sqrt(sum2 / static_cast<double>(n) - mean * mean);
+    INFO("pair " << p << ": z mean " << mean << ", sd " << sd << " over " << n << " px");
+    CHECK(std::abs(mean) < 0.1);
+    CHECK(sd > 0.85);
+    CHECK(sd < 1.15);
+  }
+}
+
+TEST_CASE("A metered capture meets its target where the physics allows, far cheaper than the fixed bracket",
+          "[study][metering]") {
+  StudyRig rig(sim::loadMaterial("fluorescent-yellow"), small());
+  const double beta = 35;
+  AngleSamples samples = rig.emptySamples(beta);
+  const Eigen::MatrixXf truth = rig.truth(beta);
+  const std::size_t p = *rig.pairs().indexOf(460, 540);
+  const AngleView& view = rig.view(beta);
+  MeteringTarget target;
+  target.snr = 100;
+  target.darkRateDnPerS = rig.darkRateDnPerS();
+  const double floorF = 0.01;  // sr⁻¹
+  std::vector<double> g(view.geometric.data(), view.geometric.data() + view.geometric.size());
+  std::nth_element(g.begin(), g.begin() + static_cast<std::ptrdiff_t>(g.size() / 2), g.end());
+  target.floorRateDnPerS = floorF * rig.calibration(p) * g[g.size() / 2];
+  // No prediction: the probe frame first, then the closed loop.
+  const std::vector<double> taken = rig.captureMetered(beta, p, Eigen::VectorXf(), target, samples);
+  double cost = 0;
+  for (double t : taken) cost += t * 1e-6 + target.readoutS;
+  CHECK(cost < fixedBracket(ExposureLadder::paper(), target).costS / 3.0);
+  std::size_t met = 0, total = 0;
+  for (Eigen::Index i = 0; i < samples.f.rows(); ++i) {
+    const double var = samples.variance(i, static_cast<Eigen::Index>(p));
+    REQUIRE(std::isfinite(var));  // nothing clipped
+    const double denom = rig.calibration(p) * view.geometric[i];
+    const double f = truth(i, static_cast<Eigen::Index>(p));
+    // The requirement in rate units, against the true rate (the merge's variance is its own).
+    const double need = std::max(f * denom, target.floorRateDnPerS) / target.snr;
+    met += std::sqrt(var) * denom <= need * 1.15 ? 1 : 0;
+    ++total;
+  }
+  INFO("exposures " << taken.size() << ", cost " << cost << " s; " << met << " of " << total << " px meet the target");
+  CHECK(static_cast<double>(met) >= 0.97 * static_cast<double>(total));
+}
+
+TEST_CASE("A held-out angle is reconstructed to the accuracy its own noise predicts", "[study][reconstruction]") {
+  StudyRig rig(sim::loadMaterial("fluorescent-yellow"), small());
+  FixedBracketData data(rig);
+  const std::vector<const AngleSamples*> basis{&data.full(5), &data.full(70)};
+  const PcaModel model = computePca(accumulateSamples(basis, Saturation::identity()));
+  const std::size_t n = 3, k = 6;
+  const PairSelection sel = selectQrPivot(model.basis(n), k);
+  ReconstructionOptions ro;
+  ro.rank = n;
+  const Reconstructor rec(model, Saturation::identity(), sel.pairs, ro);
+  REQUIRE(rec.diagnostics().status == ReconstructionStatus::kStable);
+  const double beta = 35;
+  const AngleSamples& measured = data.pairs(beta, sel.pairs);
+  const AngleView& view = rig.view(beta);
+  const Eigen::MatrixXf truth = rig.truth(beta);
+  const Eigen::MatrixXd weights = renderWeightsD65(rig.pairs());
+  // The noise floor, derived independently of the Reconstructor: per pixel the posterior
+  // covariance A⁻¹ of the basis coefficients, A = PᵀWP + Λ⁻¹ with W = 1/(v + τ) from the
+  // measured variances v and the truncation variance τ, carried into each rendering channel
+  // c through u_c = Bᵀ w_c: var_c = g² u_cᵀ A⁻¹ u_c. The reconstruction's actual rendering
+  // error must match that prediction: it has no other error source if the basis of 5° and 70°
+  // transfers to 35°.
+  const Eigen::MatrixXd b = model.basis(n);
+  Eigen::MatrixXd p(static_cast<Eigen::Index>(k), static_cast<Eigen::Index>(n));
+  Eigen::VectorXd tau(static_cast<Eigen::Index>(k));
+  const Eigen::Index rest = model.eigenvalues.size() - static_cast<Eigen::Index>(n);
+  for (std::size_t j = 0; j < k; ++j) {
+    const auto row = static_cast<Eigen::Index>(sel.pairs[j]);
+    p.row(static_cast<Eigen::Index>(j)) = b.row(row);
+    tau[static_cast<Eigen::Index>(j)] =
+        (model.components.row(row).tail(rest).array().square() * model.eigenvalues.tail(rest).transpose().array()).sum();
+  }
+  const Eigen::MatrixXd u = b.transpose() * weights;  // n × 3
+  double predictedMse = 0, actualMse = 0;
+  Eigen::MatrixXf estimate(truth.rows(), truth.cols());
+  Eigen::VectorXd y(static_cast<Eigen::Index>(k)), v(static_cast<Eigen::Index>(k));
+  for (Eigen::Index i = 0; i < truth.rows(); ++i) {
+    for (std::size_t j = 0; j < k; ++j) {
+      y[static_cast<Eigen::Index>(j)] = measured.f(i, static_cast<Eigen::Index>(sel.pairs[j]));
+      v[static_cast<Eigen::Index>(j)] = measured.variance(i, static_cast<Eigen::Index>(sel.pairs[j]));
+    }
+    const ReconstructedSample s = rec.reconstruct(y, v);
+    estimate.row(i) = s.values.transpose().cast<float>();
+    Eigen::MatrixXd a = p.transpose() * (v + tau).cwiseInverse().asDiagonal() * p;
+    a.diagonal() += model.eigenvalues.head(static_cast<Eigen::Index>(n)).cwiseInverse();
+    const Eigen::MatrixXd aInv = a.inverse();
+    const double g = view.geometric[i];
+    for (int c = 0; c < 3; ++c) predictedMse += g * g * u.col(c).dot(aInv * u.col(c)) / 3.0;
+    const Eigen::RowVector3d err = (s.values - truth.row(i).transpose().cast<double>()).transpose() * weights * g;
+    actualMse += err.squaredNorm() / 3.0;
+  }
+  predictedMse /= static_cast<double>(truth.rows());
+  actualMse /= static_cast<double>(truth.rows());
+  const Eigen::MatrixXd rgb = (truth.cast<double>() * weights).array().colwise() * view.geometric.array();
+  const double peak = rgb.maxCoeff();
+  const double floorDb = 10.0 * std::log10(peak * peak / predictedMse);
+  const double actualDb = 10.0 * std::log10(peak * peak / actualMse);
+  const Score score = scoreAngle(view, truth, estimate, weights);
+  INFO("noise-derived PSNR " << floorDb << " dB, actual " << actualDb << " dB (rest " << score.psnrRestDb
+                             << ", highlight " << score.psnrHighlightDb << "), residual " << score.residual);
+  // Within a factor 2 of the predicted MSE either way (3 dB).
+  CHECK(actualDb >= floorDb - 3.0);
+  CHECK(actualDb <= floorDb + 3.0);
+  CHECK(score.psnrRestDb >= floorDb - 3.0);
+  CHECK(score.residual < 1e-3);
+  // And the same held-out angle from 5 random pairs with the paper's P⁺ is flagged unstable or
+  // (when it happens to be well conditioned) no better than the noise allows — never silent
+  // garbage: an ill-conditioned draw must carry the status.
+  for (std::uint64_t seed = 1; seed <= 5; ++seed) {
+    const PairSelection random = selectRandom(model.basis(5), 5, seed);
+    ReconstructionOptions po;
+    po.rank = 5;
+    po.regularized = false;
+    const Reconstructor paper(model, Saturation::identity(), random.pairs, po);
+    const AngleReconstruction r = reconstructAngle(paper, data.pairs(beta, random.pairs));
+    const Score s = scoreAngle(view, truth, r.estimate, weights);
+    INFO("seed " << seed << ": cond " << random.conditionNumber << ", rest " << s.psnrRestDb << " dB, status "
+                 << toString(paper.diagnostics().status));
+    if (s.psnrRestDb < floorDb - 20.0) CHECK(paper.diagnostics().status != ReconstructionStatus::kStable);
+  }
+}
+
+TEST_CASE("The paper's plans on the simulator's clock: ~45 h of exposure in full, ~5.5 h PCA-steered", "[study][rig_time]") {
+  StudyRig rig(sim::loadMaterial("spectralon"), small());
+  const StudyPlan plan = paperPlan();
+  std::vector<std::size_t> all(rig.pairs().size());
+  std::iota(all.begin(), all.end(), std::size_t{0});
+  const sim::RigTimeBreakdown full = fixedPlanRigTime(rig, plan, all);
+  const sim::RigTimeBreakdown steered = fixedPlanRigTime(rig, plan, {17, 40, 80, 120, 169});
+  // 30 angles × 170 pairs × 32.767 s = 46.4 h of exposure (the paper: 31 angles, "approx. 45 h").
+  CHECK(full.exposureS / 3600.0 == Approx(30 * 170 * 32.767 / 3600.0).epsilon(1e-9));
+  CHECK(full.exposureS / 3600.0 > 45.0);
+  CHECK(full.exposureS / 3600.0 < 49.0);
+  CHECK(steered.exposureS / 3600.0 > 5.5);
+  CHECK(steered.exposureS / 3600.0 < 6.0);
+  // Readout, moves, settles and dark frames come on top, never below.
+  CHECK(full.totalS() > full.exposureS + 30 * 170 * 15 * rig.config().sensor.readoutS);
+  const double ratio = full.totalS() / steered.totalS();
+  CHECK(ratio > 7.0);
+  CHECK(ratio < 9.0);
+}
