@@ -4,6 +4,7 @@
 #include <numeric>
 
 #include <catch2/catch.hpp>
+#include <Eigen/LU>
 #include <Eigen/SVD>
 
 #include "brrdf/core/geometry.hpp"
