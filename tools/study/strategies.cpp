@@ -328,33 +328,20 @@ private:
                                    oracleLadder_, rig_.noise(), target);
     std::vector<double> taken = b.exposuresUs;
     const SensorNoiseModel& noise = rig_.noise();
-    for (int round = 0; round < 4 && taken.size() < 16; ++round) {
-      std::map<double, std::size_t> votes;
+    for (int round = 0; round < 4; ++round) {
+      std::vector<float> shortRates;
       std::vector<double> ratios;
       for (Eigen::Index i = 0; i < rate.size(); ++i) {
         const double r = std::max(double{rate[i]}, 0.0);
         const double need = std::max(r, target.floorRateDnPerS) / target.snr;
         const double var = predictedMergedVariance(r, taken, noise, target.darkRateDnPerS);
-        if (!(var > need * need * 1.1025)) continue;
-        double best = 0;
-        for (double t : taken)
-          if ((r + target.darkRateDnPerS) * t * 1e-6 < target.headroom * (noise.saturationDn - noise.blackLevelDn) &&
-              t <= target.maxExposureUs / 8.0)  // as the closed loop: no repeats of long frames
-            best = std::max(best, t);
-        if (best > 0) ++votes[best];
+        if (!(var > need * need * 1.1025)) continue;  // the closed loop's 5 % in σ
+        shortRates.push_back(static_cast<float>(r));
         ratios.push_back(var / (need * need));
       }
-      if (votes.empty()) break;
-      const double t = std::max_element(votes.begin(), votes.end(), [](const auto& a, const auto& c) {
-                         return a.second < c.second;
-                       })->first;
-      std::sort(ratios.begin(), ratios.end());
-      const double ratio = ratios[ratios.size() * 9 / 10];
-      const auto have = static_cast<std::size_t>(std::count(taken.begin(), taken.end(), t));
-      const auto want = static_cast<std::size_t>(std::ceil(static_cast<double>(have) * ratio));
-      const std::size_t add = std::min(want > have ? want - have : 0, std::size_t{16} - taken.size());
-      if (add == 0) break;
-      taken.insert(taken.end(), add, t);
+      const std::vector<double> add = repeatFrames(shortRates, ratios, taken, target, noise);
+      if (add.empty()) break;
+      taken.insert(taken.end(), add.begin(), add.end());
     }
     return taken;
   }

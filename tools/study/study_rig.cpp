@@ -202,42 +202,41 @@ std::vector<double> StudyRig::captureMetered(double betaDeg, std::size_t pair, c
     std::vector<double> added;
     for (double t : more.exposuresUs)
       if (std::find(taken.begin(), taken.end(), t) == taken.end()) added.push_back(t);
-    if (added.empty() && !shortVarianceRatio.empty()) {
-      // Beyond what one frame's well holds (SNR ≈ √(well · headroom) ≈ 400 here) or the cap:
-      // repeat the frame that serves the short pixels, as often as the 90th percentile of their
-      // variance excess asks, up to kMaxFrames per pair. The merge averages the repeats.
-      constexpr std::size_t kMaxFrames = 16;
-      std::map<double, std::size_t> votes;
-      for (std::size_t i = 0; i < shortRates.size(); ++i) {
-        // Only frames well below the cap repeat: those of pixels limited by the well. A pixel
-        // short at the cap is too dim for its target, and repeating 16 s frames for it would
-        // cost more than the whole fixed bracket.
-        double best = 0;
-        for (double t : taken)
-          if ((double{shortRates[i]} + target.darkRateDnPerS) * t * 1e-6 <
-                  target.headroom * (noise_.saturationDn - noise_.blackLevelDn) &&
-              t <= target.maxExposureUs / 8.0)
-            best = std::max(best, t);
-        if (best > 0) ++votes[best];
-      }
-      if (!votes.empty()) {
-        const double t = std::max_element(votes.begin(), votes.end(), [](const auto& a, const auto& b) {
-                           return a.second < b.second;
-                         })->first;
-        std::sort(shortVarianceRatio.begin(), shortVarianceRatio.end());
-        const double ratio = shortVarianceRatio[shortVarianceRatio.size() * 9 / 10];
-        const auto have = static_cast<std::size_t>(std::count(taken.begin(), taken.end(), t));
-        const auto want = static_cast<std::size_t>(std::ceil(static_cast<double>(have) * ratio));
-        const std::size_t room = kMaxFrames > taken.size() ? kMaxFrames - taken.size() : 0;
-        added.assign(std::min(want > have ? want - have : 0, room), t);
-      }
-    }
+    if (added.empty()) added = repeatFrames(shortRates, shortVarianceRatio, taken, target, noise_);
     if (added.empty()) break;  // the target is out of reach (cap, full well): best effort taken
     taken.insert(taken.end(), added.begin(), added.end());
     std::sort(taken.begin(), taken.end());
     capture(betaDeg, pair, taken, out);  // re-merge everything taken (the frames are re-exposed identically)
   }
   return taken;
+}
+
+std::vector<double> repeatFrames(const std::vector<float>& shortRates, std::vector<double> varianceRatio,
+                                 const std::vector<double>& taken, const MeteringTarget& target,
+                                 const SensorNoiseModel& noise) {
+  constexpr std::size_t kMaxFrames = 16;
+  if (varianceRatio.empty() || taken.size() >= kMaxFrames) return {};
+  std::map<double, std::size_t> votes;
+  for (const float rate : shortRates) {
+    // Only frames well below the cap repeat: those of pixels limited by the well. A pixel
+    // short at the cap is too dim for its target, and repeating 16 s frames for it would cost
+    // more than the whole fixed bracket.
+    double best = 0;
+    for (double t : taken)
+      if ((double{rate} + target.darkRateDnPerS) * t * 1e-6 < target.headroom * (noise.saturationDn - noise.blackLevelDn) &&
+          t <= target.maxExposureUs / 8.0)
+        best = std::max(best, t);
+    if (best > 0) ++votes[best];
+  }
+  if (votes.empty()) return {};
+  const double t = std::max_element(votes.begin(), votes.end(), [](const auto& a, const auto& b) {
+                     return a.second < b.second;
+                   })->first;
+  std::sort(varianceRatio.begin(), varianceRatio.end());
+  const double ratio = varianceRatio[varianceRatio.size() * 9 / 10];
+  const auto have = static_cast<std::size_t>(std::count(taken.begin(), taken.end(), t));
+  const auto want = static_cast<std::size_t>(std::ceil(static_cast<double>(have) * ratio));
+  return std::vector<double>(std::min(want > have ? want - have : 0, kMaxFrames - taken.size()), t);
 }
 
 // --- scoring ---------------------------------------------------------------------------------
