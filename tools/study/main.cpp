@@ -223,7 +223,7 @@ MaterialSummary studyMaterial(const Settings& settings, const std::string& name,
     ro.randomPairs = true;
     ro.fixedRank = ours.rank;
     ro.fixedPairs = ours.pairsPerAngle;
-    ro.fixedSaturated = ours.saturated;
+    ro.saturated = ours.saturated;
     ro.computeOracle = false;
     PlanResult r = runOurs(rig, plan, ro);
     r.label = "ours' model; random pairs";

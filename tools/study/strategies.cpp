@@ -410,7 +410,7 @@ void OursRun::chooseModelOrder(std::vector<ModelOrderCandidate>* modelOrder) {
   if (options_.fixedRank > 0) {
     rank_ = options_.fixedRank;
     pairs_ = std::max(options_.fixedPairs, options_.fixedRank);
-    saturated_ = options_.fixedSaturated;
+    saturated_ = options_.saturated;
     result_.decisions.push_back("model order fixed: n = " + std::to_string(rank_) + ", k = " + std::to_string(pairs_) +
                                 ", " + (saturated_ ? "saturated" : "standard") + " PCA");
     return;

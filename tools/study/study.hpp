@@ -243,7 +243,6 @@ struct OursOptions {
   /// 0: choose n and k from the data; else use these.
   std::size_t fixedRank = 0;
   std::size_t fixedPairs = 0;
-  bool fixedSaturated = true;
   bool randomPairs = false;         ///< the random baseline with ours' machinery
   std::uint64_t randomSeed = 1;
   bool computeOracle = true;
