@@ -82,19 +82,30 @@ std::string fmtAngles(const std::vector<double>& a) {
 }
 
 // Same-angle residual energy after projection on n components, in the data domain (the
-// saturated PCA is projected in its own domain and mapped back), for n = 0 … maxN.
+// saturated PCA is projected in its own domain and mapped back), for n = 0 … maxN, relative to
+// the data's variance about its mean (PcaModel::residualEnergy's definition, so n = 0 gives 1
+// for the standard PCA).
 std::vector<double> projectedResidual(const PcaModel& model, const Saturation& sat,
                                       const std::vector<const AngleSamples*>& angles, std::size_t maxN) {
   std::vector<double> err(maxN + 1, 0.0);
   double total = 0;
   const Eigen::MatrixXd b = model.basis(maxN);
+  Eigen::VectorXd dataMean = Eigen::VectorXd::Zero(model.mean.size());
+  double count = 0;
+  for (const AngleSamples* a : angles)
+    for (Eigen::Index i = 0; i < a->f.rows(); ++i)
+      if (a->variance.row(i).allFinite()) {
+        dataMean += a->f.row(i).transpose().cast<double>();
+        ++count;
+      }
+  dataMean /= count;
   for (const AngleSamples* a : angles)
     for (Eigen::Index i = 0; i < a->f.rows(); ++i) {
       if (!a->variance.row(i).allFinite()) continue;
       const Eigen::VectorXd x = a->f.row(i).transpose().cast<double>();
       const Eigen::VectorXd c = b.transpose() * (sat.forward(x) - model.mean);
       Eigen::VectorXd proj = model.mean;
-      total += x.squaredNorm();
+      total += (x - dataMean).squaredNorm();
       for (std::size_t n = 0; n <= maxN; ++n) {
         if (n > 0) proj += b.col(static_cast<Eigen::Index>(n - 1)) * c[static_cast<Eigen::Index>(n - 1)];
         err[n] += (x - sat.inverse(proj)).squaredNorm();
