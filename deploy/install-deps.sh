@@ -21,7 +21,7 @@ packages=(
   # tests and benchmarks
   catch2 libbenchmark-dev umockdev libumockdev-dev tmux
   # Python side: scripting, independent Modbus peer, charts, reading results
-  python3 python3-numpy python3-h5py python3-pymodbus python3-serial-asyncio python3-grpcio
+  python3 python3-numpy python3-h5py python3-pymodbus python3-serial-asyncio python3-grpcio python3-protobuf
   python3-grpc-tools
   python3-matplotlib
 )
