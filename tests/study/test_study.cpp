@@ -104,9 +104,7 @@ TEST_CASE("A metered capture meets its target where the physics allows, far chea
   target.snr = 100;
   target.darkRateDnPerS = rig.darkRateDnPerS();
   const double floorF = 0.01;  // sr⁻¹
-  std::vector<double> g(view.geometric.data(), view.geometric.data() + view.geometric.size());
-  std::nth_element(g.begin(), g.begin() + static_cast<std::ptrdiff_t>(g.size() / 2), g.end());
-  target.floorRateDnPerS = floorF * rig.calibration(p) * g[g.size() / 2];
+  target.floorRateDnPerS = floorF * rig.calibration(p) * view.medianGeometric;
   // No prediction: the probe frame first, then the closed loop.
   const std::vector<double> taken = rig.captureMetered(beta, p, Eigen::VectorXf(), target, samples);
   double cost = 0;

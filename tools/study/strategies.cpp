@@ -282,23 +282,24 @@ public:
   PlanResult run(std::vector<ModelOrderCandidate>* modelOrder);
 
 private:
+  // The noise floors in sr⁻¹, both from the material's diffuse level (0 before it is known).
+  double basisFloorF() const { return options_.metering.floorFraction * diffuseLevel_; }
+  double steeredFloorF() const { return options_.metering.steeredFloorFraction * diffuseLevel_; }
+
+  // What a measurement of `pair` at `beta` must meet: the basis target at basis angles and on a
+  // full recovery measurement, the steered one for the k pairs elsewhere (or when asked).
   MeteringTarget targetFor(double beta, std::size_t pair) {
+    return targetFor(beta, pair, !(isBasis(plan_, beta) || fullAngle_));
+  }
+  MeteringTarget targetFor(double beta, std::size_t pair, bool steered) {
     MeteringTarget t;
-    t.snr = isBasis(plan_, beta) || fullAngle_ ? options_.metering.snr : options_.metering.steeredSnr;
-    if (floorF_ == 0.0) t.snr = options_.metering.snr;  // the reference shot
+    t.snr = steered && diffuseLevel_ > 0.0 ? options_.metering.steeredSnr : options_.metering.snr;
     t.headroom = options_.metering.headroom;
     t.darkRateDnPerS = rig_.darkRateDnPerS();
     t.readoutS = rig_.config().sensor.readoutS;
-    const bool steered = !(isBasis(plan_, beta) || fullAngle_);
-    const double floorF = steered ? floorF_ / options_.metering.floorFraction * options_.metering.steeredFloorFraction : floorF_;
-    t.floorRateDnPerS = floorF * rig_.calibration(pair) * medianGeometric(beta);
+    t.floorRateDnPerS = (steered ? steeredFloorF() : basisFloorF()) * rig_.calibration(pair) *
+                        rig_.view(beta).medianGeometric;
     return t;
-  }
-
-  double medianGeometric(double beta) {
-    const AngleView& v = rig_.view(beta);
-    std::vector<double> g(v.geometric.data(), v.geometric.data() + v.geometric.size());
-    return median(g);
   }
 
   // One metered pair measurement, charged to ours and (with the truth) to the oracle.
@@ -394,7 +395,7 @@ private:
   double lastCostS_ = 0.0;
   bool fullAngle_ = false;
   double basisHours_ = 0.0;  // measuring a non-basis angle fully (recovery): the basis SNR
-  double floorF_ = 0.0;
+  double diffuseLevel_ = 0.0;  // sr⁻¹: sets the noise floors
   std::map<double, AngleSamples> basisSamples_;
   std::map<double, CovarianceAccumulator> accumulators_[2];  // per basis angle: standard, saturated
   std::optional<Saturation> saturationScale_;                // the saturated domain's
@@ -477,8 +478,8 @@ void OursRun::chooseModelOrder(std::vector<ModelOrderCandidate>* modelOrder) {
           // Predicted from the held-out angle's own measurement (the study's truth is not
           // available to a real plan): model error + the steered measurement's noise.
           c.score = predictSteeredScore(rig_.view(heldOut), samples, est, model, domain, n, sel.pairs, weights_,
-                                        floorF_ / options_.metering.floorFraction * options_.metering.steeredFloorFraction,
-                                        medianGeometric(heldOut), options_.metering.steeredSnr);
+                                        steeredFloorF(), rig_.view(heldOut).medianGeometric,
+                                        options_.metering.steeredSnr);
           c.estimatedRigHours = basisHours + static_cast<double>(otherAngles) * sel.costS / 3600.0;
           candidates.push_back(c);
         }
@@ -584,14 +585,14 @@ PlanResult OursRun::run(std::vector<ModelOrderCandidate>* modelOrder) {
   {
     AngleSamples probe = rig_.emptySamples(first);
     const std::size_t ref = *pairs.indexOf(560, 560);
-    floorF_ = 0.0;
+    diffuseLevel_ = 0.0;
     measure(first, ref, Eigen::VectorXf(), probe);
     std::vector<double> f(probe.f.col(static_cast<Eigen::Index>(ref)).data(),
                           probe.f.col(static_cast<Eigen::Index>(ref)).data() + probe.f.rows());
-    floorF_ = options_.metering.floorFraction * std::max(median(f), 1e-12);
+    diffuseLevel_ = std::max(median(f), 1e-12);
     std::ostringstream s;
     s << "reference 560/560 nm at " << first << "°: diffuse level " << median(f) << " sr⁻¹; noise floor "
-      << floorF_ << " sr⁻¹ at SNR " << options_.metering.snr;
+      << basisFloorF() << " sr⁻¹ at SNR " << options_.metering.snr;
     result_.decisions.push_back(s.str());
   }
 
@@ -616,11 +617,10 @@ PlanResult OursRun::run(std::vector<ModelOrderCandidate>* modelOrder) {
           const auto col = samples.f.col(static_cast<Eigen::Index>(d));
           level = std::max(level, median(std::vector<double>(col.data(), col.data() + col.size())));
         }
-        floorF_ = options_.metering.floorFraction * level;
+        diffuseLevel_ = level;
         std::ostringstream s;
         s << "diffuse level (brightest diagonal pair, median over the sphere) " << level << " sr⁻¹: noise floor "
-          << floorF_ << " sr⁻¹ at the basis angles, "
-          << level * options_.metering.steeredFloorFraction << " sr⁻¹ for the steered pairs";
+          << basisFloorF() << " sr⁻¹ at the basis angles, " << steeredFloorF() << " sr⁻¹ for the steered pairs";
         result_.decisions.push_back(s.str());
       }
     }
@@ -646,17 +646,9 @@ PlanResult OursRun::run(std::vector<ModelOrderCandidate>* modelOrder) {
   // from the basis measurements (mean over the basis angles), plus a filter settle at least.
   pairCostS_.setZero();
   for (const auto& [beta, samples] : basisSamples_) {
-    const double gMedian = medianGeometric(beta);
-    const AngleView& v = rig_.view(beta);
     for (std::size_t p = 0; p < pairs.size(); ++p) {
-      MeteringTarget t = targetFor(beta, p);
-      t.snr = options_.metering.steeredSnr;
-      t.floorRateDnPerS = floorF_ / options_.metering.floorFraction * options_.metering.steeredFloorFraction *
-                          rig_.calibration(p) * gMedian;
-      Eigen::VectorXf rate(static_cast<Eigen::Index>(v.pixels.size()));
-      for (Eigen::Index i = 0; i < rate.size(); ++i)
-        rate[i] = static_cast<float>(std::max(double{samples.f(i, static_cast<Eigen::Index>(p))}, 0.0) *
-                                     rig_.calibration(p) * v.geometric[i]);
+      const MeteringTarget t = targetFor(beta, p, true);
+      const Eigen::VectorXf rate = predict(beta, p, samples);
       const Bracket b = meterBracket(std::span<const float>(rate.data(), static_cast<std::size_t>(rate.size())),
                                      ExposureLadder::paper(), rig_.noise(), t);
       pairCostS_[static_cast<Eigen::Index>(p)] += b.costS / static_cast<double>(basisSamples_.size());

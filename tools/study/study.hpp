@@ -47,6 +47,7 @@ struct AngleView {
   double betaDeg = 0.0;
   std::vector<std::uint32_t> pixels;  ///< frame indices of the sphere pixels above the horizon
   Eigen::VectorXd geometric;          ///< cosθi · (d₀/d)² per sphere pixel
+  double medianGeometric = 0.0;       ///< its median (element size/2 in order): where floors sit
 };
 
 /// Calibrated bispectral samples at one angle: f (sr⁻¹) and its variance per sphere pixel

@@ -70,6 +70,9 @@ const AngleView& StudyRig::view(double betaDeg) {
   }
   if (v.pixels.empty()) throw std::runtime_error("study: no sphere pixel at β = " + std::to_string(betaDeg));
   v.geometric = Eigen::Map<const Eigen::VectorXd>(geometric.data(), static_cast<Eigen::Index>(geometric.size()));
+  const auto mid = geometric.begin() + static_cast<std::ptrdiff_t>(geometric.size() / 2);
+  std::nth_element(geometric.begin(), mid, geometric.end());
+  v.medianGeometric = *mid;
   return views_.emplace(betaDeg, std::move(v)).first->second;
 }
 
