@@ -26,3 +26,24 @@ add_library(brrdf::proto ALIAS brrdf_proto)
 # Generated code is not held to the project's warnings.
 target_include_directories(brrdf_proto SYSTEM PUBLIC ${CMAKE_CURRENT_BINARY_DIR})
 target_link_libraries(brrdf_proto PUBLIC protobuf::libprotobuf gRPC::grpc++)
+
+# The Python stubs (Debian's grpc_python_plugin) for scripts and tests: build/proto/python.
+find_program(BRRDF_GRPC_PYTHON_PLUGIN grpc_python_plugin REQUIRED)
+set(python_out ${CMAKE_CURRENT_BINARY_DIR}/python)
+set(python_generated)
+foreach(name ${brrdf_protos})
+  list(APPEND python_generated ${python_out}/brrdf/v1/${name}_pb2.py ${python_out}/brrdf/v1/${name}_pb2_grpc.py)
+endforeach()
+set(proto_sources)
+foreach(name ${brrdf_protos})
+  list(APPEND proto_sources ${CMAKE_CURRENT_SOURCE_DIR}/brrdf/v1/${name}.proto)
+endforeach()
+add_custom_command(
+  OUTPUT ${python_generated}
+  COMMAND ${CMAKE_COMMAND} -E make_directory ${python_out}/brrdf/v1
+  COMMAND protobuf::protoc --proto_path=${CMAKE_CURRENT_SOURCE_DIR} --python_out=${python_out}
+          --grpc_out=${python_out} --plugin=protoc-gen-grpc=${BRRDF_GRPC_PYTHON_PLUGIN} ${proto_sources}
+  COMMAND ${CMAKE_COMMAND} -E touch ${python_out}/brrdf/__init__.py ${python_out}/brrdf/v1/__init__.py
+  DEPENDS ${proto_sources}
+  COMMENT "grpc_python_plugin brrdf/v1/*.proto")
+add_custom_target(brrdf_python_stubs ALL DEPENDS ${python_generated})

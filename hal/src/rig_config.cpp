@@ -141,7 +141,10 @@ Result<RigConfig> parseRigConfig(std::string_view text, std::string_view sourceN
     w.string("uri", c.ledWheel.uri);
     w.integer("open_slot", c.ledWheel.openSlot, 1, 12);
     w.number("move_timeout_s", c.ledWheel.moveTimeoutS, 0.1, 600);
+    w.integer("dark_slot", c.ledWheel.darkSlot, 0, 12);
+    if (c.ledWheel.darkSlot == c.ledWheel.openSlot) w.fail("dark_slot", "is the open slot");
     std::set<int> slots{c.ledWheel.openSlot};
+    if (c.ledWheel.darkSlot != 0) slots.insert(c.ledWheel.darkSlot);
     for (Table& led : w.tables("leds")) {
       LedSlot s;
       led.integer("slot", s.slot, 1, 12);
@@ -149,7 +152,7 @@ Result<RigConfig> parseRigConfig(std::string_view text, std::string_view sourceN
       led.refuseUnknownKeys();
       if (s.slot == 0) led.fail("slot", "is required");
       if (s.nominalNm == 0.0) led.fail("nominal_nm", "is required");
-      if (!slots.insert(s.slot).second) led.fail("slot", "= " + std::to_string(s.slot) + " is used twice (or is the open slot)");
+      if (!slots.insert(s.slot).second) led.fail("slot", "= " + std::to_string(s.slot) + " is used twice (or is the open or the dark slot)");
       c.ledWheel.leds.push_back(s);
     }
     w.refuseUnknownKeys();

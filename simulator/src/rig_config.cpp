@@ -30,9 +30,10 @@ SimRigConfig SimRigConfig::defaults() {
   c.xenonSpectrum = SampledSpectrum({300, 350, 380, 400, 450, 500, 560, 650, 720, 800, 850},
                                     {0.05, 0.15, 0.30, 0.45, 0.80, 0.95, 1.00, 1.00, 0.97, 0.90, 0.85});
   // Near-UV LEDs, 370–420 nm in 10 nm steps would need 7 slots; a 6-slot wheel carries the
-  // ones the 20 nm pair grid uses below and at the LCTF's lower end, plus spares.
+  // ones the 20 nm pair grid uses below and at the LCTF's lower end, a spare, and slot 6
+  // blank: an opaque plate for dark frames (an empty LED slot renders dark).
   c.leds = {{2, 380.0, 12.0, 3.0}, {3, 370.0, 12.0, 3.0}, {4, 390.0, 12.0, 3.0},
-            {5, 400.0, 14.0, 3.0}, {6, 410.0, 14.0, 3.0}};
+            {5, 400.0, 14.0, 3.0}};
   return c;
 }
 

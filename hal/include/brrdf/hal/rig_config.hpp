@@ -33,6 +33,9 @@ struct FilterSection {
 struct WheelSection {
   std::string uri = "tcp://127.0.0.1:7103";
   int openSlot = 1;  ///< the empty slot: the xenon path through the illumination filter
+  /// An opaque (blank) slot: the camera sees no light there, so dark frames are taken with the
+  /// wheel on it. 0 = the wheel has none (no dark frames can be taken).
+  int darkSlot = 0;
   std::vector<LedSlot> leds;
   double moveTimeoutS = 10.0;
 };

@@ -1,0 +1,42 @@
+// config.hpp — brrdfd.toml: where the rig config is, where sessions are stored, where to listen,
+// the camera's noise model and the rig-time model the estimates use.
+#pragma once
+
+#include <filesystem>
+#include <string>
+#include <string_view>
+
+#include "brrdf/core/hdr.hpp"
+#include "brrdf/daemon/plan.hpp"
+#include "brrdf/hal/rig_config.hpp"
+
+namespace brrdf::daemon {
+
+struct DaemonConfig {
+  std::filesystem::path rigConfigPath;   ///< [rig] config, relative to brrdfd.toml's folder
+  std::string rigConfigToml;             ///< its text, recorded in every session file
+  hal::RigConfig rig;
+  std::filesystem::path storageDir = "/var/lib/brrdf/sessions";  ///< [storage] dir
+  bool compressFrames = false;           ///< [storage] compress_frames
+  std::uint64_t minFreeBytes = 1ull << 30;  ///< [storage] min_free_mb: pause below this
+  std::string listenTcp = "127.0.0.1:50151";  ///< [listen] tcp ("" = none)
+  std::string listenUnix;                ///< [listen] unix socket path ("" = <storage>/brrdfd.sock)
+  unsigned tableResolution = 32;         ///< [capture] table_resolution default
+  int retries = 2;                       ///< [capture] retries of a failed device call per step
+  bool autoResume = true;                ///< [capture] resume sessions that were running at a crash
+  SensorNoiseModel noise;                ///< [sensor]: the camera's photon-transfer values
+  TimingModel timing;                    ///< [timing]: the rig-time model of estimates
+  std::string logLevel = "info";         ///< [log] level
+};
+
+/// Thrown for a config that cannot be used; the message names the file, the key and why.
+class ConfigError : public std::runtime_error {
+public:
+  using std::runtime_error::runtime_error;
+};
+
+/// Parses brrdfd.toml (and the rig config it names). Unknown keys are refused.
+[[nodiscard]] DaemonConfig parseDaemonConfig(std::string_view toml, const std::filesystem::path& file);
+[[nodiscard]] DaemonConfig loadDaemonConfig(const std::filesystem::path& file);
+
+}  // namespace brrdf::daemon

@@ -1,0 +1,180 @@
+// config.cpp — the strict reader of brrdfd.toml.
+#include "brrdf/daemon/config.hpp"
+
+#include <cmath>
+#include <fstream>
+#include <set>
+#include <sstream>
+
+#include <toml++/toml.h>
+
+namespace brrdf::daemon {
+namespace {
+
+class Section {
+public:
+  Section(const toml::table* table, std::string path, std::string file)
+      : table_(table), path_(std::move(path)), file_(std::move(file)) {}
+
+  void number(std::string_view key, double& into, double min, double max) {
+    const toml::node* node = take(key);
+    if (!node) return;
+    const auto v = node->value<double>();
+    if (!v || !std::isfinite(*v)) fail(key, "must be a number");
+    if (*v < min || *v > max)
+      fail(key, "= " + std::to_string(*v) + " must lie in [" + std::to_string(min) + ", " + std::to_string(max) + "]");
+    into = *v;
+  }
+  void integer(std::string_view key, long long& into, long long min, long long max) {
+    const toml::node* node = take(key);
+    if (!node) return;
+    if (!node->is_integer()) fail(key, "must be an integer");
+    const long long v = **node->as_integer();
+    if (v < min || v > max)
+      fail(key, "= " + std::to_string(v) + " must lie in [" + std::to_string(min) + ", " + std::to_string(max) + "]");
+    into = v;
+  }
+  void boolean(std::string_view key, bool& into) {
+    const toml::node* node = take(key);
+    if (!node) return;
+    if (!node->is_boolean()) fail(key, "must be true or false");
+    into = **node->as_boolean();
+  }
+  void string(std::string_view key, std::string& into, bool allowEmpty = false) {
+    const toml::node* node = take(key);
+    if (!node) return;
+    if (!node->is_string()) fail(key, "must be a string");
+    into = **node->as_string();
+    if (into.empty() && !allowEmpty) fail(key, "must not be empty");
+  }
+  [[nodiscard]] Section child(std::string_view key) {
+    const toml::node* node = take(key);
+    if (node && !node->is_table()) fail(key, "must be a table");
+    return Section(node ? node->as_table() : nullptr, std::string(key), file_);
+  }
+  void refuseUnknownKeys() const {
+    if (!table_) return;
+    for (const auto& [k, v] : *table_)
+      if (!seen_.count(std::string(k.str())))
+        throw ConfigError(file_ + ": unknown key " + qualified(k.str()));
+  }
+  [[noreturn]] void fail(std::string_view key, const std::string& why) const {
+    throw ConfigError(file_ + ": " + qualified(key) + " " + why);
+  }
+
+private:
+  const toml::node* take(std::string_view key) {
+    seen_.insert(std::string(key));
+    return table_ ? table_->get(key) : nullptr;
+  }
+  [[nodiscard]] std::string qualified(std::string_view key) const {
+    return path_.empty() ? std::string(key) : path_ + "." + std::string(key);
+  }
+  const toml::table* table_;
+  std::string path_;
+  std::string file_;
+  std::set<std::string> seen_;
+};
+
+std::string readFile(const std::filesystem::path& file, const char* what) {
+  std::ifstream in(file, std::ios::binary);
+  if (!in) throw ConfigError(file.string() + ": cannot read the " + what);
+  std::ostringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+}  // namespace
+
+DaemonConfig parseDaemonConfig(std::string_view text, const std::filesystem::path& file) {
+  const std::string name = file.string();
+  toml::table root;
+  try {
+    root = toml::parse(text, name);
+  } catch (const toml::parse_error& e) {
+    std::ostringstream msg;
+    msg << name << ":" << e.source().begin.line << ":" << e.source().begin.column << ": " << e.description();
+    throw ConfigError(msg.str());
+  }
+  DaemonConfig c;
+  Section top(&root, "", name);
+  const std::filesystem::path base = file.has_parent_path() ? file.parent_path() : std::filesystem::path(".");
+  const auto relative = [&](const std::string& p) {
+    const std::filesystem::path path(p);
+    return path.is_absolute() ? path : base / path;
+  };
+
+  Section rig = top.child("rig");
+  std::string rigPath;
+  rig.string("config", rigPath);
+  rig.refuseUnknownKeys();
+  if (rigPath.empty()) top.fail("rig.config", "is required: the rig config (TOML) naming the devices");
+  c.rigConfigPath = relative(rigPath);
+
+  Section storage = top.child("storage");
+  std::string dir;
+  storage.string("dir", dir);
+  if (!dir.empty()) c.storageDir = relative(dir);
+  storage.boolean("compress_frames", c.compressFrames);
+  long long minFreeMb = static_cast<long long>(c.minFreeBytes >> 20);
+  storage.integer("min_free_mb", minFreeMb, 0, 1ll << 30);
+  c.minFreeBytes = static_cast<std::uint64_t>(minFreeMb) << 20;
+  storage.refuseUnknownKeys();
+
+  Section listen = top.child("listen");
+  listen.string("tcp", c.listenTcp, true);
+  listen.string("unix", c.listenUnix, true);
+  listen.refuseUnknownKeys();
+  if (c.listenUnix.empty()) c.listenUnix = (c.storageDir / "brrdfd.sock").string();
+  if (c.listenTcp.empty() && c.listenUnix == "none") top.fail("listen", "needs at least one address");
+
+  Section capture = top.child("capture");
+  long long resolution = c.tableResolution, retries = c.retries;
+  capture.integer("table_resolution", resolution, 2, 128);
+  capture.integer("retries", retries, 0, 10);
+  capture.boolean("auto_resume", c.autoResume);
+  capture.refuseUnknownKeys();
+  c.tableResolution = static_cast<unsigned>(resolution);
+  c.retries = static_cast<int>(retries);
+
+  Section sensor = top.child("sensor");
+  sensor.number("conversion_gain_dn_per_electron", c.noise.conversionGainDnPerElectron, 1e-6, 1e6);
+  sensor.number("read_noise_dn", c.noise.readNoiseDn, 1e-6, 1e4);
+  sensor.number("black_level_dn", c.noise.blackLevelDn, 0, 65535);
+  double saturation = c.noise.saturationDn;
+  sensor.number("saturation_dn", saturation, 1, 65535);
+  c.noise.saturationDn = static_cast<std::uint16_t>(saturation);
+  sensor.number("min_snr", c.noise.minSnr, 0, 1e6);
+  sensor.refuseUnknownKeys();
+
+  Section timing = top.child("timing");
+  timing.number("filter_settle_min_s", c.timing.filterSettleMinS, 0, 60);
+  timing.number("filter_settle_max_s", c.timing.filterSettleMaxS, 0, 60);
+  timing.number("filter_span_nm", c.timing.filterSpanNm, 1, 2000);
+  timing.number("wheel_slot_s", c.timing.wheelSlotS, 0, 60);
+  timing.number("readout_s", c.timing.readoutS, 0, 60);
+  timing.refuseUnknownKeys();
+  if (c.timing.filterSettleMaxS < c.timing.filterSettleMinS)
+    top.fail("timing.filter_settle_max_s", "must be ≥ filter_settle_min_s");
+
+  Section log = top.child("log");
+  log.string("level", c.logLevel);
+  log.refuseUnknownKeys();
+  static const std::set<std::string> levels{"trace", "debug", "info", "warn", "error"};
+  if (!levels.count(c.logLevel)) top.fail("log.level", "= \"" + c.logLevel + "\" must be trace, debug, info, warn or error");
+  top.refuseUnknownKeys();
+
+  c.rigConfigToml = readFile(c.rigConfigPath, "rig config named by rig.config");
+  hal::Result<hal::RigConfig> rigConfig = hal::parseRigConfig(c.rigConfigToml, c.rigConfigPath.string());
+  if (!rigConfig.ok()) throw ConfigError(rigConfig.error().what());
+  c.rig = rigConfig.value();
+  c.timing.speedDegPerS = c.rig.turntable.speedDegPerS;
+  c.timing.accelDegPerS2 = c.rig.turntable.accelDegPerS2;
+  return c;
+}
+
+DaemonConfig loadDaemonConfig(const std::filesystem::path& file) {
+  return parseDaemonConfig(readFile(file, "daemon config"), file);
+}
+
+}  // namespace brrdf::daemon

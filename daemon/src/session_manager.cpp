@@ -1,0 +1,413 @@
+// session_manager.cpp — sessions, their state machine, the run thread, the event logs.
+#include "brrdf/daemon/session_manager.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <ctime>
+#include <random>
+
+#include <spdlog/spdlog.h>
+
+namespace brrdf::daemon {
+namespace {
+
+constexpr std::size_t kMaxNotices = 100;
+constexpr std::size_t kMaxLoggedEvents = 2000;
+
+/// UTC now as "%Y-%m-%dT%H:%M:%SZ" (iso) or "%Y%m%d-%H%M%S-" (an id prefix).
+std::string utcNow(bool iso) {
+  const std::time_t now = std::time(nullptr);
+  std::tm tm{};
+  gmtime_r(&now, &tm);
+  char text[64];
+  if (iso) std::strftime(text, sizeof text, "%Y-%m-%dT%H:%M:%SZ", &tm);
+  else std::strftime(text, sizeof text, "%Y%m%d-%H%M%S-", &tm);
+  return text;
+}
+
+std::string newSessionId() {
+  static std::mt19937 random{std::random_device{}()};
+  char suffix[8];
+  std::snprintf(suffix, sizeof suffix, "%04x", static_cast<unsigned>(random() & 0xffff));
+  return utcNow(false) + suffix;
+}
+
+double unixNow() {
+  return std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
+}
+
+ApiError notFound(const std::string& id) { return {ApiCode::kNotFound, "no session with id \"" + id + "\""}; }
+
+ApiError wrongState(const std::string& id, SessionState state, const std::string& wanted) {
+  return {ApiCode::kFailedPrecondition, "session " + id + " is " + toString(state) + "; " + wanted};
+}
+
+}  // namespace
+
+struct SessionManager::Entry {
+  SessionInfo info;
+  std::unique_ptr<store::SessionWriter> writer;
+  RunControl control;
+  std::string cancelReason;
+  std::deque<SessionEvent> log;
+  std::uint64_t nextSequence = 1;
+};
+
+SessionManager::SessionManager(RigHost& rig, const DaemonConfig& config, PlanDecoder decoder)
+    : rig_(rig), config_(config), decoder_(std::move(decoder)) {
+  std::filesystem::create_directories(config_.storageDir);
+}
+
+SessionManager::~SessionManager() { shutdown(); }
+
+void SessionManager::shutdown() {
+  {
+    std::lock_guard lock(mutex_);
+    shuttingDown_ = true;
+    if (running_) running_->control.pause = true;
+  }
+  if (runner_.joinable()) runner_.join();
+  std::lock_guard lock(mutex_);
+  for (auto& [id, e] : entries_) e->writer.reset();
+}
+
+SessionInfo SessionManager::snapshotOf(const Entry& e) const { return e.info; }
+
+void SessionManager::publish(Entry& e, SessionEvent event) {
+  event.sequence = e.nextSequence++;
+  e.log.push_back(std::move(event));
+  while (e.log.size() > kMaxLoggedEvents) e.log.pop_front();
+  changed_.notify_all();
+}
+
+void SessionManager::transition(Entry& e, SessionState to, const std::string& reason) {
+  const double rigTime = rig_.rigTimeS();
+  if (!e.writer) e.writer = std::make_unique<store::SessionWriter>(store::SessionWriter::resume(e.info.file));
+  e.writer->appendState({.state = static_cast<std::int32_t>(to), .rigTimeS = rigTime, .unixTimeS = unixNow(), .reason = reason});
+  spdlog::info("session {}: {} → {}{}{}", e.info.id, toString(e.info.state), toString(to), reason.empty() ? "" : ": ", reason);
+  e.info.state = to;
+  e.info.stateReason = reason;
+  if (isTerminal(to)) e.writer.reset();
+  SessionEvent ev;
+  ev.kind = SessionEvent::Kind::kSnapshot;
+  ev.snapshot = snapshotOf(e);
+  publish(e, std::move(ev));
+}
+
+ApiResult<SessionManager::Entry*> SessionManager::find(const std::string& id) {
+  auto it = entries_.find(id);
+  if (it == entries_.end()) return notFound(id);
+  return it->second.get();
+}
+
+void SessionManager::loadExisting() {
+  std::vector<std::filesystem::path> files;
+  for (const auto& entry : std::filesystem::directory_iterator(config_.storageDir))
+    if (entry.is_regular_file() && entry.path().extension() == ".h5") files.push_back(entry.path());
+  std::sort(files.begin(), files.end());
+  Entry* interrupted = nullptr;
+  std::lock_guard lock(mutex_);
+  for (const auto& file : files) {
+    try {
+      store::SessionSummary summary = store::SessionReader::open(file).summary();
+      auto e = std::make_unique<Entry>();
+      SessionInfo& info = e->info;
+      info.id = summary.metadata.sessionId;
+      info.name = summary.metadata.name;
+      info.material = summary.metadata.material;
+      info.planJson = summary.metadata.planJson;
+      info.file = file;
+      std::string error;
+      std::optional<PlanSpec> plan = decoder_(info.planJson, error);
+      if (!plan) {
+        spdlog::error("{}: the stored plan cannot be read ({}); the session is listed as failed", file.string(), error);
+        info.state = SessionState::kFailed;
+        info.stateReason = "the stored plan cannot be read: " + error;
+      } else {
+        info.plan = *plan;
+        if (!summary.states.empty()) {
+          info.state = static_cast<SessionState>(summary.states.back().state);
+          info.stateReason = summary.states.back().reason;
+          info.createdRigTimeS = summary.states.front().rigTimeS;
+        }
+        const PairSet pairs = pairSetOf(info.plan.grid);
+        info.progress.stepsTotal = expandPlan(info.plan, pairs).size();
+        info.progress.stepsDone = summary.steps.size();
+        for (const store::StepRecord& s : summary.steps) info.progress.rigTimeSpentS += s.rigTimeEndS - s.rigTimeStartS;
+      }
+      spdlog::info("session {} ({}): {}, {} of {} steps done", info.id, file.filename().string(), toString(info.state),
+                   info.progress.stepsDone, info.progress.stepsTotal);
+      Entry* raw = e.get();
+      entries_[info.id] = std::move(e);
+      if (raw->info.state == SessionState::kRunning && !interrupted) interrupted = raw;
+      else if (raw->info.state == SessionState::kRunning) {
+        // Only one session runs at a time: any other interrupted one waits, paused, for a resume.
+        transition(*raw, SessionState::kPaused, "interrupted by a daemon restart while another session was resumed");
+      }
+    } catch (const std::exception& ex) {
+      spdlog::error("{}: not a readable session file: {}", file.string(), ex.what());
+    }
+  }
+  if (interrupted) {
+    if (!config_.autoResume) {
+      transition(*interrupted, SessionState::kPaused, "interrupted (daemon restart); capture.auto_resume is off");
+      return;
+    }
+    spdlog::info("session {} was running when the daemon stopped: resuming", interrupted->info.id);
+    auto claimed = rig_.claimForSession(interrupted->info.id);
+    if (auto* error = std::get_if<ApiError>(&claimed)) {
+      transition(*interrupted, SessionState::kPaused, "could not resume after a restart: " + error->message);
+      return;
+    }
+    SessionEvent ev;
+    ev.kind = SessionEvent::Kind::kNotice;
+    ev.notice = {Severity::kWarning, "", "resumed after a daemon restart", rig_.rigTimeS()};
+    publish(*interrupted, ev);
+    launch(*interrupted, true);
+  }
+}
+
+ApiResult<SessionInfo> SessionManager::create(const std::string& name, const std::string& material, const PlanSpec& plan,
+                                              const std::string& planJson) {
+  hal::Rig& rig = rig_.rigUnsafe();
+  if (!rig.camera()) return ApiError{ApiCode::kUnavailable, "camera: not connected; a session needs its frame size"};
+  hal::Result<hal::SensorInfo> sensor = rig.camera()->sensorInfo();
+  if (!sensor.ok()) return ApiError{ApiCode::kUnavailable, sensor.error().what()};
+  const RigLimits limits = rig_.limits();
+
+  store::SessionMetadata meta;
+  meta.sessionId = newSessionId();
+  meta.name = name;
+  meta.material = material;
+  meta.softwareVersion = BRRDF_VERSION;
+  meta.createdUtc = utcNow(true);
+  meta.planJson = planJson;
+  meta.rigConfigToml = config_.rigConfigToml;
+  const auto identify = [&](const char* role, auto* device) {
+    store::DeviceRecord d;
+    d.role = role;
+    if (device) {
+      hal::Result<hal::DeviceIdentity> id = device->identity();
+      if (id.ok()) d.model = id->model, d.serial = id->serial, d.firmware = id->firmware, d.uri = id->uri;
+    }
+    meta.devices.push_back(d);
+  };
+  identify("turntable", rig.turntable());
+  identify("illumination_filter", rig.illuminationFilter());
+  identify("detection_filter", rig.detectionFilter());
+  identify("led_wheel", rig.ledWheel());
+  identify("camera", rig.camera());
+  const PairSet pairs = pairSetOf(plan.grid);
+  for (const WavelengthPair& p : pairs.pairs()) meta.excitationNm.push_back(p.excitationNm), meta.emissionNm.push_back(p.emissionNm);
+  meta.anglesDeg = plan.turntableDeg;
+  meta.tableResolution = static_cast<int>(plan.tableResolution != 0 ? plan.tableResolution : config_.tableResolution);
+  meta.frameWidthPx = sensor->widthPx;
+  meta.frameHeightPx = sensor->heightPx;
+
+  auto e = std::make_unique<Entry>();
+  SessionInfo& info = e->info;
+  info.id = meta.sessionId;
+  info.name = name;
+  info.material = material;
+  info.planJson = planJson;
+  info.plan = plan;
+  info.plan.tableResolution = static_cast<unsigned>(meta.tableResolution);
+  info.estimate = estimatePlan(info.plan, limits, config_.timing, sensor->widthPx, sensor->heightPx);
+  info.file = config_.storageDir / (info.id + ".h5");
+  info.progress.stepsTotal = expandPlan(info.plan, pairs).size();
+  info.progress.etaS = info.estimate.rigTimeS;
+  info.createdRigTimeS = rig_.rigTimeS();
+  try {
+    e->writer = std::make_unique<store::SessionWriter>(
+        store::SessionWriter::create(info.file, meta, {.compressFrames = config_.compressFrames}));
+    e->writer->appendState({.state = static_cast<std::int32_t>(SessionState::kCreated), .rigTimeS = info.createdRigTimeS,
+                            .unixTimeS = unixNow(), .reason = ""});
+  } catch (const store::StoreError& ex) {
+    return ApiError{ApiCode::kUnavailable, std::string("store: ") + ex.what()};
+  }
+  spdlog::info("session {} created: \"{}\", {} steps, estimated {:.1f} h of rig time, {} → {}", info.id, name,
+               info.progress.stepsTotal, info.estimate.rigTimeS / 3600, info.file.string(), info.estimate.bytes);
+  std::lock_guard lock(mutex_);
+  Entry* raw = e.get();
+  entries_[info.id] = std::move(e);
+  SessionEvent ev;
+  ev.kind = SessionEvent::Kind::kSnapshot;
+  ev.snapshot = raw->info;
+  publish(*raw, ev);
+  return raw->info;
+}
+
+void SessionManager::launch(Entry& e, bool resuming) {
+  if (runner_.joinable()) runner_.join();  // the previous run has finished (running_ was cleared)
+  running_ = &e;
+  e.control.pause = false;
+  e.control.cancel = false;
+  if (e.info.state != SessionState::kRunning) transition(e, SessionState::kRunning, resuming ? "resumed" : "");
+  runner_ = std::thread([this, entry = &e, resuming] { runThread(entry, resuming); });
+}
+
+void SessionManager::runThread(Entry* e, bool resuming) {
+  (void)resuming;
+  RunResult result;
+  {
+    hal::Rig* rig = nullptr;
+    std::variant<hal::Rig*, ApiError> claimed = &rig_.rigUnsafe();  // claimed by the caller already
+    rig = std::get<hal::Rig*>(claimed);
+    RunEngine engine(*rig, config_);
+    EngineListener listener;
+    listener.progress = [this, e](const ProgressEvent& p) {
+      std::lock_guard lock(mutex_);
+      e->info.progress = p;
+      SessionEvent ev;
+      ev.kind = SessionEvent::Kind::kProgress;
+      ev.progress = p;
+      publish(*e, ev);
+    };
+    listener.notice = [this, e](const NoticeEvent& n) {
+      std::lock_guard lock(mutex_);
+      e->info.notices.push_back(n);
+      while (e->info.notices.size() > kMaxNotices) e->info.notices.pop_front();
+      SessionEvent ev;
+      ev.kind = SessionEvent::Kind::kNotice;
+      ev.notice = n;
+      publish(*e, ev);
+    };
+    listener.decision = [this, e](const std::string& d) {
+      std::lock_guard lock(mutex_);
+      e->info.decisions.push_back(d);
+      SessionEvent ev;
+      ev.kind = SessionEvent::Kind::kDecision;
+      ev.decision = d;
+      publish(*e, ev);
+    };
+    try {
+      if (!e->writer) e->writer = std::make_unique<store::SessionWriter>(store::SessionWriter::resume(e->info.file));
+      result = engine.run(*e->writer, e->info.plan, e->control, listener);
+    } catch (const std::exception& ex) {
+      result = {RunOutcome::kPaused, std::string("store: ") + ex.what()};
+    }
+  }
+  std::lock_guard lock(mutex_);
+  running_ = nullptr;
+  rig_.releaseFromSession();
+  if (shuttingDown_) {
+    // Left "running" in the file on purpose: the next start resumes it, as after a crash.
+    e->writer.reset();
+    return;
+  }
+  try {
+    switch (result.outcome) {
+      case RunOutcome::kDone: transition(*e, SessionState::kDone, result.reason); break;
+      case RunOutcome::kPaused: transition(*e, SessionState::kPaused, result.reason); break;
+      case RunOutcome::kFailed: transition(*e, SessionState::kFailed, result.reason); break;
+      case RunOutcome::kCancelled: transition(*e, SessionState::kCancelled, e->cancelReason); break;
+    }
+  } catch (const std::exception& ex) {
+    spdlog::error("session {}: cannot journal the end of its run: {}", e->info.id, ex.what());
+    e->info.state = SessionState::kPaused;
+    e->info.stateReason = std::string("store: ") + ex.what();
+  }
+}
+
+ApiResult<SessionInfo> SessionManager::start(const std::string& id) {
+  std::lock_guard lock(mutex_);
+  auto found = find(id);
+  if (auto* err = std::get_if<ApiError>(&found)) return *err;
+  Entry& e = *std::get<Entry*>(found);
+  if (e.info.state != SessionState::kCreated) return wrongState(id, e.info.state, "only a created session can be started (a paused one is resumed)");
+  auto claimed = rig_.claimForSession(id);
+  if (auto* err = std::get_if<ApiError>(&claimed)) return *err;
+  launch(e, false);
+  return e.info;
+}
+
+ApiResult<SessionInfo> SessionManager::resume(const std::string& id) {
+  std::lock_guard lock(mutex_);
+  auto found = find(id);
+  if (auto* err = std::get_if<ApiError>(&found)) return *err;
+  Entry& e = *std::get<Entry*>(found);
+  if (e.info.state != SessionState::kPaused) return wrongState(id, e.info.state, "only a paused session can be resumed");
+  auto claimed = rig_.claimForSession(id);
+  if (auto* err = std::get_if<ApiError>(&claimed)) return *err;
+  launch(e, true);
+  return e.info;
+}
+
+ApiResult<SessionInfo> SessionManager::pause(const std::string& id) {
+  std::unique_lock lock(mutex_);
+  auto found = find(id);
+  if (auto* err = std::get_if<ApiError>(&found)) return *err;
+  Entry& e = *std::get<Entry*>(found);
+  if (e.info.state != SessionState::kRunning) return wrongState(id, e.info.state, "only a running session can be paused");
+  e.control.pause = true;
+  // The engine stops before its next frame; wait a little so the answer usually says "paused".
+  changed_.wait_for(lock, std::chrono::seconds(5), [&] { return e.info.state != SessionState::kRunning; });
+  return e.info;
+}
+
+ApiResult<SessionInfo> SessionManager::cancel(const std::string& id, const std::string& reason) {
+  std::unique_lock lock(mutex_);
+  auto found = find(id);
+  if (auto* err = std::get_if<ApiError>(&found)) return *err;
+  Entry& e = *std::get<Entry*>(found);
+  if (isTerminal(e.info.state)) return wrongState(id, e.info.state, "it has already ended");
+  if (e.info.state == SessionState::kRunning && running_ == &e) {
+    e.cancelReason = reason;
+    e.control.cancel = true;
+    changed_.wait_for(lock, std::chrono::seconds(5), [&] { return e.info.state != SessionState::kRunning; });
+    return e.info;
+  }
+  try {
+    transition(e, SessionState::kCancelled, reason);
+  } catch (const std::exception& ex) {
+    return ApiError{ApiCode::kUnavailable, std::string("store: ") + ex.what()};
+  }
+  return e.info;
+}
+
+ApiResult<SessionInfo> SessionManager::get(const std::string& id) {
+  std::lock_guard lock(mutex_);
+  auto found = find(id);
+  if (auto* err = std::get_if<ApiError>(&found)) return *err;
+  return std::get<Entry*>(found)->info;
+}
+
+std::vector<SessionInfo> SessionManager::list(const std::vector<SessionState>& states) {
+  std::lock_guard lock(mutex_);
+  std::vector<SessionInfo> out;
+  for (const auto& [id, e] : entries_) {
+    if (!states.empty() && std::find(states.begin(), states.end(), e->info.state) == states.end()) continue;
+    SessionInfo s = e->info;
+    s.notices.clear();
+    s.decisions.clear();
+    out.push_back(std::move(s));
+  }
+  // Ids begin with the creation time: newest first.
+  std::sort(out.begin(), out.end(), [](const SessionInfo& a, const SessionInfo& b) { return a.id > b.id; });
+  return out;
+}
+
+ApiResult<std::vector<SessionEvent>> SessionManager::events(const std::string& id, std::uint64_t afterSequence,
+                                                            double timeoutS, bool& ended) {
+  std::unique_lock lock(mutex_);
+  auto found = find(id);
+  if (auto* err = std::get_if<ApiError>(&found)) return *err;
+  Entry& e = *std::get<Entry*>(found);
+  const auto pending = [&] { return e.nextSequence - 1 > afterSequence; };
+  if (!pending() && !isTerminal(e.info.state))
+    changed_.wait_for(lock, std::chrono::duration<double>(timeoutS), [&] { return pending() || isTerminal(e.info.state) || shuttingDown_; });
+  std::vector<SessionEvent> out;
+  for (const SessionEvent& ev : e.log)
+    if (ev.sequence > afterSequence) out.push_back(ev);
+  ended = isTerminal(e.info.state) && (out.empty() ? true : out.back().sequence == e.nextSequence - 1);
+  return out;
+}
+
+ApiResult<std::filesystem::path> SessionManager::fileOf(const std::string& id) {
+  std::lock_guard lock(mutex_);
+  auto found = find(id);
+  if (auto* err = std::get_if<ApiError>(&found)) return *err;
+  return std::get<Entry*>(found)->info.file;
+}
+
+}  // namespace brrdf::daemon

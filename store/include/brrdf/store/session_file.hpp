@@ -1,0 +1,198 @@
+// session_file.hpp — one capture session as one HDF5 file: a durable journal that viewers can
+// read while capture writes (SWMR), and that a restarted daemon resumes from.
+//
+// Layout (docs/file-format.md is the reference a user reads; this is the contract):
+//   /                      attributes: format "brrdf-session", format_version 1, session_id, name,
+//                          material, software_version, created_utc
+//   /metadata/plan_json, /metadata/rig_config_toml   scalar strings, written once
+//   /metadata/devices      compound (role, model, serial, firmware, uri), written once
+//   /pairs                 (P, 2) float64 [excitation_nm, emission_nm], attribute units "nm"
+//   /angles_deg            planned turntable angles, float64
+//   /axes/theta_h_deg, /axes/theta_d_deg, /axes/phi_d_deg   bin centres of the table
+//   /frames/pixels         (N, H, W) uint16, unlimited N, chunk (1, H, W), Fletcher32
+//                          (+ shuffle + gzip-1 when compressed)
+//   /frames/index          (N) compound FrameRecord, unlimited
+//   /steps                 (S) compound StepRecord, unlimited — a step is done iff it is here
+//   /states                (M) compound StateRecord, unlimited — the last one is the state now
+//   /decisions, /notices   (D) fixed-length strings (1024 B), unlimited
+//   /table/mean, /table/variance  (P, B) float32, chunk (1, B); /table/count (P, B) uint32;
+//   /table/state           (P, B) uint8 (0 empty, 1 measured, 2 filled)
+//   /pca/mean (P), /pca/basis (n, P), /pca/eigenvalues (n), /pca/selected_pairs (k) int32 —
+//                          extendible up to P, empty until the adaptive plan decides
+//
+// Every dataset is created in create(): HDF5 1.10's SWMR writer cannot add objects later.
+// Errors are StoreError naming the file and what failed; no HDF5 error stack is printed.
+#pragma once
+
+#include <cstdint>
+#include <filesystem>
+#include <memory>
+#include <span>
+#include <stdexcept>
+#include <string>
+#include <string_view>
+#include <vector>
+
+namespace brrdf::store {
+
+class StoreError : public std::runtime_error {
+public:
+  using std::runtime_error::runtime_error;
+};
+
+/// One device as it identified itself when the session started.
+struct DeviceRecord {
+  std::string role;      ///< "turntable", "illumination_filter", "detection_filter", "led_wheel", "camera"
+  std::string model;
+  std::string serial;
+  std::string firmware;
+  std::string uri;
+};
+
+/// Written once, at creation.
+struct SessionMetadata {
+  std::string sessionId;
+  std::string name;
+  std::string material;
+  std::string softwareVersion;
+  std::string createdUtc;        ///< ISO 8601
+  std::string planJson;          ///< the brrdf.v1.Plan as protobuf JSON
+  std::string rigConfigToml;     ///< the rig config the daemon ran with, verbatim
+  std::vector<DeviceRecord> devices;
+  std::vector<double> excitationNm;  ///< pair p = (excitationNm[p], emissionNm[p])
+  std::vector<double> emissionNm;
+  std::vector<double> anglesDeg;     ///< the plan's turntable angles
+  int tableResolution = 32;          ///< N: the table has N³ Rusinkiewicz bins per pair
+  int frameWidthPx = 0;
+  int frameHeightPx = 0;
+};
+
+struct CreateOptions {
+  bool compressFrames = false;  ///< shuffle + gzip level 1 on /frames/pixels
+};
+
+/// One camera frame. Dark frames have dark = true and pairIndex = −1.
+struct FrameRecord {
+  std::uint64_t step = 0;          ///< the step (index into the plan's executable steps) it belongs to
+  std::int32_t pairIndex = -1;     ///< row of /pairs, −1 for a dark frame
+  double turntableDeg = 0.0;
+  double exposureUs = 0.0;
+  bool dark = false;
+  std::uint64_t cameraFrameId = 0; ///< the camera's own block id
+  double rigTimeS = 0.0;           ///< the rig's clock when the frame was read out
+};
+
+/// One completed step; written after its frames and table update are flushed.
+struct StepRecord {
+  std::uint64_t step = 0;
+  std::int32_t pairIndex = -1;     ///< −1 for a dark series
+  double turntableDeg = 0.0;
+  std::uint64_t firstFrame = 0;    ///< its frames are [firstFrame, firstFrame + frameCount)
+  std::uint32_t frameCount = 0;
+  double rigTimeStartS = 0.0;
+  double rigTimeEndS = 0.0;
+  std::uint64_t samples = 0;       ///< table samples it added
+};
+
+/// A state change of the session (values of brrdf.v1.SessionState).
+struct StateRecord {
+  std::int32_t state = 0;
+  double rigTimeS = 0.0;
+  double unixTimeS = 0.0;
+  std::string reason;              ///< ≤ 1023 bytes (longer is cut)
+};
+
+/// One pair's slab of the binned table (B = N³ entries each).
+struct TableSlab {
+  std::vector<float> mean;
+  std::vector<float> variance;
+  std::vector<std::uint32_t> count;
+  std::vector<std::uint8_t> state;
+};
+
+struct PcaRecord {
+  std::vector<double> mean;                ///< P
+  std::vector<double> basis;               ///< n × P, row-major (component-major)
+  std::vector<double> eigenvalues;         ///< n
+  std::vector<std::int32_t> selectedPairs; ///< k rows of /pairs
+};
+
+/// What a reader (or the resuming writer) finds in a file.
+struct SessionSummary {
+  SessionMetadata metadata;
+  std::vector<StepRecord> steps;
+  std::vector<StateRecord> states;
+  std::uint64_t frameCount = 0;
+};
+
+/// The writer. Not copyable; movable. Every append is written and flushed (H5Dflush of the
+/// datasets it touched, then the file) before it returns, so a kill -9 after it returns loses
+/// nothing it wrote.
+class SessionWriter {
+public:
+  /// Creates the file (fails if it exists), writes the metadata, creates every dataset, and
+  /// starts SWMR writing.
+  static SessionWriter create(const std::filesystem::path& file, const SessionMetadata& metadata,
+                              const CreateOptions& options = {});
+  /// Re-opens a file left by a writer that died (clears the superblock's SWMR status flags,
+  /// which HDF5 1.10 leaves set after a crash), drops frames beyond the last recorded step
+  /// (those of a step that did not complete: they will be measured again, never duplicated),
+  /// and starts SWMR writing.
+  static SessionWriter resume(const std::filesystem::path& file);
+
+  SessionWriter(SessionWriter&&) noexcept;
+  SessionWriter& operator=(SessionWriter&&) noexcept;
+  SessionWriter(const SessionWriter&) = delete;
+  SessionWriter& operator=(const SessionWriter&) = delete;
+  ~SessionWriter();  ///< closes the file
+
+  /// Appends one frame (H × W Mono16, row-major) and its record; returns its index in /frames.
+  std::uint64_t appendFrame(const FrameRecord& record, std::span<const std::uint16_t> pixels);
+  /// Records a completed step (after its frames and table slabs).
+  void appendStep(const StepRecord& record);
+  /// Overwrites pair p's slab of the table.
+  void writeTableSlab(std::size_t pair, const TableSlab& slab);
+  void appendState(const StateRecord& record);
+  void appendDecision(std::string_view text);
+  void appendNotice(std::string_view text);
+  void writePca(const PcaRecord& pca);
+
+  /// Drops the frames appended after the last recorded step (a step interrupted by a pause or
+  /// a fault in this process: it will be measured again). Returns how many were dropped.
+  std::uint64_t discardIncompleteStep();
+  /// Reads back what this writer wrote (the run engine rebuilds its state from these on resume).
+  [[nodiscard]] FrameRecord frameRecord(std::uint64_t index);
+  [[nodiscard]] std::vector<std::uint16_t> framePixels(std::uint64_t index);
+
+  [[nodiscard]] const SessionSummary& summary() const;  ///< metadata + everything appended
+  [[nodiscard]] const std::filesystem::path& path() const;
+
+private:
+  struct Impl;
+  explicit SessionWriter(std::unique_ptr<Impl> impl);
+  std::unique_ptr<Impl> impl_;
+};
+
+/// A reader, safe while a writer appends (SWMR read): every call refreshes what it reads.
+class SessionReader {
+public:
+  static SessionReader open(const std::filesystem::path& file);
+  SessionReader(SessionReader&&) noexcept;
+  SessionReader& operator=(SessionReader&&) noexcept;
+  ~SessionReader();
+
+  [[nodiscard]] SessionSummary summary();
+  [[nodiscard]] std::vector<FrameRecord> frameRecords();
+  [[nodiscard]] std::vector<std::uint16_t> framePixels(std::uint64_t index);
+  [[nodiscard]] TableSlab tableSlab(std::size_t pair);
+  [[nodiscard]] std::vector<std::string> decisions();
+  [[nodiscard]] std::vector<std::string> notices();
+  [[nodiscard]] PcaRecord pca();
+
+private:
+  struct Impl;
+  explicit SessionReader(std::unique_ptr<Impl> impl);
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace brrdf::store

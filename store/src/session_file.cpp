@@ -1,0 +1,1094 @@
+// session_file.cpp — the session journal on the HDF5 C API (SWMR writer, SWMR reader, resume).
+//
+// Debian's libhdf5 is the serial, non-thread-safe build: every HDF5 call in this module runs
+// under g_hdf5 (one process-wide mutex). Public entry points take the lock; helpers assume it.
+#include "brrdf/store/session_file.hpp"
+
+#include <hdf5.h>
+#include <spawn.h>
+#include <sys/wait.h>
+
+#include <algorithm>
+#include <array>
+#include <cerrno>
+#include <cstddef>
+#include <cstring>
+#include <mutex>
+#include <set>
+#include <tuple>
+#include <utility>
+
+#include "h5_util.hpp"
+
+extern char** environ;
+
+namespace brrdf::store {
+namespace {
+
+using h5::Context;
+using h5::Id;
+
+std::mutex g_hdf5;
+
+/// Files a SessionWriter of this process holds open (guarded by g_hdf5). HDF5 shares one file
+/// and one dataset object between every handle of a process, and H5Drefresh re-opens that
+/// shared object: a reader refreshing a dataset the writer (or another reader) also holds
+/// corrupts the other's view (HDF5 1.10.8: a later read of frame 10 returned frame 0). So a
+/// reader opens its datasets per call, and refreshes only when no writer of this process has
+/// the file — then the shared object already is the writer's current one.
+std::multiset<std::string> g_openForWrite;
+
+std::string canonicalKey(const std::filesystem::path& file) {
+  std::error_code ec;
+  const std::filesystem::path c = std::filesystem::weakly_canonical(file, ec);
+  return ec ? file.string() : c.string();
+}
+
+void initHdf5Once() {
+  static const bool done = [] {
+    H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);
+    return true;
+  }();
+  (void)done;
+}
+
+constexpr std::size_t kTextBytes = 1024;    ///< decisions, notices, state reasons
+constexpr std::size_t kDeviceBytes = 256;   ///< each field of /metadata/devices
+constexpr hsize_t kRecordChunk = 256;       ///< rows per chunk of the 1-D record datasets
+constexpr int kFormatVersion = 1;
+
+// ---- in-memory rows of the compound datasets -----------------------------------------------
+
+struct FrameRow {
+  std::uint64_t step;
+  std::int32_t pairIndex;
+  double turntableDeg;
+  double exposureUs;
+  std::uint8_t dark;
+  std::uint64_t cameraFrameId;
+  double rigTimeS;
+};
+
+struct StepRow {
+  std::uint64_t step;
+  std::int32_t pairIndex;
+  double turntableDeg;
+  std::uint64_t firstFrame;
+  std::uint32_t frameCount;
+  double rigTimeStartS;
+  double rigTimeEndS;
+  std::uint64_t samples;
+};
+
+struct StateRow {
+  std::int32_t state;
+  double rigTimeS;
+  double unixTimeS;
+  char reason[kTextBytes];
+};
+
+struct DeviceRow {
+  char role[kDeviceBytes];
+  char model[kDeviceBytes];
+  char serial[kDeviceBytes];
+  char firmware[kDeviceBytes];
+  char uri[kDeviceBytes];
+};
+
+struct Field {
+  const char* name;
+  std::size_t offset;
+  hid_t memType;
+  hid_t fileType;
+};
+
+/// A compound type pair: `mem` matches the C++ row, `file` is packed little-endian.
+struct Compound {
+  Id mem;
+  Id file;
+};
+
+Compound makeCompound(const Context& ctx, std::size_t rowSize, const std::vector<Field>& fields) {
+  Compound c;
+  c.mem = ctx.own(H5Tcreate(H5T_COMPOUND, rowSize), H5Tclose, "creating a compound type");
+  std::size_t fileSize = 0;
+  for (const Field& f : fields) fileSize += H5Tget_size(f.fileType);
+  c.file = ctx.own(H5Tcreate(H5T_COMPOUND, fileSize), H5Tclose, "creating a compound type");
+  std::size_t fileOffset = 0;
+  for (const Field& f : fields) {
+    ctx.check(H5Tinsert(c.mem.get(), f.name, f.offset, f.memType), "building a compound type");
+    ctx.check(H5Tinsert(c.file.get(), f.name, fileOffset, f.fileType), "building a compound type");
+    fileOffset += H5Tget_size(f.fileType);
+  }
+  return c;
+}
+
+struct Types {
+  Compound frame, step, state, device;
+  Id text;  ///< fixed 1024-byte string
+};
+
+Types makeTypes(const Context& ctx) {
+  Types t;
+  t.text = h5::fixedString(ctx, kTextBytes);
+  Id deviceText = h5::fixedString(ctx, kDeviceBytes);
+  t.frame = makeCompound(ctx, sizeof(FrameRow),
+                         {{"step", offsetof(FrameRow, step), H5T_NATIVE_UINT64, H5T_STD_U64LE},
+                          {"pair_index", offsetof(FrameRow, pairIndex), H5T_NATIVE_INT32, H5T_STD_I32LE},
+                          {"turntable_deg", offsetof(FrameRow, turntableDeg), H5T_NATIVE_DOUBLE, H5T_IEEE_F64LE},
+                          {"exposure_us", offsetof(FrameRow, exposureUs), H5T_NATIVE_DOUBLE, H5T_IEEE_F64LE},
+                          {"dark", offsetof(FrameRow, dark), H5T_NATIVE_UINT8, H5T_STD_U8LE},
+                          {"camera_frame_id", offsetof(FrameRow, cameraFrameId), H5T_NATIVE_UINT64, H5T_STD_U64LE},
+                          {"rig_time_s", offsetof(FrameRow, rigTimeS), H5T_NATIVE_DOUBLE, H5T_IEEE_F64LE}});
+  t.step = makeCompound(ctx, sizeof(StepRow),
+                        {{"step", offsetof(StepRow, step), H5T_NATIVE_UINT64, H5T_STD_U64LE},
+                         {"pair_index", offsetof(StepRow, pairIndex), H5T_NATIVE_INT32, H5T_STD_I32LE},
+                         {"turntable_deg", offsetof(StepRow, turntableDeg), H5T_NATIVE_DOUBLE, H5T_IEEE_F64LE},
+                         {"first_frame", offsetof(StepRow, firstFrame), H5T_NATIVE_UINT64, H5T_STD_U64LE},
+                         {"frame_count", offsetof(StepRow, frameCount), H5T_NATIVE_UINT32, H5T_STD_U32LE},
+                         {"rig_time_start_s", offsetof(StepRow, rigTimeStartS), H5T_NATIVE_DOUBLE, H5T_IEEE_F64LE},
+                         {"rig_time_end_s", offsetof(StepRow, rigTimeEndS), H5T_NATIVE_DOUBLE, H5T_IEEE_F64LE},
+                         {"samples", offsetof(StepRow, samples), H5T_NATIVE_UINT64, H5T_STD_U64LE}});
+  t.state = makeCompound(ctx, sizeof(StateRow),
+                         {{"state", offsetof(StateRow, state), H5T_NATIVE_INT32, H5T_STD_I32LE},
+                          {"rig_time_s", offsetof(StateRow, rigTimeS), H5T_NATIVE_DOUBLE, H5T_IEEE_F64LE},
+                          {"unix_time_s", offsetof(StateRow, unixTimeS), H5T_NATIVE_DOUBLE, H5T_IEEE_F64LE},
+                          {"reason", offsetof(StateRow, reason), t.text.get(), t.text.get()}});
+  t.device = makeCompound(ctx, sizeof(DeviceRow),
+                          {{"role", offsetof(DeviceRow, role), deviceText.get(), deviceText.get()},
+                           {"model", offsetof(DeviceRow, model), deviceText.get(), deviceText.get()},
+                           {"serial", offsetof(DeviceRow, serial), deviceText.get(), deviceText.get()},
+                           {"firmware", offsetof(DeviceRow, firmware), deviceText.get(), deviceText.get()},
+                           {"uri", offsetof(DeviceRow, uri), deviceText.get(), deviceText.get()}});
+  return t;
+}
+
+FrameRow toRow(const FrameRecord& r) {
+  return FrameRow{r.step, r.pairIndex, r.turntableDeg, r.exposureUs,
+                  static_cast<std::uint8_t>(r.dark ? 1 : 0), r.cameraFrameId, r.rigTimeS};
+}
+FrameRecord fromRow(const FrameRow& r) {
+  return FrameRecord{r.step, r.pairIndex, r.turntableDeg, r.exposureUs, r.dark != 0, r.cameraFrameId,
+                     r.rigTimeS};
+}
+StepRow toRow(const StepRecord& r) {
+  return StepRow{r.step, r.pairIndex, r.turntableDeg, r.firstFrame, r.frameCount,
+                 r.rigTimeStartS, r.rigTimeEndS, r.samples};
+}
+StepRecord fromRow(const StepRow& r) {
+  return StepRecord{r.step, r.pairIndex, r.turntableDeg, r.firstFrame, r.frameCount,
+                    r.rigTimeStartS, r.rigTimeEndS, r.samples};
+}
+StateRow toRow(const StateRecord& r) {
+  StateRow row{};
+  row.state = r.state;
+  row.rigTimeS = r.rigTimeS;
+  row.unixTimeS = r.unixTimeS;
+  h5::copyFixed(r.reason, row.reason, kTextBytes);
+  return row;
+}
+StateRecord fromRow(const StateRow& r) {
+  return StateRecord{r.state, r.rigTimeS, r.unixTimeS, h5::fromFixed(r.reason, kTextBytes)};
+}
+
+// ---- dataset paths ----------------------------------------------------------------------------
+
+constexpr const char* kPixels = "/frames/pixels";
+constexpr const char* kIndex = "/frames/index";
+constexpr const char* kSteps = "/steps";
+constexpr const char* kStates = "/states";
+constexpr const char* kDecisions = "/decisions";
+constexpr const char* kNotices = "/notices";
+constexpr const char* kTableMean = "/table/mean";
+constexpr const char* kTableVariance = "/table/variance";
+constexpr const char* kTableCount = "/table/count";
+constexpr const char* kTableState = "/table/state";
+constexpr const char* kPcaMean = "/pca/mean";
+constexpr const char* kPcaBasis = "/pca/basis";
+constexpr const char* kPcaEigenvalues = "/pca/eigenvalues";
+constexpr const char* kPcaSelected = "/pca/selected_pairs";
+
+std::string op(std::string_view verb, std::string_view dataset) {
+  return std::string(verb) + " " + std::string(dataset);
+}
+
+// ---- attributes and small datasets ------------------------------------------------------------
+
+void writeStringAttr(const Context& ctx, hid_t obj, const char* name, std::string_view value) {
+  Id type = h5::fixedString(ctx, value.size());
+  Id space = h5::dataspace(ctx, {});
+  Id attr = ctx.own(H5Acreate2(obj, name, type.get(), space.get(), H5P_DEFAULT, H5P_DEFAULT),
+                    H5Aclose, op("creating attribute", name));
+  std::string buf(value);
+  if (buf.empty()) buf.push_back('\0');
+  ctx.check(H5Awrite(attr.get(), type.get(), buf.data()), op("writing attribute", name));
+}
+
+void writeIntAttr(const Context& ctx, hid_t obj, const char* name, std::int64_t value) {
+  Id space = h5::dataspace(ctx, {});
+  Id attr = ctx.own(H5Acreate2(obj, name, H5T_STD_I64LE, space.get(), H5P_DEFAULT, H5P_DEFAULT),
+                    H5Aclose, op("creating attribute", name));
+  ctx.check(H5Awrite(attr.get(), H5T_NATIVE_INT64, &value), op("writing attribute", name));
+}
+
+std::string readStringAttr(const Context& ctx, hid_t obj, const char* name) {
+  Id attr = ctx.own(H5Aopen(obj, name, H5P_DEFAULT), H5Aclose, op("opening attribute", name));
+  Id type = ctx.own(H5Aget_type(attr.get()), H5Tclose, op("reading attribute", name));
+  if (H5Tget_class(type.get()) != H5T_STRING || H5Tis_variable_str(type.get()) != 0)
+    ctx.reject(op("attribute is not a fixed-length string:", name));
+  const std::size_t size = H5Tget_size(type.get());
+  std::vector<char> buf(size + 1, '\0');
+  ctx.check(H5Aread(attr.get(), type.get(), buf.data()), op("reading attribute", name));
+  return h5::fromFixed(buf.data(), size);
+}
+
+std::int64_t readIntAttr(const Context& ctx, hid_t obj, const char* name) {
+  Id attr = ctx.own(H5Aopen(obj, name, H5P_DEFAULT), H5Aclose, op("opening attribute", name));
+  std::int64_t value = 0;
+  ctx.check(H5Aread(attr.get(), H5T_NATIVE_INT64, &value), op("reading attribute", name));
+  return value;
+}
+
+void describe(const Context& ctx, hid_t dset, std::string_view description,
+              std::string_view units = {}) {
+  writeStringAttr(ctx, dset, "description", description);
+  if (!units.empty()) writeStringAttr(ctx, dset, "units", units);
+}
+
+Id makeGroup(const Context& ctx, hid_t file, const char* name) {
+  return ctx.own(H5Gcreate2(file, name, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), H5Gclose,
+                 op("creating group", name));
+}
+
+/// A fixed-shape contiguous dataset, written at once.
+Id makeFixed(const Context& ctx, hid_t file, const char* name, hid_t fileType, hid_t memType,
+             const std::vector<hsize_t>& dims, const void* data) {
+  Id space = h5::dataspace(ctx, dims);
+  Id dset = ctx.own(H5Dcreate2(file, name, fileType, space.get(), H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT),
+                    H5Dclose, op("creating", name));
+  hsize_t total = 1;
+  for (hsize_t d : dims) total *= d;
+  if (total > 0) ctx.check(H5Dwrite(dset.get(), memType, H5S_ALL, H5S_ALL, H5P_DEFAULT, data), op("writing", name));
+  return dset;
+}
+
+Id makeScalarString(const Context& ctx, hid_t file, const char* name, std::string_view value) {
+  Id type = h5::fixedString(ctx, value.size());
+  std::string buf(value);
+  if (buf.empty()) buf.push_back('\0');
+  return makeFixed(ctx, file, name, type.get(), type.get(), {}, buf.data());
+}
+
+std::string readScalarString(const Context& ctx, hid_t file, const char* name) {
+  Id dset = ctx.own(H5Dopen2(file, name, H5P_DEFAULT), H5Dclose, op("opening", name));
+  Id type = ctx.own(H5Dget_type(dset.get()), H5Tclose, op("reading", name));
+  const std::size_t size = H5Tget_size(type.get());
+  std::vector<char> buf(size + 1, '\0');
+  ctx.check(H5Dread(dset.get(), type.get(), H5S_ALL, H5S_ALL, H5P_DEFAULT, buf.data()), op("reading", name));
+  return h5::fromFixed(buf.data(), size);
+}
+
+struct ChunkedSpec {
+  std::vector<hsize_t> dims, maxDims, chunk;
+  bool fletcher32 = false;
+  bool compress = false;
+};
+
+Id makeChunked(const Context& ctx, hid_t file, const char* name, hid_t fileType, const ChunkedSpec& spec) {
+  Id space = h5::dataspace(ctx, spec.dims, spec.maxDims);
+  Id dcpl = ctx.own(H5Pcreate(H5P_DATASET_CREATE), H5Pclose, op("creating", name));
+  ctx.check(H5Pset_chunk(dcpl.get(), static_cast<int>(spec.chunk.size()), spec.chunk.data()), op("chunking", name));
+  if (spec.compress) {
+    ctx.check(H5Pset_shuffle(dcpl.get()), op("setting shuffle on", name));
+    ctx.check(H5Pset_deflate(dcpl.get(), 1), op("setting deflate on", name));
+  }
+  if (spec.fletcher32) ctx.check(H5Pset_fletcher32(dcpl.get()), op("setting Fletcher32 on", name));
+  return ctx.own(H5Dcreate2(file, name, fileType, space.get(), H5P_DEFAULT, dcpl.get(), H5P_DEFAULT), H5Dclose,
+                 op("creating", name));
+}
+
+Id openDataset(const Context& ctx, hid_t file, const char* name) {
+  return ctx.own(H5Dopen2(file, name, H5P_DEFAULT), H5Dclose, op("opening", name));
+}
+
+std::vector<hsize_t> extent(const Context& ctx, hid_t dset, const char* name) {
+  Id space = ctx.own(H5Dget_space(dset), H5Sclose, op("reading the extent of", name));
+  const int rank = H5Sget_simple_extent_ndims(space.get());
+  if (rank < 0) ctx.fail(op("reading the extent of", name));
+  std::vector<hsize_t> dims(static_cast<std::size_t>(rank));
+  if (rank > 0 && H5Sget_simple_extent_dims(space.get(), dims.data(), nullptr) < 0)
+    ctx.fail(op("reading the extent of", name));
+  return dims;
+}
+
+/// Writes `data` into the hyperslab [start, start + count) of `dset`.
+void writeSlab(const Context& ctx, hid_t dset, const char* name, hid_t memType, const std::vector<hsize_t>& start,
+               const std::vector<hsize_t>& count, const void* data, std::string_view verb) {
+  Id fileSpace = ctx.own(H5Dget_space(dset), H5Sclose, op(verb, name));
+  ctx.check(H5Sselect_hyperslab(fileSpace.get(), H5S_SELECT_SET, start.data(), nullptr, count.data(), nullptr),
+            op(verb, name));
+  Id memSpace = h5::dataspace(ctx, count);
+  ctx.check(H5Dwrite(dset, memType, memSpace.get(), fileSpace.get(), H5P_DEFAULT, data), op(verb, name));
+}
+
+void readSlab(const Context& ctx, hid_t dset, const char* name, hid_t memType, const std::vector<hsize_t>& start,
+              const std::vector<hsize_t>& count, void* data) {
+  Id fileSpace = ctx.own(H5Dget_space(dset), H5Sclose, op("reading", name));
+  ctx.check(H5Sselect_hyperslab(fileSpace.get(), H5S_SELECT_SET, start.data(), nullptr, count.data(), nullptr),
+            op("reading", name));
+  Id memSpace = h5::dataspace(ctx, count);
+  ctx.check(H5Dread(dset, memType, memSpace.get(), fileSpace.get(), H5P_DEFAULT, data), op("reading", name));
+}
+
+/// Grows `dset` by `rows` along its first dimension, writes them there and flushes the dataset.
+/// Returns the index of the first new row.
+hsize_t appendRows(const Context& ctx, hid_t dset, const char* name, hid_t memType, hsize_t rows,
+                   const void* data) {
+  std::vector<hsize_t> dims = extent(ctx, dset, name);
+  const hsize_t first = dims[0];
+  dims[0] += rows;
+  ctx.check(H5Dset_extent(dset, dims.data()), op("appending to", name));
+  std::vector<hsize_t> start(dims.size(), 0);
+  start[0] = first;
+  std::vector<hsize_t> count = dims;
+  count[0] = rows;
+  writeSlab(ctx, dset, name, memType, start, count, data, "appending to");
+  ctx.check(H5Dflush(dset), op("flushing", name));
+  return first;
+}
+
+/// Reads a whole 1-D dataset of `T` rows.
+template <typename T>
+std::vector<T> readRows(const Context& ctx, hid_t dset, const char* name, hid_t memType) {
+  const std::vector<hsize_t> dims = extent(ctx, dset, name);
+  hsize_t total = 1;
+  for (hsize_t d : dims) total *= d;
+  std::vector<T> rows(static_cast<std::size_t>(total));
+  if (total > 0)
+    ctx.check(H5Dread(dset, memType, H5S_ALL, H5S_ALL, H5P_DEFAULT, rows.data()), op("reading", name));
+  return rows;
+}
+
+std::vector<std::string> readTexts(const Context& ctx, hid_t dset, const char* name, hid_t textType) {
+  const std::vector<hsize_t> dims = extent(ctx, dset, name);
+  const std::size_t n = static_cast<std::size_t>(dims.at(0));
+  std::vector<char> buf(n * kTextBytes);
+  if (n > 0)
+    ctx.check(H5Dread(dset, textType, H5S_ALL, H5S_ALL, H5P_DEFAULT, buf.data()), op("reading", name));
+  std::vector<std::string> out;
+  out.reserve(n);
+  for (std::size_t i = 0; i < n; ++i) out.push_back(h5::fromFixed(buf.data() + i * kTextBytes, kTextBytes));
+  return out;
+}
+
+// ---- the layout -----------------------------------------------------------------------------
+
+std::size_t binCount(int n) {
+  const auto N = static_cast<std::size_t>(n);
+  return N * N * N;
+}
+
+void validateMetadata(const Context& ctx, const SessionMetadata& m) {
+  if (m.excitationNm.empty()) ctx.reject("creating: metadata.excitationNm is empty (a session needs ≥ 1 pair)");
+  if (m.excitationNm.size() != m.emissionNm.size())
+    ctx.reject("creating: metadata.excitationNm and metadata.emissionNm differ in length (" +
+               std::to_string(m.excitationNm.size()) + " vs " + std::to_string(m.emissionNm.size()) + ")");
+  if (m.tableResolution < 2 || m.tableResolution > 256)  // brrdf::core::AngularBinning's range
+    ctx.reject("creating: metadata.tableResolution " + std::to_string(m.tableResolution) + " is out of range [2, 256]");
+  if (m.frameWidthPx < 1 || m.frameHeightPx < 1)
+    ctx.reject("creating: metadata.frameWidthPx × metadata.frameHeightPx (" + std::to_string(m.frameWidthPx) + " × " +
+               std::to_string(m.frameHeightPx) + ") must be positive");
+}
+
+void writeLayout(const Context& ctx, hid_t file, const SessionMetadata& m, const CreateOptions& options,
+                 const Types& types) {
+  const auto P = static_cast<hsize_t>(m.excitationNm.size());
+  const auto N = static_cast<hsize_t>(m.tableResolution);
+  const auto B = static_cast<hsize_t>(binCount(m.tableResolution));
+  const auto H = static_cast<hsize_t>(m.frameHeightPx);
+  const auto W = static_cast<hsize_t>(m.frameWidthPx);
+  const hsize_t unlimited = H5S_UNLIMITED;
+
+  writeStringAttr(ctx, file, "format", "brrdf-session");
+  writeIntAttr(ctx, file, "format_version", kFormatVersion);
+  writeStringAttr(ctx, file, "session_id", m.sessionId);
+  writeStringAttr(ctx, file, "name", m.name);
+  writeStringAttr(ctx, file, "material", m.material);
+  writeStringAttr(ctx, file, "software_version", m.softwareVersion);
+  writeStringAttr(ctx, file, "created_utc", m.createdUtc);
+  writeIntAttr(ctx, file, "pair_count", static_cast<std::int64_t>(P));
+  writeIntAttr(ctx, file, "table_resolution", m.tableResolution);
+  writeIntAttr(ctx, file, "frame_width_px", m.frameWidthPx);
+  writeIntAttr(ctx, file, "frame_height_px", m.frameHeightPx);
+
+  for (const char* g : {"/metadata", "/axes", "/frames", "/table", "/pca"}) makeGroup(ctx, file, g);
+
+  describe(ctx, makeScalarString(ctx, file, "/metadata/plan_json", m.planJson).get(),
+           "The acquisition plan (brrdf.v1.Plan) as protobuf JSON.");
+  describe(ctx, makeScalarString(ctx, file, "/metadata/rig_config_toml", m.rigConfigToml).get(),
+           "The rig configuration the daemon ran with, verbatim TOML.");
+  {
+    std::vector<DeviceRow> rows(m.devices.size());
+    for (std::size_t i = 0; i < rows.size(); ++i) {
+      const DeviceRecord& d = m.devices[i];
+      h5::copyFixed(d.role, rows[i].role, kDeviceBytes);
+      h5::copyFixed(d.model, rows[i].model, kDeviceBytes);
+      h5::copyFixed(d.serial, rows[i].serial, kDeviceBytes);
+      h5::copyFixed(d.firmware, rows[i].firmware, kDeviceBytes);
+      h5::copyFixed(d.uri, rows[i].uri, kDeviceBytes);
+    }
+    describe(ctx,
+             makeFixed(ctx, file, "/metadata/devices", types.device.file.get(), types.device.mem.get(),
+                       {static_cast<hsize_t>(rows.size())}, rows.data())
+                 .get(),
+             "The devices as they identified themselves when the session started.");
+  }
+  {
+    std::vector<double> pairs(static_cast<std::size_t>(2 * P));
+    for (std::size_t p = 0; p < m.excitationNm.size(); ++p) {
+      pairs[2 * p] = m.excitationNm[p];
+      pairs[2 * p + 1] = m.emissionNm[p];
+    }
+    describe(ctx, makeFixed(ctx, file, "/pairs", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, {P, 2}, pairs.data()).get(),
+             "Bispectral pairs: row p is [excitation_nm, emission_nm] of pair p.", "nm");
+  }
+  describe(ctx,
+           makeFixed(ctx, file, "/angles_deg", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE,
+                     {static_cast<hsize_t>(m.anglesDeg.size())}, m.anglesDeg.data())
+               .get(),
+           "The turntable angles the plan visits.", "deg");
+  {
+    // Bin centres as brrdf::core::AngularBinning defines them: θh uses MERL's square-root mapping
+    // (centre of bin i is ((i + ½)/N)² · 90°); θd and φd are uniform over [0, 90°) and [0, 180°).
+    struct Axis {
+      const char* name;
+      double range;
+      bool squareRoot;
+      const char* description;
+    };
+    const std::array<Axis, 3> axes{{
+        {"/axes/theta_h_deg", 90.0, true,
+         "Bin centres of the Rusinkiewicz half-vector elevation theta_h over [0, 90) deg, square-root mapped: "
+         "centre i = ((i + 0.5) / N)^2 * 90."},
+        {"/axes/theta_d_deg", 90.0, false,
+         "Bin centres of the Rusinkiewicz difference elevation theta_d, uniform over [0, 90) deg."},
+        {"/axes/phi_d_deg", 180.0, false,
+         "Bin centres of the Rusinkiewicz difference azimuth phi_d (mirror-folded), uniform over [0, 180) deg."},
+    }};
+    for (const Axis& a : axes) {
+      std::vector<double> centres(static_cast<std::size_t>(N));
+      for (std::size_t i = 0; i < centres.size(); ++i) {
+        const double u = (static_cast<double>(i) + 0.5) / static_cast<double>(N);
+        centres[i] = (a.squareRoot ? u * u : u) * a.range;
+      }
+      describe(ctx, makeFixed(ctx, file, a.name, H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, {N}, centres.data()).get(),
+               a.description, "deg");
+    }
+  }
+
+  describe(ctx,
+           makeChunked(ctx, file, kPixels, H5T_STD_U16LE,
+                       {{0, H, W}, {unlimited, H, W}, {1, H, W}, true, options.compressFrames})
+               .get(),
+           "Raw Mono16 camera frames, one per row; /frames/index row i describes frame i.");
+  describe(ctx,
+           makeChunked(ctx, file, kIndex, types.frame.file.get(), {{0}, {unlimited}, {kRecordChunk}, false, false}).get(),
+           "One record per frame of /frames/pixels: its step, pair, angle, exposure and times.");
+  describe(ctx,
+           makeChunked(ctx, file, kSteps, types.step.file.get(), {{0}, {unlimited}, {kRecordChunk}, false, false}).get(),
+           "Completed steps; a step is done iff it is here; its frames are [first_frame, first_frame + frame_count).");
+  describe(ctx,
+           makeChunked(ctx, file, kStates, types.state.file.get(), {{0}, {unlimited}, {kRecordChunk}, false, false}).get(),
+           "Session state changes (brrdf.v1.SessionState values); the last row is the current state.");
+  describe(ctx,
+           makeChunked(ctx, file, kDecisions, types.text.get(), {{0}, {unlimited}, {kRecordChunk}, false, false}).get(),
+           "Decisions of the adaptive plan, one UTF-8 line each.");
+  describe(ctx,
+           makeChunked(ctx, file, kNotices, types.text.get(), {{0}, {unlimited}, {kRecordChunk}, false, false}).get(),
+           "Notices (warnings, operator-relevant events), one UTF-8 line each.");
+
+  const ChunkedSpec table{{P, B}, {P, B}, {1, B}, false, true};
+  describe(ctx, makeChunked(ctx, file, kTableMean, H5T_IEEE_F32LE, table).get(),
+           "Per pair (row) and Rusinkiewicz bin (column = (i_theta_h * N + i_theta_d) * N + i_phi_d), the mean sample.");
+  describe(ctx, makeChunked(ctx, file, kTableVariance, H5T_IEEE_F32LE, table).get(),
+           "Per pair and bin, the sample variance.");
+  describe(ctx, makeChunked(ctx, file, kTableCount, H5T_STD_U32LE, table).get(),
+           "Per pair and bin, the number of samples.");
+  describe(ctx, makeChunked(ctx, file, kTableState, H5T_STD_U8LE, table).get(),
+           "Per pair and bin: 0 empty, 1 measured, 2 filled by interpolation.");
+
+  describe(ctx, makeChunked(ctx, file, kPcaMean, H5T_IEEE_F64LE, {{0}, {P}, {P}, false, false}).get(),
+           "Mean spectrum over pairs of the PCA; empty until the adaptive plan decides.");
+  describe(ctx, makeChunked(ctx, file, kPcaBasis, H5T_IEEE_F64LE, {{0, P}, {P, P}, {1, P}, false, false}).get(),
+           "PCA basis: row c is principal component c over the pairs.");
+  describe(ctx, makeChunked(ctx, file, kPcaEigenvalues, H5T_IEEE_F64LE, {{0}, {P}, {P}, false, false}).get(),
+           "PCA eigenvalue of each row of /pca/basis.");
+  describe(ctx, makeChunked(ctx, file, kPcaSelected, H5T_STD_I32LE, {{0}, {P}, {P}, false, false}).get(),
+           "Rows of /pairs the adaptive plan selected to measure.");
+}
+
+SessionMetadata readMetadata(const Context& ctx, hid_t file, const Types& types) {
+  if (H5Aexists(file, "format") <= 0 || readStringAttr(ctx, file, "format") != "brrdf-session")
+    ctx.reject("opening: not a brrdf session file (root attribute format is not \"brrdf-session\")");
+  const std::int64_t version = readIntAttr(ctx, file, "format_version");
+  if (version != kFormatVersion)
+    ctx.reject("opening: unsupported format_version " + std::to_string(version));
+  SessionMetadata m;
+  m.sessionId = readStringAttr(ctx, file, "session_id");
+  m.name = readStringAttr(ctx, file, "name");
+  m.material = readStringAttr(ctx, file, "material");
+  m.softwareVersion = readStringAttr(ctx, file, "software_version");
+  m.createdUtc = readStringAttr(ctx, file, "created_utc");
+  m.tableResolution = static_cast<int>(readIntAttr(ctx, file, "table_resolution"));
+  m.frameWidthPx = static_cast<int>(readIntAttr(ctx, file, "frame_width_px"));
+  m.frameHeightPx = static_cast<int>(readIntAttr(ctx, file, "frame_height_px"));
+  m.planJson = readScalarString(ctx, file, "/metadata/plan_json");
+  m.rigConfigToml = readScalarString(ctx, file, "/metadata/rig_config_toml");
+  {
+    Id dset = openDataset(ctx, file, "/metadata/devices");
+    for (const DeviceRow& r : readRows<DeviceRow>(ctx, dset.get(), "/metadata/devices", types.device.mem.get()))
+      m.devices.push_back(DeviceRecord{h5::fromFixed(r.role, kDeviceBytes), h5::fromFixed(r.model, kDeviceBytes),
+                                       h5::fromFixed(r.serial, kDeviceBytes), h5::fromFixed(r.firmware, kDeviceBytes),
+                                       h5::fromFixed(r.uri, kDeviceBytes)});
+  }
+  {
+    Id dset = openDataset(ctx, file, "/pairs");
+    const std::vector<double> pairs = readRows<double>(ctx, dset.get(), "/pairs", H5T_NATIVE_DOUBLE);
+    for (std::size_t i = 0; i + 1 < pairs.size(); i += 2) {
+      m.excitationNm.push_back(pairs[i]);
+      m.emissionNm.push_back(pairs[i + 1]);
+    }
+  }
+  {
+    Id dset = openDataset(ctx, file, "/angles_deg");
+    m.anglesDeg = readRows<double>(ctx, dset.get(), "/angles_deg", H5T_NATIVE_DOUBLE);
+  }
+  return m;
+}
+
+/// Handles of every dataset that changes during a session.
+struct Datasets {
+  Id pixels, index, steps, states, decisions, notices;
+  Id tableMean, tableVariance, tableCount, tableState;
+  Id pcaMean, pcaBasis, pcaEigenvalues, pcaSelected;
+
+  void open(const Context& ctx, hid_t file) {
+    pixels = openDataset(ctx, file, kPixels);
+    index = openDataset(ctx, file, kIndex);
+    steps = openDataset(ctx, file, kSteps);
+    states = openDataset(ctx, file, kStates);
+    decisions = openDataset(ctx, file, kDecisions);
+    notices = openDataset(ctx, file, kNotices);
+    tableMean = openDataset(ctx, file, kTableMean);
+    tableVariance = openDataset(ctx, file, kTableVariance);
+    tableCount = openDataset(ctx, file, kTableCount);
+    tableState = openDataset(ctx, file, kTableState);
+    pcaMean = openDataset(ctx, file, kPcaMean);
+    pcaBasis = openDataset(ctx, file, kPcaBasis);
+    pcaEigenvalues = openDataset(ctx, file, kPcaEigenvalues);
+    pcaSelected = openDataset(ctx, file, kPcaSelected);
+  }
+  /// Closes in reverse order of declaration (before the file).
+  void close() {
+    for (Id* id : {&pcaSelected, &pcaEigenvalues, &pcaBasis, &pcaMean, &tableState, &tableCount, &tableVariance,
+                   &tableMean, &notices, &decisions, &states, &steps, &index, &pixels})
+      id->reset();
+  }
+};
+
+Id fileAccess(const Context& ctx) {
+  Id fapl = ctx.own(H5Pcreate(H5P_FILE_ACCESS), H5Pclose, "creating file access properties");
+  ctx.check(H5Pset_libver_bounds(fapl.get(), H5F_LIBVER_LATEST, H5F_LIBVER_LATEST),
+            "setting library version bounds");
+  return fapl;
+}
+
+/// Runs `h5clear -s file` (the fallback when the library property is unavailable).
+bool runH5clear(const std::string& path) {
+  std::string prog = "h5clear", flag = "-s", file = path;
+  char* argv[] = {prog.data(), flag.data(), file.data(), nullptr};
+  pid_t pid = 0;
+  if (posix_spawnp(&pid, "h5clear", nullptr, nullptr, argv, environ) != 0) return false;
+  int status = 0;
+  while (waitpid(pid, &status, 0) < 0) {
+    if (errno != EINTR) return false;
+  }
+  return WIFEXITED(status) && WEXITSTATUS(status) == 0;
+}
+
+/// Opens a file left by a (possibly dead) SWMR writer for read-write, clearing the superblock's
+/// status flags. HDF5 1.10 registers the file access property "clear_status_flags" (private name
+/// H5F_ACS_CLEAR_STATUS_FLAGS_NAME in H5Fprivate.h, the one h5clear -s sets) as an ordinary
+/// property of every fapl, so the public H5Pset reaches it and no private header is needed.
+/// Running `h5clear -s` is the fallback for a library build that lacks the property.
+Id openForResume(const Context& ctx) {
+  Id fapl = fileAccess(ctx);
+  if (H5Pexist(fapl.get(), "clear_status_flags") > 0) {
+    hbool_t clear = true;
+    ctx.check(H5Pset(fapl.get(), "clear_status_flags", &clear), "resuming: setting clear_status_flags");
+    return ctx.own(H5Fopen(ctx.path.c_str(), H5F_ACC_RDWR, fapl.get()), H5Fclose, "resuming: opening for write");
+  }
+  H5Eclear2(H5E_DEFAULT);
+  if (!runH5clear(ctx.path)) ctx.reject("resuming: h5clear -s failed (the file is not a readable HDF5 file?)");
+  return ctx.own(H5Fopen(ctx.path.c_str(), H5F_ACC_RDWR, fapl.get()), H5Fclose, "resuming: opening for write");
+}
+
+}  // namespace
+
+// ---- SessionWriter ----------------------------------------------------------------------------
+
+struct SessionWriter::Impl {
+  std::filesystem::path path;
+  std::string key;  // in g_openForWrite while the file is open
+  Context ctx;
+  Id file;  // declared before the datasets: destroyed after them
+  Types types;
+  Datasets ds;
+  SessionSummary summary;
+  std::size_t pixelsPerFrame = 0;
+  std::size_t pairs = 0;
+  std::size_t bins = 0;
+
+  ~Impl() {
+    ds.close();
+    types = Types{};
+    file.reset();
+    if (!key.empty()) g_openForWrite.erase(g_openForWrite.find(key));
+  }
+
+  void startSwmr() {
+    key = canonicalKey(path);
+    g_openForWrite.insert(key);
+    ctx.check(H5Fflush(file.get(), H5F_SCOPE_GLOBAL), "flushing");
+    ctx.check(H5Fstart_swmr_write(file.get()), "starting SWMR write");
+    ds.open(ctx, file.get());
+  }
+  void flushFile(std::string_view what) {
+    ctx.check(H5Fflush(file.get(), H5F_SCOPE_GLOBAL), std::string("flushing after ") + std::string(what));
+  }
+  void deriveSizes() {
+    const SessionMetadata& m = summary.metadata;
+    pixelsPerFrame = static_cast<std::size_t>(m.frameWidthPx) * static_cast<std::size_t>(m.frameHeightPx);
+    pairs = m.excitationNm.size();
+    bins = binCount(m.tableResolution);
+  }
+};
+
+SessionWriter::SessionWriter(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
+SessionWriter::SessionWriter(SessionWriter&&) noexcept = default;
+SessionWriter& SessionWriter::operator=(SessionWriter&& other) noexcept {
+  if (this != &other) {
+    std::lock_guard lock(g_hdf5);
+    impl_ = std::move(other.impl_);
+  }
+  return *this;
+}
+SessionWriter::~SessionWriter() {
+  std::lock_guard lock(g_hdf5);
+  impl_.reset();
+}
+
+SessionWriter SessionWriter::create(const std::filesystem::path& file, const SessionMetadata& metadata,
+                                    const CreateOptions& options) {
+  std::lock_guard lock(g_hdf5);
+  initHdf5Once();
+  auto impl = std::make_unique<Impl>();
+  impl->path = file;
+  impl->ctx.path = file.string();
+  const Context& ctx = impl->ctx;
+  validateMetadata(ctx, metadata);
+  std::error_code ec;
+  if (std::filesystem::exists(file, ec)) ctx.reject("creating: the file already exists");
+  impl->types = makeTypes(ctx);
+  Id fapl = fileAccess(ctx);
+  impl->file = ctx.own(H5Fcreate(ctx.path.c_str(), H5F_ACC_EXCL, H5P_DEFAULT, fapl.get()), H5Fclose, "creating");
+  try {
+    writeLayout(ctx, impl->file.get(), metadata, options, impl->types);
+    impl->summary.metadata = metadata;
+    impl->deriveSizes();
+    impl->startSwmr();
+  } catch (...) {
+    impl.reset();
+    std::filesystem::remove(file, ec);
+    throw;
+  }
+  return SessionWriter(std::move(impl));
+}
+
+SessionWriter SessionWriter::resume(const std::filesystem::path& file) {
+  std::lock_guard lock(g_hdf5);
+  initHdf5Once();
+  auto impl = std::make_unique<Impl>();
+  impl->path = file;
+  impl->ctx.path = file.string();
+  const Context& ctx = impl->ctx;
+  if (!std::filesystem::exists(file)) ctx.reject("resuming: the file does not exist");
+  impl->types = makeTypes(ctx);
+  impl->file = openForResume(ctx);
+  const hid_t f = impl->file.get();
+  impl->summary.metadata = readMetadata(ctx, f, impl->types);
+  impl->deriveSizes();
+  {
+    Id steps = openDataset(ctx, f, kSteps);
+    for (const StepRow& r : readRows<StepRow>(ctx, steps.get(), kSteps, impl->types.step.mem.get()))
+      impl->summary.steps.push_back(fromRow(r));
+    Id states = openDataset(ctx, f, kStates);
+    for (const StateRow& r : readRows<StateRow>(ctx, states.get(), kStates, impl->types.state.mem.get()))
+      impl->summary.states.push_back(fromRow(r));
+
+    std::uint64_t end = 0;
+    for (const StepRecord& s : impl->summary.steps) end = std::max(end, s.firstFrame + s.frameCount);
+    Id pixels = openDataset(ctx, f, kPixels);
+    Id index = openDataset(ctx, f, kIndex);
+    std::vector<hsize_t> pixelDims = extent(ctx, pixels.get(), kPixels);
+    std::vector<hsize_t> indexDims = extent(ctx, index.get(), kIndex);
+    const hsize_t present = std::min(pixelDims[0], indexDims[0]);
+    if (end > present)
+      ctx.reject("resuming: /steps refers to frames up to " + std::to_string(end) + " but only " +
+                 std::to_string(present) + " frames are in /frames");
+    pixelDims[0] = end;
+    indexDims[0] = end;
+    ctx.check(H5Dset_extent(pixels.get(), pixelDims.data()), "resuming: truncating /frames/pixels");
+    ctx.check(H5Dset_extent(index.get(), indexDims.data()), "resuming: truncating /frames/index");
+    impl->summary.frameCount = end;
+  }
+  impl->startSwmr();
+  return SessionWriter(std::move(impl));
+}
+
+std::uint64_t SessionWriter::appendFrame(const FrameRecord& record, std::span<const std::uint16_t> pixels) {
+  std::lock_guard lock(g_hdf5);
+  Impl& s = *impl_;
+  const Context& ctx = s.ctx;
+  if (pixels.size() != s.pixelsPerFrame)
+    ctx.reject("appending to /frames/pixels: pixels has " + std::to_string(pixels.size()) +
+               " values, expected frameWidthPx × frameHeightPx = " + std::to_string(s.pixelsPerFrame));
+  if (record.dark ? record.pairIndex != -1
+                  : (record.pairIndex < 0 || static_cast<std::size_t>(record.pairIndex) >= s.pairs))
+    ctx.reject("appending to /frames/index: record.pairIndex " + std::to_string(record.pairIndex) +
+               (record.dark ? " must be -1 for a dark frame"
+                            : " is out of range [0, " + std::to_string(s.pairs) + ")"));
+  const hsize_t index = appendRows(ctx, s.ds.pixels.get(), kPixels, H5T_NATIVE_UINT16, 1, pixels.data());
+  const FrameRow row = toRow(record);
+  const hsize_t indexRow = appendRows(ctx, s.ds.index.get(), kIndex, s.types.frame.mem.get(), 1, &row);
+  if (indexRow != index)
+    ctx.reject("appending to /frames/index: /frames/index has " + std::to_string(indexRow) +
+               " rows but /frames/pixels had " + std::to_string(index));
+  s.flushFile("appending to /frames");
+  s.summary.frameCount = index + 1;
+  return index;
+}
+
+void SessionWriter::appendStep(const StepRecord& record) {
+  std::lock_guard lock(g_hdf5);
+  Impl& s = *impl_;
+  const Context& ctx = s.ctx;
+  if (record.pairIndex < -1 || (record.pairIndex >= 0 && static_cast<std::size_t>(record.pairIndex) >= s.pairs))
+    ctx.reject("appending to /steps: record.pairIndex " + std::to_string(record.pairIndex) +
+               " is out of range [-1, " + std::to_string(s.pairs) + ")");
+  if (record.firstFrame + record.frameCount > s.summary.frameCount)
+    ctx.reject("appending to /steps: record.firstFrame + record.frameCount = " +
+               std::to_string(record.firstFrame + record.frameCount) + " exceeds the " +
+               std::to_string(s.summary.frameCount) + " frames written");
+  const StepRow row = toRow(record);
+  appendRows(ctx, s.ds.steps.get(), kSteps, s.types.step.mem.get(), 1, &row);
+  s.flushFile("appending to /steps");
+  s.summary.steps.push_back(record);
+}
+
+void SessionWriter::writeTableSlab(std::size_t pair, const TableSlab& slab) {
+  std::lock_guard lock(g_hdf5);
+  Impl& s = *impl_;
+  const Context& ctx = s.ctx;
+  if (pair >= s.pairs)
+    ctx.reject("writing /table: pair " + std::to_string(pair) + " is out of range [0, " + std::to_string(s.pairs) + ")");
+  auto checkSize = [&](std::size_t size, const char* field) {
+    if (size != s.bins)
+      ctx.reject(std::string("writing /table: slab.") + field + " has " + std::to_string(size) +
+                 " values, expected N³ = " + std::to_string(s.bins));
+  };
+  checkSize(slab.mean.size(), "mean");
+  checkSize(slab.variance.size(), "variance");
+  checkSize(slab.count.size(), "count");
+  checkSize(slab.state.size(), "state");
+  const std::vector<hsize_t> start{static_cast<hsize_t>(pair), 0};
+  const std::vector<hsize_t> count{1, static_cast<hsize_t>(s.bins)};
+  const std::array<std::tuple<hid_t, const char*, hid_t, const void*>, 4> parts{{
+      {s.ds.tableMean.get(), kTableMean, H5T_NATIVE_FLOAT, slab.mean.data()},
+      {s.ds.tableVariance.get(), kTableVariance, H5T_NATIVE_FLOAT, slab.variance.data()},
+      {s.ds.tableCount.get(), kTableCount, H5T_NATIVE_UINT32, slab.count.data()},
+      {s.ds.tableState.get(), kTableState, H5T_NATIVE_UINT8, slab.state.data()},
+  }};
+  for (const auto& [dset, name, type, data] : parts) {
+    writeSlab(ctx, dset, name, type, start, count, data, "writing");
+    ctx.check(H5Dflush(dset), op("flushing", name));
+  }
+  s.flushFile("writing /table");
+}
+
+void SessionWriter::appendState(const StateRecord& record) {
+  std::lock_guard lock(g_hdf5);
+  Impl& s = *impl_;
+  const StateRow row = toRow(record);
+  appendRows(s.ctx, s.ds.states.get(), kStates, s.types.state.mem.get(), 1, &row);
+  s.flushFile("appending to /states");
+  s.summary.states.push_back(fromRow(row));
+}
+
+void SessionWriter::appendDecision(std::string_view text) {
+  std::lock_guard lock(g_hdf5);
+  std::array<char, kTextBytes> buf{};
+  h5::copyFixed(text, buf.data(), kTextBytes);
+  appendRows(impl_->ctx, impl_->ds.decisions.get(), kDecisions, impl_->types.text.get(), 1, buf.data());
+  impl_->flushFile("appending to /decisions");
+}
+
+void SessionWriter::appendNotice(std::string_view text) {
+  std::lock_guard lock(g_hdf5);
+  std::array<char, kTextBytes> buf{};
+  h5::copyFixed(text, buf.data(), kTextBytes);
+  appendRows(impl_->ctx, impl_->ds.notices.get(), kNotices, impl_->types.text.get(), 1, buf.data());
+  impl_->flushFile("appending to /notices");
+}
+
+void SessionWriter::writePca(const PcaRecord& pca) {
+  std::lock_guard lock(g_hdf5);
+  Impl& s = *impl_;
+  const Context& ctx = s.ctx;
+  const std::size_t P = s.pairs;
+  const std::size_t n = pca.eigenvalues.size();
+  if (pca.mean.size() != P)
+    ctx.reject("writing /pca: pca.mean has " + std::to_string(pca.mean.size()) + " values, expected P = " +
+               std::to_string(P));
+  if (n > P) ctx.reject("writing /pca: pca.eigenvalues has " + std::to_string(n) + " values, more than P = " + std::to_string(P));
+  if (pca.basis.size() != n * P)
+    ctx.reject("writing /pca: pca.basis has " + std::to_string(pca.basis.size()) + " values, expected n × P = " +
+               std::to_string(n * P));
+  if (pca.selectedPairs.size() > P)
+    ctx.reject("writing /pca: pca.selectedPairs has " + std::to_string(pca.selectedPairs.size()) +
+               " entries, more than P = " + std::to_string(P));
+  for (std::int32_t p : pca.selectedPairs)
+    if (p < 0 || static_cast<std::size_t>(p) >= P)
+      ctx.reject("writing /pca: pca.selectedPairs entry " + std::to_string(p) + " is out of range [0, " +
+                 std::to_string(P) + ")");
+  auto write = [&](hid_t dset, const char* name, hid_t type, std::vector<hsize_t> dims, const void* data) {
+    ctx.check(H5Dset_extent(dset, dims.data()), op("resizing", name));
+    hsize_t total = 1;
+    for (hsize_t d : dims) total *= d;
+    if (total > 0) writeSlab(ctx, dset, name, type, std::vector<hsize_t>(dims.size(), 0), dims, data, "writing");
+    ctx.check(H5Dflush(dset), op("flushing", name));
+  };
+  write(s.ds.pcaMean.get(), kPcaMean, H5T_NATIVE_DOUBLE, {static_cast<hsize_t>(P)}, pca.mean.data());
+  write(s.ds.pcaBasis.get(), kPcaBasis, H5T_NATIVE_DOUBLE, {static_cast<hsize_t>(n), static_cast<hsize_t>(P)},
+        pca.basis.data());
+  write(s.ds.pcaEigenvalues.get(), kPcaEigenvalues, H5T_NATIVE_DOUBLE, {static_cast<hsize_t>(n)},
+        pca.eigenvalues.data());
+  write(s.ds.pcaSelected.get(), kPcaSelected, H5T_NATIVE_INT32, {static_cast<hsize_t>(pca.selectedPairs.size())},
+        pca.selectedPairs.data());
+  s.flushFile("writing /pca");
+}
+
+std::uint64_t SessionWriter::discardIncompleteStep() {
+  std::lock_guard lock(g_hdf5);
+  Impl& s = *impl_;
+  std::uint64_t end = 0;
+  for (const StepRecord& step : s.summary.steps) end = std::max(end, step.firstFrame + step.frameCount);
+  const std::uint64_t dropped = s.summary.frameCount - end;
+  if (dropped == 0) return 0;
+  std::vector<hsize_t> pixelDims = extent(s.ctx, s.ds.pixels.get(), kPixels);
+  std::vector<hsize_t> indexDims = extent(s.ctx, s.ds.index.get(), kIndex);
+  pixelDims[0] = end;
+  indexDims[0] = end;
+  s.ctx.check(H5Dset_extent(s.ds.pixels.get(), pixelDims.data()), "dropping an interrupted step: truncating /frames/pixels");
+  s.ctx.check(H5Dset_extent(s.ds.index.get(), indexDims.data()), "dropping an interrupted step: truncating /frames/index");
+  s.flushFile("dropping an interrupted step");
+  s.summary.frameCount = end;
+  return dropped;
+}
+
+FrameRecord SessionWriter::frameRecord(std::uint64_t index) {
+  std::lock_guard lock(g_hdf5);
+  Impl& s = *impl_;
+  if (index >= s.summary.frameCount)
+    s.ctx.reject("reading /frames/index: frame index " + std::to_string(index) + " is out of range [0, " +
+                 std::to_string(s.summary.frameCount) + ")");
+  FrameRow row{};
+  readSlab(s.ctx, s.ds.index.get(), kIndex, s.types.frame.mem.get(), {index}, {1}, &row);
+  return fromRow(row);
+}
+
+std::vector<std::uint16_t> SessionWriter::framePixels(std::uint64_t index) {
+  std::lock_guard lock(g_hdf5);
+  Impl& s = *impl_;
+  if (index >= s.summary.frameCount)
+    s.ctx.reject("reading /frames/pixels: frame index " + std::to_string(index) + " is out of range [0, " +
+                 std::to_string(s.summary.frameCount) + ")");
+  const auto h = static_cast<hsize_t>(s.summary.metadata.frameHeightPx), w = static_cast<hsize_t>(s.summary.metadata.frameWidthPx);
+  std::vector<std::uint16_t> out(s.pixelsPerFrame);
+  readSlab(s.ctx, s.ds.pixels.get(), kPixels, H5T_NATIVE_UINT16, {index, 0, 0}, {1, h, w}, out.data());
+  return out;
+}
+
+const SessionSummary& SessionWriter::summary() const { return impl_->summary; }
+const std::filesystem::path& SessionWriter::path() const { return impl_->path; }
+
+// ---- SessionReader ----------------------------------------------------------------------------
+
+struct SessionReader::Impl {
+  Context ctx;
+  Id file;
+  Types types;
+  Datasets ds;
+  SessionMetadata metadata;
+
+  ~Impl() {
+    ds.close();
+    types = Types{};
+    file.reset();
+  }
+  void refresh(const Id& dset, const char* name) {
+    if (g_openForWrite.count(key) == 0) ctx.check(H5Drefresh(dset.get()), op("refreshing", name));
+  }
+  /// Dataset handles for one call only, closed when it returns (see g_openForWrite).
+  struct CallScope {
+    explicit CallScope(Impl& impl) : s(impl) { s.ds.open(s.ctx, s.file.get()); }
+    ~CallScope() { s.ds.close(); }
+    CallScope(const CallScope&) = delete;
+    CallScope& operator=(const CallScope&) = delete;
+    Impl& s;
+  };
+  std::string key;
+};
+
+SessionReader::SessionReader(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
+SessionReader::SessionReader(SessionReader&&) noexcept = default;
+SessionReader& SessionReader::operator=(SessionReader&& other) noexcept {
+  if (this != &other) {
+    std::lock_guard lock(g_hdf5);
+    impl_ = std::move(other.impl_);
+  }
+  return *this;
+}
+SessionReader::~SessionReader() {
+  std::lock_guard lock(g_hdf5);
+  impl_.reset();
+}
+
+SessionReader SessionReader::open(const std::filesystem::path& file) {
+  std::lock_guard lock(g_hdf5);
+  initHdf5Once();
+  auto impl = std::make_unique<Impl>();
+  impl->ctx.path = file.string();
+  const Context& ctx = impl->ctx;
+  if (!std::filesystem::exists(file)) ctx.reject("opening: the file does not exist");
+  impl->types = makeTypes(ctx);
+  Id fapl = fileAccess(ctx);
+  impl->file = ctx.own(H5Fopen(ctx.path.c_str(), H5F_ACC_RDONLY | H5F_ACC_SWMR_READ, fapl.get()), H5Fclose,
+                       "opening for SWMR read");
+  impl->metadata = readMetadata(ctx, impl->file.get(), impl->types);
+  impl->key = canonicalKey(file);
+  return SessionReader(std::move(impl));
+}
+
+SessionSummary SessionReader::summary() {
+  std::lock_guard lock(g_hdf5);
+  Impl& s = *impl_;
+  const Impl::CallScope scope(s);
+  SessionSummary out;
+  out.metadata = s.metadata;
+  s.refresh(s.ds.steps, kSteps);
+  for (const StepRow& r : readRows<StepRow>(s.ctx, s.ds.steps.get(), kSteps, s.types.step.mem.get()))
+    out.steps.push_back(fromRow(r));
+  s.refresh(s.ds.states, kStates);
+  for (const StateRow& r : readRows<StateRow>(s.ctx, s.ds.states.get(), kStates, s.types.state.mem.get()))
+    out.states.push_back(fromRow(r));
+  s.refresh(s.ds.pixels, kPixels);
+  s.refresh(s.ds.index, kIndex);
+  out.frameCount = std::min(extent(s.ctx, s.ds.pixels.get(), kPixels)[0], extent(s.ctx, s.ds.index.get(), kIndex)[0]);
+  return out;
+}
+
+std::vector<FrameRecord> SessionReader::frameRecords() {
+  std::lock_guard lock(g_hdf5);
+  Impl& s = *impl_;
+  const Impl::CallScope scope(s);
+  s.refresh(s.ds.index, kIndex);
+  std::vector<FrameRecord> out;
+  for (const FrameRow& r : readRows<FrameRow>(s.ctx, s.ds.index.get(), kIndex, s.types.frame.mem.get()))
+    out.push_back(fromRow(r));
+  return out;
+}
+
+std::vector<std::uint16_t> SessionReader::framePixels(std::uint64_t index) {
+  std::lock_guard lock(g_hdf5);
+  Impl& s = *impl_;
+  const Impl::CallScope scope(s);
+  s.refresh(s.ds.pixels, kPixels);
+  const std::vector<hsize_t> dims = extent(s.ctx, s.ds.pixels.get(), kPixels);
+  if (index >= dims[0])
+    s.ctx.reject("reading /frames/pixels: frame index " + std::to_string(index) + " is out of range [0, " +
+                 std::to_string(dims[0]) + ")");
+  std::vector<std::uint16_t> out(static_cast<std::size_t>(dims[1] * dims[2]));
+  readSlab(s.ctx, s.ds.pixels.get(), kPixels, H5T_NATIVE_UINT16, {index, 0, 0}, {1, dims[1], dims[2]}, out.data());
+  return out;
+}
+
+TableSlab SessionReader::tableSlab(std::size_t pair) {
+  std::lock_guard lock(g_hdf5);
+  Impl& s = *impl_;
+  const Impl::CallScope scope(s);
+  const std::size_t P = s.metadata.excitationNm.size();
+  if (pair >= P)
+    s.ctx.reject("reading /table: pair " + std::to_string(pair) + " is out of range [0, " + std::to_string(P) + ")");
+  const std::size_t B = binCount(s.metadata.tableResolution);
+  TableSlab slab;
+  slab.mean.resize(B);
+  slab.variance.resize(B);
+  slab.count.resize(B);
+  slab.state.resize(B);
+  const std::vector<hsize_t> start{static_cast<hsize_t>(pair), 0};
+  const std::vector<hsize_t> count{1, static_cast<hsize_t>(B)};
+  s.refresh(s.ds.tableMean, kTableMean);
+  readSlab(s.ctx, s.ds.tableMean.get(), kTableMean, H5T_NATIVE_FLOAT, start, count, slab.mean.data());
+  s.refresh(s.ds.tableVariance, kTableVariance);
+  readSlab(s.ctx, s.ds.tableVariance.get(), kTableVariance, H5T_NATIVE_FLOAT, start, count, slab.variance.data());
+  s.refresh(s.ds.tableCount, kTableCount);
+  readSlab(s.ctx, s.ds.tableCount.get(), kTableCount, H5T_NATIVE_UINT32, start, count, slab.count.data());
+  s.refresh(s.ds.tableState, kTableState);
+  readSlab(s.ctx, s.ds.tableState.get(), kTableState, H5T_NATIVE_UINT8, start, count, slab.state.data());
+  return slab;
+}
+
+std::vector<std::string> SessionReader::decisions() {
+  std::lock_guard lock(g_hdf5);
+  Impl& s = *impl_;
+  const Impl::CallScope scope(s);
+  s.refresh(s.ds.decisions, kDecisions);
+  return readTexts(s.ctx, s.ds.decisions.get(), kDecisions, s.types.text.get());
+}
+
+std::vector<std::string> SessionReader::notices() {
+  std::lock_guard lock(g_hdf5);
+  Impl& s = *impl_;
+  const Impl::CallScope scope(s);
+  s.refresh(s.ds.notices, kNotices);
+  return readTexts(s.ctx, s.ds.notices.get(), kNotices, s.types.text.get());
+}
+
+PcaRecord SessionReader::pca() {
+  std::lock_guard lock(g_hdf5);
+  Impl& s = *impl_;
+  const Impl::CallScope scope(s);
+  PcaRecord out;
+  s.refresh(s.ds.pcaMean, kPcaMean);
+  out.mean = readRows<double>(s.ctx, s.ds.pcaMean.get(), kPcaMean, H5T_NATIVE_DOUBLE);
+  s.refresh(s.ds.pcaBasis, kPcaBasis);
+  out.basis = readRows<double>(s.ctx, s.ds.pcaBasis.get(), kPcaBasis, H5T_NATIVE_DOUBLE);
+  s.refresh(s.ds.pcaEigenvalues, kPcaEigenvalues);
+  out.eigenvalues = readRows<double>(s.ctx, s.ds.pcaEigenvalues.get(), kPcaEigenvalues, H5T_NATIVE_DOUBLE);
+  s.refresh(s.ds.pcaSelected, kPcaSelected);
+  out.selectedPairs = readRows<std::int32_t>(s.ctx, s.ds.pcaSelected.get(), kPcaSelected, H5T_NATIVE_INT32);
+  return out;
+}
+
+}  // namespace brrdf::store

@@ -1,0 +1,18 @@
+# brrdf_store_tests — the session file: round trips, SWMR reading, crash and resume, h5py.
+add_executable(brrdf_store_tests test_session_file.cpp)
+# HDF5::HDF5 (made global by store/) directly too: the tests inspect the dataset creation properties (Fletcher32, deflate).
+find_package(Threads REQUIRED)
+target_link_libraries(brrdf_store_tests PRIVATE brrdf::store brrdf::core HDF5::HDF5 Threads::Threads brrdf_catch_main
+                                                brrdf::options)
+catch_discover_tests(brrdf_store_tests TEST_PREFIX "store: " PROPERTIES TIMEOUT 300)
+
+# A file written by the library, opened by h5py (what a user without our code has).
+add_executable(brrdf_store_write_sample write_sample.cpp)
+target_link_libraries(brrdf_store_write_sample PRIVATE brrdf::store brrdf::options)
+set(store_sample_file ${CMAKE_CURRENT_BINARY_DIR}/h5py_sample.h5)
+add_test(NAME "store: write a sample session for h5py"
+         COMMAND brrdf_store_write_sample ${store_sample_file})
+set_tests_properties("store: write a sample session for h5py" PROPERTIES FIXTURES_SETUP store_h5py_sample)
+add_test(NAME "store: h5py reads the session file"
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/check_h5py.py ${store_sample_file})
+set_tests_properties("store: h5py reads the session file" PROPERTIES FIXTURES_REQUIRED store_h5py_sample)

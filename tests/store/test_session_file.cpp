@@ -1,0 +1,648 @@
+// The session file: exact round trips, checksums and compression, SWMR reading while a writer
+// appends (in this process and from another), argument errors, and crash + resume.
+#include <catch2/catch.hpp>
+
+#include <hdf5.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cstdint>
+#include <cstdio>
+#include <filesystem>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "brrdf/core/rusinkiewicz.hpp"
+#include "brrdf/store/session_file.hpp"
+
+namespace st = brrdf::store;
+namespace fs = std::filesystem;
+
+namespace {
+
+constexpr int kW = 6;
+constexpr int kH = 4;
+constexpr std::size_t kPx = static_cast<std::size_t>(kW * kH);
+
+/// A fresh path in store_test_files/ under the working directory (ctest: the build dir).
+fs::path freshPath(const std::string& name) {
+  const fs::path dir = fs::current_path() / "store_test_files";
+  fs::create_directories(dir);
+  const fs::path p = dir / name;
+  fs::remove(p);
+  return p;
+}
+
+st::SessionMetadata metadata() {
+  st::SessionMetadata m;
+  m.sessionId = "s-42";
+  m.name = "test session";
+  m.material = "PTFE ✓";
+  m.softwareVersion = "0.1.0-test";
+  m.createdUtc = "2026-12-13T12:00:00Z";
+  m.planJson = R"({"pairs":[1,2]})";
+  m.rigConfigToml = "[camera]\nuri = \"sim://\"\n";
+  m.devices = {{"camera", "SimCam", "SN1", "fw 1.2", "sim://camera"},
+               {"turntable", "SimTT", "SN2", "fw 3", "sim://turntable"}};
+  m.excitationNm = {400.0, 500.0, 600.0};
+  m.emissionNm = {450.0, 550.5, 650.25};
+  m.anglesDeg = {0.0, 15.0, 30.0};
+  m.tableResolution = 3;
+  m.frameWidthPx = kW;
+  m.frameHeightPx = kH;
+  return m;
+}
+
+std::vector<std::uint16_t> framePixels(std::uint64_t seed) {
+  std::vector<std::uint16_t> px(kPx);
+  for (std::size_t i = 0; i < kPx; ++i) px[i] = static_cast<std::uint16_t>((seed * 7919U + i * 131U) & 0xFFFFU);
+  px[0] = 0xFFFF;  // saturated
+  px[1] = 0;
+  return px;
+}
+
+st::FrameRecord frameRecord(std::uint64_t step, std::int32_t pair, std::uint64_t id) {
+  st::FrameRecord r;
+  r.step = step;
+  r.pairIndex = pair;
+  r.dark = pair < 0;
+  r.turntableDeg = 15.0 * static_cast<double>(step);
+  r.exposureUs = 1000.0 + static_cast<double>(id);
+  r.cameraFrameId = 1000 + id;
+  r.rigTimeS = 0.25 * static_cast<double>(id);
+  return r;
+}
+
+/// Appends `count` frames of step `step` and (when `complete`) its step record.
+void writeStep(st::SessionWriter& w, std::uint64_t step, std::int32_t pair, std::uint32_t count, bool complete) {
+  const std::uint64_t first = w.summary().frameCount;
+  for (std::uint32_t i = 0; i < count; ++i) {
+    const std::uint64_t id = first + i;
+    REQUIRE(w.appendFrame(frameRecord(step, pair, id), framePixels(id)) == id);
+  }
+  if (!complete) return;
+  st::StepRecord s;
+  s.step = step;
+  s.pairIndex = pair;
+  s.turntableDeg = 15.0 * static_cast<double>(step);
+  s.firstFrame = first;
+  s.frameCount = count;
+  s.rigTimeStartS = static_cast<double>(step);
+  s.rigTimeEndS = static_cast<double>(step) + 0.5;
+  s.samples = 10 * step + 1;
+  w.appendStep(s);
+}
+
+void requireSameStep(const st::StepRecord& a, const st::StepRecord& b) {
+  CHECK(a.step == b.step);
+  CHECK(a.pairIndex == b.pairIndex);
+  CHECK(a.turntableDeg == b.turntableDeg);
+  CHECK(a.firstFrame == b.firstFrame);
+  CHECK(a.frameCount == b.frameCount);
+  CHECK(a.rigTimeStartS == b.rigTimeStartS);
+  CHECK(a.rigTimeEndS == b.rigTimeEndS);
+  CHECK(a.samples == b.samples);
+}
+
+void requireSameFrame(const st::FrameRecord& a, const st::FrameRecord& b) {
+  CHECK(a.step == b.step);
+  CHECK(a.pairIndex == b.pairIndex);
+  CHECK(a.turntableDeg == b.turntableDeg);
+  CHECK(a.exposureUs == b.exposureUs);
+  CHECK(a.dark == b.dark);
+  CHECK(a.cameraFrameId == b.cameraFrameId);
+  CHECK(a.rigTimeS == b.rigTimeS);
+}
+
+/// The filters on a dataset's creation property list, by id.
+std::vector<H5Z_filter_t> filtersOf(const fs::path& file, const char* dataset) {
+  std::vector<H5Z_filter_t> out;
+  const hid_t f = H5Fopen(file.c_str(), H5F_ACC_RDONLY | H5F_ACC_SWMR_READ, H5P_DEFAULT);
+  REQUIRE(f >= 0);
+  const hid_t d = H5Dopen2(f, dataset, H5P_DEFAULT);
+  REQUIRE(d >= 0);
+  const hid_t dcpl = H5Dget_create_plist(d);
+  const int n = H5Pget_nfilters(dcpl);
+  for (int i = 0; i < n; ++i) {
+    unsigned flags = 0;
+    std::size_t nvalues = 0;
+    unsigned filterConfig = 0;
+    out.push_back(H5Pget_filter2(dcpl, static_cast<unsigned>(i), &flags, &nvalues, nullptr, 0, nullptr,
+                                 &filterConfig));
+  }
+  H5Pclose(dcpl);
+  H5Dclose(d);
+  H5Fclose(f);
+  return out;
+}
+
+std::vector<double> readDoubles(const fs::path& file, const char* dataset) {
+  const hid_t f = H5Fopen(file.c_str(), H5F_ACC_RDONLY | H5F_ACC_SWMR_READ, H5P_DEFAULT);
+  REQUIRE(f >= 0);
+  const hid_t d = H5Dopen2(f, dataset, H5P_DEFAULT);
+  REQUIRE(d >= 0);
+  const hid_t space = H5Dget_space(d);
+  const auto n = static_cast<std::size_t>(H5Sget_simple_extent_npoints(space));
+  std::vector<double> out(n);
+  CHECK(H5Dread(d, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, out.data()) >= 0);
+  H5Sclose(space);
+  H5Dclose(d);
+  H5Fclose(f);
+  return out;
+}
+
+}  // namespace
+
+TEST_CASE("the /axes datasets are the bin centres of brrdf::core's angular binning", "[store]") {
+  const fs::path file = freshPath("axes.h5");
+  st::SessionMetadata m = metadata();
+  m.tableResolution = 8;
+  { auto w = st::SessionWriter::create(file, m); }
+  const brrdf::AngularBinning binning(8);
+  const std::vector<double> thetaH = readDoubles(file, "/axes/theta_h_deg");
+  const std::vector<double> thetaD = readDoubles(file, "/axes/theta_d_deg");
+  const std::vector<double> phiD = readDoubles(file, "/axes/phi_d_deg");
+  REQUIRE(thetaH.size() == 8);
+  REQUIRE(thetaD.size() == 8);
+  REQUIRE(phiD.size() == 8);
+  constexpr double kDeg = 180.0 / 3.14159265358979323846;
+  for (int i = 0; i < 8; ++i) {
+    const auto k = static_cast<std::size_t>(i);
+    CHECK(thetaH[k] == Approx(binning.binCentre(binning.indexOf(i, 0, 0)).thetaHRad * kDeg));
+    CHECK(thetaD[k] == Approx(binning.binCentre(binning.indexOf(0, i, 0)).thetaDRad * kDeg));
+    CHECK(phiD[k] == Approx(binning.binCentre(binning.indexOf(0, 0, i)).phiDRad * kDeg));
+  }
+}
+
+TEST_CASE("a session round trips exactly: metadata, frames, steps, table, states, texts, PCA", "[store]") {
+  const fs::path file = freshPath("roundtrip.h5");
+  const st::SessionMetadata m = metadata();
+  const std::size_t B = 27;
+  st::TableSlab slab;
+  for (std::size_t i = 0; i < B; ++i) {
+    slab.mean.push_back(0.5F * static_cast<float>(i) + 0.125F);
+    slab.variance.push_back(1e-6F * static_cast<float>(i));
+    slab.count.push_back(static_cast<std::uint32_t>(i * 3));
+    slab.state.push_back(static_cast<std::uint8_t>(i % 3));
+  }
+  st::PcaRecord pca{{1.0, 2.0, 3.0}, {0.1, 0.2, 0.3, -0.4, 0.5, -0.6}, {9.0, 0.5}, {2, 0}};
+  const std::string longReason(2000, 'x');
+  std::vector<st::StepRecord> written;
+  {
+    auto w = st::SessionWriter::create(file, m);
+    writeStep(w, 0, -1, 2, true);
+    writeStep(w, 1, 0, 3, true);
+    writeStep(w, 2, 2, 1, true);
+    w.writeTableSlab(1, slab);
+    w.appendState({1, 0.5, 1.7e9, "running"});
+    w.appendState({2, 1.5, 1.7e9 + 1.0, longReason});
+    w.appendDecision("select pairs 0 and 2");
+    w.appendNotice("lamp warm-up");
+    w.appendNotice("");
+    w.writePca(pca);
+    CHECK(w.summary().frameCount == 6);
+    CHECK(w.summary().steps.size() == 3);
+    CHECK(w.path() == file);
+    written = w.summary().steps;
+  }
+  auto r = st::SessionReader::open(file);
+  const st::SessionSummary s = r.summary();
+  const st::SessionMetadata& g = s.metadata;
+  CHECK(g.sessionId == m.sessionId);
+  CHECK(g.name == m.name);
+  CHECK(g.material == m.material);
+  CHECK(g.softwareVersion == m.softwareVersion);
+  CHECK(g.createdUtc == m.createdUtc);
+  CHECK(g.planJson == m.planJson);
+  CHECK(g.rigConfigToml == m.rigConfigToml);
+  REQUIRE(g.devices.size() == 2);
+  CHECK(g.devices[1].role == "turntable");
+  CHECK(g.devices[1].model == "SimTT");
+  CHECK(g.devices[1].serial == "SN2");
+  CHECK(g.devices[1].firmware == "fw 3");
+  CHECK(g.devices[1].uri == "sim://turntable");
+  CHECK(g.excitationNm == m.excitationNm);
+  CHECK(g.emissionNm == m.emissionNm);
+  CHECK(g.anglesDeg == m.anglesDeg);
+  CHECK(g.tableResolution == 3);
+  CHECK(g.frameWidthPx == kW);
+  CHECK(g.frameHeightPx == kH);
+
+  CHECK(s.frameCount == 6);
+  REQUIRE(s.steps.size() == 3);
+  CHECK(s.steps[0].pairIndex == -1);
+  CHECK(s.steps[1].firstFrame == 2);
+  CHECK(s.steps[1].frameCount == 3);
+  CHECK(s.steps[2].samples == 21);
+  CHECK(s.steps[2].rigTimeEndS == 2.5);
+  for (std::size_t i = 0; i < 3; ++i) requireSameStep(s.steps[i], written[i]);
+  REQUIRE(s.states.size() == 2);
+  CHECK(s.states[0].state == 1);
+  CHECK(s.states[0].reason == "running");
+  CHECK(s.states[1].unixTimeS == 1.7e9 + 1.0);
+  CHECK(s.states[1].reason == std::string(1023, 'x'));
+
+  const std::vector<st::FrameRecord> frames = r.frameRecords();
+  REQUIRE(frames.size() == 6);
+  requireSameFrame(frames[0], frameRecord(0, -1, 0));
+  requireSameFrame(frames[4], frameRecord(1, 0, 4));
+  requireSameFrame(frames[5], frameRecord(2, 2, 5));
+  for (std::uint64_t i = 0; i < 6; ++i) CHECK(r.framePixels(i) == framePixels(i));
+  CHECK_THROWS_AS(r.framePixels(6), st::StoreError);
+
+  const st::TableSlab back = r.tableSlab(1);
+  CHECK(back.mean == slab.mean);
+  CHECK(back.variance == slab.variance);
+  CHECK(back.count == slab.count);
+  CHECK(back.state == slab.state);
+  const st::TableSlab empty = r.tableSlab(0);
+  CHECK(empty.mean == std::vector<float>(B, 0.0F));
+  CHECK(empty.count == std::vector<std::uint32_t>(B, 0U));
+
+  CHECK(r.decisions() == std::vector<std::string>{"select pairs 0 and 2"});
+  CHECK(r.notices() == std::vector<std::string>{"lamp warm-up", ""});
+  const st::PcaRecord p = r.pca();
+  CHECK(p.mean == pca.mean);
+  CHECK(p.basis == pca.basis);
+  CHECK(p.eigenvalues == pca.eigenvalues);
+  CHECK(p.selectedPairs == pca.selectedPairs);
+}
+
+TEST_CASE("writePca replaces the previous PCA, also with fewer components, while SWMR writing", "[store]") {
+  const fs::path file = freshPath("pca.h5");
+  auto w = st::SessionWriter::create(file, metadata());
+  auto r = st::SessionReader::open(file);
+  CHECK(r.pca().mean.empty());
+  w.writePca({{1.0, 2.0, 3.0}, {0.1, 0.2, 0.3, -0.4, 0.5, -0.6, 0.7, 0.8, 0.9}, {9.0, 0.5, 0.1}, {2, 0, 1}});
+  CHECK(r.pca().eigenvalues.size() == 3);
+  const st::PcaRecord smaller{{4.0, 5.0, 6.0}, {1.0, 0.0, 0.0}, {2.0}, {1}};
+  w.writePca(smaller);
+  const st::PcaRecord p = r.pca();
+  CHECK(p.mean == smaller.mean);
+  CHECK(p.basis == smaller.basis);
+  CHECK(p.eigenvalues == smaller.eigenvalues);
+  CHECK(p.selectedPairs == smaller.selectedPairs);
+}
+
+TEST_CASE("frames carry Fletcher32; the compressed variant adds shuffle + deflate and round trips", "[store]") {
+  const fs::path plain = freshPath("plain.h5");
+  const fs::path packed = freshPath("packed.h5");
+  {
+    auto a = st::SessionWriter::create(plain, metadata());
+    auto b = st::SessionWriter::create(packed, metadata(), {.compressFrames = true});
+    writeStep(a, 0, 1, 3, true);
+    writeStep(b, 0, 1, 3, true);
+  }
+  CHECK(filtersOf(plain, "/frames/pixels") == std::vector<H5Z_filter_t>{H5Z_FILTER_FLETCHER32});
+  CHECK(filtersOf(packed, "/frames/pixels") ==
+        std::vector<H5Z_filter_t>{H5Z_FILTER_SHUFFLE, H5Z_FILTER_DEFLATE, H5Z_FILTER_FLETCHER32});
+  CHECK(filtersOf(packed, "/table/mean") == std::vector<H5Z_filter_t>{H5Z_FILTER_SHUFFLE, H5Z_FILTER_DEFLATE});
+  auto r = st::SessionReader::open(packed);
+  for (std::uint64_t i = 0; i < 3; ++i) CHECK(r.framePixels(i) == framePixels(i));
+}
+
+TEST_CASE("a corrupted frame chunk fails its Fletcher32 check instead of returning bad pixels", "[store]") {
+  const fs::path file = freshPath("corrupt.h5");
+  {
+    auto w = st::SessionWriter::create(file, metadata());
+    std::vector<std::uint16_t> px(kPx, 0xBEEF);
+    w.appendFrame(frameRecord(0, 0, 0), px);
+  }
+  // Flip one byte of the (unique) 0xBEEF run: the raw chunk, stored uncompressed.
+  std::string bytes;
+  {
+    std::FILE* f = std::fopen(file.c_str(), "rb");
+    REQUIRE(f != nullptr);
+    char buf[4096];
+    std::size_t n = 0;
+    while ((n = std::fread(buf, 1, sizeof buf, f)) > 0) bytes.append(buf, n);
+    std::fclose(f);
+  }
+  std::string pattern;
+  for (std::size_t i = 0; i < kPx; ++i) pattern += "\xEF\xBE";
+  const std::size_t at = bytes.find(pattern);
+  REQUIRE(at != std::string::npos);
+  bytes[at + 5] = '\x00';
+  {
+    std::FILE* f = std::fopen(file.c_str(), "r+b");
+    REQUIRE(f != nullptr);
+    std::fwrite(bytes.data(), 1, bytes.size(), f);
+    std::fclose(f);
+  }
+  auto r = st::SessionReader::open(file);
+  CHECK_THROWS_AS(r.framePixels(0), st::StoreError);
+}
+
+TEST_CASE("a reader in the same process sees each append while the writer is open", "[store][swmr]") {
+  const fs::path file = freshPath("swmr_inproc.h5");
+  auto w = st::SessionWriter::create(file, metadata());
+  auto r = st::SessionReader::open(file);
+  CHECK(r.summary().frameCount == 0);
+  for (std::uint64_t i = 0; i < 4; ++i) {
+    w.appendFrame(frameRecord(0, 1, i), framePixels(i));
+    CHECK(r.summary().frameCount == i + 1);
+    CHECK(r.frameRecords().size() == i + 1);
+    CHECK(r.framePixels(i) == framePixels(i));
+  }
+  w.appendStep({0, 1, 0.0, 0, 4, 0.0, 1.0, 5});
+  w.appendDecision("d");
+  CHECK(r.summary().steps.size() == 1);
+  CHECK(r.decisions().size() == 1);
+}
+
+TEST_CASE("a reader thread and a writer thread can use the module at the same time", "[store][swmr]") {
+  const fs::path file = freshPath("threads.h5");
+  auto w = st::SessionWriter::create(file, metadata());
+  auto r = st::SessionReader::open(file);
+  constexpr std::uint64_t kFrames = 60;
+  std::thread writer([&] {
+    for (std::uint64_t i = 0; i < kFrames; ++i) {
+      w.appendFrame(frameRecord(0, 0, i), framePixels(i));
+      if (i % 10 == 9) w.appendNotice("frame " + std::to_string(i));
+    }
+  });
+  std::uint64_t seen = 0;
+  bool consistent = true;
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+  while (seen < kFrames && std::chrono::steady_clock::now() < deadline) {
+    const std::uint64_t n = r.summary().frameCount;
+    consistent = consistent && n >= seen;
+    seen = n;
+    if (n > 0) consistent = consistent && r.framePixels(n - 1) == framePixels(n - 1);
+    (void)r.notices();
+  }
+  writer.join();
+  CHECK(seen == kFrames);
+  CHECK(consistent);
+  CHECK(r.frameRecords().size() == kFrames);
+  CHECK(r.notices().size() == kFrames / 10);
+}
+
+TEST_CASE("a reader in another process sees each append while the writer is open (SWMR)", "[store][swmr]") {
+  const fs::path file = freshPath("swmr_xproc.h5");
+  int toChild[2];
+  int toParent[2];
+  REQUIRE(::pipe(toChild) == 0);
+  REQUIRE(::pipe(toParent) == 0);
+  const pid_t pid = ::fork();
+  REQUIRE(pid >= 0);
+  if (pid == 0) {
+    // Writer: create, then one frame per "go" byte from the parent; acknowledge each. EOF from
+    // the parent (it failed and closed its end) ends the child.
+    ::close(toChild[1]);
+    ::close(toParent[0]);
+    int code = 0;
+    try {
+      auto w = st::SessionWriter::create(file, metadata());
+      char c = 1;
+      if (::write(toParent[1], &c, 1) != 1) ::_exit(3);
+      for (std::uint64_t i = 0; i < 5; ++i) {
+        if (::read(toChild[0], &c, 1) != 1) ::_exit(4);
+        w.appendFrame(frameRecord(0, 2, i), framePixels(i));
+        if (::write(toParent[1], &c, 1) != 1) ::_exit(5);
+      }
+      if (::read(toChild[0], &c, 1) != 1) ::_exit(6);  // parent done reading: close
+    } catch (...) {
+      code = 2;
+    }
+    ::_exit(code);
+  }
+  ::close(toChild[0]);
+  ::close(toParent[1]);
+  // However this test ends, the child sees EOF and is reaped (a failed REQUIRE must not hang).
+  struct Reaper {
+    pid_t pid;
+    int fd;
+    int status = -1;
+    void finish() {
+      if (fd >= 0) ::close(fd);
+      fd = -1;
+      if (pid > 0) ::waitpid(pid, &status, 0);
+      pid = -1;
+    }
+    ~Reaper() { finish(); }
+  } reaper{pid, toChild[1]};
+  struct FdCloser {
+    int fd;
+    ~FdCloser() { ::close(fd); }
+  } closeRead{toParent[0]};
+
+  char c = 0;
+  REQUIRE(::read(toParent[0], &c, 1) == 1);  // created
+  {
+    auto r = st::SessionReader::open(file);
+    CHECK(r.summary().frameCount == 0);
+    for (std::uint64_t i = 0; i < 5; ++i) {
+      REQUIRE(::write(toChild[1], &c, 1) == 1);
+      REQUIRE(::read(toParent[0], &c, 1) == 1);
+      CHECK(r.summary().frameCount == i + 1);
+      const std::vector<st::FrameRecord> frames = r.frameRecords();
+      REQUIRE(frames.size() == i + 1);
+      requireSameFrame(frames[i], frameRecord(0, 2, i));
+      CHECK(r.framePixels(i) == framePixels(i));
+    }
+  }
+  REQUIRE(::write(toChild[1], &c, 1) == 1);
+  reaper.finish();
+  CHECK(WIFEXITED(reaper.status));
+  CHECK(WEXITSTATUS(reaper.status) == 0);
+}
+
+TEST_CASE("creating over an existing file fails naming the path", "[store][errors]") {
+  const fs::path file = freshPath("exists.h5");
+  { auto w = st::SessionWriter::create(file, metadata()); }
+  const auto size = fs::file_size(file);
+  try {
+    (void)st::SessionWriter::create(file, metadata());
+    FAIL("create over an existing file succeeded");
+  } catch (const st::StoreError& e) {
+    CHECK_THAT(e.what(), Catch::Contains(file.string()));
+    CHECK_THAT(e.what(), Catch::Contains("exists"));
+  }
+  CHECK(fs::file_size(file) == size);
+  CHECK_NOTHROW(st::SessionReader::open(file));
+}
+
+TEST_CASE("bad arguments fail with a StoreError naming the field", "[store][errors]") {
+  const fs::path file = freshPath("bad_args.h5");
+  auto w = st::SessionWriter::create(file, metadata());
+  auto message = [](auto&& fn) -> std::string {
+    try {
+      fn();
+    } catch (const st::StoreError& e) {
+      return e.what();
+    }
+    return "no StoreError";
+  };
+  const std::string shortFrame =
+      message([&] { w.appendFrame(frameRecord(0, 0, 0), std::vector<std::uint16_t>(kPx - 1)); });
+  CHECK_THAT(shortFrame, Catch::Contains("pixels") && Catch::Contains(file.string()) && Catch::Contains("24"));
+  const std::string badPair = message([&] { w.appendFrame(frameRecord(0, 3, 0), framePixels(0)); });
+  CHECK_THAT(badPair, Catch::Contains("pairIndex") && Catch::Contains("3"));
+  st::FrameRecord darkWithPair = frameRecord(0, 1, 0);
+  darkWithPair.dark = true;
+  CHECK_THAT(message([&] { w.appendFrame(darkWithPair, framePixels(0)); }), Catch::Contains("pairIndex"));
+  CHECK_THAT(message([&] { w.writeTableSlab(3, st::TableSlab{}); }), Catch::Contains("pair 3"));
+  st::TableSlab shortSlab{std::vector<float>(27), std::vector<float>(27), std::vector<std::uint32_t>(26),
+                          std::vector<std::uint8_t>(27)};
+  CHECK_THAT(message([&] { w.writeTableSlab(0, shortSlab); }), Catch::Contains("slab.count"));
+  CHECK_THAT(message([&] { w.appendStep({0, 0, 0.0, 0, 1, 0.0, 0.0, 0}); }), Catch::Contains("frameCount"));
+  CHECK_THAT(message([&] { w.appendStep({0, 7, 0.0, 0, 0, 0.0, 0.0, 0}); }), Catch::Contains("pairIndex"));
+  CHECK_THAT(message([&] { w.writePca({{1.0}, {}, {}, {}}); }), Catch::Contains("pca.mean"));
+  // Nothing was written by the rejected calls.
+  CHECK(w.summary().frameCount == 0);
+  auto r = st::SessionReader::open(file);
+  CHECK(r.summary().frameCount == 0);
+  CHECK(r.summary().steps.empty());
+
+  st::SessionMetadata noPairs = metadata();
+  noPairs.emissionNm.pop_back();
+  CHECK_THAT(message([&] { (void)st::SessionWriter::create(freshPath("bad_meta.h5"), noPairs); }),
+             Catch::Contains("emissionNm"));
+  CHECK_FALSE(fs::exists(freshPath("bad_meta.h5")));
+  CHECK_THAT(message([&] { (void)st::SessionReader::open(freshPath("missing.h5")); }),
+             Catch::Contains("missing.h5"));
+  CHECK_THAT(message([&] { (void)st::SessionWriter::resume(freshPath("missing.h5")); }),
+             Catch::Contains("missing.h5"));
+}
+
+TEST_CASE("an HDF5 failure names the file, the operation and HDF5's own message", "[store][errors]") {
+  const fs::path file = freshPath("not_hdf5.h5");
+  {
+    std::FILE* f = std::fopen(file.c_str(), "wb");
+    REQUIRE(f != nullptr);
+    std::fputs("this is not an HDF5 file\n", f);
+    std::fclose(f);
+  }
+  try {
+    (void)st::SessionReader::open(file);
+    FAIL("opened a non-HDF5 file");
+  } catch (const st::StoreError& e) {
+    const std::string what = e.what();
+    CHECK_THAT(what, Catch::StartsWith(file.string() + ": opening"));
+    CHECK_THAT(what, Catch::Contains("signature"));  // HDF5's innermost message
+  }
+  try {
+    (void)st::SessionWriter::resume(file);
+    FAIL("resumed a non-HDF5 file");
+  } catch (const st::StoreError& e) {
+    CHECK_THAT(e.what(), Catch::StartsWith(file.string() + ": resuming") && Catch::Contains("signature"));
+  }
+}
+
+TEST_CASE("after kill -9 the file opens, resumes without the unfinished step, and never duplicates a frame",
+          "[store][crash]") {
+  const fs::path file = freshPath("crash.h5");
+  const pid_t pid = ::fork();
+  REQUIRE(pid >= 0);
+  if (pid == 0) {
+    try {
+      auto w = st::SessionWriter::create(file, metadata());
+      writeStep(w, 0, -1, 2, true);   // dark series: frames 0, 1
+      writeStep(w, 1, 0, 3, true);    // frames 2..4
+      w.appendState({1, 0.0, 0.0, "running"});
+      writeStep(w, 2, 1, 4, false);   // frames 5..8, no step record: interrupted
+      ::raise(SIGKILL);
+    } catch (...) {
+    }
+    ::_exit(1);
+  }
+  int status = 0;
+  REQUIRE(::waitpid(pid, &status, 0) == pid);
+  REQUIRE(WIFSIGNALED(status));
+  REQUIRE(WTERMSIG(status) == SIGKILL);
+
+  {
+    // A reader opens the crashed file as it is: all 9 frames, 2 steps.
+    auto r = st::SessionReader::open(file);
+    const st::SessionSummary s = r.summary();
+    CHECK(s.frameCount == 9);
+    CHECK(s.steps.size() == 2);
+    CHECK(r.framePixels(8) == framePixels(8));
+  }
+  {
+    // The dead writer left the superblock's SWMR status flags set: a plain read-write open fails
+    // (this is what resume() has to clear).
+    const hid_t fapl = H5Pcreate(H5P_FILE_ACCESS);
+    H5Pset_libver_bounds(fapl, H5F_LIBVER_LATEST, H5F_LIBVER_LATEST);
+    const hid_t f = H5Fopen(file.c_str(), H5F_ACC_RDWR, fapl);
+    CHECK(f < 0);
+    if (f >= 0) H5Fclose(f);
+    H5Pclose(fapl);
+  }
+  {
+    auto w = st::SessionWriter::resume(file);
+    const st::SessionSummary& s = w.summary();
+    CHECK(s.frameCount == 5);
+    REQUIRE(s.steps.size() == 2);
+    CHECK(s.steps[1].firstFrame == 2);
+    REQUIRE(s.states.size() == 1);
+    CHECK(s.states[0].reason == "running");
+    CHECK(s.metadata.sessionId == "s-42");
+    // A reader sees the truncation while the resumed writer is open.
+    auto r = st::SessionReader::open(file);
+    CHECK(r.summary().frameCount == 5);
+    writeStep(w, 2, 1, 4, true);  // measured again: frames 5..8
+    writeStep(w, 3, 2, 1, true);  // frame 9
+    CHECK(w.summary().frameCount == 10);
+    CHECK(r.summary().frameCount == 10);
+  }
+  // Crash a second time, now right after complete steps: resume keeps everything.
+  {
+    auto r = st::SessionReader::open(file);
+    const st::SessionSummary s = r.summary();
+    CHECK(s.frameCount == 10);
+    REQUIRE(s.steps.size() == 4);
+    std::uint64_t expectedFirst = 0;
+    for (const st::StepRecord& step : s.steps) {
+      CHECK(step.firstFrame == expectedFirst);  // contiguous, no overlap, no gap
+      expectedFirst += step.frameCount;
+    }
+    CHECK(expectedFirst == s.frameCount);
+    const std::vector<st::FrameRecord> frames = r.frameRecords();
+    REQUIRE(frames.size() == 10);
+    std::vector<std::uint64_t> ids;
+    for (std::uint64_t i = 0; i < frames.size(); ++i) {
+      requireSameFrame(frames[i], frameRecord(frames[i].step, frames[i].pairIndex, i));
+      CHECK(r.framePixels(i) == framePixels(i));
+      ids.push_back(frames[i].cameraFrameId);
+    }
+    std::sort(ids.begin(), ids.end());
+    CHECK(std::adjacent_find(ids.begin(), ids.end()) == ids.end());
+    CHECK(frames[5].step == 2);
+    CHECK(frames[8].step == 2);
+    CHECK(frames[9].step == 3);
+  }
+  // Resume of a cleanly closed file changes nothing.
+  {
+    auto w = st::SessionWriter::resume(file);
+    CHECK(w.summary().frameCount == 10);
+    CHECK(w.summary().steps.size() == 4);
+  }
+}
+
+TEST_CASE("resume after a crash with frames written but no step at all drops them all", "[store][crash]") {
+  const fs::path file = freshPath("crash_early.h5");
+  const pid_t pid = ::fork();
+  REQUIRE(pid >= 0);
+  if (pid == 0) {
+    try {
+      auto w = st::SessionWriter::create(file, metadata());
+      writeStep(w, 0, 0, 2, false);
+      ::raise(SIGKILL);
+    } catch (...) {
+    }
+    ::_exit(1);
+  }
+  int status = 0;
+  REQUIRE(::waitpid(pid, &status, 0) == pid);
+  REQUIRE(WIFSIGNALED(status));
+  auto w = st::SessionWriter::resume(file);
+  CHECK(w.summary().frameCount == 0);
+  CHECK(w.summary().steps.empty());
+  CHECK(w.appendFrame(frameRecord(0, 0, 0), framePixels(0)) == 0);
+}
