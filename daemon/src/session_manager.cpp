@@ -159,10 +159,8 @@ void SessionManager::loadExisting() {
       transition(*interrupted, SessionState::kPaused, "could not resume after a restart: " + error->message);
       return;
     }
-    SessionEvent ev;
-    ev.kind = SessionEvent::Kind::kNotice;
-    ev.notice = {Severity::kWarning, "", "resumed after a daemon restart", rig_.rigTimeS()};
-    publish(*interrupted, ev);
+    // Journalled as running → running: the file shows every restart the session survived.
+    transition(*interrupted, SessionState::kRunning, "resumed after a daemon restart");
     launch(*interrupted, true);
   }
 }

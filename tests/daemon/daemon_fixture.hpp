@@ -3,6 +3,7 @@
 #pragma once
 
 #include <chrono>
+#include <cstdint>
 #include <filesystem>
 #include <fstream>
 #include <functional>
@@ -62,9 +63,10 @@ inline void writeText(const std::filesystem::path& file, const std::string& text
   out << text;
 }
 
-/// brrdfd.toml for a test: storage and socket in `dir`, any free TCP port.
-inline std::string daemonToml(const std::string& extra = "") {
-  return "[rig]\nconfig = \"rig.toml\"\n[storage]\ndir = \"sessions\"\nmin_free_mb = 1\n"
+/// brrdfd.toml for a test: storage and socket in `dir`, any free TCP port; `minFreeMb` is
+/// [storage] min_free_mb (the one key of that table a test may need to change).
+inline std::string daemonToml(const std::string& extra = "", std::uint64_t minFreeMb = 1) {
+  return "[rig]\nconfig = \"rig.toml\"\n[storage]\ndir = \"sessions\"\nmin_free_mb = " + std::to_string(minFreeMb) + "\n"
          "[listen]\ntcp = \"127.0.0.1:0\"\n[capture]\ntable_resolution = 16\nretries = 2\n"
          "[sensor]\nread_noise_dn = 2.42\nblack_level_dn = 100\nsaturation_dn = 57100\n" + extra;
 }
@@ -145,6 +147,10 @@ struct DaemonFixture {
     config = daemon::loadDaemonConfig(dir / "brrdfd.toml");
     daemon = std::make_unique<daemon::Daemon>(config);
     clients = std::make_unique<Clients>(daemon->addresses().front());
+  }
+  /// Rewrites brrdfd.toml (takes effect at the next startDaemon()).
+  void writeDaemonConfig(const std::string& extraToml, std::uint64_t minFreeMb) {
+    writeText(dir / "brrdfd.toml", daemonToml(extraToml, minFreeMb));
   }
   void stopDaemon() {
     clients.reset();

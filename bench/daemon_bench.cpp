@@ -1,0 +1,646 @@
+// daemon_bench.cpp — brrdfd's figures (docs/performance.md, "brrdfd: data path, control latency,
+// memory"): frames → flushed HDF5, control-call latency while a capture runs and 20 clients
+// watch, and the process RSS over a full plan. A plain timed run, printed as tables; nothing is
+// asserted. It serves the simulator's GigE camera on 127.0.0.1: do not run it while a [gige]
+// test runs.
+//
+//   build/bench/brrdf-daemon-bench [--frames N] [--only store|latency|memory] [--dirs /tmp,/dev/shm]
+#include <fcntl.h>
+#include <hdf5.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <functional>
+#include <memory>
+#include <random>
+#include <sstream>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include <grpcpp/grpcpp.h>
+#include <spdlog/spdlog.h>
+
+#include "brrdf/daemon/config.hpp"
+#include "brrdf/daemon/services.hpp"
+#include "brrdf/sim/material_file.hpp"
+#include "brrdf/sim/render.hpp"
+#include "brrdf/sim/rig.hpp"
+#include "brrdf/store/session_file.hpp"
+#include "brrdf/v1/rig.grpc.pb.h"
+#include "brrdf/v1/session.grpc.pb.h"
+
+namespace {
+
+namespace v1 = brrdf::v1;
+namespace sim = brrdf::sim;
+namespace store = brrdf::store;
+using Clock = std::chrono::steady_clock;
+
+double secondsSince(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
+
+double quantile(std::vector<double> v, double q) {
+  if (v.empty()) return NAN;
+  std::sort(v.begin(), v.end());
+  const double pos = q * static_cast<double>(v.size() - 1);
+  const auto lo = static_cast<std::size_t>(std::floor(pos));
+  const auto hi = std::min(lo + 1, v.size() - 1);
+  return v[lo] + (v[hi] - v[lo]) * (pos - static_cast<double>(lo));
+}
+
+std::filesystem::path freshDir(const std::filesystem::path& parent, const std::string& name) {
+  static std::mt19937 random{std::random_device{}()};
+  const auto dir = parent / ("brrdf-bench-" + name + "-" + std::to_string(random()));
+  std::filesystem::remove_all(dir);
+  std::filesystem::create_directories(dir);
+  return dir;
+}
+
+// =============================================================================================
+// 1. Frames → flushed HDF5
+// =============================================================================================
+
+constexpr int kFullW = 1360, kFullH = 1024;
+constexpr std::size_t kFullPixels = static_cast<std::size_t>(kFullW) * kFullH;
+constexpr double kFrameBytes = 2.0 * kFullPixels;  // 2.79 MB
+constexpr double kGigeBytesPerS = 125e6;            // 1 Gbit/s
+
+/// A bracket of full frames as the simulator renders them: spectralon on the sphere at 45°,
+/// 560 nm → 560 nm, exposures 1 ms / 20 ms / 400 ms (black level 100, read and shot noise,
+/// the saturated specular core in the long one). What the compressed path really sees.
+std::vector<std::vector<std::uint16_t>> renderedFrames() {
+  const sim::Renderer renderer(sim::SimRigConfig::defaults(), sim::loadMaterial("spectralon", BRRDF_MATERIALS_DIR), 7);
+  std::vector<std::vector<std::uint16_t>> frames;
+  std::uint64_t index = 0;
+  for (double exposureUs : {1000.0, 20000.0, 400000.0}) {
+    sim::FrameState s;
+    s.betaDeg = 45;
+    s.illuminationNm = 560;
+    s.detectionNm = 560;
+    s.exposureUs = exposureUs;
+    for (int k = 0; k < 2; ++k) {  // two noise realisations each: no append sees the same bytes twice in a row
+      s.frameIndex = ++index;
+      std::vector<std::uint16_t> f(kFullPixels);
+      renderer.render(s, f);
+      frames.push_back(std::move(f));
+    }
+  }
+  return frames;
+}
+
+store::SessionMetadata benchMetadata(int w, int h) {
+  store::SessionMetadata m;
+  m.sessionId = "bench";
+  m.name = "bench";
+  m.material = "spectralon";
+  m.softwareVersion = "bench";
+  m.createdUtc = "2026-12-13T00:00:00Z";
+  m.planJson = "{}";
+  m.rigConfigToml = "";
+  for (int i = 0; i < 45; ++i) m.excitationNm.push_back(400 + 40 * (i % 9)), m.emissionNm.push_back(720);
+  m.anglesDeg = {30, 60};
+  m.tableResolution = 16;
+  m.frameWidthPx = w;
+  m.frameHeightPx = h;
+  return m;
+}
+
+struct StoreFigure {
+  std::string where;
+  bool compressed = false;
+  int frames = 0;
+  double seconds = 0;
+  double medianMs = 0, p90Ms = 0, maxMs = 0;
+  double fileBytes = 0;
+};
+
+StoreFigure benchAppend(const std::filesystem::path& parent, bool compressed, int frames,
+                        const std::vector<std::vector<std::uint16_t>>& content) {
+  const std::filesystem::path dir = freshDir(parent, "store");
+  const std::filesystem::path file = dir / "session.h5";
+  StoreFigure out;
+  out.where = parent.string();
+  out.compressed = compressed;
+  out.frames = frames;
+  std::vector<double> each;
+  {
+    store::SessionWriter w = store::SessionWriter::create(file, benchMetadata(kFullW, kFullH), {.compressFrames = compressed});
+    // Two warm-up frames (first chunk allocations, page-cache growth) are not counted.
+    store::FrameRecord r;
+    r.pairIndex = 0;
+    for (int k = 0; k < 2; ++k) w.appendFrame(r, content[static_cast<std::size_t>(k) % content.size()]);
+    const auto t0 = Clock::now();
+    for (int i = 0; i < frames; ++i) {
+      r.step = static_cast<std::uint64_t>(i / 3);
+      r.exposureUs = 1000.0 * (i % 3);
+      const auto t = Clock::now();
+      w.appendFrame(r, content[static_cast<std::size_t>(i) % content.size()]);
+      each.push_back(1e3 * secondsSince(t));
+    }
+    out.seconds = secondsSince(t0);
+  }
+  out.fileBytes = static_cast<double>(std::filesystem::file_size(file));
+  out.medianMs = quantile(each, 0.5);
+  out.p90Ms = quantile(each, 0.9);
+  out.maxMs = *std::max_element(each.begin(), each.end());
+  std::filesystem::remove_all(dir);
+  return out;
+}
+
+/// The same append with the HDF5 C API, timed per call: H5Dset_extent + H5Dwrite (filters:
+/// Fletcher32, shuffle, gzip), H5Dflush, H5Fflush — where an append's time goes. Same layout
+/// (chunk (1, H, W), latest format, SWMR write) as store/src/session_file.cpp.
+struct Breakdown {
+  double writeMs = 0, dflushMs = 0, fflushMs = 0, rawWriteMs = 0;
+};
+
+Breakdown breakdownAppend(const std::filesystem::path& parent, bool compressed, int frames,
+                          const std::vector<std::vector<std::uint16_t>>& content) {
+  const std::filesystem::path dir = freshDir(parent, "h5raw");
+  const std::string file = (dir / "raw.h5").string();
+  H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);
+  const hid_t fapl = H5Pcreate(H5P_FILE_ACCESS);
+  H5Pset_libver_bounds(fapl, H5F_LIBVER_LATEST, H5F_LIBVER_LATEST);
+  const hid_t f = H5Fcreate(file.c_str(), H5F_ACC_EXCL, H5P_DEFAULT, fapl);
+  const hsize_t dims[3] = {0, kFullH, kFullW}, maxDims[3] = {H5S_UNLIMITED, kFullH, kFullW}, chunk[3] = {1, kFullH, kFullW};
+  const hid_t space = H5Screate_simple(3, dims, maxDims);
+  const hid_t dcpl = H5Pcreate(H5P_DATASET_CREATE);
+  H5Pset_chunk(dcpl, 3, chunk);
+  if (compressed) H5Pset_shuffle(dcpl), H5Pset_deflate(dcpl, 1);
+  H5Pset_fletcher32(dcpl);
+  const hid_t d = H5Dcreate2(f, "/pixels", H5T_STD_U16LE, space, H5P_DEFAULT, dcpl, H5P_DEFAULT);
+  H5Fstart_swmr_write(f);
+  std::vector<double> w, df, ff;
+  for (int i = 0; i < frames + 2; ++i) {
+    auto t = Clock::now();
+    const hsize_t grown[3] = {static_cast<hsize_t>(i + 1), kFullH, kFullW};
+    H5Dset_extent(d, grown);
+    const hid_t fs = H5Dget_space(d);
+    const hsize_t start[3] = {static_cast<hsize_t>(i), 0, 0}, count[3] = {1, kFullH, kFullW};
+    H5Sselect_hyperslab(fs, H5S_SELECT_SET, start, nullptr, count, nullptr);
+    const hid_t ms = H5Screate_simple(3, count, nullptr);
+    H5Dwrite(d, H5T_NATIVE_UINT16, ms, fs, H5P_DEFAULT, content[static_cast<std::size_t>(i) % content.size()].data());
+    H5Sclose(ms), H5Sclose(fs);
+    const double a = secondsSince(t);
+    t = Clock::now();
+    H5Dflush(d);
+    const double b = secondsSince(t);
+    t = Clock::now();
+    H5Fflush(f, H5F_SCOPE_GLOBAL);
+    const double c = secondsSince(t);
+    if (i >= 2) w.push_back(1e3 * a), df.push_back(1e3 * b), ff.push_back(1e3 * c);
+  }
+  H5Dclose(d), H5Pclose(dcpl), H5Sclose(space), H5Fclose(f), H5Pclose(fapl);
+  // The OS ceiling: the same bytes with plain write(2) into a file in the same folder.
+  std::vector<double> raw;
+  {
+    const std::string rawFile = (dir / "raw.bin").string();
+    const int fd = ::open(rawFile.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    for (int i = 0; i < frames + 2; ++i) {
+      const auto t = Clock::now();
+      const auto& px = content[static_cast<std::size_t>(i) % content.size()];
+      const char* p = reinterpret_cast<const char*>(px.data());
+      std::size_t left = px.size() * 2;
+      while (left > 0) {
+        const ssize_t n = ::write(fd, p, left);
+        if (n <= 0) break;
+        p += n, left -= static_cast<std::size_t>(n);
+      }
+      if (i >= 2) raw.push_back(1e3 * secondsSince(t));
+    }
+    ::close(fd);
+  }
+  std::filesystem::remove_all(dir);
+  return {quantile(w, 0.5), quantile(df, 0.5), quantile(ff, 0.5), quantile(raw, 0.5)};
+}
+
+/// Fletcher32 alone over a frame, as HDF5's filter computes it (16-bit words, 360-word blocks,
+/// big-endian byte order) — a lower bound of what the filter costs per frame.
+double fletcherMs(const std::vector<std::uint16_t>& frame) {
+  const auto* data = reinterpret_cast<const std::uint8_t*>(frame.data());
+  const std::size_t len = frame.size() * 2;
+  volatile std::uint32_t sink = 0;
+  const auto t = Clock::now();
+  constexpr int kReps = 20;
+  for (int rep = 0; rep < kReps; ++rep) {
+    std::size_t words = len / 2;
+    std::uint32_t s1 = 0, s2 = 0;
+    const std::uint8_t* p = data;
+    while (words > 0) {
+      std::size_t n = std::min<std::size_t>(words, 360);
+      words -= n;
+      do {
+        s1 += static_cast<std::uint32_t>((p[0] << 8) | p[1]);
+        s2 += s1;
+        p += 2;
+      } while (--n);
+      s1 = (s1 & 0xffff) + (s1 >> 16);
+      s2 = (s2 & 0xffff) + (s2 >> 16);
+    }
+    sink = sink + ((s2 << 16) | s1);
+  }
+  return 1e3 * secondsSince(t) / kReps;
+}
+
+void runStore(int frames, const std::vector<std::string>& dirs) {
+  std::printf("\n== 1. Frames -> flushed HDF5 (SessionWriter::appendFrame, 1360x1024 Mono16 = %.2f MB, each append flushed) ==\n",
+              kFrameBytes / 1e6);
+  const auto t0 = Clock::now();
+  const auto content = renderedFrames();
+  std::printf("content: 6 simulator frames (spectralon, 45 deg, 1/20/400 ms), rendered in %.2f s\n", secondsSince(t0));
+  std::printf("\n%-10s %-12s %7s %10s %8s %9s %9s %9s %9s %10s\n", "folder", "frames", "n", "MB/s", "x GigE",
+              "target", "med ms", "p90 ms", "max ms", "ratio");
+  for (const std::string& dir : dirs) {
+    for (bool compressed : {false, true}) {
+      const StoreFigure s = benchAppend(dir, compressed, frames, content);
+      const double mbs = frames * kFrameBytes / s.seconds / 1e6;
+      const double target = compressed ? 120 : 500;
+      std::printf("%-10s %-12s %7d %10.0f %8.2f %8.0f%s %9.2f %9.2f %9.2f %9.2f\n", s.where.c_str(),
+                  compressed ? "shuffle+gz1" : "plain", frames, mbs, mbs * 1e6 / kGigeBytesPerS, target,
+                  mbs >= target ? "+" : "-", s.medianMs, s.p90Ms, s.maxMs,
+                  s.fileBytes / ((frames + 2) * kFrameBytes));
+    }
+  }
+  std::printf("(x GigE = MB/s / 125 MB/s; target + met, - missed; ratio = file size / raw pixel bytes)\n");
+  std::printf("\nWhere an append goes (HDF5 C API, same layout, medians in ms; write(2) = the same bytes, no HDF5):\n");
+  std::printf("%-10s %-12s %14s %10s %10s %10s %12s\n", "folder", "frames", "set_ext+write", "H5Dflush", "H5Fflush",
+              "write(2)", "Fletcher32");
+  const double fl = fletcherMs(content[2]);
+  for (const std::string& dir : dirs)
+    for (bool compressed : {false, true}) {
+      const Breakdown b = breakdownAppend(dir, compressed, std::max(10, frames / 2), content);
+      std::printf("%-10s %-12s %14.2f %10.2f %10.2f %10.2f %12.2f\n", dir.c_str(), compressed ? "shuffle+gz1" : "plain",
+                  b.writeMs, b.dflushMs, b.fflushMs, b.rawWriteMs, fl);
+    }
+}
+
+// =============================================================================================
+// The in-process rig: brrdf-sim + brrdfd (as tests/daemon/daemon_fixture.hpp, any camera size)
+// =============================================================================================
+
+std::string rigToml(const sim::SimRigEndpoints& at, int widthPx) {
+  return "[geometry]\nfocal_px = " + std::to_string(10000.0 * widthPx / 1360.0) + "\n"
+         "[turntable]\nuri = \"modbus-tcp://127.0.0.1:" + std::to_string(at.modbusTcp) + "?unit=1\"\nmove_timeout_s = 20\n"
+         "[illumination_filter]\nuri = \"tcp://127.0.0.1:" + std::to_string(at.illuminationFilterTcp) + "\"\n"
+         "[detection_filter]\nuri = \"tcp://127.0.0.1:" + std::to_string(at.detectionFilterTcp) + "\"\n"
+         "[led_wheel]\nuri = \"tcp://127.0.0.1:" + std::to_string(at.wheelTcp) + "\"\nopen_slot = 1\ndark_slot = 6\nmove_timeout_s = 3\n"
+         "[[led_wheel.leds]]\nslot = 2\nnominal_nm = 380\n"
+         "[camera]\nuri = \"gige://127.0.0.1\"\nframe_timeout_s = 3\n";
+}
+
+void writeText(const std::filesystem::path& file, const std::string& text) { std::ofstream(file) << text; }
+
+struct Rig {
+  Rig(const std::string& name, int w, int h, double timeScale)
+      : sim(sim::loadMaterial("spectralon", BRRDF_MATERIALS_DIR), options(w, h, timeScale)),
+        dir(freshDir(std::filesystem::temp_directory_path(), name)) {
+    writeText(dir / "rig.toml", rigToml(sim.endpointInfo(), w));
+    writeText(dir / "brrdfd.toml",
+              "[rig]\nconfig = \"rig.toml\"\n[storage]\ndir = \"sessions\"\nmin_free_mb = 1\n"
+              "[listen]\ntcp = \"127.0.0.1:0\"\n[capture]\ntable_resolution = 16\nretries = 2\n"
+              "[sensor]\nread_noise_dn = 2.42\nblack_level_dn = 100\nsaturation_dn = 57100\n");
+    daemon = std::make_unique<brrdf::daemon::Daemon>(brrdf::daemon::loadDaemonConfig(dir / "brrdfd.toml"));
+    address = daemon->addresses().front();
+  }
+  ~Rig() {
+    daemon.reset();
+    std::filesystem::remove_all(dir);
+  }
+  static sim::SimRigOptions options(int w, int h, double timeScale) {
+    sim::SimRigOptions o;
+    o.config = sim::SimRigConfig::defaults().withResolution(w, h);
+    o.timeScale = timeScale;
+    o.anyPorts = true;
+    o.servePtys = false;
+    o.controlPort = 0;
+    return o;
+  }
+  sim::SimRig sim;
+  std::filesystem::path dir;
+  std::unique_ptr<brrdf::daemon::Daemon> daemon;
+  std::string address;
+};
+
+struct Channel {
+  explicit Channel(const std::string& address)
+      : channel(grpc::CreateCustomChannel(address, grpc::InsecureChannelCredentials(), distinct())),
+        rig(v1::Rig::NewStub(channel)),
+        sessions(v1::Sessions::NewStub(channel)) {}
+  /// A channel argument unique to this object, so that gRPC does not share one subchannel (one
+  /// TCP connection) between the channels of this process: each client is its own connection.
+  static grpc::ChannelArguments distinct() {
+    static std::atomic<int> n{0};
+    grpc::ChannelArguments a;
+    a.SetInt("brrdf.bench.channel", n++);
+    return a;
+  }
+  std::shared_ptr<grpc::Channel> channel;
+  std::unique_ptr<v1::Rig::Stub> rig;
+  std::unique_ptr<v1::Sessions::Stub> sessions;
+};
+
+/// The long FULL plan: angles × pairs of a 40 nm grid 400…720 nm (45 pairs) × 3 exposures.
+v1::Plan fullPlan(const std::vector<double>& angles) {
+  v1::Plan plan;
+  plan.set_strategy(v1::Plan::FULL);
+  for (double a : angles) plan.add_turntable_deg(a);
+  plan.mutable_bracket()->set_kind(v1::Bracket::FIXED);
+  for (double t : {1000.0, 20000.0, 400000.0}) plan.mutable_bracket()->add_exposures_us(t);
+  v1::PairGrid* g = plan.mutable_grid();
+  g->set_excitation_first_nm(400), g->set_excitation_last_nm(720), g->set_excitation_step_nm(40);
+  g->set_emission_first_nm(400), g->set_emission_last_nm(720), g->set_emission_step_nm(40);
+  return plan;
+}
+
+v1::Session createAndStart(Channel& c, const v1::Plan& plan, const std::string& name) {
+  v1::Session s;
+  {
+    grpc::ClientContext context;
+    v1::CreateSessionRequest r;
+    r.set_name(name);
+    r.set_material("spectralon");
+    *r.mutable_plan() = plan;
+    const grpc::Status st = c.sessions->CreateSession(&context, r, &s);
+    if (!st.ok()) throw std::runtime_error("CreateSession: " + st.error_message());
+  }
+  grpc::ClientContext context;
+  v1::SessionRequest r;
+  r.set_id(s.id());
+  const grpc::Status st = c.sessions->StartSession(&context, r, &s);
+  if (!st.ok()) throw std::runtime_error("StartSession: " + st.error_message());
+  return s;
+}
+
+v1::Session getSession(Channel& c, const std::string& id) {
+  grpc::ClientContext context;
+  v1::SessionRequest r;
+  r.set_id(id);
+  v1::Session s;
+  c.sessions->GetSession(&context, r, &s);
+  return s;
+}
+
+bool terminal(const v1::Session& s) { return s.state() == v1::DONE || s.state() == v1::FAILED || s.state() == v1::CANCELLED; }
+
+void cancel(Channel& c, const std::string& id) {
+  grpc::ClientContext context;
+  v1::CancelSessionRequest r;
+  r.set_id(id);
+  r.set_reason("benchmark over");
+  v1::Session s;
+  c.sessions->CancelSession(&context, r, &s);
+}
+
+// =============================================================================================
+// 2. Control calls while a capture runs and 20 clients watch
+// =============================================================================================
+
+void runLatency(int w, int h, double timeScale, int calls, int watchers) {
+  std::printf("\n== 2. Control-call latency: FULL capture running (%dx%d camera, time scale %.0f), %d WatchSession "
+              "clients on their own channels ==\n",
+              w, h, timeScale, watchers);
+  Rig rig("latency", w, h, timeScale);
+  Channel control(rig.address);
+  const v1::Session session = createAndStart(control, fullPlan({20, 30, 40, 50, 60, 70}), "latency");
+  const std::string id = session.id();
+
+  std::atomic<bool> stop{false};
+  std::atomic<long> events{0};
+  std::vector<std::unique_ptr<Channel>> watcherChannels;
+  std::vector<std::unique_ptr<grpc::ClientContext>> watcherContexts;
+  for (int i = 0; i < watchers; ++i) {
+    watcherChannels.push_back(std::make_unique<Channel>(rig.address));
+    watcherContexts.push_back(std::make_unique<grpc::ClientContext>());
+  }
+  std::vector<std::thread> threads;
+  for (int i = 0; i < watchers; ++i)
+    threads.emplace_back([&, i] {
+      v1::SessionRequest r;
+      r.set_id(id);
+      auto reader = watcherChannels[static_cast<std::size_t>(i)]->sessions->WatchSession(watcherContexts[static_cast<std::size_t>(i)].get(), r);
+      v1::SessionEvent ev;
+      while (reader->Read(&ev)) events.fetch_add(1, std::memory_order_relaxed);
+      reader->Finish();
+    });
+  // Let every watcher connect and receive its snapshot, and the capture get going.
+  const auto connectUntil = Clock::now() + std::chrono::seconds(10);
+  while (events.load() < watchers && Clock::now() < connectUntil) std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  const std::uint64_t stepsBefore = getSession(control, id).progress().steps_done();
+
+  struct Series {
+    std::string name;
+    std::vector<double> ms;
+    int failed = 0;
+    std::string firstError;
+  };
+  std::vector<Series> series{{"GetSession"}, {"GetStatus"}, {"ListSessions"}, {"AcquireLock"}, {"ReleaseLock"},
+                             {"Acquire+Release"}};
+  auto timed = [](Series& s, const std::function<grpc::Status()>& f) {
+    const auto t = Clock::now();
+    const grpc::Status st = f();
+    const double ms = 1e3 * secondsSince(t);
+    s.ms.push_back(ms);
+    if (!st.ok() && s.failed++ == 0) s.firstError = st.error_message();
+    return ms;
+  };
+  const auto t0 = Clock::now();
+  int runningAtEnd = 0;
+  for (int i = 0; i < calls; ++i) {
+    timed(series[0], [&] {
+      grpc::ClientContext context;
+      v1::SessionRequest r;
+      r.set_id(id);
+      v1::Session out;
+      return control.sessions->GetSession(&context, r, &out);
+    });
+    timed(series[1], [&] {
+      grpc::ClientContext context;
+      v1::GetStatusRequest r;
+      v1::RigStatus out;
+      return control.rig->GetStatus(&context, r, &out);
+    });
+    timed(series[2], [&] {
+      grpc::ClientContext context;
+      v1::ListSessionsRequest r;
+      v1::ListSessionsResponse out;
+      return control.sessions->ListSessions(&context, r, &out);
+    });
+    std::string lease;
+    const double a = timed(series[3], [&] {
+      grpc::ClientContext context;
+      v1::AcquireLockRequest r;
+      r.set_client_name("bench");
+      r.set_lease_s(30);
+      v1::AcquireLockResponse out;
+      const grpc::Status st = control.rig->AcquireLock(&context, r, &out);
+      lease = out.lease_id();
+      return st;
+    });
+    const double b = timed(series[4], [&] {
+      grpc::ClientContext context;
+      v1::ReleaseLockRequest r;
+      r.set_lease_id(lease);
+      v1::ReleaseLockResponse out;
+      return control.rig->ReleaseLock(&context, r, &out);
+    });
+    series[5].ms.push_back(a + b);
+    if (i == calls - 1) runningAtEnd = getSession(control, id).state() == v1::RUNNING;
+  }
+  const double wall = secondsSince(t0);
+  const v1::Session after = getSession(control, id);
+  const long eventsSeen = events.load();
+
+  std::printf("%d calls of each, in %.2f s; capture %s throughout (steps %llu -> %llu of %llu); watchers received %ld events\n",
+              calls, wall, runningAtEnd ? "RUNNING" : "NOT running", static_cast<unsigned long long>(stepsBefore),
+              static_cast<unsigned long long>(after.progress().steps_done()),
+              static_cast<unsigned long long>(after.progress().steps_total()), eventsSeen);
+  std::printf("\n%-16s %6s %9s %9s %9s %9s %9s %8s %10s\n", "call", "n", "median", "p90", "p99", "max", "mean", "failed",
+              "vs 5 ms");
+  for (const Series& s : series) {
+    double mean = 0;
+    for (double v : s.ms) mean += v;
+    mean /= static_cast<double>(s.ms.size());
+    const double med = quantile(s.ms, 0.5);
+    std::printf("%-16s %6zu %9.3f %9.3f %9.3f %9.3f %9.3f %8d %9.1fx\n", s.name.c_str(), s.ms.size(), med,
+                quantile(s.ms, 0.9), quantile(s.ms, 0.99), *std::max_element(s.ms.begin(), s.ms.end()), mean, s.failed,
+                5.0 / med);
+    if (s.failed > 0) std::printf("    first error: %s\n", s.firstError.c_str());
+  }
+  std::printf("(ms; 'vs 5 ms' = target / median: > 1 meets it)\n");
+  // The slowest calls, in order, to see whether outliers cluster.
+  {
+    std::vector<std::pair<double, std::string>> all;
+    for (const Series& s : series)
+      if (s.name != "Acquire+Release")
+        for (std::size_t i = 0; i < s.ms.size(); ++i) all.emplace_back(s.ms[i], s.name + "#" + std::to_string(i));
+    std::sort(all.rbegin(), all.rend());
+    std::printf("slowest 5:");
+    for (std::size_t i = 0; i < std::min<std::size_t>(5, all.size()); ++i)
+      std::printf(" %s %.2f ms;", all[i].second.c_str(), all[i].first);
+    std::printf("\n");
+  }
+
+  cancel(control, id);
+  for (auto& c : watcherContexts) c->TryCancel();
+  for (std::thread& t : threads) t.join();
+  (void)stop;
+}
+
+// =============================================================================================
+// 3. RSS over a full plan
+// =============================================================================================
+
+double rssKiB() {
+  std::ifstream statm("/proc/self/statm");
+  long size = 0, resident = 0;
+  statm >> size >> resident;
+  return static_cast<double>(resident) * static_cast<double>(sysconf(_SC_PAGESIZE)) / 1024.0;
+}
+
+void runMemory(int w, int h, double timeScale, int angles) {
+  std::printf("\n== 3. RSS over a FULL plan (%dx%d camera, time scale %.0f, %d angles x 45 pairs x 3 exposures) ==\n",
+              w, h, timeScale, angles);
+  Rig rig("memory", w, h, timeScale);
+  Channel control(rig.address);
+  std::vector<double> anglesDeg;
+  for (int i = 0; i < angles; ++i) anglesDeg.push_back(20.0 + 10.0 * i);
+  const double rssStart = rssKiB();
+  const auto t0 = Clock::now();
+  const v1::Session session = createAndStart(control, fullPlan(anglesDeg), "memory");
+  std::vector<std::pair<std::uint64_t, double>> samples;  // (steps done, RSS KiB)
+  std::uint64_t total = session.progress().steps_total();
+  {
+    grpc::ClientContext context;
+    v1::SessionRequest r;
+    r.set_id(session.id());
+    auto reader = control.sessions->WatchSession(&context, r);
+    v1::SessionEvent ev;
+    while (reader->Read(&ev)) {
+      if (ev.has_progress()) {
+        total = ev.progress().steps_total();
+        samples.emplace_back(ev.progress().steps_done(), rssKiB());
+      } else if (ev.has_snapshot() && terminal(ev.snapshot())) {
+        break;
+      }
+    }
+    context.TryCancel();
+    reader->Finish();
+  }
+  const double wall = secondsSince(t0);
+  const v1::Session done = getSession(control, session.id());
+  const std::uint64_t frames = static_cast<std::uint64_t>(angles) * 45 * 3;
+  std::printf("session %s in %.1f s wall, %llu/%llu steps, ~%llu frames of %.0f KB (file %.1f MB); %zu RSS samples\n",
+              v1::SessionState_Name(done.state()).c_str(), wall, static_cast<unsigned long long>(done.progress().steps_done()),
+              static_cast<unsigned long long>(total), static_cast<unsigned long long>(frames), 2.0 * w * h / 1e3,
+              std::filesystem::exists(done.file_path()) ? std::filesystem::file_size(done.file_path()) / 1e6 : 0.0,
+              samples.size());
+  if (samples.size() < 4) return;
+  auto at = [&](double fraction) {
+    const auto target = static_cast<std::uint64_t>(std::ceil(fraction * static_cast<double>(total)));
+    for (const auto& s : samples)
+      if (s.first >= target) return s;
+    return samples.back();
+  };
+  std::printf("\n%-14s %10s %12s\n", "point", "step", "RSS MiB");
+  std::printf("%-14s %10s %12.1f\n", "before start", "-", rssStart / 1024.0);
+  for (double f : {0.1, 0.5, 1.0}) {
+    const auto s = at(f);
+    std::printf("%-13.0f%% %10llu %12.1f\n", 100 * f, static_cast<unsigned long long>(s.first), s.second / 1024.0);
+  }
+  // Least-squares slope over the samples from 10 % on (the first steps warm caches and pools).
+  double sx = 0, sy = 0, sxx = 0, sxy = 0, n = 0, lo = 1e300, hi = 0;
+  for (const auto& [step, kib] : samples) {
+    if (static_cast<double>(step) < 0.1 * static_cast<double>(total)) continue;
+    const double x = static_cast<double>(step);
+    sx += x, sy += kib, sxx += x * x, sxy += x * kib, n += 1;
+    lo = std::min(lo, kib), hi = std::max(hi, kib);
+  }
+  const double slope = (n * sxy - sx * sy) / (n * sxx - sx * sx);
+  std::printf("slope from 10 %% to 100 %%: %.2f KiB/step (%.3f KiB/frame; one frame is %.0f KiB); range %.1f..%.1f MiB\n",
+              slope, slope / 3.0, 2.0 * w * h / 1024.0, lo / 1024.0, hi / 1024.0);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  int frames = 60, calls = 250, watchers = 20, angles = 6, w = 340, h = 256;
+  double timeScale = 200;
+  std::string only;
+  std::vector<std::string> dirs{"/tmp", "/dev/shm"};
+  for (int i = 1; i + 1 < argc; i += 2) {
+    const std::string a = argv[i], v = argv[i + 1];
+    if (a == "--frames") frames = std::stoi(v);
+    else if (a == "--calls") calls = std::stoi(v);
+    else if (a == "--watchers") watchers = std::stoi(v);
+    else if (a == "--angles") angles = std::stoi(v);
+    else if (a == "--time-scale") timeScale = std::stod(v);
+    else if (a == "--only") only = v;
+    else if (a == "--dirs") {
+      dirs.clear();
+      std::stringstream ss(v);
+      for (std::string d; std::getline(ss, d, ',');) dirs.push_back(d);
+    } else {
+      std::fprintf(stderr, "unknown option %s\n", a.c_str());
+      return 2;
+    }
+  }
+  spdlog::set_level(spdlog::level::warn);  // the daemon logs every lock and step at info
+  std::printf("brrdf-daemon-bench: %u hardware threads\n", std::thread::hardware_concurrency());
+  try {
+    if (only.empty() || only == "store") runStore(frames, dirs);
+    if (only.empty() || only == "latency") runLatency(w, h, timeScale, calls, watchers);
+    if (only.empty() || only == "memory") runMemory(w, h, timeScale, angles);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "error: %s\n", e.what());
+    return 1;
+  }
+  return 0;
+}

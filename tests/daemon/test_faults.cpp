@@ -1,0 +1,247 @@
+// test_faults.cpp — brrdfd against brrdf-sim with the simulator's faults injected into a capture
+// in progress: each fault is either recovered (DONE, a warning naming the device, every planned
+// frame exactly once) or pauses the session with a reason naming the device, after which a
+// resume completes the plan. Every wait has a timeout. What each case measures is the table in
+// docs/daemon.md "Faults".
+#include <catch2/catch.hpp>
+
+#include <sys/statvfs.h>
+
+#include <set>
+
+#include "brrdf/store/session_file.hpp"
+#include "daemon_fixture.hpp"
+
+using namespace brrdf;
+using namespace brrdf::test;
+using Catch::Matchers::Contains;
+
+namespace {
+
+bool terminal(const v1::Session& s) { return s.state() == v1::DONE || s.state() == v1::FAILED || s.state() == v1::CANCELLED; }
+bool stopped(const v1::Session& s) { return terminal(s) || s.state() == v1::PAUSED; }
+
+/// The notices of a session as lines, for INFO.
+std::string noticesOf(const v1::Session& s) {
+  std::string out;
+  for (const v1::Notice& n : s.notices())
+    out += "  [" + std::to_string(n.severity()) + "] " + n.device() + ": " + n.message() + "\n";
+  return out;
+}
+
+int countNotices(const v1::Session& s, v1::Notice::Severity severity, const std::string& device) {
+  int n = 0;
+  for (const v1::Notice& x : s.notices())
+    if (x.severity() == severity && x.device() == device) ++n;
+  return n;
+}
+
+/// The file holds exactly the plan: steps 0…n−1 once each, in order, and every (step, exposure)
+/// of /frames/index once — none duplicated, none missing.
+void checkCompleteFile(const std::filesystem::path& file, std::size_t steps = 13, std::size_t exposures = 3) {
+  store::SessionReader reader = store::SessionReader::open(file);
+  const store::SessionSummary summary = reader.summary();
+  CHECK(summary.frameCount == steps * exposures);
+  REQUIRE(summary.steps.size() == steps);
+  for (std::size_t i = 0; i < summary.steps.size(); ++i) CHECK(summary.steps[i].step == i);
+  std::set<std::pair<std::uint64_t, double>> seen;
+  std::set<std::uint64_t> stepsWithFrames;
+  for (const store::FrameRecord& r : reader.frameRecords()) {
+    INFO("frame of step " << r.step << " at " << r.exposureUs << " µs");
+    CHECK(seen.insert({r.step, r.exposureUs}).second);
+    stepsWithFrames.insert(r.step);
+  }
+  CHECK(seen.size() == steps * exposures);
+  CHECK(stepsWithFrames.size() == steps);
+}
+
+/// Starts the small plan, waits until `stepsBefore` steps are done, then injects `fault`.
+v1::Session startAndInject(DaemonFixture& f, const std::string& fault, std::uint64_t stepsBefore = 2,
+                           const v1::Plan& plan = smallFullPlan()) {
+  Clients& c = *f.clients;
+  grpc::Status status;
+  const v1::Session s = c.create(plan, "fault", &status);
+  INFO(status.error_message());
+  REQUIRE(status.ok());
+  REQUIRE(c.call(&v1::Sessions::Stub::StartSession, s.id()).ok());
+  if (stepsBefore > 0) {
+    const v1::Session at = c.waitFor(s.id(), [&](const v1::Session& x) { return x.progress().steps_done() >= stepsBefore || stopped(x); }, 60);
+    INFO(at.state_reason());
+    REQUIRE(at.state() == v1::RUNNING);
+    REQUIRE(at.progress().steps_done() >= stepsBefore);
+  }
+  if (!fault.empty()) {
+    const std::string reply = f.sim.control(fault);
+    INFO(fault << " → " << reply);
+    REQUIRE(reply.rfind("ok", 0) == 0);
+  }
+  return s;
+}
+
+/// Expects the session to pause naming `device` with an ERROR notice from it; then clears the
+/// faults, resumes and expects DONE with every planned frame exactly once.
+void expectPauseThenResume(DaemonFixture& f, const std::string& id, const std::string& device, double timeoutS = 120,
+                           const std::string& clear = "fault clear") {
+  Clients& c = *f.clients;
+  const v1::Session paused = c.waitFor(id, stopped, timeoutS);
+  INFO("state " << paused.state() << " reason \"" << paused.state_reason() << "\"\n" << noticesOf(paused));
+  REQUIRE(paused.state() == v1::PAUSED);
+  CHECK_THAT(paused.state_reason(), Contains(device));
+  CHECK(countNotices(paused, v1::Notice::ERROR, device) >= 1);
+  const auto stepsAtPause = paused.progress().steps_done();
+  CHECK(stepsAtPause < 13);
+  REQUIRE(f.sim.control(clear).rfind("ok", 0) == 0);
+  const grpc::Status resumed = c.call(&v1::Sessions::Stub::ResumeSession, id);
+  INFO(resumed.error_message());
+  REQUIRE(resumed.ok());
+  const v1::Session done = c.waitFor(id, terminal, timeoutS);
+  INFO("after resume: " << done.state() << " \"" << done.state_reason() << "\"\n" << noticesOf(done));
+  REQUIRE(done.state() == v1::DONE);
+  CHECK(done.progress().steps_done() == 13);
+  checkCompleteFile(done.file_path());
+}
+
+/// Expects the session to end DONE by itself; returns it (the caller checks the notices).
+v1::Session expectRecovered(DaemonFixture& f, const std::string& id, double timeoutS = 120) {
+  const v1::Session done = f.clients->waitFor(id, stopped, timeoutS);
+  INFO("state " << done.state() << " reason \"" << done.state_reason() << "\"\n" << noticesOf(done));
+  REQUIRE(done.state() == v1::DONE);
+  CHECK(done.progress().steps_done() == 13);
+  checkCompleteFile(done.file_path());
+  return done;
+}
+
+}  // namespace
+
+TEST_CASE("fault: one lost camera frame is re-triggered by the HAL; the session completes", "[daemon][faults][gige]") {
+  DaemonFixture f("fault-drop1", "", 20);
+  const v1::Session s = startAndInject(f, "fault camera drop 1");
+  const v1::Session done = expectRecovered(f, s.id());
+  // The HAL's camera driver re-triggers a lost frame once itself: the engine never sees a failure,
+  // so no warning reaches the session (the hal log has it).
+  INFO(noticesOf(done));
+  CHECK(countNotices(done, v1::Notice::ERROR, "camera") == 0);
+  CHECK(countNotices(done, v1::Notice::WARNING, "camera") == 0);
+}
+
+TEST_CASE("fault: two lost frames in a row: the engine retries the snap with a warning", "[daemon][faults][gige]") {
+  DaemonFixture f("fault-drop2", "", 20);
+  const v1::Session s = startAndInject(f, "fault camera drop 2");
+  const v1::Session done = expectRecovered(f, s.id());
+  INFO(noticesOf(done));
+  CHECK(countNotices(done, v1::Notice::WARNING, "camera") == 1);
+  CHECK(countNotices(done, v1::Notice::ERROR, "camera") == 0);
+}
+
+TEST_CASE("fault: a camera that loses every frame pauses the session naming the camera; resume completes", "[daemon][faults][gige]") {
+  // Each snap is 2 triggers (the HAL re-triggers once) and the engine tries 1 + retries (2) snaps:
+  // 6 lost frames exhaust it (5 would not: the third snap's re-trigger gets through).
+  DaemonFixture f("fault-drop6", "", 20);
+  const v1::Session s = startAndInject(f, "fault camera drop 6");
+  v1::Session paused = f.clients->waitFor(s.id(), stopped, 120);
+  CHECK(countNotices(paused, v1::Notice::WARNING, "camera") == 2);
+  CHECK_THAT(paused.state_reason(), Contains("frame lost"));
+  expectPauseThenResume(f, s.id(), "camera");
+}
+
+TEST_CASE("fault: a camera that disconnects pauses the session naming it; after reconnect a resume completes", "[daemon][faults][gige]") {
+  DaemonFixture f("fault-disconnect", "", 20);
+  const v1::Session s = startAndInject(f, "fault camera disconnect");
+  const v1::Session paused = f.clients->waitFor(s.id(), stopped, 120);
+  INFO(paused.state_reason() << "\n" << noticesOf(paused));
+  CHECK(countNotices(paused, v1::Notice::WARNING, "camera") == 2);
+  expectPauseThenResume(f, s.id(), "camera", 120, "fault camera reconnect");
+}
+
+TEST_CASE("fault: dropped Modbus replies are retried; the session completes", "[daemon][faults][gige]") {
+  DaemonFixture f("fault-modbus", "", 20);
+  // Injected before the start, so the drops hit the homing and the first move.
+  const v1::Session s = startAndInject(f, "fault modbus drop 2", 0);
+  const v1::Session done = expectRecovered(f, s.id());
+  INFO(noticesOf(done));
+  CHECK(countNotices(done, v1::Notice::ERROR, "turntable") == 0);
+}
+
+TEST_CASE("fault: a turntable alarm is reset and the move retried with a warning", "[daemon][faults][gige]") {
+  DaemonFixture f("fault-alarm", "", 20);
+  // After the darks and the first pairs at 30°: the next move (to 60°) meets the alarm.
+  const v1::Session s = startAndInject(f, "fault turntable alarm 67");
+  const v1::Session done = expectRecovered(f, s.id());
+  INFO(noticesOf(done));
+  CHECK(countNotices(done, v1::Notice::WARNING, "turntable") >= 1);
+  CHECK(countNotices(done, v1::Notice::ERROR, "turntable") == 0);
+}
+
+TEST_CASE("fault: one failed detection-filter tune is retried with a warning", "[daemon][faults][gige]") {
+  DaemonFixture f("fault-filter1", "", 20);
+  const v1::Session s = startAndInject(f, "fault filter detection fail 1");
+  const v1::Session done = expectRecovered(f, s.id());
+  INFO(noticesOf(done));
+  CHECK(countNotices(done, v1::Notice::WARNING, "detection_filter") == 1);
+  CHECK(countNotices(done, v1::Notice::ERROR, "detection_filter") == 0);
+}
+
+TEST_CASE("fault: a detection filter that keeps failing pauses the session naming it; resume completes", "[daemon][faults][gige]") {
+  DaemonFixture f("fault-filter10", "", 20);
+  const v1::Session s = startAndInject(f, "fault filter detection fail 10");
+  expectPauseThenResume(f, s.id(), "detection_filter");
+}
+
+TEST_CASE("fault: a stalled LED wheel pauses the session naming it; stall off + resume completes", "[daemon][faults][gige]") {
+  DaemonFixture f("fault-wheel", "", 20);
+  // The plan's pairs all use the open slot: the wheel moves only for the darks (step 0) and back,
+  // so the stall is set before the start.
+  const v1::Session s = startAndInject(f, "fault wheel stall on", 0);
+  expectPauseThenResume(f, s.id(), "led_wheel", 120, "fault wheel stall off");
+}
+
+TEST_CASE("fault: a disk below storage.min_free_mb pauses naming the store; a restart with a lower limit resumes", "[daemon][faults][gige]") {
+  DaemonFixture f("fault-disk", "", 20);
+  struct statvfs fs{};
+  REQUIRE(statvfs(f.dir.c_str(), &fs) == 0);
+  const std::uint64_t freeMb = (static_cast<std::uint64_t>(fs.f_bavail) * fs.f_frsize) >> 20;
+  f.stopDaemon();
+  f.writeDaemonConfig("", freeMb + 1024);
+  f.startDaemon();
+  Clients* c = f.clients.get();
+  grpc::Status status;
+  const v1::Session s = c->create(smallFullPlan(), "disk", &status);
+  INFO(status.error_message());
+  REQUIRE(status.ok());
+  REQUIRE(c->call(&v1::Sessions::Stub::StartSession, s.id()).ok());
+  const v1::Session paused = c->waitFor(s.id(), stopped, 60);
+  INFO("state " << paused.state() << " reason \"" << paused.state_reason() << "\"\n" << noticesOf(paused));
+  REQUIRE(paused.state() == v1::PAUSED);
+  CHECK_THAT(paused.state_reason(), Contains("store"));
+  CHECK_THAT(paused.state_reason(), Contains("MiB free"));
+  CHECK_THAT(paused.state_reason(), Contains("min_free_mb = " + std::to_string(freeMb + 1024)));
+  CHECK(countNotices(paused, v1::Notice::ERROR, "store") == 1);
+  CHECK(paused.progress().steps_done() == 0);  // checked before each step: nothing half-written
+  {
+    const store::SessionSummary summary = store::SessionReader::open(paused.file_path()).summary();
+    CHECK(summary.frameCount == 0);
+    CHECK(summary.steps.empty());
+  }
+  // A resume under the same limit pauses again, for the same reason.
+  REQUIRE(c->call(&v1::Sessions::Stub::ResumeSession, s.id()).ok());
+  const v1::Session again = c->waitFor(s.id(), [](const v1::Session& x) { return x.state() != v1::RUNNING; }, 60);
+  CHECK(again.state() == v1::PAUSED);
+  CHECK_THAT(again.state_reason(), Contains("store"));
+
+  f.stopDaemon();
+  f.writeDaemonConfig("", 1);
+  f.startDaemon();
+  c = f.clients.get();
+  v1::Session found;
+  REQUIRE(c->getSession(s.id(), found).ok());
+  CHECK(found.state() == v1::PAUSED);
+  CHECK_THAT(found.state_reason(), Contains("store"));
+  const grpc::Status resumed = c->call(&v1::Sessions::Stub::ResumeSession, s.id());
+  INFO(resumed.error_message());
+  REQUIRE(resumed.ok());
+  const v1::Session done = c->waitFor(s.id(), terminal, 120);
+  INFO("after resume: " << done.state() << " \"" << done.state_reason() << "\"\n" << noticesOf(done));
+  REQUIRE(done.state() == v1::DONE);
+  CHECK(done.progress().steps_done() == 13);
+  checkCompleteFile(done.file_path());
+}
