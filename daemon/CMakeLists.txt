@@ -8,7 +8,7 @@ find_package(Threads REQUIRED)
 find_package(gRPC CONFIG REQUIRED)
 
 add_library(brrdf_daemon STATIC
-  src/plan.cpp src/config.cpp src/engine.cpp src/rig_lock.cpp src/rig_host.cpp
+  src/plan.cpp src/adaptive.cpp src/config.cpp src/engine.cpp src/rig_lock.cpp src/rig_host.cpp
   src/session_manager.cpp src/convert.cpp src/services.cpp)
 add_library(brrdf::daemon ALIAS brrdf_daemon)
 target_include_directories(brrdf_daemon PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)

@@ -8,6 +8,7 @@
 #include <limits>
 #include <map>
 #include <optional>
+#include <set>
 
 #include <spdlog/spdlog.h>
 
@@ -15,6 +16,7 @@
 #include "brrdf/core/hdr.hpp"
 #include "brrdf/core/rusinkiewicz.hpp"
 #include "brrdf/core/table.hpp"
+#include "brrdf/daemon/adaptive.hpp"
 
 namespace brrdf::daemon {
 
@@ -128,6 +130,13 @@ struct RunEngine::Run {
   BinnedTable table{pairs.size(), binning.resolution()};
   std::map<double, std::vector<std::uint16_t>> darks;  // exposure (µs) → dark frame
   int widthPx = 0, heightPx = 0;
+
+  // The adaptive strategies: the model, and the current non-basis angle's measured images.
+  AdaptivePlanner planner{plan, pairs};
+  std::map<std::size_t, PairImage> angleImages;
+  std::set<double> fullyMeasuredAngles;
+  std::vector<std::vector<std::uint32_t>> reconstructedCount = std::vector<std::vector<std::uint32_t>>(pairs.size());
+  bool replaying = false;  // rebuilding from the file: no decisions or slabs written again
 
   // What the devices are known to be at; NaN / −1 = unknown, so the next use pushes it.
   double atDeg = kNan, illuminationNm = kNan, detectionNm = kNan;
@@ -299,14 +308,99 @@ struct RunEngine::Run {
     viewDeg = deg;
   }
 
-  /// Merged radiance → the table (uncalibrated: DN/s per unit of cosθi·(d₀/d)²).
+  /// Merged radiance → the table (uncalibrated: DN/s per unit of cosθi·(d₀/d)²), and to the
+  /// adaptive planner (basis images; the selected pairs' images of a non-basis angle).
   std::uint64_t binStep(const ExecStep& step, const HdrImage& hdr) {
     ensureView(step.turntableDeg);
-    std::vector<float> f(hdr.radianceDnPerS.size(), 0.0f);
-    for (std::size_t i = 0; i < f.size(); ++i)
-      if (geometric[i] > 0) f[i] = hdr.radianceDnPerS[i] / geometric[i];
+    PairImage image;
+    image.f.assign(hdr.radianceDnPerS.size(), 0.0f);
+    image.variance.assign(hdr.radianceDnPerS.size(), std::numeric_limits<float>::infinity());
+    for (std::size_t i = 0; i < image.f.size(); ++i) {
+      if (!(geometric[i] > 0)) continue;
+      image.f[i] = hdr.radianceDnPerS[i] / geometric[i];
+      if (hdr.flags[i] == kHdrValid) image.variance[i] = hdr.varianceDn2PerS2[i] / (geometric[i] * geometric[i]);
+    }
     const auto pair = static_cast<std::size_t>(step.pairIndex);
-    return table.accumulate(pair, bins.bin, f, hdr.flags);
+    const std::uint64_t samples = table.accumulate(pair, bins.bin, image.f, hdr.flags);
+    if (planner.adaptive()) {
+      if (step.basis) planner.addBasisImage(step.turntableDeg, pair, image, bins.bin);
+      else if (planner.built()) angleImages[pair] = std::move(image);
+    }
+    return samples;
+  }
+
+  void decide(const std::string& text) {
+    spdlog::info("decision: {}", text);
+    if (replaying) return;  // already in the file and announced before the restart
+    writer.appendDecision(text);
+    if (listener.decision) listener.decision(text);
+  }
+
+  /// What an adaptive plan decides after step i: the model after the last basis step; a
+  /// non-basis angle's reconstruction (or its full measurement) after its last step.
+  void afterStep(std::size_t i) {
+    if (!planner.adaptive() || steps[i].kind != StepKind::kMeasure) return;
+    const ExecStep& s = steps[i];
+    const bool lastOfGroup = i + 1 == steps.size() || steps[i + 1].turntableDeg != s.turntableDeg || steps[i + 1].basis != s.basis;
+    if (!lastOfGroup) return;
+    if (s.basis) {
+      if (i + 1 < steps.size() && steps[i + 1].basis) return;  // more basis angles to come
+      for (const std::string& d : planner.buildModel()) decide(d);
+      if (!replaying) {
+        store::PcaRecord pca;
+        const std::size_t P = pairs.size();
+        pca.mean.assign(planner.model().mean.data(), planner.model().mean.data() + P);
+        const Eigen::MatrixXd b = planner.model().basis(planner.rank());
+        for (Eigen::Index c = 0; c < b.cols(); ++c)
+          for (Eigen::Index r = 0; r < b.rows(); ++r) pca.basis.push_back(b(r, c));
+        for (std::size_t c = 0; c < planner.rank(); ++c) pca.eigenvalues.push_back(planner.model().eigenvalues[static_cast<Eigen::Index>(c)]);
+        for (std::size_t p : planner.selectedPairs()) pca.selectedPairs.push_back(static_cast<std::int32_t>(p));
+        writer.writePca(pca);
+      }
+      std::vector<std::int32_t> chosen;
+      for (std::size_t p : planner.selectedPairs()) chosen.push_back(static_cast<std::int32_t>(p));
+      std::sort(chosen.begin(), chosen.end());  // excitation-major: the illumination filter moves least
+      for (double deg : plan.turntableDeg) {
+        if (std::find(plan.basisDeg.begin(), plan.basisDeg.end(), deg) != plan.basisDeg.end()) continue;
+        for (ExecStep& e : stepsForAngle(deg, chosen, plan.bracket, steps.size())) steps.push_back(std::move(e));
+      }
+      estimatedStepS = stepTimesS(steps, pairs, rigLimitsOf(rig, config), config.timing);
+      return;
+    }
+    if (!planner.built() || fullyMeasuredAngles.count(s.turntableDeg)) return;
+    ensureView(s.turntableDeg);
+    AdaptivePlanner::AngleResult r = planner.reconstructAngle(s.turntableDeg, angleImages, bins.bin);
+    for (const std::string& d : r.decisions) decide(d);
+    if (r.measureFully) {
+      // Measure the angle's other pairs right after this step (indices stay positions).
+      fullyMeasuredAngles.insert(s.turntableDeg);
+      std::vector<std::int32_t> rest;
+      for (std::size_t p = 0; p < pairs.size(); ++p)
+        if (!angleImages.count(p)) rest.push_back(static_cast<std::int32_t>(p));
+      std::vector<ExecStep> extra = stepsForAngle(s.turntableDeg, rest, plan.bracket, i + 1);
+      steps.insert(steps.begin() + static_cast<std::ptrdiff_t>(i + 1), extra.begin(), extra.end());
+      for (std::size_t j = i + 1; j < steps.size(); ++j) steps[j].index = j;
+      estimatedStepS = stepTimesS(steps, pairs, rigLimitsOf(rig, config), config.timing);
+      angleImages.clear();
+      return;
+    }
+    // The reconstructed pairs go into the table as samples of their bins, marked as such.
+    std::set<std::size_t> touched;
+    for (Eigen::Index row = 0; row < static_cast<Eigen::Index>(r.pixels.size()); ++row) {
+      const std::int32_t bin = bins.bin[r.pixels[static_cast<std::size_t>(row)]];
+      for (std::size_t p = 0; p < pairs.size(); ++p) {
+        if (angleImages.count(p)) continue;  // measured here
+        const float v = r.values(row, static_cast<Eigen::Index>(p));
+        if (!std::isfinite(v)) continue;
+        table.addSample(p, static_cast<std::size_t>(bin), v);
+        if (reconstructedCount[p].empty()) reconstructedCount[p].assign(table.binCount(), 0);
+        ++reconstructedCount[p][static_cast<std::size_t>(bin)];
+        touched.insert(p);
+      }
+    }
+    if (!replaying)
+      for (std::size_t p : touched) writer.writeTableSlab(p, slabOf(p));
+    angleImages.clear();
   }
 
   store::TableSlab slabOf(std::size_t pair) const {
@@ -317,6 +411,8 @@ struct RunEngine::Run {
       const BinStats s = table.stats(pair, b);
       slab.mean[b] = s.mean, slab.variance[b] = s.variance(), slab.count[b] = s.count;
       slab.state[b] = static_cast<std::uint8_t>(table.state(pair, b));
+      // 3: every sample of the bin came from the PCA reconstruction, none was measured.
+      if (!reconstructedCount[pair].empty() && s.count > 0 && reconstructedCount[pair][b] == s.count) slab.state[b] = 3;
     }
     return slab;
   }
@@ -378,9 +474,14 @@ struct RunEngine::Run {
                        .rigTimeStartS = startS, .rigTimeEndS = clock.nowS(), .samples = samples});
   }
 
-  /// Rebuilds the in-memory state (darks, table) from the steps the file says are done.
+  /// Rebuilds the in-memory state (darks, table, the adaptive plan's decisions and steps) from
+  /// the steps the file says are done, checking each against the plan as it unfolds.
   void replay(const std::vector<store::StepRecord>& done) {
-    for (const store::StepRecord& s : done) {
+    replaying = true;
+    for (std::size_t i = 0; i < done.size(); ++i) {
+      const store::StepRecord& s = done[i];
+      if (i >= steps.size() || s.step != steps[i].index || s.pairIndex != steps[i].pairIndex || s.turntableDeg != steps[i].turntableDeg)
+        throw Fault{"store", "step " + std::to_string(i) + " in the file does not match the plan"};
       spentS += s.rigTimeEndS - s.rigTimeStartS;
       if (s.pairIndex < 0) {
         for (std::uint32_t j = 0; j < s.frameCount; ++j) {
@@ -397,9 +498,10 @@ struct RunEngine::Run {
         if (dark == darks.end()) throw Fault{"store", "frame " + std::to_string(index) + " has no dark frame of its exposure in the file"};
         merger.add(writer.framePixels(index), dark->second, rec.exposureUs);
       }
-      ExecStep step{.index = s.step, .kind = StepKind::kMeasure, .turntableDeg = s.turntableDeg, .pairIndex = s.pairIndex, .exposuresUs = {}, .basis = false};
-      binStep(step, merger.result());
+      binStep(steps[i], merger.result());
+      afterStep(i);
     }
+    replaying = false;
   }
 
   void report(std::uint64_t done) {
@@ -433,10 +535,6 @@ struct RunEngine::Run {
       const std::vector<store::StepRecord> done = writer.summary().steps;
       replay(done);
       for (std::size_t i = 0; i < done.size() && i < estimatedStepS.size(); ++i) estimatedDoneS += estimatedStepS[i];
-      if (done.size() > steps.size()) throw Fault{"store", "the file has more steps than the plan"};
-      for (std::size_t i = 0; i < done.size(); ++i)
-        if (done[i].step != steps[i].index || done[i].pairIndex != steps[i].pairIndex)
-          throw Fault{"store", "step " + std::to_string(i) + " in the file does not match the plan"};
       if (!done.empty()) notice(Severity::kInfo, "", "resuming at step " + std::to_string(done.size()) + " of " + std::to_string(steps.size()));
 
       // Re-home and push every setting: after a restart nothing about the devices is known.
@@ -450,6 +548,7 @@ struct RunEngine::Run {
         else runMeasureStep(steps[i]);
         spentS += clock.nowS() - before;
         estimatedDoneS += estimatedStepS[i];
+        afterStep(i);
         report(i + 1);
       }
       // Bins no sample reached are filled from their neighbours and stay marked as filled.

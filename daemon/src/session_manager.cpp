@@ -109,7 +109,8 @@ void SessionManager::loadExisting() {
   std::lock_guard lock(mutex_);
   for (const auto& file : files) {
     try {
-      store::SessionSummary summary = store::SessionReader::open(file).summary();
+      store::SessionReader reader = store::SessionReader::open(file);
+      store::SessionSummary summary = reader.summary();
       auto e = std::make_unique<Entry>();
       SessionInfo& info = e->info;
       info.id = summary.metadata.sessionId;
@@ -117,6 +118,7 @@ void SessionManager::loadExisting() {
       info.material = summary.metadata.material;
       info.planJson = summary.metadata.planJson;
       info.file = file;
+      info.decisions = reader.decisions();
       std::string error;
       std::optional<PlanSpec> plan = decoder_(info.planJson, error);
       if (!plan) {

@@ -1,0 +1,84 @@
+// adaptive.hpp — the decisions of the adaptive strategies (PCA_STEERED: the paper; OURS), made
+// from the data of the basis angles while the session runs, each recorded with its evidence.
+//
+// PCA_STEERED (Hullin et al. 2010, §5): every pair at the basis angles; the samples (sphere
+// pixels) through the saturation x = sign(x̃)(x̃² + |x̃|) at the material's diffuse level;
+// PCA; rank n = k; the greedy rule driving cond(P) toward 1 picks k pairs; the other angles
+// measure those k only and f ≈ B P⁺ (f′ − f̄) + f̄ fills in the rest. If the design is unstable
+// (cond > 50) more pairs are added until it is not — never garbage stored as data.
+// OURS: rank from the residual energy (the smallest n leaving < 0.1 % of the variance about the
+// mean), QR column pivoting (Q-DEIM) for k = n + 2 pairs (or pairs_per_angle), the noise-weighted
+// regularized reconstruction, and a χ² test per angle: an angle the basis does not describe is
+// measured fully instead.
+#pragma once
+
+#include <cstdint>
+#include <map>
+#include <memory>
+#include <optional>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "brrdf/core/pca.hpp"
+#include "brrdf/core/reconstruction.hpp"
+#include "brrdf/core/spectral.hpp"
+#include "brrdf/daemon/plan.hpp"
+
+namespace brrdf::daemon {
+
+/// One angle's merged, geometry-corrected image of one pair: f per pixel (0 where not a
+/// sample), its variance (+inf where unusable).
+struct PairImage {
+  std::vector<float> f;
+  std::vector<float> variance;
+};
+
+class AdaptivePlanner {
+public:
+  AdaptivePlanner(const PlanSpec& plan, const PairSet& pairs);
+
+  [[nodiscard]] bool adaptive() const;
+
+  /// A basis angle's image of one pair (pixels with bins[i] < 0 are not samples).
+  void addBasisImage(double deg, std::size_t pair, const PairImage& image, std::span<const std::int32_t> bins);
+
+  /// Builds the model from the basis images and chooses the pairs; returns the decisions in
+  /// words. Throws std::runtime_error when the basis holds too few samples.
+  std::vector<std::string> buildModel();
+  [[nodiscard]] bool built() const { return reconstructor_ != nullptr; }
+  [[nodiscard]] const std::vector<std::size_t>& selectedPairs() const { return selected_; }
+  [[nodiscard]] const PcaModel& model() const { return model_; }
+  [[nodiscard]] std::size_t rank() const { return rank_; }
+
+  /// The full sample of every pixel at a non-basis angle from the images of the selected pairs.
+  /// `measuredFully` is set (OURS) when the χ² test says the basis does not describe this angle:
+  /// then nothing is returned and the caller measures the remaining pairs.
+  struct AngleResult {
+    std::vector<std::string> decisions;
+    bool measureFully = false;
+    /// Per pixel (index into the image), the reconstructed values of every pair not measured.
+    std::vector<std::uint32_t> pixels;
+    Eigen::MatrixXf values;  ///< pixels × pairs (data domain)
+  };
+  [[nodiscard]] AngleResult reconstructAngle(double deg, const std::map<std::size_t, PairImage>& images,
+                                             std::span<const std::int32_t> bins) const;
+
+private:
+  const PlanSpec& plan_;
+  const PairSet& pairs_;
+  // Basis samples: per basis angle, sampled pixels × pairs.
+  struct BasisAngle {
+    std::vector<std::uint32_t> pixels;
+    Eigen::MatrixXf f;
+    std::vector<bool> havePair;
+  };
+  std::map<double, BasisAngle> basis_;
+  Saturation saturation_ = Saturation::identity();
+  PcaModel model_;
+  std::size_t rank_ = 0;
+  std::vector<std::size_t> selected_;
+  std::unique_ptr<Reconstructor> reconstructor_;
+};
+
+}  // namespace brrdf::daemon

@@ -1,0 +1,110 @@
+// test_adaptive.cpp — the PCA-steered plan end to end on brrdf-sim: basis angles measured fully,
+// the model built and the pairs chosen from them (every decision recorded), k pairs elsewhere,
+// the rest reconstructed — checked against a FULL capture of the same angles.
+#include <catch2/catch.hpp>
+
+#include <cmath>
+
+#include "brrdf/store/session_file.hpp"
+#include "daemon_fixture.hpp"
+
+using namespace brrdf;
+using namespace brrdf::test;
+using Catch::Matchers::Contains;
+
+namespace {
+
+v1::Plan adaptivePlan(v1::Plan::Strategy strategy, unsigned k) {
+  v1::Plan plan = smallFullPlan({20, 45, 70, 95, 120}, {2000, 40000, 800000});
+  plan.set_strategy(strategy);
+  plan.add_basis_deg(20), plan.add_basis_deg(70), plan.add_basis_deg(120);
+  plan.set_pairs_per_angle(k);
+  plan.mutable_grid()->set_excitation_step_nm(80);
+  plan.mutable_grid()->set_emission_step_nm(80);  // 5 wavelengths: 15 pairs
+  return plan;
+}
+
+bool terminal(const v1::Session& s) { return s.state() == v1::DONE || s.state() == v1::FAILED || s.state() == v1::CANCELLED; }
+
+v1::Session runToEnd(Clients& c, const v1::Plan& plan) {
+  grpc::Status status;
+  const v1::Session s = c.create(plan, "adaptive", &status);
+  INFO(status.error_message());
+  REQUIRE(status.ok());
+  REQUIRE(c.call(&v1::Sessions::Stub::StartSession, s.id()).ok());
+  return c.waitFor(s.id(), terminal, 300);
+}
+
+/// Per pair, the count-weighted mean of the table over bins both tables measured (state 1 in
+/// `full`, any sample in `other`).
+std::vector<std::pair<double, double>> pairMeans(store::SessionReader& full, store::SessionReader& other, std::size_t pairs) {
+  std::vector<std::pair<double, double>> out;
+  for (std::size_t p = 0; p < pairs; ++p) {
+    const store::TableSlab a = full.tableSlab(p), b = other.tableSlab(p);
+    double sa = 0, sb = 0, w = 0;
+    for (std::size_t i = 0; i < a.mean.size(); ++i)
+      if (a.state[i] == 1 && b.count[i] > 0 && a.count[i] >= 3) {
+        const double n = a.count[i];
+        sa += a.mean[i] * n, sb += b.mean[i] * n, w += n;
+      }
+    out.emplace_back(w > 0 ? sa / w : 0, w > 0 ? sb / w : 0);
+  }
+  return out;
+}
+
+}  // namespace
+
+TEST_CASE("a PCA-steered plan: basis, decisions, k pairs elsewhere, reconstruction close to FULL", "[daemon][adaptive][gige]") {
+  DaemonFixture f("adaptive", "", 200, "fluorescent-yellow");
+  Clients& c = *f.clients;
+  const v1::Session steered = runToEnd(c, adaptivePlan(v1::Plan::PCA_STEERED, 4));
+  INFO(steered.state_reason());
+  REQUIRE(steered.state() == v1::DONE);
+  for (const std::string& d : steered.decisions()) {
+    UNSCOPED_INFO("decision: " << d);
+    if (std::getenv("BRRDF_TEST_VERBOSE")) std::printf("decision: %s\n", d.c_str());
+  }
+  REQUIRE(steered.decisions_size() >= 3);
+  CHECK_THAT(steered.decisions(0), Contains("basis:"));
+  CHECK_THAT(steered.decisions(1), Contains("paper: rank 4"));
+
+  store::SessionReader reader = store::SessionReader::open(steered.file_path());
+  const store::PcaRecord pca = reader.pca();
+  const std::size_t k = pca.selectedPairs.size();
+  CHECK(k >= 4);
+  CHECK(pca.eigenvalues.size() == 4);
+  CHECK(pca.basis.size() == 4 * 15);
+  // Steps: darks, 3 basis angles × 15 pairs, 2 other angles × k pairs (unless an angle was measured fully).
+  const store::SessionSummary summary = reader.summary();
+  CHECK(summary.steps.size() == 1 + 3 * 15 + 2 * k);
+  CHECK(steered.progress().steps_total() == summary.steps.size());
+  CHECK(reader.decisions().size() == static_cast<std::size_t>(steered.decisions_size()));
+  // Some bins hold reconstructed values only (state 3), never for a measured pair at that angle.
+  std::size_t reconstructedBins = 0;
+  for (std::size_t p = 0; p < 15; ++p) {
+    const store::TableSlab slab = reader.tableSlab(p);
+    for (std::uint8_t st : slab.state) reconstructedBins += st == 3 ? 1 : 0;
+  }
+  CHECK(reconstructedBins > 0);
+
+  // Against a FULL capture of the same angles: the pair means over shared bins agree — the
+  // reconstruction carries the steered plan's table where it did not measure.
+  const v1::Session full = runToEnd(c, [] {
+    v1::Plan p = adaptivePlan(v1::Plan::FULL, 0);
+    p.clear_basis_deg();
+    return p;
+  }());
+  REQUIRE(full.state() == v1::DONE);
+  // 54 of FULL's 76 steps (3 of 5 angles are basis angles here): the rig time drops with them.
+  CHECK(steered.progress().rig_time_spent_s() < 0.85 * full.progress().rig_time_spent_s());
+  store::SessionReader fullReader = store::SessionReader::open(full.file_path());
+  const auto means = pairMeans(fullReader, reader, 15);
+  double peak = 0;
+  for (const auto& [a, b] : means) peak = std::max(peak, a);
+  for (std::size_t p = 0; p < means.size(); ++p) {
+    INFO("pair " << p << ": full " << means[p].first << ", steered " << means[p].second);
+    // Within 10 % of the pair's value, or 1 % of the strongest pair for the dim ones.
+    CHECK(std::abs(means[p].second - means[p].first) <= std::max(0.10 * std::abs(means[p].first), 0.01 * peak));
+    if (std::getenv("BRRDF_TEST_VERBOSE")) std::printf("pair %zu: full %.4g steered %.4g\n", p, means[p].first, means[p].second);
+  }
+}
