@@ -509,13 +509,15 @@ void writeLayout(const Context& ctx, hid_t file, const SessionMetadata& m, const
 
   const ChunkedSpec table{{P, B}, {P, B}, {1, B}, false, true};
   describe(ctx, makeChunked(ctx, file, kTableMean, H5T_IEEE_F32LE, table).get(),
-           "Per pair (row) and Rusinkiewicz bin (column = (i_theta_h * N + i_theta_d) * N + i_phi_d), the mean sample.");
+           "Per pair (row) and Rusinkiewicz bin (column = (i_theta_h * N + i_theta_d) * N + i_phi_d), the mean sample: "
+           "merged dark-subtracted radiance / (cos theta_i * (d0/d)^2), uncalibrated (f up to a per-pair scale).",
+           "DN/s");
   describe(ctx, makeChunked(ctx, file, kTableVariance, H5T_IEEE_F32LE, table).get(),
-           "Per pair and bin, the sample variance.");
+           "Per pair and bin, the sample variance.", "(DN/s)^2");
   describe(ctx, makeChunked(ctx, file, kTableCount, H5T_STD_U32LE, table).get(),
            "Per pair and bin, the number of samples.");
   describe(ctx, makeChunked(ctx, file, kTableState, H5T_STD_U8LE, table).get(),
-           "Per pair and bin: 0 empty, 1 measured, 2 filled by interpolation.");
+           "Per pair and bin: 0 empty, 1 measured, 2 filled by interpolation, 3 reconstructed from the PCA model only.");
 
   describe(ctx, makeChunked(ctx, file, kPcaMean, H5T_IEEE_F64LE, {{0}, {P}, {P}, false, false}).get(),
            "Mean spectrum over pairs of the PCA; empty until the adaptive plan decides.");
