@@ -434,6 +434,7 @@ struct RunEngine::Run {
       throw Fault{"led_wheel", "the rig config names no dark slot (led_wheel.dark_slot): no dark frames"};
     const double startS = clock.nowS();
     const std::uint64_t first = writer.summary().frameCount;
+    moveTo(step.turntableDeg);  // as the estimate has it: the series is taken at the first angle
     selectSlot(config.rig.ledWheel.darkSlot);
     std::map<double, std::vector<std::uint16_t>> taken;
     for (double us : step.exposuresUs) {
@@ -480,7 +481,10 @@ struct RunEngine::Run {
     replaying = true;
     for (std::size_t i = 0; i < done.size(); ++i) {
       const store::StepRecord& s = done[i];
-      if (i >= steps.size() || s.step != steps[i].index || s.pairIndex != steps[i].pairIndex || s.turntableDeg != steps[i].turntableDeg)
+      // A dark step's angle is where the table was: NaN (after the homing) in files written before
+      // the series moved to the first angle; the pair and the index identify it.
+      if (i >= steps.size() || s.step != steps[i].index || s.pairIndex != steps[i].pairIndex ||
+          (s.pairIndex >= 0 && s.turntableDeg != steps[i].turntableDeg))
         throw Fault{"store", "step " + std::to_string(i) + " in the file does not match the plan"};
       spentS += s.rigTimeEndS - s.rigTimeStartS;
       if (s.pairIndex < 0) {

@@ -9,6 +9,7 @@
 namespace brrdf::daemon {
 namespace {
 
+constexpr int kReopenWaitS = 30;
 constexpr const char* kRoles[] = {"turntable", "illumination filter", "detection filter", "LED wheel", "camera"};
 constexpr const char* kApiNames[] = {"turntable", "illumination_filter", "detection_filter", "led_wheel", "camera"};
 
@@ -120,15 +121,23 @@ RigStatusInfo RigHost::waitStatus(std::uint64_t afterVersion, double timeoutS) {
 }
 
 void RigHost::reopenMissing() {
-  if (rig_->allOpen()) return;
-  // Devices are re-created together: a Rig owns them as one (cheap on loopback, rare on a rig).
-  spdlog::info("re-opening the rig: not every device was open");
-  std::unique_lock swap(rigSwap_);
-  rig_.reset();  // the old connections go first: a device serves one client at a time
-  auto fresh = std::make_unique<hal::Rig>(hal::Rig::open(config_.rig));
-  std::lock_guard lock(clockMutex_);
-  rig_ = std::move(fresh);
-  clock_ = std::make_unique<RigClock>(*rig_);
+  // A device can be briefly unavailable after a crash (a GigE camera keeps the dead client's
+  // control privilege until its heartbeat times out): try for a while before giving up.
+  const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(kReopenWaitS);
+  for (int attempt = 1; !rig_->allOpen(); ++attempt) {
+    // Devices are re-created together: a Rig owns them as one (cheap on loopback, rare on a rig).
+    spdlog::info("re-opening the rig (attempt {}): not every device is open", attempt);
+    {
+      std::unique_lock swap(rigSwap_);
+      rig_.reset();  // the old connections go first: a device serves one client at a time
+      auto fresh = std::make_unique<hal::Rig>(hal::Rig::open(config_.rig));
+      std::lock_guard lock(clockMutex_);
+      rig_ = std::move(fresh);
+      clock_ = std::make_unique<RigClock>(*rig_);
+    }
+    if (rig_->allOpen() || std::chrono::steady_clock::now() >= until) break;
+    std::this_thread::sleep_for(std::chrono::seconds(2));
+  }
 }
 
 std::variant<hal::Rig*, ApiError> RigHost::claimForSession(const std::string& sessionId) {

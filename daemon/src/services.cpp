@@ -252,8 +252,9 @@ struct Daemon::Services {
       std::uint64_t after = 0;
       {
         bool ended = false;
-        auto all = s_.sessions.events(r->id(), 0, 0.0, ended);
-        if (auto* events = std::get_if<std::vector<SessionEvent>>(&all); events && !events->empty()) after = events->back().sequence;
+        auto last = s_.sessions.lastSequence(r->id(), ended);
+        if (const auto* error = std::get_if<ApiError>(&last)) return toStatus(*error);
+        after = std::get<std::uint64_t>(last);
         if (ended) return Status::OK;
       }
       while (!context->IsCancelled()) {
@@ -264,7 +265,7 @@ struct Daemon::Services {
           after = ev.sequence;
           v1::SessionEvent message;
           switch (ev.kind) {
-            case SessionEvent::Kind::kSnapshot: toProto(ev.snapshot, *message.mutable_snapshot()); break;
+            case SessionEvent::Kind::kSnapshot: toProto(*ev.snapshot, *message.mutable_snapshot()); break;
             case SessionEvent::Kind::kProgress: toProto(ev.progress, *message.mutable_progress()); break;
             case SessionEvent::Kind::kNotice: toProto(ev.notice, *message.mutable_notice()); break;
             case SessionEvent::Kind::kDecision: message.set_decision(ev.decision); break;

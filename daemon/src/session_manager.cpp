@@ -90,7 +90,7 @@ void SessionManager::transition(Entry& e, SessionState to, const std::string& re
   if (isTerminal(to)) e.writer.reset();
   SessionEvent ev;
   ev.kind = SessionEvent::Kind::kSnapshot;
-  ev.snapshot = snapshotOf(e);
+  ev.snapshot = std::make_shared<const SessionInfo>(snapshotOf(e));
   publish(e, std::move(ev));
 }
 
@@ -232,7 +232,7 @@ ApiResult<SessionInfo> SessionManager::create(const std::string& name, const std
   entries_[info.id] = std::move(e);
   SessionEvent ev;
   ev.kind = SessionEvent::Kind::kSnapshot;
-  ev.snapshot = raw->info;
+  ev.snapshot = std::make_shared<const SessionInfo>(raw->info);
   publish(*raw, ev);
   return raw->info;
 }
@@ -397,10 +397,21 @@ ApiResult<std::vector<SessionEvent>> SessionManager::events(const std::string& i
   if (!pending() && !isTerminal(e.info.state))
     changed_.wait_for(lock, std::chrono::duration<double>(timeoutS), [&] { return pending() || isTerminal(e.info.state) || shuttingDown_; });
   std::vector<SessionEvent> out;
-  for (const SessionEvent& ev : e.log)
-    if (ev.sequence > afterSequence) out.push_back(ev);
+  // Only the tail is new: search from the back (the log holds up to kMaxLoggedEvents).
+  auto first = e.log.end();
+  while (first != e.log.begin() && std::prev(first)->sequence > afterSequence) --first;
+  out.assign(first, e.log.end());
   ended = isTerminal(e.info.state) && (out.empty() ? true : out.back().sequence == e.nextSequence - 1);
   return out;
+}
+
+ApiResult<std::uint64_t> SessionManager::lastSequence(const std::string& id, bool& ended) {
+  std::lock_guard lock(mutex_);
+  auto found = find(id);
+  if (auto* err = std::get_if<ApiError>(&found)) return *err;
+  Entry& e = *std::get<Entry*>(found);
+  ended = isTerminal(e.info.state);
+  return e.nextSequence - 1;
 }
 
 ApiResult<std::filesystem::path> SessionManager::fileOf(const std::string& id) {

@@ -75,7 +75,7 @@ TEST_CASE("kill -9 of brrdfd at random moments: the session resumes, no frame lo
   auto daemon = std::make_unique<DaemonProcess>(dir / "brrdfd.toml", log);
   auto clients = std::make_unique<Clients>(address);
   REQUIRE(waitReady(*clients, 20));
-  const v1::Plan plan = smallFullPlan({20, 45, 70, 95});
+  const v1::Plan plan = smallFullPlan({20, 40, 60, 80, 100, 120});
   grpc::Status status;
   const v1::Session created = clients->create(plan, "crash", &status);
   INFO(status.error_message());
@@ -104,7 +104,8 @@ TEST_CASE("kill -9 of brrdfd at random moments: the session resumes, no frame lo
     }
     daemon = std::make_unique<DaemonProcess>(dir / "brrdfd.toml", log);
     clients = std::make_unique<Clients>(address);
-    REQUIRE(waitReady(*clients, 20));
+    // Startup opens the rig first; a camera whose dead client still holds it takes a while.
+    REQUIRE(waitReady(*clients, 90));
   }
   now = clients->waitFor(created.id(), [](const v1::Session& s) { return s.state() != v1::RUNNING; }, 120);
   INFO("after " << kills << " kills: " << now.state_reason() << " (log: " << log << ")");

@@ -47,7 +47,7 @@ struct SessionEvent {
   enum class Kind { kSnapshot, kProgress, kNotice, kDecision };
   std::uint64_t sequence = 0;
   Kind kind = Kind::kSnapshot;
-  SessionInfo snapshot;  ///< kSnapshot
+  std::shared_ptr<const SessionInfo> snapshot;  ///< kSnapshot only (shared: events are copied to every watcher)
   ProgressEvent progress;
   NoticeEvent notice;
   std::string decision;
@@ -77,6 +77,8 @@ public:
   /// Events after `afterSequence`, waiting up to `timeoutS` for the first one. `ended` is set
   /// when the session is terminal and every event has been returned.
   ApiResult<std::vector<SessionEvent>> events(const std::string& id, std::uint64_t afterSequence, double timeoutS, bool& ended);
+  /// The sequence number of the session's latest event (a watcher joining now starts after it).
+  ApiResult<std::uint64_t> lastSequence(const std::string& id, bool& ended);
 
   /// The file of a session (for the Data service).
   ApiResult<std::filesystem::path> fileOf(const std::string& id);
