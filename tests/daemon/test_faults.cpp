@@ -3,6 +3,10 @@
 // frame exactly once) or pauses the session with a reason naming the device, after which a
 // resume completes the plan. Every wait has a timeout. What each case measures is the table in
 // docs/daemon.md "Faults".
+//
+// The disconnect cases free UDP 127.0.0.1:3956 for a while: a GigE camera served by another
+// process on this host in that window (outside ctest's "gige" resource lock, e.g. a bench) takes
+// the address, and the reconnect then fails with "Address already in use" — not a daemon fault.
 #include <catch2/catch.hpp>
 
 #include <sys/statvfs.h>
@@ -90,11 +94,18 @@ void expectPauseThenResume(DaemonFixture& f, const std::string& id, const std::s
   CHECK(countNotices(paused, v1::Notice::ERROR, device) >= 1);
   const auto stepsAtPause = paused.progress().steps_done();
   CHECK(stepsAtPause < 13);
+  {
+    // Paused, the file holds the done steps as a prefix of the plan, each once.
+    const store::SessionSummary summary = store::SessionReader::open(paused.file_path()).summary();
+    CHECK(summary.steps.size() == stepsAtPause);
+    for (std::size_t i = 0; i < summary.steps.size(); ++i) CHECK(summary.steps[i].step == i);
+  }
   REQUIRE(f.sim.control(clear).rfind("ok", 0) == 0);
   const grpc::Status resumed = c.call(&v1::Sessions::Stub::ResumeSession, id);
   INFO(resumed.error_message());
   REQUIRE(resumed.ok());
-  const v1::Session done = c.waitFor(id, terminal, timeoutS);
+  // ResumeSession returns once the session is running again: a second pause ends the wait too.
+  const v1::Session done = c.waitFor(id, stopped, timeoutS);
   INFO("after resume: " << done.state() << " \"" << done.state_reason() << "\"\n" << noticesOf(done));
   REQUIRE(done.state() == v1::DONE);
   CHECK(done.progress().steps_done() == 13);
@@ -113,7 +124,7 @@ v1::Session expectRecovered(DaemonFixture& f, const std::string& id, double time
 
 }  // namespace
 
-TEST_CASE("fault: one lost camera frame is re-triggered by the HAL; the session completes", "[daemon][faults][gige]") {
+TEST_CASE("fault: camera drop 1 - the HAL re-triggers the lost frame and the session completes", "[daemon][faults][gige]") {
   DaemonFixture f("fault-drop1", "", 20);
   const v1::Session s = startAndInject(f, "fault camera drop 1");
   const v1::Session done = expectRecovered(f, s.id());
@@ -124,7 +135,7 @@ TEST_CASE("fault: one lost camera frame is re-triggered by the HAL; the session 
   CHECK(countNotices(done, v1::Notice::WARNING, "camera") == 0);
 }
 
-TEST_CASE("fault: two lost frames in a row: the engine retries the snap with a warning", "[daemon][faults][gige]") {
+TEST_CASE("fault: camera drop 2 - the engine retries the snap with a warning", "[daemon][faults][gige]") {
   DaemonFixture f("fault-drop2", "", 20);
   const v1::Session s = startAndInject(f, "fault camera drop 2");
   const v1::Session done = expectRecovered(f, s.id());
@@ -133,7 +144,7 @@ TEST_CASE("fault: two lost frames in a row: the engine retries the snap with a w
   CHECK(countNotices(done, v1::Notice::ERROR, "camera") == 0);
 }
 
-TEST_CASE("fault: a camera that loses every frame pauses the session naming the camera; resume completes", "[daemon][faults][gige]") {
+TEST_CASE("fault: camera drop 6 - the session pauses naming the camera and a resume completes it", "[daemon][faults][gige]") {
   // Each snap is 2 triggers (the HAL re-triggers once) and the engine tries 1 + retries (2) snaps:
   // 6 lost frames exhaust it (5 would not: the third snap's re-trigger gets through).
   DaemonFixture f("fault-drop6", "", 20);
@@ -144,25 +155,54 @@ TEST_CASE("fault: a camera that loses every frame pauses the session naming the 
   expectPauseThenResume(f, s.id(), "camera");
 }
 
-TEST_CASE("fault: a camera that disconnects pauses the session naming it; after reconnect a resume completes", "[daemon][faults][gige]") {
+TEST_CASE("fault: camera disconnect - the session pauses naming the camera and after reconnect a resume completes it", "[daemon][faults][gige]") {
   DaemonFixture f("fault-disconnect", "", 20);
   const v1::Session s = startAndInject(f, "fault camera disconnect");
   const v1::Session paused = f.clients->waitFor(s.id(), stopped, 120);
   INFO(paused.state_reason() << "\n" << noticesOf(paused));
-  CHECK(countNotices(paused, v1::Notice::WARNING, "camera") == 2);
+  // 2 when the camera stays away; more if a re-open got through and a later call failed (each
+  // device call has its own retries).
+  CHECK(countNotices(paused, v1::Notice::WARNING, "camera") >= 2);
   expectPauseThenResume(f, s.id(), "camera", 120, "fault camera reconnect");
 }
 
-TEST_CASE("fault: dropped Modbus replies are retried; the session completes", "[daemon][faults][gige]") {
-  DaemonFixture f("fault-modbus", "", 20);
-  // Injected before the start, so the drops hit the homing and the first move.
-  const v1::Session s = startAndInject(f, "fault modbus drop 2", 0);
+TEST_CASE("fault: camera disconnect then reconnect during the retries - the session recovers", "[daemon][faults][gige]") {
+  DaemonFixture f("fault-reconnect", "", 20);
+  const v1::Session s = startAndInject(f, "fault camera disconnect");
+  // The first failed call (a GVCP timeout, ~12 s) gives the first warning; the camera is back
+  // before the engine's next retry, which re-opens it (the HAL re-opens on the next call).
+  const v1::Session warned = f.clients->waitFor(
+      s.id(), [](const v1::Session& x) { return countNotices(x, v1::Notice::WARNING, "camera") >= 1 || stopped(x); }, 60);
+  INFO(warned.state_reason() << "\n" << noticesOf(warned));
+  REQUIRE(warned.state() == v1::RUNNING);
+  REQUIRE(f.sim.control("fault camera reconnect").rfind("ok", 0) == 0);
+  const v1::Session done = expectRecovered(f, s.id());
+  INFO(noticesOf(done));
+  CHECK(countNotices(done, v1::Notice::WARNING, "camera") >= 1);
+  CHECK(countNotices(done, v1::Notice::ERROR, "camera") == 0);
+}
+
+TEST_CASE("fault: modbus drop 2 mid-capture - absorbed and the session completes", "[daemon][faults][gige]") {
+  DaemonFixture f("fault-modbus-mid", "", 20);
+  const v1::Session s = startAndInject(f, "fault modbus drop 2");
   const v1::Session done = expectRecovered(f, s.id());
   INFO(noticesOf(done));
   CHECK(countNotices(done, v1::Notice::ERROR, "turntable") == 0);
 }
 
-TEST_CASE("fault: a turntable alarm is reset and the move retried with a warning", "[daemon][faults][gige]") {
+TEST_CASE("fault: modbus drop 2 at the homing - retried with a warning and the session completes", "[daemon][faults][gige]") {
+  DaemonFixture f("fault-modbus", "", 20);
+  // Injected before the start, so the drops hit the homing and the first move.
+  const v1::Session s = startAndInject(f, "fault modbus drop 2", 0);
+  const v1::Session done = expectRecovered(f, s.id());
+  INFO(noticesOf(done));
+  // The homing is never re-issued by the HAL: the engine retries it with a warning; a dropped
+  // status read is re-issued once by the HAL itself.
+  CHECK(countNotices(done, v1::Notice::WARNING, "turntable") >= 1);
+  CHECK(countNotices(done, v1::Notice::ERROR, "turntable") == 0);
+}
+
+TEST_CASE("fault: turntable alarm 67 - the alarm is reset and the move retried with a warning", "[daemon][faults][gige]") {
   DaemonFixture f("fault-alarm", "", 20);
   // After the darks and the first pairs at 30°: the next move (to 60°) meets the alarm.
   const v1::Session s = startAndInject(f, "fault turntable alarm 67");
@@ -172,7 +212,7 @@ TEST_CASE("fault: a turntable alarm is reset and the move retried with a warning
   CHECK(countNotices(done, v1::Notice::ERROR, "turntable") == 0);
 }
 
-TEST_CASE("fault: one failed detection-filter tune is retried with a warning", "[daemon][faults][gige]") {
+TEST_CASE("fault: filter detection fail 1 - the tune is retried with a warning", "[daemon][faults][gige]") {
   DaemonFixture f("fault-filter1", "", 20);
   const v1::Session s = startAndInject(f, "fault filter detection fail 1");
   const v1::Session done = expectRecovered(f, s.id());
@@ -181,13 +221,13 @@ TEST_CASE("fault: one failed detection-filter tune is retried with a warning", "
   CHECK(countNotices(done, v1::Notice::ERROR, "detection_filter") == 0);
 }
 
-TEST_CASE("fault: a detection filter that keeps failing pauses the session naming it; resume completes", "[daemon][faults][gige]") {
+TEST_CASE("fault: filter detection fail 10 - the session pauses naming the filter and a resume completes it", "[daemon][faults][gige]") {
   DaemonFixture f("fault-filter10", "", 20);
   const v1::Session s = startAndInject(f, "fault filter detection fail 10");
   expectPauseThenResume(f, s.id(), "detection_filter");
 }
 
-TEST_CASE("fault: a stalled LED wheel pauses the session naming it; stall off + resume completes", "[daemon][faults][gige]") {
+TEST_CASE("fault: wheel stall on - the session pauses naming led_wheel and stall off + resume completes it", "[daemon][faults][gige]") {
   DaemonFixture f("fault-wheel", "", 20);
   // The plan's pairs all use the open slot: the wheel moves only for the darks (step 0) and back,
   // so the stall is set before the start.
@@ -195,7 +235,7 @@ TEST_CASE("fault: a stalled LED wheel pauses the session naming it; stall off + 
   expectPauseThenResume(f, s.id(), "led_wheel", 120, "fault wheel stall off");
 }
 
-TEST_CASE("fault: a disk below storage.min_free_mb pauses naming the store; a restart with a lower limit resumes", "[daemon][faults][gige]") {
+TEST_CASE("fault: disk below storage.min_free_mb - the session pauses naming the store and a restart with a lower limit resumes it", "[daemon][faults][gige]") {
   DaemonFixture f("fault-disk", "", 20);
   struct statvfs fs{};
   REQUIRE(statvfs(f.dir.c_str(), &fs) == 0);
@@ -239,7 +279,7 @@ TEST_CASE("fault: a disk below storage.min_free_mb pauses naming the store; a re
   const grpc::Status resumed = c->call(&v1::Sessions::Stub::ResumeSession, s.id());
   INFO(resumed.error_message());
   REQUIRE(resumed.ok());
-  const v1::Session done = c->waitFor(s.id(), terminal, 120);
+  const v1::Session done = c->waitFor(s.id(), stopped, 120);
   INFO("after resume: " << done.state() << " \"" << done.state_reason() << "\"\n" << noticesOf(done));
   REQUIRE(done.state() == v1::DONE);
   CHECK(done.progress().steps_done() == 13);
