@@ -115,7 +115,12 @@ DaemonConfig parseDaemonConfig(std::string_view text, const std::filesystem::pat
   std::string dir;
   storage.string("dir", dir);
   if (!dir.empty()) c.storageDir = relative(dir);
-  storage.boolean("compress_frames", c.compressFrames);
+  std::string compression(store::frameCompressionName(c.frameCompression));
+  storage.string("frame_compression", compression);
+  if (compression == "none") c.frameCompression = store::FrameCompression::kNone;
+  else if (compression == "gzip") c.frameCompression = store::FrameCompression::kGzip;
+  else if (compression == "blosc") c.frameCompression = store::FrameCompression::kBlosc;
+  else storage.fail("frame_compression", "= \"" + compression + "\" must be one of \"none\", \"gzip\", \"blosc\"");
   long long minFreeMb = static_cast<long long>(c.minFreeBytes >> 20);
   storage.integer("min_free_mb", minFreeMb, 0, 1ll << 30);
   c.minFreeBytes = static_cast<std::uint64_t>(minFreeMb) << 20;

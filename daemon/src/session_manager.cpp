@@ -92,6 +92,10 @@ void SessionManager::transition(Entry& e, SessionState to, const std::string& re
   ev.kind = SessionEvent::Kind::kSnapshot;
   ev.snapshot = std::make_shared<const SessionInfo>(snapshotOf(e));
   publish(e, std::move(ev));
+  // An ended session's watchers need only its end: keep the tail, so a daemon that runs many
+  // sessions does not hold every one's whole event log.
+  if (isTerminal(to))
+    while (e.log.size() > 64) e.log.pop_front();
 }
 
 ApiResult<SessionManager::Entry*> SessionManager::find(const std::string& id) {
@@ -219,7 +223,7 @@ ApiResult<SessionInfo> SessionManager::create(const std::string& name, const std
   info.createdRigTimeS = rig_.rigTimeS();
   try {
     e->writer = std::make_unique<store::SessionWriter>(
-        store::SessionWriter::create(info.file, meta, {.compressFrames = config_.compressFrames}));
+        store::SessionWriter::create(info.file, meta, {.frameCompression = config_.frameCompression}));
     e->writer->appendState({.state = static_cast<std::int32_t>(SessionState::kCreated), .rigTimeS = info.createdRigTimeS,
                             .unixTimeS = unixNow(), .reason = ""});
   } catch (const store::StoreError& ex) {

@@ -9,6 +9,7 @@
 #include "brrdf/core/hdr.hpp"
 #include "brrdf/daemon/plan.hpp"
 #include "brrdf/hal/rig_config.hpp"
+#include "brrdf/store/session_file.hpp"
 
 namespace brrdf::daemon {
 
@@ -17,7 +18,7 @@ struct DaemonConfig {
   std::string rigConfigToml;             ///< its text, recorded in every session file
   hal::RigConfig rig;
   std::filesystem::path storageDir = "/var/lib/brrdf/sessions";  ///< [storage] dir
-  bool compressFrames = false;           ///< [storage] compress_frames
+  store::FrameCompression frameCompression = store::FrameCompression::kNone;  ///< [storage] frame_compression
   std::uint64_t minFreeBytes = 1ull << 30;  ///< [storage] min_free_mb: pause below this
   std::string listenTcp = "127.0.0.1:50151";  ///< [listen] tcp ("" = none)
   std::string listenUnix;                ///< [listen] unix socket path ("" = <storage>/brrdfd.sock)
