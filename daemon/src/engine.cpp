@@ -14,6 +14,7 @@
 
 #include "brrdf/core/geometry.hpp"
 #include "brrdf/core/hdr.hpp"
+#include "brrdf/core/metering.hpp"
 #include "brrdf/core/rusinkiewicz.hpp"
 #include "brrdf/core/table.hpp"
 #include "brrdf/daemon/adaptive.hpp"
@@ -429,6 +430,64 @@ struct RunEngine::Run {
                                std::to_string(config.minFreeBytes >> 20)};
   }
 
+  // --- metered brackets -------------------------------------------------------------------------
+
+  /// Per pair, the merged rates (DN/s) of the sphere's pixels the last time it was measured
+  /// (≤ 20 000 of them): what the next angle's bracket is metered on.
+  std::map<std::size_t, std::vector<float>> lastRates;
+  double diffuseLevelDnPerS = 0.0;  // the brightest diagonal pair's median rate so far
+  std::uint64_t meteredSteps = 0, meteredFrames = 0;
+
+  void remember(const ExecStep& step, const HdrImage& hdr) {
+    if (plan.bracket.kind != BracketKind::kMetered) return;
+    ensureView(step.turntableDeg);
+    std::vector<float> rates;
+    std::size_t valid = 0;
+    for (std::int32_t b : bins.bin) valid += b >= 0 ? 1 : 0;
+    const std::size_t stride = std::max<std::size_t>(1, valid / 20000);
+    std::size_t seen = 0;
+    for (std::size_t i = 0; i < bins.bin.size(); ++i)
+      if (bins.bin[i] >= 0 && seen++ % stride == 0)
+        // A clipped pixel's rate is a lower bound; it still tells the meter "bright".
+        rates.push_back(std::isfinite(hdr.radianceDnPerS[i]) ? hdr.radianceDnPerS[i] : 0.0f);
+    const auto pair = static_cast<std::size_t>(step.pairIndex);
+    if (pairs[pair].isDiagonal() && !rates.empty()) {
+      std::vector<float> sorted = rates;
+      std::nth_element(sorted.begin(), sorted.begin() + static_cast<std::ptrdiff_t>(sorted.size() / 2), sorted.end());
+      diffuseLevelDnPerS = std::max(diffuseLevelDnPerS, double{sorted[sorted.size() / 2]});
+    }
+    lastRates[pair] = std::move(rates);
+  }
+
+  /// The exposures of a step: the plan's fixed bracket, or for METERED the cheapest subset of
+  /// the ladder that meets snr / floor on the rates this pair had at its previous angle
+  /// (core/metering.hpp); a pair's first measurement probes with the whole ladder.
+  std::vector<double> exposuresFor(const ExecStep& step) {
+    if (plan.bracket.kind != BracketKind::kMetered) return step.exposuresUs;
+    auto known = lastRates.find(static_cast<std::size_t>(step.pairIndex));
+    if (known == lastRates.end() || known->second.empty()) return step.exposuresUs;
+    MeteringTarget target;
+    target.snr = plan.bracket.snr;
+    target.floorRateDnPerS = plan.bracket.floorFraction * diffuseLevelDnPerS;
+    target.maxExposureUs = step.exposuresUs.back();
+    target.readoutS = config.timing.readoutS;
+    target.darkRateDnPerS = darkRateDnPerS();
+    const Bracket b = meterBracket(known->second, ExposureLadder{step.exposuresUs}, config.noise, target);
+    ++meteredSteps;
+    meteredFrames += b.exposuresUs.size();
+    return b.exposuresUs;
+  }
+
+  /// The sensor's dark current from the longest dark frame (mean above black / exposure).
+  double darkRateDnPerS() const {
+    if (darks.empty()) return 0.0;
+    const auto& [us, frame] = *darks.rbegin();
+    double sum = 0;
+    for (std::uint16_t v : frame) sum += v;
+    const double mean = sum / static_cast<double>(frame.size()) - config.noise.blackLevelDn;
+    return std::max(0.0, mean / (us * 1e-6));
+  }
+
   void runDarkStep(const ExecStep& step) {
     if (config.rig.ledWheel.darkSlot == 0)
       throw Fault{"led_wheel", "the rig config names no dark slot (led_wheel.dark_slot): no dark frames"};
@@ -457,8 +516,9 @@ struct RunEngine::Run {
     const WavelengthPair& pair = pairs[static_cast<std::size_t>(step.pairIndex)];
     moveTo(step.turntableDeg);
     selectPair(pair);
+    const std::vector<double> exposures = exposuresFor(step);
     HdrMerger merger(widthPx, heightPx, config.noise);
-    for (double us : step.exposuresUs) {
+    for (double us : exposures) {
       checkStop();
       auto dark = darks.find(us);
       if (dark == darks.end()) throw Fault{"", "no dark frame of " + std::to_string(us) + " µs was taken"};
@@ -468,10 +528,12 @@ struct RunEngine::Run {
       writer.appendFrame(rec, frame.pixels);
       merger.add(frame.pixels, dark->second, us);
     }
-    const std::uint64_t samples = binStep(step, merger.result());
+    const HdrImage hdr = merger.result();
+    remember(step, hdr);
+    const std::uint64_t samples = binStep(step, hdr);
     writer.writeTableSlab(static_cast<std::size_t>(step.pairIndex), slabOf(static_cast<std::size_t>(step.pairIndex)));
     writer.appendStep({.step = step.index, .pairIndex = step.pairIndex, .turntableDeg = step.turntableDeg,
-                       .firstFrame = first, .frameCount = static_cast<std::uint32_t>(step.exposuresUs.size()),
+                       .firstFrame = first, .frameCount = static_cast<std::uint32_t>(exposures.size()),
                        .rigTimeStartS = startS, .rigTimeEndS = clock.nowS(), .samples = samples});
   }
 
@@ -502,7 +564,9 @@ struct RunEngine::Run {
         if (dark == darks.end()) throw Fault{"store", "frame " + std::to_string(index) + " has no dark frame of its exposure in the file"};
         merger.add(writer.framePixels(index), dark->second, rec.exposureUs);
       }
-      binStep(steps[i], merger.result());
+      const HdrImage hdr = merger.result();
+      remember(steps[i], hdr);
+      binStep(steps[i], hdr);
       afterStep(i);
     }
     replaying = false;
@@ -561,6 +625,10 @@ struct RunEngine::Run {
         table.fillEmpty(p);
         writer.writeTableSlab(p, slabOf(p));
       }
+      if (meteredSteps > 0)
+        decide("metered brackets: " + std::to_string(meteredSteps) + " steps metered on their pair's previous angle, " +
+               std::to_string(meteredFrames) + " frames where the full ladder takes " +
+               std::to_string(meteredSteps * plan.bracket.exposuresUs.size()));
       return {RunOutcome::kDone, "all " + std::to_string(steps.size()) + " steps measured"};
     } catch (const Interrupted&) {
       if (control.cancel.load()) return {RunOutcome::kCancelled, ""};

@@ -396,3 +396,46 @@ TEST_CASE("health and reflection are served beside brrdf.v1", "[daemon][gige]") 
   for (const auto& sl : slices) bytes.append(reinterpret_cast<const char*>(sl.begin()), sl.size());
   CHECK(bytes == std::string("\x08\x01", 2));
 }
+
+TEST_CASE("a METERED plan takes only the exposures each step needs, metered on the previous angle", "[daemon][metered][gige]") {
+  DaemonFixture f("metered");
+  Clients& c = *f.clients;
+  const std::vector<double> ladder{1000, 4000, 16000, 64000, 256000, 1024000};
+  v1::Plan plan = smallFullPlan({30, 50, 70}, ladder);
+  plan.mutable_bracket()->set_kind(v1::Bracket::METERED);
+  plan.mutable_bracket()->set_snr(20);
+  plan.mutable_bracket()->set_floor_fraction(0.05);
+  grpc::Status status;
+  const v1::Session created = c.create(plan, "metered", &status);
+  INFO(status.error_message());
+  REQUIRE(status.ok());
+  REQUIRE(c.call(&v1::Sessions::Stub::StartSession, created.id()).ok());
+  const v1::Session done = c.waitFor(created.id(), terminal);
+  INFO(done.state_reason());
+  REQUIRE(done.state() == v1::DONE);
+  store::SessionReader reader = store::SessionReader::open(done.file_path());
+  const store::SessionSummary summary = reader.summary();
+  REQUIRE(summary.steps.size() == 19);  // darks + 3 angles × 6 pairs
+  // The first angle probes with the whole ladder; the later ones take fewer frames.
+  std::size_t first = 0, later = 0;
+  for (const store::StepRecord& s : summary.steps) {
+    if (s.pairIndex < 0) continue;
+    (s.turntableDeg == 30 ? first : later) += s.frameCount;
+  }
+  CHECK(first == 6 * ladder.size());
+  CHECK(later < 12 * ladder.size());
+  CHECK(later >= 12);
+  bool summarised = false;
+  for (const std::string& d : done.decisions()) summarised = summarised || d.find("metered brackets: 12 steps") != std::string::npos;
+  CHECK(summarised);
+  CHECK(done.progress().rig_time_spent_s() < created.estimate().rig_time_s());  // the estimate is the full ladder
+  // Still Lambertian-flat: the metered merge keeps its noise target.
+  const store::TableSlab slab = reader.tableSlab(3);
+  double sum = 0, sum2 = 0;
+  int bins = 0;
+  for (std::size_t b = 0; b < slab.mean.size(); ++b)
+    if (slab.state[b] == 1 && slab.count[b] >= 4) sum += slab.mean[b], sum2 += double(slab.mean[b]) * slab.mean[b], ++bins;
+  REQUIRE(bins >= 20);
+  const double mean = sum / bins, sd = std::sqrt(std::max(0.0, sum2 / bins - mean * mean));
+  CHECK(sd / mean < 0.1);
+}
