@@ -10,8 +10,9 @@ brrdf_optimize(brrdf-bench)
 # path, control latency, memory"): frames → flushed HDF5, control-call latency under 20
 # watchers, RSS over a full plan. Serves the simulator's GigE camera: not while [gige] tests run.
 find_package(spdlog REQUIRED)
+find_package(ZLIB REQUIRED)
 add_executable(brrdf-daemon-bench daemon_bench.cpp)
-target_link_libraries(brrdf-daemon-bench PRIVATE brrdf::daemon brrdf::store brrdf::sim HDF5::HDF5 spdlog::spdlog
+target_link_libraries(brrdf-daemon-bench PRIVATE brrdf::daemon brrdf::store brrdf::sim HDF5::HDF5 ZLIB::ZLIB spdlog::spdlog
                       brrdf::options)
 target_compile_definitions(brrdf-daemon-bench PRIVATE BRRDF_MATERIALS_DIR="${PROJECT_SOURCE_DIR}/simulator/materials")
 brrdf_optimize(brrdf-daemon-bench)

@@ -4,10 +4,12 @@
 // asserted. It serves the simulator's GigE camera on 127.0.0.1: do not run it while a [gige]
 // test runs.
 //
-//   build/bench/brrdf-daemon-bench [--frames N] [--only store|latency|memory] [--dirs /tmp,/dev/shm]
+//   build/bench/brrdf-daemon-bench [--only store|latency|memory] [--frames 60] [--dirs /tmp,/dev/shm]
+//       [--calls 250] [--watchers 20] [--pace-ms 10] [--after-steps 0] [--width 340 --height 256] [--time-scale 200] [--angles 6]
 #include <fcntl.h>
 #include <hdf5.h>
 #include <unistd.h>
+#include <zlib.h>
 
 #include <algorithm>
 #include <atomic>
@@ -30,6 +32,7 @@
 
 #include "brrdf/daemon/config.hpp"
 #include "brrdf/daemon/services.hpp"
+#include "brrdf/daemon/session_manager.hpp"
 #include "brrdf/sim/material_file.hpp"
 #include "brrdf/sim/render.hpp"
 #include "brrdf/sim/rig.hpp"
@@ -112,26 +115,39 @@ store::SessionMetadata benchMetadata(int w, int h) {
   return m;
 }
 
+/// The table's name of a frame compression, and its target (docs/performance.md).
+const char* compressionLabel(store::FrameCompression c) {
+  switch (c) {
+    case store::FrameCompression::kNone: return "plain";
+    case store::FrameCompression::kGzip: return "shuffle+gz1";
+    case store::FrameCompression::kBlosc: return "blosc-lz4";
+  }
+  return "?";
+}
+double compressionTarget(store::FrameCompression c) { return c == store::FrameCompression::kNone ? 500 : 120; }
+constexpr store::FrameCompression kAllCompressions[] = {store::FrameCompression::kNone, store::FrameCompression::kGzip,
+                                                        store::FrameCompression::kBlosc};
+
 struct StoreFigure {
   std::string where;
-  bool compressed = false;
+  store::FrameCompression compression = store::FrameCompression::kNone;
   int frames = 0;
   double seconds = 0;
   double medianMs = 0, p90Ms = 0, maxMs = 0;
   double fileBytes = 0;
 };
 
-StoreFigure benchAppend(const std::filesystem::path& parent, bool compressed, int frames,
+StoreFigure benchAppend(const std::filesystem::path& parent, store::FrameCompression compression, int frames,
                         const std::vector<std::vector<std::uint16_t>>& content) {
   const std::filesystem::path dir = freshDir(parent, "store");
   const std::filesystem::path file = dir / "session.h5";
   StoreFigure out;
   out.where = parent.string();
-  out.compressed = compressed;
+  out.compression = compression;
   out.frames = frames;
   std::vector<double> each;
   {
-    store::SessionWriter w = store::SessionWriter::create(file, benchMetadata(kFullW, kFullH), {.compressFrames = compressed});
+    store::SessionWriter w = store::SessionWriter::create(file, benchMetadata(kFullW, kFullH), {.frameCompression = compression});
     // Two warm-up frames (first chunk allocations, page-cache growth) are not counted.
     store::FrameRecord r;
     r.pairIndex = 0;
@@ -155,13 +171,13 @@ StoreFigure benchAppend(const std::filesystem::path& parent, bool compressed, in
 }
 
 /// The same append with the HDF5 C API, timed per call: H5Dset_extent + H5Dwrite (filters:
-/// Fletcher32, shuffle, gzip), H5Dflush, H5Fflush — where an append's time goes. Same layout
+/// Fletcher32, shuffle + gzip or blosc), H5Dflush, H5Fflush — where an append's time goes. Same layout
 /// (chunk (1, H, W), latest format, SWMR write) as store/src/session_file.cpp.
 struct Breakdown {
-  double writeMs = 0, dflushMs = 0, fflushMs = 0, rawWriteMs = 0;
+  double writeMs = 0, dflushMs = 0, fflushMs = 0, rawWriteMs = 0, rawSyncMs = 0;
 };
 
-Breakdown breakdownAppend(const std::filesystem::path& parent, bool compressed, int frames,
+Breakdown breakdownAppend(const std::filesystem::path& parent, store::FrameCompression compression, int frames,
                           const std::vector<std::vector<std::uint16_t>>& content) {
   const std::filesystem::path dir = freshDir(parent, "h5raw");
   const std::string file = (dir / "raw.h5").string();
@@ -173,7 +189,11 @@ Breakdown breakdownAppend(const std::filesystem::path& parent, bool compressed, 
   const hid_t space = H5Screate_simple(3, dims, maxDims);
   const hid_t dcpl = H5Pcreate(H5P_DATASET_CREATE);
   H5Pset_chunk(dcpl, 3, chunk);
-  if (compressed) H5Pset_shuffle(dcpl), H5Pset_deflate(dcpl, 1);
+  if (compression == store::FrameCompression::kGzip) H5Pset_shuffle(dcpl), H5Pset_deflate(dcpl, 1);
+  if (compression == store::FrameCompression::kBlosc) {
+    const unsigned cd[7] = {0, 0, 0, 0, 5, 1, 1};  // as session_file.cpp: clevel 5, byte shuffle, lz4
+    H5Pset_filter(dcpl, 32001, H5Z_FLAG_OPTIONAL, 7, cd);
+  }
   H5Pset_fletcher32(dcpl);
   const hid_t d = H5Dcreate2(f, "/pixels", H5T_STD_U16LE, space, H5P_DEFAULT, dcpl, H5P_DEFAULT);
   H5Fstart_swmr_write(f);
@@ -199,7 +219,7 @@ Breakdown breakdownAppend(const std::filesystem::path& parent, bool compressed, 
   }
   H5Dclose(d), H5Pclose(dcpl), H5Sclose(space), H5Fclose(f), H5Pclose(fapl);
   // The OS ceiling: the same bytes with plain write(2) into a file in the same folder.
-  std::vector<double> raw;
+  std::vector<double> raw, synced;
   {
     const std::string rawFile = (dir / "raw.bin").string();
     const int fd = ::open(rawFile.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
@@ -214,11 +234,15 @@ Breakdown breakdownAppend(const std::filesystem::path& parent, bool compressed, 
         p += n, left -= static_cast<std::size_t>(n);
       }
       if (i >= 2) raw.push_back(1e3 * secondsSince(t));
+      // And durable: fdatasync after each frame (what the store does NOT do: H5Fflush hands
+      // the bytes to the page cache, which survives kill -9 but not a power cut).
+      ::fdatasync(fd);
+      if (i >= 2) synced.push_back(1e3 * secondsSince(t));
     }
     ::close(fd);
   }
   std::filesystem::remove_all(dir);
-  return {quantile(w, 0.5), quantile(df, 0.5), quantile(ff, 0.5), quantile(raw, 0.5)};
+  return {quantile(w, 0.5), quantile(df, 0.5), quantile(ff, 0.5), quantile(raw, 0.5), quantile(synced, 0.5)};
 }
 
 /// Fletcher32 alone over a frame, as HDF5's filter computes it (16-bit words, 360-word blocks,
@@ -249,6 +273,51 @@ double fletcherMs(const std::vector<std::uint16_t>& frame) {
   return 1e3 * secondsSince(t) / kReps;
 }
 
+/// The compressed path's stages alone, per frame (medians of 10): HDF5's shuffle (bytes of each
+/// 16-bit word split into two planes), zlib deflate level 1 of the shuffled frame on one thread,
+/// and the same deflate split in two halves on two threads (pigz-style: full-flushed blocks
+/// concatenate into one valid zlib stream) — what a parallel compressor would reach here.
+struct CompressStages {
+  double shuffleMs = 0, deflateMs = 0, deflate2Ms = 0, ratio = 0;
+};
+
+CompressStages compressStages(const std::vector<std::uint16_t>& frame) {
+  const std::size_t bytes = frame.size() * 2;
+  std::vector<unsigned char> shuffled(bytes), out(compressBound(static_cast<uLong>(bytes)) + 64);
+  std::vector<double> sh, de, de2;
+  uLongf outLen = 0;
+  for (int rep = 0; rep < 10; ++rep) {
+    auto t = Clock::now();
+    const auto* src = reinterpret_cast<const unsigned char*>(frame.data());
+    for (std::size_t i = 0; i < frame.size(); ++i) shuffled[i] = src[2 * i], shuffled[frame.size() + i] = src[2 * i + 1];
+    sh.push_back(1e3 * secondsSince(t));
+    t = Clock::now();
+    outLen = static_cast<uLongf>(out.size());
+    compress2(out.data(), &outLen, shuffled.data(), static_cast<uLong>(bytes), 1);
+    de.push_back(1e3 * secondsSince(t));
+    t = Clock::now();
+    std::vector<unsigned char> halves[2];
+    auto half = [&](int k) {
+      z_stream z{};
+      deflateInit2(&z, 1, Z_DEFLATED, -15, 8, Z_DEFAULT_STRATEGY);
+      const std::size_t from = k == 0 ? 0 : bytes / 2, to = k == 0 ? bytes / 2 : bytes;
+      halves[k].resize(deflateBound(&z, static_cast<uLong>(to - from)) + 16);
+      z.next_in = shuffled.data() + from;
+      z.avail_in = static_cast<uInt>(to - from);
+      z.next_out = halves[k].data();
+      z.avail_out = static_cast<uInt>(halves[k].size());
+      deflate(&z, k == 0 ? Z_FULL_FLUSH : Z_FINISH);
+      halves[k].resize(halves[k].size() - z.avail_out);
+      deflateEnd(&z);
+    };
+    std::thread other(half, 1);
+    half(0);
+    other.join();
+    de2.push_back(1e3 * secondsSince(t));
+  }
+  return {quantile(sh, 0.5), quantile(de, 0.5), quantile(de2, 0.5), static_cast<double>(outLen) / static_cast<double>(bytes)};
+}
+
 void runStore(int frames, const std::vector<std::string>& dirs) {
   std::printf("\n== 1. Frames -> flushed HDF5 (SessionWriter::appendFrame, 1360x1024 Mono16 = %.2f MB, each append flushed) ==\n",
               kFrameBytes / 1e6);
@@ -258,27 +327,39 @@ void runStore(int frames, const std::vector<std::string>& dirs) {
   std::printf("\n%-10s %-12s %7s %10s %8s %9s %9s %9s %9s %10s\n", "folder", "frames", "n", "MB/s", "x GigE",
               "target", "med ms", "p90 ms", "max ms", "ratio");
   for (const std::string& dir : dirs) {
-    for (bool compressed : {false, true}) {
-      const StoreFigure s = benchAppend(dir, compressed, frames, content);
+    for (const store::FrameCompression compression : kAllCompressions) {
+      const StoreFigure s = benchAppend(dir, compression, frames, content);
       const double mbs = frames * kFrameBytes / s.seconds / 1e6;
-      const double target = compressed ? 120 : 500;
+      const double target = compressionTarget(compression);
       std::printf("%-10s %-12s %7d %10.0f %8.2f %8.0f%s %9.2f %9.2f %9.2f %9.2f\n", s.where.c_str(),
-                  compressed ? "shuffle+gz1" : "plain", frames, mbs, mbs * 1e6 / kGigeBytesPerS, target,
+                  compressionLabel(compression), frames, mbs, mbs * 1e6 / kGigeBytesPerS, target,
                   mbs >= target ? "+" : "-", s.medianMs, s.p90Ms, s.maxMs,
                   s.fileBytes / ((frames + 2) * kFrameBytes));
     }
   }
   std::printf("(x GigE = MB/s / 125 MB/s; target + met, - missed; ratio = file size / raw pixel bytes)\n");
   std::printf("\nWhere an append goes (HDF5 C API, same layout, medians in ms; write(2) = the same bytes, no HDF5):\n");
-  std::printf("%-10s %-12s %14s %10s %10s %10s %12s\n", "folder", "frames", "set_ext+write", "H5Dflush", "H5Fflush",
-              "write(2)", "Fletcher32");
+  std::printf("%-10s %-12s %14s %10s %10s %10s %16s %12s\n", "folder", "frames", "set_ext+write", "H5Dflush", "H5Fflush",
+              "write(2)", "write+fdatasync", "Fletcher32");
   const double fl = fletcherMs(content[2]);
   for (const std::string& dir : dirs)
-    for (bool compressed : {false, true}) {
-      const Breakdown b = breakdownAppend(dir, compressed, std::max(10, frames / 2), content);
-      std::printf("%-10s %-12s %14.2f %10.2f %10.2f %10.2f %12.2f\n", dir.c_str(), compressed ? "shuffle+gz1" : "plain",
-                  b.writeMs, b.dflushMs, b.fflushMs, b.rawWriteMs, fl);
+    for (const store::FrameCompression compression : kAllCompressions) {
+      const Breakdown b = breakdownAppend(dir, compression, std::max(10, frames / 2), content);
+      std::printf("%-10s %-12s %14.2f %10.2f %10.2f %10.2f %16.2f %12.2f\n", dir.c_str(), compressionLabel(compression),
+                  b.writeMs, b.dflushMs, b.fflushMs, b.rawWriteMs, b.rawSyncMs, fl);
     }
+  std::printf("\nThe compressed path's stages alone, per frame (zlib %s; medians of 10, ms):\n", zlibVersion());
+  std::printf("%-10s %10s %10s %14s %16s %16s\n", "exposure", "shuffle", "deflate-1", "deflate-1 x2thr", "1-thread MB/s",
+              "2-thread MB/s");
+  const char* names[3] = {"1 ms", "20 ms", "400 ms"};
+  for (int k = 0; k < 3; ++k) {
+    const CompressStages c = compressStages(content[static_cast<std::size_t>(2 * k)]);
+    const double one = kFrameBytes / ((c.shuffleMs + c.deflateMs + fl) * 1e-3) / 1e6;
+    const double two = kFrameBytes / ((c.shuffleMs + c.deflate2Ms + fl) * 1e-3) / 1e6;
+    std::printf("%-10s %10.2f %10.2f %14.2f %16.0f %16.0f   (deflated to %.2f)\n", names[k], c.shuffleMs, c.deflateMs,
+                c.deflate2Ms, one, two, c.ratio);
+  }
+  std::printf("(MB/s = frame bytes / (shuffle + deflate + Fletcher32): the ceiling of a compressed append, before I/O)\n");
 }
 
 // =============================================================================================
@@ -402,16 +483,17 @@ void cancel(Channel& c, const std::string& id) {
 // 2. Control calls while a capture runs and 20 clients watch
 // =============================================================================================
 
-void runLatency(int w, int h, double timeScale, int calls, int watchers) {
+void runLatency(int w, int h, double timeScale, int calls, int watchers, int paceMs, int angles, int afterSteps) {
   std::printf("\n== 2. Control-call latency: FULL capture running (%dx%d camera, time scale %.0f), %d WatchSession "
               "clients on their own channels ==\n",
               w, h, timeScale, watchers);
   Rig rig("latency", w, h, timeScale);
   Channel control(rig.address);
-  const v1::Session session = createAndStart(control, fullPlan({20, 30, 40, 50, 60, 70}), "latency");
+  std::vector<double> anglesDeg;
+  for (int i = 0; i < angles; ++i) anglesDeg.push_back(20.0 + 140.0 * i / std::max(1, angles - 1));
+  const v1::Session session = createAndStart(control, fullPlan(anglesDeg), "latency");
   const std::string id = session.id();
 
-  std::atomic<bool> stop{false};
   std::atomic<long> events{0};
   std::vector<std::unique_ptr<Channel>> watcherChannels;
   std::vector<std::unique_ptr<grpc::ClientContext>> watcherContexts;
@@ -433,6 +515,13 @@ void runLatency(int w, int h, double timeScale, int calls, int watchers) {
   const auto connectUntil = Clock::now() + std::chrono::seconds(10);
   while (events.load() < watchers && Clock::now() < connectUntil) std::this_thread::sleep_for(std::chrono::milliseconds(10));
   std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  // Optionally let the capture run on first (the daemon's per-session event log fills up).
+  if (afterSteps > 0) {
+    const auto warmStart = Clock::now();
+    while (getSession(control, id).progress().steps_done() < static_cast<std::uint64_t>(afterSteps))
+      std::this_thread::sleep_for(std::chrono::milliseconds(200));
+    std::printf("waited %.1f s for step %d before timing\n", secondsSince(warmStart), afterSteps);
+  }
   const std::uint64_t stepsBefore = getSession(control, id).progress().steps_done();
 
   struct Series {
@@ -441,8 +530,9 @@ void runLatency(int w, int h, double timeScale, int calls, int watchers) {
     int failed = 0;
     std::string firstError;
   };
-  std::vector<Series> series{{"GetSession"}, {"GetStatus"}, {"ListSessions"}, {"AcquireLock"}, {"ReleaseLock"},
-                             {"Acquire+Release"}};
+  std::vector<Series> series;
+  for (const char* name : {"GetSession", "GetStatus", "ListSessions", "AcquireLock", "ReleaseLock", "Acquire+Release"})
+    series.push_back(Series{name, {}, 0, {}});
   auto timed = [](Series& s, const std::function<grpc::Status()>& f) {
     const auto t = Clock::now();
     const grpc::Status st = f();
@@ -492,24 +582,43 @@ void runLatency(int w, int h, double timeScale, int calls, int watchers) {
       return control.rig->ReleaseLock(&context, r, &out);
     });
     series[5].ms.push_back(a + b);
+    // Spread the rounds over the capture (step boundaries, HDF5 flushes, renders), not a burst.
+    std::this_thread::sleep_for(std::chrono::milliseconds(paceMs));
     if (i == calls - 1) runningAtEnd = getSession(control, id).state() == v1::RUNNING;
   }
   const double wall = secondsSince(t0);
+  // A watcher joining now: the time to its first event (the snapshot). The daemon copies the
+  // session's whole event log (up to 2000 events) under its manager mutex to find where "now" is.
+  Series join{"WatchSession join", {}, 0, {}};
+  for (int i = 0; i < 20; ++i) {
+    const auto t = Clock::now();
+    grpc::ClientContext context;
+    v1::SessionRequest r;
+    r.set_id(id);
+    auto reader = control.sessions->WatchSession(&context, r);
+    v1::SessionEvent ev;
+    const bool got = reader->Read(&ev);
+    join.ms.push_back(1e3 * secondsSince(t));
+    if (!got) ++join.failed;
+    context.TryCancel();
+    reader->Finish();
+  }
+  series.push_back(std::move(join));
   const v1::Session after = getSession(control, id);
   const long eventsSeen = events.load();
 
-  std::printf("%d calls of each, in %.2f s; capture %s throughout (steps %llu -> %llu of %llu); watchers received %ld events\n",
-              calls, wall, runningAtEnd ? "RUNNING" : "NOT running", static_cast<unsigned long long>(stepsBefore),
+  std::printf("%d calls of each, one round every ~%d ms, in %.2f s; capture %s throughout (steps %llu -> %llu of %llu); watchers received %ld events\n",
+              calls, paceMs, wall, runningAtEnd ? "RUNNING" : "NOT running", static_cast<unsigned long long>(stepsBefore),
               static_cast<unsigned long long>(after.progress().steps_done()),
               static_cast<unsigned long long>(after.progress().steps_total()), eventsSeen);
-  std::printf("\n%-16s %6s %9s %9s %9s %9s %9s %8s %10s\n", "call", "n", "median", "p90", "p99", "max", "mean", "failed",
+  std::printf("\n%-18s %6s %9s %9s %9s %9s %9s %8s %10s\n", "call", "n", "median", "p90", "p99", "max", "mean", "failed",
               "vs 5 ms");
   for (const Series& s : series) {
     double mean = 0;
     for (double v : s.ms) mean += v;
     mean /= static_cast<double>(s.ms.size());
     const double med = quantile(s.ms, 0.5);
-    std::printf("%-16s %6zu %9.3f %9.3f %9.3f %9.3f %9.3f %8d %9.1fx\n", s.name.c_str(), s.ms.size(), med,
+    std::printf("%-18s %6zu %9.3f %9.3f %9.3f %9.3f %9.3f %8d %9.1fx\n", s.name.c_str(), s.ms.size(), med,
                 quantile(s.ms, 0.9), quantile(s.ms, 0.99), *std::max_element(s.ms.begin(), s.ms.end()), mean, s.failed,
                 5.0 / med);
     if (s.failed > 0) std::printf("    first error: %s\n", s.firstError.c_str());
@@ -519,7 +628,7 @@ void runLatency(int w, int h, double timeScale, int calls, int watchers) {
   {
     std::vector<std::pair<double, std::string>> all;
     for (const Series& s : series)
-      if (s.name != "Acquire+Release")
+      if (s.name != "Acquire+Release" && s.name != "WatchSession join")
         for (std::size_t i = 0; i < s.ms.size(); ++i) all.emplace_back(s.ms[i], s.name + "#" + std::to_string(i));
     std::sort(all.rbegin(), all.rend());
     std::printf("slowest 5:");
@@ -531,7 +640,6 @@ void runLatency(int w, int h, double timeScale, int calls, int watchers) {
   cancel(control, id);
   for (auto& c : watcherContexts) c->TryCancel();
   for (std::thread& t : threads) t.join();
-  (void)stop;
 }
 
 // =============================================================================================
@@ -551,7 +659,7 @@ void runMemory(int w, int h, double timeScale, int angles) {
   Rig rig("memory", w, h, timeScale);
   Channel control(rig.address);
   std::vector<double> anglesDeg;
-  for (int i = 0; i < angles; ++i) anglesDeg.push_back(20.0 + 10.0 * i);
+  for (int i = 0; i < angles; ++i) anglesDeg.push_back(20.0 + 140.0 * i / std::max(1, angles - 1));
   const double rssStart = rssKiB();
   const auto t0 = Clock::now();
   const v1::Session session = createAndStart(control, fullPlan(anglesDeg), "memory");
@@ -580,7 +688,7 @@ void runMemory(int w, int h, double timeScale, int angles) {
   std::printf("session %s in %.1f s wall, %llu/%llu steps, ~%llu frames of %.0f KB (file %.1f MB); %zu RSS samples\n",
               v1::SessionState_Name(done.state()).c_str(), wall, static_cast<unsigned long long>(done.progress().steps_done()),
               static_cast<unsigned long long>(total), static_cast<unsigned long long>(frames), 2.0 * w * h / 1e3,
-              std::filesystem::exists(done.file_path()) ? std::filesystem::file_size(done.file_path()) / 1e6 : 0.0,
+              std::filesystem::exists(done.file_path()) ? static_cast<double>(std::filesystem::file_size(done.file_path())) / 1e6 : 0.0,
               samples.size());
   if (samples.size() < 4) return;
   auto at = [&](double fraction) {
@@ -604,6 +712,8 @@ void runMemory(int w, int h, double timeScale, int angles) {
     lo = std::min(lo, kib), hi = std::max(hi, kib);
   }
   const double slope = (n * sxy - sx * sy) / (n * sxx - sx * sx);
+  std::printf("sizeof(daemon::SessionEvent) = %zu B (+ the heap of its default SessionInfo); the per-session event log keeps up to 2000\n",
+              sizeof(brrdf::daemon::SessionEvent));
   std::printf("slope from 10 %% to 100 %%: %.2f KiB/step (%.3f KiB/frame; one frame is %.0f KiB); range %.1f..%.1f MiB\n",
               slope, slope / 3.0, 2.0 * w * h / 1024.0, lo / 1024.0, hi / 1024.0);
 }
@@ -611,7 +721,7 @@ void runMemory(int w, int h, double timeScale, int angles) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  int frames = 60, calls = 250, watchers = 20, angles = 6, w = 340, h = 256;
+  int afterSteps = 0, paceMs = 10, frames = 60, calls = 250, watchers = 20, angles = 6, w = 340, h = 256;
   double timeScale = 200;
   std::string only;
   std::vector<std::string> dirs{"/tmp", "/dev/shm"};
@@ -620,6 +730,10 @@ int main(int argc, char** argv) {
     if (a == "--frames") frames = std::stoi(v);
     else if (a == "--calls") calls = std::stoi(v);
     else if (a == "--watchers") watchers = std::stoi(v);
+    else if (a == "--after-steps") afterSteps = std::stoi(v);
+    else if (a == "--pace-ms") paceMs = std::stoi(v);
+    else if (a == "--width") w = std::stoi(v);
+    else if (a == "--height") h = std::stoi(v);
     else if (a == "--angles") angles = std::stoi(v);
     else if (a == "--time-scale") timeScale = std::stod(v);
     else if (a == "--only") only = v;
@@ -636,7 +750,7 @@ int main(int argc, char** argv) {
   std::printf("brrdf-daemon-bench: %u hardware threads\n", std::thread::hardware_concurrency());
   try {
     if (only.empty() || only == "store") runStore(frames, dirs);
-    if (only.empty() || only == "latency") runLatency(w, h, timeScale, calls, watchers);
+    if (only.empty() || only == "latency") runLatency(w, h, timeScale, calls, watchers, paceMs, angles, afterSteps);
     if (only.empty() || only == "memory") runMemory(w, h, timeScale, angles);
   } catch (const std::exception& e) {
     std::fprintf(stderr, "error: %s\n", e.what());

@@ -13,7 +13,7 @@ packages=(
   # devices: Modbus, USB (FTDI + raw libusb), GenICam camera
   libmodbus-dev libusb-1.0-0-dev libftdi1-dev libaravis-dev aravis-tools aravis-tools-cli socat
   # storage
-  libhdf5-dev hdf5-tools hdf5-filter-plugin
+  libhdf5-dev hdf5-tools hdf5-filter-plugin hdf5-filter-plugin-blosc-serial
   # logging, formatting, CLI, config
   libspdlog-dev libfmt-dev libcli11-dev libtomlplusplus-dev
   # images

@@ -58,6 +58,7 @@ public:
       if (!seen_.count(std::string(k.str())))
         throw ConfigError(file_ + ": unknown key " + qualified(k.str()));
   }
+  [[nodiscard]] bool has(std::string_view key) const { return table_ && table_->get(key); }
   [[noreturn]] void fail(std::string_view key, const std::string& why) const {
     throw ConfigError(file_ + ": " + qualified(key) + " " + why);
   }
@@ -115,6 +116,8 @@ DaemonConfig parseDaemonConfig(std::string_view text, const std::filesystem::pat
   std::string dir;
   storage.string("dir", dir);
   if (!dir.empty()) c.storageDir = relative(dir);
+  if (storage.has("compress_frames"))  // the boolean frame_compression replaced: say so, not "unknown key"
+    storage.fail("compress_frames", "was replaced by frame_compression = \"none\" | \"gzip\" | \"blosc\" (true was \"gzip\")");
   std::string compression(store::frameCompressionName(c.frameCompression));
   storage.string("frame_compression", compression);
   if (compression == "none") c.frameCompression = store::FrameCompression::kNone;

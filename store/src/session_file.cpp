@@ -291,16 +291,44 @@ std::string readScalarString(const Context& ctx, hid_t file, const char* name) {
 struct ChunkedSpec {
   std::vector<hsize_t> dims, maxDims, chunk;
   bool fletcher32 = false;
-  bool compress = false;
+  FrameCompression compression = FrameCompression::kNone;
 };
+
+/// hdf5-blosc's registered filter id (blosc_filter.h FILTER_BLOSC).
+constexpr H5Z_filter_t kBloscFilter = 32001;
+
+/// Fails unless the blosc filter is registered or its plugin can be loaded (H5Zfilter_avail
+/// tries the plugin path, by default /usr/lib/x86_64-linux-gnu/hdf5/serial/plugins on Debian).
+void requireBlosc(const Context& ctx) {
+  if (H5Zfilter_avail(kBloscFilter) > 0) return;
+  ctx.reject("creating: frame compression \"blosc\" needs the HDF5 blosc filter plugin (filter id 32001, "
+             "libH5Zblosc.so; Debian package hdf5-filter-plugin-blosc-serial), which HDF5 could not load "
+             "(plugin path: HDF5_PLUGIN_PATH or the library default)");
+}
 
 Id makeChunked(const Context& ctx, hid_t file, const char* name, hid_t fileType, const ChunkedSpec& spec) {
   Id space = h5::dataspace(ctx, spec.dims, spec.maxDims);
   Id dcpl = ctx.own(H5Pcreate(H5P_DATASET_CREATE), H5Pclose, op("creating", name));
   ctx.check(H5Pset_chunk(dcpl.get(), static_cast<int>(spec.chunk.size()), spec.chunk.data()), op("chunking", name));
-  if (spec.compress) {
-    ctx.check(H5Pset_shuffle(dcpl.get()), op("setting shuffle on", name));
-    ctx.check(H5Pset_deflate(dcpl.get(), 1), op("setting deflate on", name));
+  switch (spec.compression) {
+    case FrameCompression::kNone:
+      break;
+    case FrameCompression::kGzip:
+      ctx.check(H5Pset_shuffle(dcpl.get()), op("setting shuffle on", name));
+      ctx.check(H5Pset_deflate(dcpl.get(), 1), op("setting deflate on", name));
+      break;
+    case FrameCompression::kBlosc: {
+      // hdf5-blosc cd_values: [0] filter revision, [1] blosc version, [2] type size, [3] chunk
+      // bytes (all four filled in by the filter's set_local), [4] clevel, [5] shuffle (0 none,
+      // 1 byte, 2 bit), [6] compressor (0 blosclz, 1 lz4, 2 lz4hc, 3 snappy, 4 zlib, 5 zstd).
+      // Optional, as deflate is: blosc fails on a chunk it cannot shrink (tiny or pure-noise
+      // frames), and HDF5 then stores that chunk raw with the filter's bit set in its mask.
+      // requireBlosc() ran first, so "optional" never means "silently absent".
+      const std::array<unsigned, 7> cd{0, 0, 0, 0, 5, 1, 1};
+      ctx.check(H5Pset_filter(dcpl.get(), kBloscFilter, H5Z_FLAG_OPTIONAL, cd.size(), cd.data()),
+                op("setting the blosc filter on", name));
+      break;
+    }
   }
   if (spec.fletcher32) ctx.check(H5Pset_fletcher32(dcpl.get()), op("setting Fletcher32 on", name));
   return ctx.own(H5Dcreate2(file, name, fileType, space.get(), H5P_DEFAULT, dcpl.get(), H5P_DEFAULT), H5Dclose,
@@ -488,26 +516,26 @@ void writeLayout(const Context& ctx, hid_t file, const SessionMetadata& m, const
 
   describe(ctx,
            makeChunked(ctx, file, kPixels, H5T_STD_U16LE,
-                       {{0, H, W}, {unlimited, H, W}, {1, H, W}, true, options.compressFrames})
+                       {{0, H, W}, {unlimited, H, W}, {1, H, W}, true, options.frameCompression})
                .get(),
            "Raw Mono16 camera frames, one per row; /frames/index row i describes frame i.");
   describe(ctx,
-           makeChunked(ctx, file, kIndex, types.frame.file.get(), {{0}, {unlimited}, {kRecordChunk}, false, false}).get(),
+           makeChunked(ctx, file, kIndex, types.frame.file.get(), {{0}, {unlimited}, {kRecordChunk}, false}).get(),
            "One record per frame of /frames/pixels: its step, pair, angle, exposure and times.");
   describe(ctx,
-           makeChunked(ctx, file, kSteps, types.step.file.get(), {{0}, {unlimited}, {kRecordChunk}, false, false}).get(),
+           makeChunked(ctx, file, kSteps, types.step.file.get(), {{0}, {unlimited}, {kRecordChunk}, false}).get(),
            "Completed steps; a step is done iff it is here; its frames are [first_frame, first_frame + frame_count).");
   describe(ctx,
-           makeChunked(ctx, file, kStates, types.state.file.get(), {{0}, {unlimited}, {kRecordChunk}, false, false}).get(),
+           makeChunked(ctx, file, kStates, types.state.file.get(), {{0}, {unlimited}, {kRecordChunk}, false}).get(),
            "Session state changes (brrdf.v1.SessionState values); the last row is the current state.");
   describe(ctx,
-           makeChunked(ctx, file, kDecisions, types.text.get(), {{0}, {unlimited}, {kRecordChunk}, false, false}).get(),
+           makeChunked(ctx, file, kDecisions, types.text.get(), {{0}, {unlimited}, {kRecordChunk}, false}).get(),
            "Decisions of the adaptive plan, one UTF-8 line each.");
   describe(ctx,
-           makeChunked(ctx, file, kNotices, types.text.get(), {{0}, {unlimited}, {kRecordChunk}, false, false}).get(),
+           makeChunked(ctx, file, kNotices, types.text.get(), {{0}, {unlimited}, {kRecordChunk}, false}).get(),
            "Notices (warnings, operator-relevant events), one UTF-8 line each.");
 
-  const ChunkedSpec table{{P, B}, {P, B}, {1, B}, false, true};
+  const ChunkedSpec table{{P, B}, {P, B}, {1, B}, false, FrameCompression::kGzip};
   describe(ctx, makeChunked(ctx, file, kTableMean, H5T_IEEE_F32LE, table).get(),
            "Per pair (row) and Rusinkiewicz bin (column = (i_theta_h * N + i_theta_d) * N + i_phi_d), the mean sample: "
            "merged dark-subtracted radiance / (cos theta_i * (d0/d)^2), uncalibrated (f up to a per-pair scale).",
@@ -519,13 +547,13 @@ void writeLayout(const Context& ctx, hid_t file, const SessionMetadata& m, const
   describe(ctx, makeChunked(ctx, file, kTableState, H5T_STD_U8LE, table).get(),
            "Per pair and bin: 0 empty, 1 measured, 2 filled by interpolation, 3 reconstructed from the PCA model only.");
 
-  describe(ctx, makeChunked(ctx, file, kPcaMean, H5T_IEEE_F64LE, {{0}, {P}, {P}, false, false}).get(),
+  describe(ctx, makeChunked(ctx, file, kPcaMean, H5T_IEEE_F64LE, {{0}, {P}, {P}, false}).get(),
            "Mean spectrum over pairs of the PCA; empty until the adaptive plan decides.");
-  describe(ctx, makeChunked(ctx, file, kPcaBasis, H5T_IEEE_F64LE, {{0, P}, {P, P}, {1, P}, false, false}).get(),
+  describe(ctx, makeChunked(ctx, file, kPcaBasis, H5T_IEEE_F64LE, {{0, P}, {P, P}, {1, P}, false}).get(),
            "PCA basis: row c is principal component c over the pairs.");
-  describe(ctx, makeChunked(ctx, file, kPcaEigenvalues, H5T_IEEE_F64LE, {{0}, {P}, {P}, false, false}).get(),
+  describe(ctx, makeChunked(ctx, file, kPcaEigenvalues, H5T_IEEE_F64LE, {{0}, {P}, {P}, false}).get(),
            "PCA eigenvalue of each row of /pca/basis.");
-  describe(ctx, makeChunked(ctx, file, kPcaSelected, H5T_STD_I32LE, {{0}, {P}, {P}, false, false}).get(),
+  describe(ctx, makeChunked(ctx, file, kPcaSelected, H5T_STD_I32LE, {{0}, {P}, {P}, false}).get(),
            "Rows of /pairs the adaptive plan selected to measure.");
 }
 
@@ -701,6 +729,7 @@ SessionWriter SessionWriter::create(const std::filesystem::path& file, const Ses
   validateMetadata(ctx, metadata);
   std::error_code ec;
   if (std::filesystem::exists(file, ec)) ctx.reject("creating: the file already exists");
+  if (options.frameCompression == FrameCompression::kBlosc) requireBlosc(ctx);
   impl->types = makeTypes(ctx);
   Id fapl = fileAccess(ctx);
   impl->file = ctx.own(H5Fcreate(ctx.path.c_str(), H5F_ACC_EXCL, H5P_DEFAULT, fapl.get()), H5Fclose, "creating");
@@ -1091,6 +1120,15 @@ PcaRecord SessionReader::pca() {
   s.refresh(s.ds.pcaSelected, kPcaSelected);
   out.selectedPairs = readRows<std::int32_t>(s.ctx, s.ds.pcaSelected.get(), kPcaSelected, H5T_NATIVE_INT32);
   return out;
+}
+
+std::string_view frameCompressionName(FrameCompression c) {
+  switch (c) {
+    case FrameCompression::kNone: return "none";
+    case FrameCompression::kGzip: return "gzip";
+    case FrameCompression::kBlosc: return "blosc";
+  }
+  return "unknown";
 }
 
 }  // namespace brrdf::store

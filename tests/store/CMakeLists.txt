@@ -16,3 +16,13 @@ set_tests_properties("store: write a sample session for h5py" PROPERTIES FIXTURE
 add_test(NAME "store: h5py reads the session file"
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/check_h5py.py ${store_sample_file})
 set_tests_properties("store: h5py reads the session file" PROPERTIES FIXTURES_REQUIRED store_h5py_sample)
+
+# The same with blosc frames: h5py (and h5dump) find Debian's blosc plugin without HDF5_PLUGIN_PATH.
+set(store_blosc_sample_file ${CMAKE_CURRENT_BINARY_DIR}/h5py_sample_blosc.h5)
+add_test(NAME "store: write a blosc sample session for h5py"
+         COMMAND brrdf_store_write_sample ${store_blosc_sample_file} blosc)
+set_tests_properties("store: write a blosc sample session for h5py" PROPERTIES FIXTURES_SETUP store_h5py_blosc_sample)
+add_test(NAME "store: h5py reads the blosc session file"
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/check_h5py.py ${store_blosc_sample_file} blosc)
+set_tests_properties("store: h5py reads the blosc session file" PROPERTIES FIXTURES_REQUIRED store_h5py_blosc_sample
+                     ENVIRONMENT_MODIFICATION "HDF5_PLUGIN_PATH=unset:")

@@ -1,7 +1,9 @@
 #!/usr/bin/python3
 """Opens a session file written by brrdf_store_write_sample with h5py and checks its layout.
 
-Usage: check_h5py.py FILE. Exits non-zero (with a message) on the first mismatch.
+Usage: check_h5py.py FILE [gzip|blosc] (the frame compression FILE was written with; default
+gzip). Exits non-zero (with a message) on the first mismatch. blosc needs nothing but the Debian
+package hdf5-filter-plugin-blosc-serial: Debian's libhdf5 searches its plugin folder by default.
 """
 import sys
 
@@ -19,7 +21,7 @@ def expect(cond, msg):
         fail(msg)
 
 
-def main(path):
+def main(path, compression):
     with h5py.File(path, "r", libver="latest", swmr=True) as f:
         expect(f.attrs["format"] == b"brrdf-session", f"format attribute is {f.attrs['format']!r}")
         expect(int(f.attrs["format_version"]) == 1, "format_version != 1")
@@ -32,7 +34,14 @@ def main(path):
         expect(pix.dtype == np.uint16, f"/frames/pixels dtype {pix.dtype}")
         expect(pix.shape == (5, h, w), f"/frames/pixels shape {pix.shape}")
         expect(pix.fletcher32, "/frames/pixels has no Fletcher32")
-        expect(pix.compression == "gzip" and pix.shuffle, "/frames/pixels is not shuffle+gzip")
+        if compression == "gzip":
+            expect(pix.compression == "gzip" and pix.shuffle, "/frames/pixels is not shuffle+gzip")
+        else:
+            # h5py names only the filters it knows; others appear by id. cd_values: filter
+            # revision 2, blosc version, 2-byte elements, chunk bytes, clevel 5, byte shuffle, lz4.
+            blosc = pix._filters.get("32001")
+            expect(blosc is not None, f"/frames/pixels has no blosc filter (32001): {pix._filters}")
+            expect(tuple(blosc[2:]) == (2, h * w * 2, 5, 1, 1), f"/frames/pixels blosc cd_values {blosc}")
         expect(pix.chunks == (1, h, w), f"/frames/pixels chunks {pix.chunks}")
         expect(int(pix[0, 0, 0]) == 100 and int(pix[4, 3, 4]) == 3019, "pixel values differ")
 
@@ -73,6 +82,6 @@ def main(path):
 
 
 if __name__ == "__main__":
-    if len(sys.argv) != 2:
-        fail("usage: check_h5py.py FILE")
-    sys.exit(main(sys.argv[1]))
+    if len(sys.argv) not in (2, 3) or (len(sys.argv) == 3 and sys.argv[2] not in ("gzip", "blosc")):
+        fail("usage: check_h5py.py FILE [gzip|blosc]")
+    sys.exit(main(sys.argv[1], sys.argv[2] if len(sys.argv) == 3 else "gzip"))

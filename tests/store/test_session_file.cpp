@@ -27,6 +27,7 @@ namespace {
 constexpr int kW = 6;
 constexpr int kH = 4;
 constexpr std::size_t kPx = static_cast<std::size_t>(kW * kH);
+constexpr H5Z_filter_t kBloscFilter = 32001;  ///< hdf5-blosc (blosc_filter.h FILTER_BLOSC)
 
 /// A fresh path in store_test_files/ under the working directory (ctest: the build dir).
 fs::path freshPath(const std::string& name) {
@@ -138,6 +139,39 @@ std::vector<H5Z_filter_t> filtersOf(const fs::path& file, const char* dataset) {
   H5Dclose(d);
   H5Fclose(f);
   return out;
+}
+
+/// The cd_values of filter `index` of a dataset's creation property list.
+std::vector<unsigned> filterValues(const fs::path& file, const char* dataset, unsigned index) {
+  const hid_t f = H5Fopen(file.c_str(), H5F_ACC_RDONLY | H5F_ACC_SWMR_READ, H5P_DEFAULT);
+  REQUIRE(f >= 0);
+  const hid_t d = H5Dopen2(f, dataset, H5P_DEFAULT);
+  REQUIRE(d >= 0);
+  const hid_t dcpl = H5Dget_create_plist(d);
+  unsigned flags = 0;
+  std::size_t nvalues = 16;
+  std::vector<unsigned> values(nvalues);
+  unsigned filterConfig = 0;
+  CHECK(H5Pget_filter2(dcpl, index, &flags, &nvalues, values.data(), 0, nullptr, &filterConfig) >= 0);
+  values.resize(std::min<std::size_t>(nvalues, 16));
+  H5Pclose(dcpl);
+  H5Dclose(d);
+  H5Fclose(f);
+  return values;
+}
+
+/// The bytes chunk `frame` of a (N, H, W) dataset takes in the file (after its filters).
+std::uint64_t chunkBytes(const fs::path& file, const char* dataset, hsize_t frame) {
+  const hid_t f = H5Fopen(file.c_str(), H5F_ACC_RDONLY | H5F_ACC_SWMR_READ, H5P_DEFAULT);
+  REQUIRE(f >= 0);
+  const hid_t d = H5Dopen2(f, dataset, H5P_DEFAULT);
+  REQUIRE(d >= 0);
+  const hsize_t offset[3] = {frame, 0, 0};
+  hsize_t bytes = 0;
+  CHECK(H5Dget_chunk_storage_size(d, offset, &bytes) >= 0);
+  H5Dclose(d);
+  H5Fclose(f);
+  return bytes;
 }
 
 std::vector<double> readDoubles(const fs::path& file, const char* dataset) {
@@ -288,12 +322,12 @@ TEST_CASE("writePca replaces the previous PCA, also with fewer components, while
   CHECK(p.selectedPairs == smaller.selectedPairs);
 }
 
-TEST_CASE("frames carry Fletcher32; the compressed variant adds shuffle + deflate and round trips", "[store]") {
+TEST_CASE("frames carry Fletcher32; the gzip variant adds shuffle + deflate and round trips", "[store]") {
   const fs::path plain = freshPath("plain.h5");
   const fs::path packed = freshPath("packed.h5");
   {
     auto a = st::SessionWriter::create(plain, metadata());
-    auto b = st::SessionWriter::create(packed, metadata(), {.compressFrames = true});
+    auto b = st::SessionWriter::create(packed, metadata(), {.frameCompression = st::FrameCompression::kGzip});
     writeStep(a, 0, 1, 3, true);
     writeStep(b, 0, 1, 3, true);
   }
@@ -303,6 +337,92 @@ TEST_CASE("frames carry Fletcher32; the compressed variant adds shuffle + deflat
   CHECK(filtersOf(packed, "/table/mean") == std::vector<H5Z_filter_t>{H5Z_FILTER_SHUFFLE, H5Z_FILTER_DEFLATE});
   auto r = st::SessionReader::open(packed);
   for (std::uint64_t i = 0; i < 3; ++i) CHECK(r.framePixels(i) == framePixels(i));
+}
+
+TEST_CASE("the blosc variant carries filter 32001 (lz4, byte shuffle) + Fletcher32 and round trips", "[store]") {
+  const fs::path packed = freshPath("blosc.h5");
+  {
+    auto w = st::SessionWriter::create(packed, metadata(), {.frameCompression = st::FrameCompression::kBlosc});
+    writeStep(w, 0, 1, 3, true);
+  }
+  CHECK(filtersOf(packed, "/frames/pixels") == std::vector<H5Z_filter_t>{kBloscFilter, H5Z_FILTER_FLETCHER32});
+  // The table keeps shuffle + gzip whatever the frames use.
+  CHECK(filtersOf(packed, "/table/mean") == std::vector<H5Z_filter_t>{H5Z_FILTER_SHUFFLE, H5Z_FILTER_DEFLATE});
+  const std::vector<unsigned> cd = filterValues(packed, "/frames/pixels", 0);
+  REQUIRE(cd.size() == 7);
+  CHECK(cd[2] == 2);                 // bytes per element (set_local)
+  CHECK(cd[3] == kPx * 2);           // chunk bytes (set_local)
+  CHECK(cd[4] == 5);                 // clevel
+  CHECK(cd[5] == 1);                 // byte shuffle
+  CHECK(cd[6] == 1);                 // lz4
+  auto r = st::SessionReader::open(packed);
+  CHECK(r.summary().frameCount == 3);
+  for (std::uint64_t i = 0; i < 3; ++i) CHECK(r.framePixels(i) == framePixels(i));
+}
+
+TEST_CASE("a realistic frame (noise around a level) is stored smaller than raw, bit-exactly", "[store]") {
+  constexpr int kBigW = 320;
+  constexpr int kBigH = 240;
+  st::SessionMetadata m = metadata();
+  m.frameWidthPx = kBigW;
+  m.frameHeightPx = kBigH;
+  // Dark level ~1200 DN with shot + read noise of ~±20 DN (sum of 4 uniforms ≈ Gaussian) and a
+  // gentle gradient: what a camera frame of a diffuse sample looks like, not a run of zeros.
+  std::vector<std::uint16_t> px(static_cast<std::size_t>(kBigW * kBigH));
+  std::uint64_t state = 0x9E3779B97F4A7C15ULL;
+  const auto uniform = [&state] {
+    state = state * 6364136223846793005ULL + 1442695040888963407ULL;
+    return static_cast<double>(state >> 11) / static_cast<double>(1ULL << 53);
+  };
+  for (int y = 0; y < kBigH; ++y)
+    for (int x = 0; x < kBigW; ++x) {
+      const double noise = (uniform() + uniform() + uniform() + uniform() - 2.0) * 35.0;
+      px[static_cast<std::size_t>(y * kBigW + x)] = static_cast<std::uint16_t>(1200.0 + 0.5 * x + 0.25 * y + noise);
+    }
+  const std::uint64_t raw = px.size() * sizeof(std::uint16_t);
+  for (const auto mode : {st::FrameCompression::kGzip, st::FrameCompression::kBlosc}) {
+    const std::string name(st::frameCompressionName(mode));
+    INFO("frame_compression = " << name);
+    const fs::path file = freshPath("realistic-" + name + ".h5");
+    {
+      auto w = st::SessionWriter::create(file, m, {.frameCompression = mode});
+      w.appendFrame(frameRecord(0, 0, 0), px);
+    }
+    const std::uint64_t stored = chunkBytes(file, "/frames/pixels", 0);
+    INFO("stored " << stored << " of " << raw << " bytes");
+    CHECK(stored > 0);
+    CHECK(stored < raw * 4 / 5);  // both reach ~0.6 on this frame
+    auto r = st::SessionReader::open(file);
+    CHECK(r.framePixels(0) == px);
+  }
+}
+
+TEST_CASE("blosc without its plugin fails naming the plugin and the Debian package, writing nothing",
+          "[store][errors]") {
+  // Unload the filter and stop HDF5 from loading plugins: what a machine without the package sees.
+  REQUIRE(H5Zfilter_avail(kBloscFilter) > 0);  // loads it if nothing has yet
+  unsigned loading = 0;
+  REQUIRE(H5PLget_loading_state(&loading) >= 0);
+  REQUIRE(H5PLset_loading_state(0) >= 0);
+  REQUIRE(H5Zunregister(kBloscFilter) >= 0);
+  const fs::path file = freshPath("no_plugin.h5");
+  std::string message = "no StoreError";
+  try {
+    (void)st::SessionWriter::create(file, metadata(), {.frameCompression = st::FrameCompression::kBlosc});
+  } catch (const st::StoreError& e) {
+    message = e.what();
+  }
+  H5PLset_loading_state(loading);
+  CHECK(H5Zfilter_avail(kBloscFilter) > 0);  // loaded again
+  CHECK_THAT(message, Catch::Contains("blosc") && Catch::Contains("hdf5-filter-plugin-blosc-serial") &&
+                          Catch::Contains("32001") && Catch::Contains(file.string()));
+  CHECK_FALSE(fs::exists(file));
+}
+
+TEST_CASE("frame_compression names round trip", "[store]") {
+  CHECK(st::frameCompressionName(st::FrameCompression::kNone) == "none");
+  CHECK(st::frameCompressionName(st::FrameCompression::kGzip) == "gzip");
+  CHECK(st::frameCompressionName(st::FrameCompression::kBlosc) == "blosc");
 }
 
 TEST_CASE("a corrupted frame chunk fails its Fletcher32 check instead of returning bad pixels", "[store]") {

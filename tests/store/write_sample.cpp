@@ -1,19 +1,22 @@
 // write_sample — writes a small, known session file for tests/store/check_h5py.py.
-// Usage: brrdf_store_write_sample FILE   (FILE is replaced if it exists)
+// Usage: brrdf_store_write_sample FILE [gzip|blosc]   (FILE is replaced if it exists; default gzip)
 #include <cstdint>
 #include <cstdio>
 #include <exception>
 #include <filesystem>
+#include <string_view>
 #include <vector>
 
 #include "brrdf/store/session_file.hpp"
 
 int main(int argc, char** argv) {
-  if (argc != 2) {
-    std::fprintf(stderr, "usage: %s FILE\n", argv[0]);
+  namespace st = brrdf::store;
+  const std::string_view mode = argc == 3 ? std::string_view(argv[2]) : std::string_view("gzip");
+  if ((argc != 2 && argc != 3) || (mode != "gzip" && mode != "blosc")) {
+    std::fprintf(stderr, "usage: %s FILE [gzip|blosc]\n", argv[0]);
     return 2;
   }
-  namespace st = brrdf::store;
+  const st::FrameCompression compression = mode == "blosc" ? st::FrameCompression::kBlosc : st::FrameCompression::kGzip;
   try {
     const std::filesystem::path file = argv[1];
     std::filesystem::remove(file);
@@ -32,7 +35,7 @@ int main(int argc, char** argv) {
     m.tableResolution = 4;
     m.frameWidthPx = 5;
     m.frameHeightPx = 4;
-    auto w = st::SessionWriter::create(file, m, {.compressFrames = true});
+    auto w = st::SessionWriter::create(file, m, {.frameCompression = compression});
     // Step 0: dark series of 2 frames; steps 1..3: one frame per pair.
     std::vector<std::uint16_t> px(20);
     std::uint64_t frame = 0;

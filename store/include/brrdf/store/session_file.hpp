@@ -10,7 +10,7 @@
 //   /angles_deg            planned turntable angles, float64
 //   /axes/theta_h_deg, /axes/theta_d_deg, /axes/phi_d_deg   bin centres of the table
 //   /frames/pixels         (N, H, W) uint16, unlimited N, chunk (1, H, W), Fletcher32
-//                          (+ shuffle + gzip-1 when compressed)
+//                          (+ shuffle + gzip-1, or blosc-lz4 with byte shuffle, when compressed)
 //   /frames/index          (N) compound FrameRecord, unlimited
 //   /steps                 (S) compound StepRecord, unlimited — a step is done iff it is here
 //   /states                (M) compound StateRecord, unlimited — the last one is the state now
@@ -67,8 +67,19 @@ struct SessionMetadata {
   int frameHeightPx = 0;
 };
 
+/// How /frames/pixels is compressed (Fletcher32 is always on, after the compressor).
+enum class FrameCompression {
+  kNone,   ///< raw chunks
+  kGzip,   ///< HDF5's shuffle + deflate level 1 (built in; zlib-bound, ~110 MB/s)
+  kBlosc,  ///< HDF5 filter 32001 (hdf5-blosc): blosc level 5, byte shuffle, lz4. Needs the
+           ///< filter plugin (Debian: hdf5-filter-plugin-blosc-serial); create() fails without it
+};
+
+/// "none", "gzip", "blosc".
+std::string_view frameCompressionName(FrameCompression c);
+
 struct CreateOptions {
-  bool compressFrames = false;  ///< shuffle + gzip level 1 on /frames/pixels
+  FrameCompression frameCompression = FrameCompression::kNone;  ///< on /frames/pixels
 };
 
 /// One camera frame. Dark frames have dark = true and pairIndex = −1.
