@@ -58,7 +58,10 @@ TEST_CASE("rig config errors name the file, the key and the reason", "[hal][rig-
   CHECK_THAT(error("[camera]\nurl = \"gige://127.0.0.1\"\n"), Contains("rig.toml: configuration error: camera.url: is not a known key"));
   CHECK_THAT(error("[turntable]\nspeed_deg_per_s = -3\n"), Contains("turntable.speed_deg_per_s: = -3"));
   CHECK_THAT(error("[turntable]\nmin_deg = 90\nmax_deg = 10\n"), Contains("max_deg: must exceed min_deg"));
-  CHECK_THAT(error("[[led_wheel.leds]]\nslot = 1\nnominal_nm = 380\n"), Contains("used twice (or is the open slot)"));
+  CHECK_THAT(error("[[led_wheel.leds]]\nslot = 1\nnominal_nm = 380\n"), Contains("used twice (or is the open or the dark slot)"));
+  CHECK_THAT(error("[led_wheel]\ndark_slot = 6\n[[led_wheel.leds]]\nslot = 6\nnominal_nm = 380\n"),
+             Contains("used twice (or is the open or the dark slot)"));
+  CHECK_THAT(error("[led_wheel]\ndark_slot = 1\n"), Contains("led_wheel.dark_slot: is the open slot"));
   CHECK_THAT(error("[led_wheel]\nopen_slot = \"one\"\n"), Contains("led_wheel.open_slot: must be an integer"));
   CHECK_THAT(error("[camera\n"), Contains("line 1"));
   CHECK_THAT(error("[geometry]\nsphere_radius_mm = 50\ncamera_distance_mm = 40\n"),
@@ -91,5 +94,6 @@ TEST_CASE("deploy/rig/sim.toml parses", "[hal][rig-config]") {
       loadRigConfig(std::filesystem::path(BRRDF_MATERIALS_DIR).parent_path().parent_path() / "deploy" / "rig" / "sim.toml");
   INFO((c.ok() ? std::string() : c.error().what()));
   REQUIRE(c.ok());
-  CHECK(c->ledWheel.leds.size() == 5);
+  CHECK(c->ledWheel.leds.size() == 4);
+  CHECK(c->ledWheel.darkSlot == 6);  // the simulator's blank slot: dark frames
 }
