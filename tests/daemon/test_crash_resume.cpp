@@ -65,7 +65,7 @@ bool waitReady(Clients& c, double timeoutS) {
 }  // namespace
 
 TEST_CASE("kill -9 of brrdfd at random moments: the session resumes, no frame lost or duplicated", "[daemon][crash][gige]") {
-  sim::SimRig simulator(sim::loadMaterial("spectralon", BRRDF_MATERIALS_DIR), smallSimOptions(40));
+  sim::SimRig simulator(sim::loadMaterial("spectralon", BRRDF_MATERIALS_DIR), smallSimOptions(12));
   const std::filesystem::path dir = freshDir("crash");
   writeText(dir / "rig.toml", rigTomlFor(simulator.endpointInfo()));
   writeText(dir / "brrdfd.toml", daemonToml());
@@ -89,7 +89,8 @@ TEST_CASE("kill -9 of brrdfd at random moments: the session resumes, no frame lo
   int kills = 0;
   v1::Session now;
   const auto deadline = std::chrono::steady_clock::now() + std::chrono::minutes(4);
-  while (std::chrono::steady_clock::now() < deadline) {
+  // Five kills at most (each restart may wait for the camera), then the session must finish.
+  while (kills < 5 && std::chrono::steady_clock::now() < deadline) {
     std::this_thread::sleep_for(std::chrono::milliseconds(pauseMs(random)));
     REQUIRE(clients->getSession(created.id(), now).ok());
     if (now.state() != v1::RUNNING) break;

@@ -88,11 +88,9 @@ TEST_CASE("rig time: a move costs what the sim turntable's motion takes", "[sim]
 }
 
 TEST_CASE("rig time: a wheel change costs Fw102c::moveTimeS, the shortest way round", "[sim][rig_time]") {
-  // The default wheel's slot-6 LED (410 nm) lies inside the filter's range, so xenon serves 410 nm;
-  // put a 360 nm LED there to reach slot 6.
+  // The default wheel's slot 6 is blank (the dark plate); put a 360 nm LED there to reach it.
   SimRigConfig config = SimRigConfig::defaults();
-  for (LedConfig& led : config.leds)
-    if (led.slot == 6) led.peakNm = 360.0;
+  config.leds.push_back({6, 360.0, 12.0, 3.0});
   config.validate();
   VirtualClock clock(1000.0);
   Fw102cConfig wc;
