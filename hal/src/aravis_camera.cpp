@@ -254,6 +254,9 @@ struct AravisCamera::Impl {
     }
     identity.uri = uri;
 
+    // A client that died (kill -9, a crash) may have left the camera acquiring: stop it before
+    // configuring, so the stream set up below is the one the camera sends to.
+    arv_camera_stop_acquisition(camera, nullptr);
     // Settings, in the order GenICam cameras expect: format, acquisition mode, trigger.
     arv_camera_set_pixel_format_from_string(camera, kPixelFormat, e.out());
     if (e.failed()) return fail(std::string("setting PixelFormat=") + kPixelFormat);

@@ -84,9 +84,20 @@ inline v1::Plan smallFullPlan(std::vector<double> anglesDeg = {30, 60}, std::vec
   return plan;
 }
 
+/// A channel that retries connecting every 50–100 ms (gRPC's default backoff grows to minutes:
+/// a client waiting for a restarting daemon would see it long after it is up).
+inline std::shared_ptr<grpc::Channel> fastReconnectChannel(const std::string& address) {
+  grpc::ChannelArguments args;
+  args.SetInt(GRPC_ARG_INITIAL_RECONNECT_BACKOFF_MS, 50);
+  args.SetInt(GRPC_ARG_MIN_RECONNECT_BACKOFF_MS, 50);
+  args.SetInt(GRPC_ARG_MAX_RECONNECT_BACKOFF_MS, 100);
+  return grpc::CreateCustomChannel(address, grpc::InsecureChannelCredentials(), args);
+}
+
 struct Clients {
-  explicit Clients(const std::string& address)
-      : channel(grpc::CreateChannel(address, grpc::InsecureChannelCredentials())),
+  explicit Clients(const std::string& address) : Clients(grpc::CreateChannel(address, grpc::InsecureChannelCredentials())) {}
+  explicit Clients(std::shared_ptr<grpc::Channel> c)
+      : channel(std::move(c)),
         rig(v1::Rig::NewStub(channel)),
         plans(v1::Plans::NewStub(channel)),
         sessions(v1::Sessions::NewStub(channel)),

@@ -73,9 +73,9 @@ TEST_CASE("kill -9 of brrdfd at random moments: the session resumes, no frame lo
   const std::filesystem::path log = dir / "brrdfd.log";
 
   auto daemon = std::make_unique<DaemonProcess>(dir / "brrdfd.toml", log);
-  auto clients = std::make_unique<Clients>(address);
+  auto clients = std::make_unique<Clients>(fastReconnectChannel(address));
   REQUIRE(waitReady(*clients, 20));
-  const v1::Plan plan = smallFullPlan({20, 40, 60, 80, 100, 120});
+  const v1::Plan plan = smallFullPlan({20, 35, 50, 65, 80, 95, 110, 125});
   grpc::Status status;
   const v1::Session created = clients->create(plan, "crash", &status);
   INFO(status.error_message());
@@ -84,14 +84,19 @@ TEST_CASE("kill -9 of brrdfd at random moments: the session resumes, no frame lo
   const std::uint64_t plannedFrames = created.estimate().frames();
   REQUIRE(clients->call(&v1::Sessions::Stub::StartSession, created.id()).ok());
 
+  // Each round lets the (resumed) session complete 1–3 more steps, then kills the daemon a
+  // random 0–400 ms later: mid-frame, mid-merge, mid-flush, wherever that lands. Five rounds,
+  // then the session must finish. Waiting for progress (not a fixed time) keeps the rounds
+  // independent of how long a restart takes (a GigE camera may hold a dead client for seconds).
   std::mt19937 random(20261213);
-  std::uniform_int_distribution<int> pauseMs(150, 1200);
+  std::uniform_int_distribution<int> extraMs(0, 400), moreSteps(1, 3);
   int kills = 0;
   v1::Session now;
-  const auto deadline = std::chrono::steady_clock::now() + std::chrono::minutes(4);
-  // Five kills at most (each restart may wait for the camera), then the session must finish.
-  while (kills < 5 && std::chrono::steady_clock::now() < deadline) {
-    std::this_thread::sleep_for(std::chrono::milliseconds(pauseMs(random)));
+  REQUIRE(clients->getSession(created.id(), now).ok());
+  while (kills < 5 && now.state() == v1::RUNNING) {
+    const std::uint64_t target = now.progress().steps_done() + static_cast<std::uint64_t>(moreSteps(random));
+    now = clients->waitFor(created.id(), [&](const v1::Session& x) { return x.state() != v1::RUNNING || x.progress().steps_done() >= target; }, 90);
+    std::this_thread::sleep_for(std::chrono::milliseconds(extraMs(random)));
     REQUIRE(clients->getSession(created.id(), now).ok());
     if (now.state() != v1::RUNNING) break;
     clients.reset();
@@ -104,14 +109,15 @@ TEST_CASE("kill -9 of brrdfd at random moments: the session resumes, no frame lo
       CHECK(summary.steps.size() <= plannedSteps);
     }
     daemon = std::make_unique<DaemonProcess>(dir / "brrdfd.toml", log);
-    clients = std::make_unique<Clients>(address);
+    clients = std::make_unique<Clients>(fastReconnectChannel(address));
     // Startup opens the rig first; a camera whose dead client still holds it takes a while.
     REQUIRE(waitReady(*clients, 90));
+    REQUIRE(clients->getSession(created.id(), now).ok());
   }
   now = clients->waitFor(created.id(), [](const v1::Session& s) { return s.state() != v1::RUNNING; }, 120);
   INFO("after " << kills << " kills: " << now.state_reason() << " (log: " << log << ")");
   REQUIRE(now.state() == v1::DONE);
-  CHECK(kills >= 3);
+  CHECK(kills >= 3);  // a resumed daemon works on while the client reconnects: some rounds end early
   daemon.reset();
 
   store::SessionReader reader = store::SessionReader::open(created.file_path());
