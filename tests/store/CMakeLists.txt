@@ -4,7 +4,15 @@ add_executable(brrdf_store_tests test_session_file.cpp)
 find_package(Threads REQUIRED)
 target_link_libraries(brrdf_store_tests PRIVATE brrdf::store brrdf::core HDF5::HDF5 Threads::Threads brrdf_catch_main
                                                 brrdf::options)
-catch_discover_tests(brrdf_store_tests TEST_PREFIX "store: " PROPERTIES TIMEOUT 300)
+# Debian's libblosc keeps a few KiB it never frees, and HDF5 unloads the plugin at exit, so
+# LeakSanitizer reports them from an "<unknown module>" no suppression can name: the cases that
+# load blosc run without leak detection under the sanitizers (ASan's other checks stay on).
+set(store_blosc_env "")
+if(BRRDF_SANITIZE)
+  set(store_blosc_env ENVIRONMENT "ASAN_OPTIONS=detect_leaks=0:abort_on_error=1")
+endif()
+catch_discover_tests(brrdf_store_tests TEST_SPEC "~[blosc]" TEST_PREFIX "store: " PROPERTIES TIMEOUT 300)
+catch_discover_tests(brrdf_store_tests TEST_SPEC "[blosc]" TEST_PREFIX "store: " PROPERTIES TIMEOUT 300 ${store_blosc_env})
 
 # A file written by the library, opened by h5py (what a user without our code has).
 add_executable(brrdf_store_write_sample write_sample.cpp)
@@ -21,7 +29,8 @@ set_tests_properties("store: h5py reads the session file" PROPERTIES FIXTURES_RE
 set(store_blosc_sample_file ${CMAKE_CURRENT_BINARY_DIR}/h5py_sample_blosc.h5)
 add_test(NAME "store: write a blosc sample session for h5py"
          COMMAND brrdf_store_write_sample ${store_blosc_sample_file} blosc)
-set_tests_properties("store: write a blosc sample session for h5py" PROPERTIES FIXTURES_SETUP store_h5py_blosc_sample)
+set_tests_properties("store: write a blosc sample session for h5py" PROPERTIES FIXTURES_SETUP store_h5py_blosc_sample
+                     ${store_blosc_env})
 add_test(NAME "store: h5py reads the blosc session file"
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/check_h5py.py ${store_blosc_sample_file} blosc)
 set_tests_properties("store: h5py reads the blosc session file" PROPERTIES FIXTURES_REQUIRED store_h5py_blosc_sample

@@ -339,7 +339,7 @@ TEST_CASE("frames carry Fletcher32; the gzip variant adds shuffle + deflate and 
   for (std::uint64_t i = 0; i < 3; ++i) CHECK(r.framePixels(i) == framePixels(i));
 }
 
-TEST_CASE("the blosc variant carries filter 32001 (lz4, byte shuffle) + Fletcher32 and round trips", "[store]") {
+TEST_CASE("the blosc variant carries filter 32001 (lz4, byte shuffle) + Fletcher32 and round trips", "[store][blosc]") {
   const fs::path packed = freshPath("blosc.h5");
   {
     auto w = st::SessionWriter::create(packed, metadata(), {.frameCompression = st::FrameCompression::kBlosc});
@@ -360,7 +360,7 @@ TEST_CASE("the blosc variant carries filter 32001 (lz4, byte shuffle) + Fletcher
   for (std::uint64_t i = 0; i < 3; ++i) CHECK(r.framePixels(i) == framePixels(i));
 }
 
-TEST_CASE("a realistic frame (noise around a level) is stored smaller than raw, bit-exactly", "[store]") {
+TEST_CASE("a realistic frame (noise around a level) is stored smaller than raw, bit-exactly", "[store][blosc]") {
   constexpr int kBigW = 320;
   constexpr int kBigH = 240;
   st::SessionMetadata m = metadata();
