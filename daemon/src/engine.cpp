@@ -213,7 +213,7 @@ struct RunEngine::Run {
   // --- devices ---------------------------------------------------------------------------------
 
   void home() {
-    const auto timeout = std::chrono::milliseconds(static_cast<long>(config.rig.turntable.moveTimeoutS * 1000));
+    const auto timeout = millisecondsOf(config.rig.turntable.moveTimeoutS);
     (void)device("turntable", "homing", [&] { return turntable().home(); });
     (void)device("turntable", "waiting for the homing to finish", [&] { return turntable().waitUntilInPosition(timeout); });
     atDeg = kNan;
@@ -222,7 +222,7 @@ struct RunEngine::Run {
   void moveTo(double deg) {
     if (atDeg == deg) return;
     atDeg = kNan;
-    const auto timeout = std::chrono::milliseconds(static_cast<long>(config.rig.turntable.moveTimeoutS * 1000));
+    const auto timeout = millisecondsOf(config.rig.turntable.moveTimeoutS);
     (void)device("turntable", "moving to " + std::to_string(deg) + "°", [&] {
       hal::Status s = turntable().moveTo(deg);
       return s.ok() ? turntable().waitUntilInPosition(timeout) : s;
@@ -233,7 +233,7 @@ struct RunEngine::Run {
   void selectSlot(int slot) {
     if (wheelSlot == slot) return;
     wheelSlot = -1;
-    const auto timeout = std::chrono::milliseconds(static_cast<long>(config.rig.ledWheel.moveTimeoutS * 1000));
+    const auto timeout = millisecondsOf(config.rig.ledWheel.moveTimeoutS);
     (void)device("led_wheel", "selecting slot " + std::to_string(slot), [&] { return wheel().select(slot, timeout); });
     wheelSlot = slot;
   }
@@ -243,7 +243,7 @@ struct RunEngine::Run {
     if (known == nm) return;  // a re-tune to the same band still costs a settle on a VariSpec
     known = kNan;
     const double timeoutS = illumination ? config.rig.illuminationFilter.settleTimeoutS : config.rig.detectionFilter.settleTimeoutS;
-    const auto timeout = std::chrono::milliseconds(static_cast<long>(timeoutS * 1000));
+    const auto timeout = millisecondsOf(timeoutS);
     (void)device(illumination ? "illumination_filter" : "detection_filter", "tuning to " + std::to_string(nm) + " nm",
            [&] { return filter(illumination).tune(nm, timeout); });
     known = nm;
@@ -264,7 +264,7 @@ struct RunEngine::Run {
       (void)device("camera", "setting the exposure to " + std::to_string(us) + " µs", [&] { return camera().setExposureUs(us); });
       exposureUs = us;
     }
-    const auto timeout = std::chrono::milliseconds(static_cast<long>(us / 1000.0 + config.rig.camera.frameTimeoutS * 1000));
+    const auto timeout = frameTimeout(config.rig, us);
     hal::Result<hal::Frame> frame = device("camera", "a frame at " + std::to_string(us) + " µs", [&] { return camera().snap(timeout); });
     if (frame->widthPx != widthPx || frame->heightPx != heightPx)
       throw Fault{"camera", "delivered a " + std::to_string(frame->widthPx) + "×" + std::to_string(frame->heightPx) +

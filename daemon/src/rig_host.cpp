@@ -198,7 +198,7 @@ ApiResult<RigStatusInfo> RigHost::home(const std::string& leaseId) {
   BRRDF_CONTROL_PREAMBLE(leaseId)
   hal::Turntable* t = rig_->turntable();
   if (!t) return ApiError{ApiCode::kUnavailable, "turntable: not connected"};
-  const auto timeout = std::chrono::milliseconds(static_cast<long>(config_.rig.turntable.moveTimeoutS * 1000));
+  const auto timeout = millisecondsOf(config_.rig.turntable.moveTimeoutS);
   hal::Status s = t->home();
   if (s.ok()) s = t->waitUntilInPosition(timeout);
   if (!s.ok()) return deviceError(s.error());
@@ -215,7 +215,7 @@ ApiResult<RigStatusInfo> RigHost::move(const std::string& leaseId, double deg) {
   BRRDF_CONTROL_PREAMBLE(leaseId)
   hal::Turntable* t = rig_->turntable();
   if (!t) return ApiError{ApiCode::kUnavailable, "turntable: not connected"};
-  const auto timeout = std::chrono::milliseconds(static_cast<long>(config_.rig.turntable.moveTimeoutS * 1000));
+  const auto timeout = millisecondsOf(config_.rig.turntable.moveTimeoutS);
   hal::Status s = t->moveTo(deg);
   if (s.ok()) s = t->waitUntilInPosition(timeout);
   if (!s.ok()) return deviceError(s.error());
@@ -236,11 +236,11 @@ ApiResult<RigStatusInfo> RigHost::tune(const std::string& leaseId, double illumi
   }
   BRRDF_CONTROL_PREAMBLE(leaseId)
   if (illuminationNm != 0.0) {
-    hal::Status s = rig_->illuminationFilter()->tune(illuminationNm, std::chrono::milliseconds(static_cast<long>(config_.rig.illuminationFilter.settleTimeoutS * 1000)));
+    hal::Status s = rig_->illuminationFilter()->tune(illuminationNm, millisecondsOf(config_.rig.illuminationFilter.settleTimeoutS));
     if (!s.ok()) return deviceError(s.error());
   }
   if (detectionNm != 0.0) {
-    hal::Status s = rig_->detectionFilter()->tune(detectionNm, std::chrono::milliseconds(static_cast<long>(config_.rig.detectionFilter.settleTimeoutS * 1000)));
+    hal::Status s = rig_->detectionFilter()->tune(detectionNm, millisecondsOf(config_.rig.detectionFilter.settleTimeoutS));
     if (!s.ok()) return deviceError(s.error());
   }
   devices.unlock();
@@ -254,7 +254,7 @@ ApiResult<RigStatusInfo> RigHost::selectLed(const std::string& leaseId, int slot
   if (slot < 1 || slot > w->slotCount())
     return ApiError{ApiCode::kInvalidArgument, "slot = " + std::to_string(slot) + " is not on the " + std::to_string(w->slotCount()) + "-slot wheel"};
   BRRDF_CONTROL_PREAMBLE(leaseId)
-  hal::Status s = w->select(slot, std::chrono::milliseconds(static_cast<long>(config_.rig.ledWheel.moveTimeoutS * 1000)));
+  hal::Status s = w->select(slot, millisecondsOf(config_.rig.ledWheel.moveTimeoutS));
   if (!s.ok()) return deviceError(s.error());
   devices.unlock();
   poll();
@@ -276,13 +276,13 @@ ApiResult<hal::Frame> RigHost::snap(const std::string& leaseId, double exposureU
     hal::Result<int> at = rig_->ledWheel()->position();
     if (!at.ok()) return deviceError(at.error());
     restore = at.value();
-    hal::Status s = rig_->ledWheel()->select(config_.rig.ledWheel.darkSlot, std::chrono::milliseconds(static_cast<long>(config_.rig.ledWheel.moveTimeoutS * 1000)));
+    hal::Status s = rig_->ledWheel()->select(config_.rig.ledWheel.darkSlot, millisecondsOf(config_.rig.ledWheel.moveTimeoutS));
     if (!s.ok()) return deviceError(s.error());
   }
   hal::Status s = c->setExposureUs(exposureUs);
   if (!s.ok()) return deviceError(s.error());
-  hal::Result<hal::Frame> frame = c->snap(std::chrono::milliseconds(static_cast<long>(exposureUs / 1000 + config_.rig.camera.frameTimeoutS * 1000)));
-  if (dark) (void)rig_->ledWheel()->select(restore, std::chrono::milliseconds(static_cast<long>(config_.rig.ledWheel.moveTimeoutS * 1000)));
+  hal::Result<hal::Frame> frame = c->snap(frameTimeout(config_.rig, exposureUs));
+  if (dark) (void)rig_->ledWheel()->select(restore, millisecondsOf(config_.rig.ledWheel.moveTimeoutS));
   if (!frame.ok()) return deviceError(frame.error());
   return std::move(frame).value();
 }

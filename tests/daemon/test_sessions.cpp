@@ -28,6 +28,22 @@ std::vector<std::int32_t> statesInFile(const std::filesystem::path& file) {
   return out;
 }
 
+/// sd / mean of a pair's table over its measured bins with ≥ 4 samples, and how many there were.
+struct Spread {
+  double mean = 0, relativeSd = 0;
+  int bins = 0;
+};
+Spread spreadOf(const store::TableSlab& slab) {
+  double sum = 0, sum2 = 0;
+  Spread s;
+  for (std::size_t b = 0; b < slab.mean.size(); ++b)
+    if (slab.state[b] == 1 && slab.count[b] >= 4) sum += slab.mean[b], sum2 += double(slab.mean[b]) * slab.mean[b], ++s.bins;
+  if (s.bins == 0) return s;
+  s.mean = sum / s.bins;
+  s.relativeSd = std::sqrt(std::max(0.0, sum2 / s.bins - s.mean * s.mean)) / s.mean;
+  return s;
+}
+
 }  // namespace
 
 TEST_CASE("a FULL plan runs end to end: every frame, step and bin in the file, Lambertian flat", "[daemon][gige]") {
@@ -62,15 +78,10 @@ TEST_CASE("a FULL plan runs end to end: every frame, step and bin in the file, L
 
   // Spectralon is Lambertian: f = ρ/π in every bin, so the uncalibrated table of a diagonal pair is
   // one constant across the directions the sphere showed (the geometry divides out cosθi and 1/d²).
-  const store::TableSlab slab = reader.tableSlab(3);  // (560, 560)
-  double sum = 0, sum2 = 0;
-  int bins = 0;
-  for (std::size_t b = 0; b < slab.mean.size(); ++b)
-    if (slab.state[b] == 1 && slab.count[b] >= 4) sum += slab.mean[b], sum2 += double(slab.mean[b]) * slab.mean[b], ++bins;
-  REQUIRE(bins >= 20);
-  const double mean = sum / bins, sd = std::sqrt(std::max(0.0, sum2 / bins - mean * mean));
-  CHECK(mean > 0);
-  CHECK(sd / mean < 0.1);
+  const Spread flat = spreadOf(reader.tableSlab(3));  // (560, 560)
+  REQUIRE(flat.bins >= 20);
+  CHECK(flat.mean > 0);
+  CHECK(flat.relativeSd < 0.1);
 
   // Data service: a table slice, a frame (chunked, byte-exact) and the file with its digest.
   {
@@ -430,12 +441,7 @@ TEST_CASE("a METERED plan takes only the exposures each step needs, metered on t
   CHECK(summarised);
   CHECK(done.progress().rig_time_spent_s() < created.estimate().rig_time_s());  // the estimate is the full ladder
   // Still Lambertian-flat: the metered merge keeps its noise target.
-  const store::TableSlab slab = reader.tableSlab(3);
-  double sum = 0, sum2 = 0;
-  int bins = 0;
-  for (std::size_t b = 0; b < slab.mean.size(); ++b)
-    if (slab.state[b] == 1 && slab.count[b] >= 4) sum += slab.mean[b], sum2 += double(slab.mean[b]) * slab.mean[b], ++bins;
-  REQUIRE(bins >= 20);
-  const double mean = sum / bins, sd = std::sqrt(std::max(0.0, sum2 / bins - mean * mean));
-  CHECK(sd / mean < 0.1);
+  const Spread flat = spreadOf(reader.tableSlab(3));
+  REQUIRE(flat.bins >= 20);
+  CHECK(flat.relativeSd < 0.1);
 }

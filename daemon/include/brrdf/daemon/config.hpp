@@ -2,6 +2,7 @@
 // the camera's noise model and the rig-time model the estimates use.
 #pragma once
 
+#include <chrono>
 #include <filesystem>
 #include <string>
 #include <string_view>
@@ -29,6 +30,15 @@ struct DaemonConfig {
   TimingModel timing;                    ///< [timing]: the rig-time model of estimates
   std::string logLevel = "info";         ///< [log] level
 };
+
+/// A timeout of the config (seconds) as the HAL takes it.
+[[nodiscard]] inline std::chrono::milliseconds millisecondsOf(double seconds) {
+  return std::chrono::milliseconds(static_cast<long>(seconds * 1000));
+}
+/// How long one frame of `exposureUs` may take to arrive: the exposure plus camera.frame_timeout_s.
+[[nodiscard]] inline std::chrono::milliseconds frameTimeout(const hal::RigConfig& rig, double exposureUs) {
+  return std::chrono::milliseconds(static_cast<long>(exposureUs / 1000.0 + rig.camera.frameTimeoutS * 1000));
+}
 
 /// Thrown for a config that cannot be used; the message names the file, the key and why.
 class ConfigError : public std::runtime_error {
