@@ -37,6 +37,15 @@ int main(int argc, char** argv) {
   if (printConfig) {
     std::printf("rig config %s, storage %s, listen %s and unix:%s, table %u³\n", config.rigConfigPath.c_str(),
                 config.storageDir.c_str(), config.listenTcp.c_str(), config.listenUnix.c_str(), config.tableResolution);
+    if (config.auth())
+      std::printf("auth: on, %zu token(s) from %s\n", config.authTokens.size(), config.authTokenFile.c_str());
+    else
+      std::printf("auth: off (no [auth] token_file: any client that reaches a listen address may call)\n");
+    if (config.tls())
+      std::printf("TLS: on for tcp %s (certificate %s, key %s); unix socket plaintext\n", config.listenTcp.c_str(),
+                  config.tlsCertPath.c_str(), config.tlsKeyPath.c_str());
+    else
+      std::printf("TLS: off (no [listen] tls_cert / tls_key)\n");
     return 0;
   }
   std::signal(SIGINT, onSignal);

@@ -1,11 +1,16 @@
 // config.cpp — the strict reader of brrdfd.toml.
 #include "brrdf/daemon/config.hpp"
 
+#include <algorithm>
 #include <cmath>
+#include <memory>
 #include <fstream>
 #include <set>
 #include <sstream>
 
+#include <openssl/err.h>
+#include <openssl/pem.h>
+#include <openssl/x509.h>
 #include <toml++/toml.h>
 
 namespace brrdf::daemon {
@@ -85,7 +90,64 @@ std::string readFile(const std::filesystem::path& file, const char* what) {
   return s.str();
 }
 
+bool printableAscii(std::string_view s) {
+  return std::all_of(s.begin(), s.end(), [](char ch) { return ch > 0x20 && ch < 0x7f; });
+}
+
+/// The TLS certificate and key must be PEM, the key unencrypted (gRPC cannot ask for a
+/// passphrase) and the certificate's: checked here, or gRPC would only fail to listen.
+void checkTlsPair(const DaemonConfig& c) {
+  const auto bioOf = [](const std::string& pem) {
+    return std::unique_ptr<BIO, decltype(&BIO_free)>(BIO_new_mem_buf(pem.data(), static_cast<int>(pem.size())), BIO_free);
+  };
+  const auto noPassphrase = [](char*, int, int, void*) { return 0; };
+  auto certBio = bioOf(c.tlsCertPem);
+  std::unique_ptr<X509, decltype(&X509_free)> cert(PEM_read_bio_X509(certBio.get(), nullptr, noPassphrase, nullptr), X509_free);
+  auto keyBio = bioOf(c.tlsKeyPem);
+  std::unique_ptr<EVP_PKEY, decltype(&EVP_PKEY_free)> key(PEM_read_bio_PrivateKey(keyBio.get(), nullptr, noPassphrase, nullptr),
+                                                          EVP_PKEY_free);
+  const bool matches = cert && key && X509_check_private_key(cert.get(), key.get()) == 1;
+  ERR_clear_error();
+  if (!cert) throw ConfigError(c.tlsCertPath.string() + ": listen.tls_cert names no PEM certificate (-----BEGIN CERTIFICATE-----)");
+  if (!key) throw ConfigError(c.tlsKeyPath.string() + ": listen.tls_key names no unencrypted PEM private key");
+  if (!matches)
+    throw ConfigError(c.tlsKeyPath.string() + ": listen.tls_key is not the private key of listen.tls_cert (" +
+                      c.tlsCertPath.string() + ")");
+}
+
 }  // namespace
+
+std::vector<AuthToken> parseTokenFile(std::string_view text, const std::filesystem::path& file) {
+  const std::string name = file.string();
+  std::vector<AuthToken> tokens;
+  std::vector<std::size_t> lines;  // where each token is, for "the same token as line N"
+  std::istringstream in{std::string(text)};
+  std::string line;
+  for (std::size_t number = 1; std::getline(in, line); ++number) {
+    std::istringstream split(line);
+    std::vector<std::string> words;
+    for (std::string w; split >> w;) words.push_back(w);
+    if (words.empty() || words.front().front() == '#') continue;
+    const std::string at = name + ":" + std::to_string(number) + ": ";
+    if (words.size() > 2)
+      throw ConfigError(at + std::to_string(words.size()) + " words: a token line is \"name token\" or \"token\"");
+    AuthToken t{words.size() == 2 ? words.front() : "line " + std::to_string(number), words.back()};
+    if (!printableAscii(t.token))
+      throw ConfigError(at + "the token has a character that is not printable ASCII (metadata cannot carry it)");
+    if (t.token.size() < 16)
+      throw ConfigError(at + "the token has " + std::to_string(t.token.size()) +
+                        " characters; at least 16 are needed (e.g. openssl rand -hex 32)");
+    if (!std::all_of(t.name.begin(), t.name.end(), [](char ch) { return static_cast<unsigned char>(ch) >= 0x20 && ch != 0x7f; }))
+      throw ConfigError(at + "the name has a control character");
+    for (std::size_t i = 0; i < tokens.size(); ++i)
+      if (tokens[i].token == t.token) throw ConfigError(at + "the same token as line " + std::to_string(lines[i]));
+    tokens.push_back(std::move(t));
+    lines.push_back(number);
+  }
+  if (tokens.empty())
+    throw ConfigError(name + ": no tokens in the file named by auth.token_file (one a line: \"name token\" or \"token\"; # comments)");
+  return tokens;
+}
 
 DaemonConfig parseDaemonConfig(std::string_view text, const std::filesystem::path& file) {
   const std::string name = file.string();
@@ -132,9 +194,25 @@ DaemonConfig parseDaemonConfig(std::string_view text, const std::filesystem::pat
   Section listen = top.child("listen");
   listen.string("tcp", c.listenTcp, true);
   listen.string("unix", c.listenUnix, true);
+  std::string tlsCert, tlsKey;
+  listen.string("tls_cert", tlsCert);
+  listen.string("tls_key", tlsKey);
   listen.refuseUnknownKeys();
   if (c.listenUnix.empty()) c.listenUnix = (c.storageDir / "brrdfd.sock").string();
   if (c.listenTcp.empty() && c.listenUnix == "none") top.fail("listen", "needs at least one address");
+  if (!tlsCert.empty() && tlsKey.empty())
+    listen.fail("tls_cert", "= \"" + tlsCert + "\" needs listen.tls_key as well (the certificate's PEM private key)");
+  if (tlsCert.empty() && !tlsKey.empty())
+    listen.fail("tls_key", "= \"" + tlsKey + "\" needs listen.tls_cert as well (the PEM certificate it is the key of)");
+  if (!tlsCert.empty()) c.tlsCertPath = relative(tlsCert), c.tlsKeyPath = relative(tlsKey);
+
+  Section auth = top.child("auth");
+  std::string tokenFile;
+  auth.string("token_file", tokenFile);
+  auth.refuseUnknownKeys();
+  if (top.has("auth") && tokenFile.empty())
+    top.fail("auth.token_file", "is required in [auth]: the file of tokens, one a line (no [auth]: no token needed)");
+  if (!tokenFile.empty()) c.authTokenFile = relative(tokenFile);
 
   Section capture = top.child("capture");
   long long resolution = c.tableResolution, retries = c.retries;
@@ -171,6 +249,14 @@ DaemonConfig parseDaemonConfig(std::string_view text, const std::filesystem::pat
   static const std::set<std::string> levels{"trace", "debug", "info", "warn", "error"};
   if (!levels.count(c.logLevel)) top.fail("log.level", "= \"" + c.logLevel + "\" must be trace, debug, info, warn or error");
   top.refuseUnknownKeys();
+
+  if (!c.tlsCertPath.empty()) {
+    c.tlsCertPem = readFile(c.tlsCertPath, "TLS certificate named by listen.tls_cert");
+    c.tlsKeyPem = readFile(c.tlsKeyPath, "TLS private key named by listen.tls_key");
+    checkTlsPair(c);
+  }
+  if (!c.authTokenFile.empty())
+    c.authTokens = parseTokenFile(readFile(c.authTokenFile, "token file named by auth.token_file"), c.authTokenFile);
 
   c.rigConfigToml = readFile(c.rigConfigPath, "rig config named by rig.config");
   hal::Result<hal::RigConfig> rigConfig = hal::parseRigConfig(c.rigConfigToml, c.rigConfigPath.string());

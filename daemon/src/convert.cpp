@@ -13,6 +13,7 @@ grpc::Status toStatus(const ApiError& error) {
     case ApiCode::kAlreadyExists: return {grpc::StatusCode::ALREADY_EXISTS, error.message};
     case ApiCode::kUnavailable: return {grpc::StatusCode::UNAVAILABLE, error.message};
     case ApiCode::kResourceExhausted: return {grpc::StatusCode::RESOURCE_EXHAUSTED, error.message};
+    case ApiCode::kUnauthenticated: return {grpc::StatusCode::UNAUTHENTICATED, error.message};
     case ApiCode::kInternal: break;
   }
   return {grpc::StatusCode::INTERNAL, error.message};

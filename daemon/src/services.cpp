@@ -10,9 +10,11 @@
 
 #include <grpcpp/ext/proto_server_reflection_plugin.h>
 #include <grpcpp/health_check_service_interface.h>
+#include <grpcpp/security/server_credentials.h>
 #include <grpcpp/server_builder.h>
 #include <spdlog/spdlog.h>
 
+#include "brrdf/daemon/auth.hpp"
 #include "brrdf/daemon/convert.hpp"
 #include "brrdf/store/session_file.hpp"
 #include "brrdf/v1/data.grpc.pb.h"
@@ -72,23 +74,35 @@ Status writeFrame(const hal::Frame& frame, grpc::ServerWriter<v1::FrameChunk>* w
 }  // namespace
 
 struct Daemon::Services {
-  Services(RigHost& r, SessionManager& s, const DaemonConfig& c) : rig(r), sessions(s), config(c) {}
+  Services(RigHost& r, SessionManager& s, const DaemonConfig& c)
+      : rig(r), sessions(s), config(c), auth(c.authTokens, c.authTokenFile) {}
   Services(const Services&) = delete;
   Services& operator=(const Services&) = delete;
   RigHost& rig;
   SessionManager& sessions;
   const DaemonConfig& config;
+  TokenAuth auth;
+
+  /// The first line of every brrdf.v1 handler: refused (UNAUTHENTICATED) without one of the
+  /// [auth] tokens; always OK when none is configured. Health and reflection are not checked.
+  template <typename Grpc>
+  Status authorize(const ServerContext* context, const char* method) {
+    if (std::optional<ApiError> refused = auth.check(*context, Grpc::service_full_name(), method)) return toStatus(*refused);
+    return Status::OK;
+  }
 
   // --- Rig ---------------------------------------------------------------------------------------
   class RigService final : public v1::Rig::Service {
   public:
     explicit RigService(Services& s) : s_(s) {}
-    Status GetStatus(ServerContext*, const v1::GetStatusRequest*, v1::RigStatus* out) override {
+    Status GetStatus(ServerContext* context, const v1::GetStatusRequest*, v1::RigStatus* out) override {
+      if (Status s = s_.authorize<v1::Rig>(context, __func__); !s.ok()) return s;
       toProto(s_.rig.status(), *out);
       return Status::OK;
     }
     Status WatchStatus(ServerContext* context, const v1::WatchStatusRequest* request,
                        grpc::ServerWriter<v1::RigStatus>* writer) override {
+      if (Status s = s_.authorize<v1::Rig>(context, __func__); !s.ok()) return s;
       const double heartbeat = request->heartbeat_s() == 0 ? 5.0 : request->heartbeat_s();
       if (!std::isfinite(heartbeat) || heartbeat < 0.1 || heartbeat > 3600)
         return invalid("heartbeat_s", "= " + std::to_string(request->heartbeat_s()) + " must be 0 (default) or in [0.1, 3600]");
@@ -107,7 +121,8 @@ struct Daemon::Services {
       }
       return Status::OK;
     }
-    Status AcquireLock(ServerContext*, const v1::AcquireLockRequest* r, v1::AcquireLockResponse* out) override {
+    Status AcquireLock(ServerContext* context, const v1::AcquireLockRequest* r, v1::AcquireLockResponse* out) override {
+      if (Status s = s_.authorize<v1::Rig>(context, __func__); !s.ok()) return s;
       if (r->client_name().empty() || r->client_name().size() > 64 || !printable(r->client_name()))
         return invalid("client_name", "must be 1…64 printable characters");
       if (Status s = checkLease(r->lease_s()); !s.ok()) return s;
@@ -122,34 +137,41 @@ struct Daemon::Services {
       out->set_lease_s(r->lease_s());
       return Status::OK;
     }
-    Status RenewLock(ServerContext*, const v1::RenewLockRequest* r, v1::RenewLockResponse* out) override {
+    Status RenewLock(ServerContext* context, const v1::RenewLockRequest* r, v1::RenewLockResponse* out) override {
+      if (Status s = s_.authorize<v1::Rig>(context, __func__); !s.ok()) return s;
       if (r->lease_id().empty()) return invalid("lease_id", "is empty");
       if (Status s = checkLease(r->lease_s()); !s.ok()) return s;
       if (!s_.rig.lock().renew(r->lease_id(), r->lease_s())) return notHolder(r->lease_id());
       out->set_lease_s(r->lease_s());
       return Status::OK;
     }
-    Status ReleaseLock(ServerContext*, const v1::ReleaseLockRequest* r, v1::ReleaseLockResponse*) override {
+    Status ReleaseLock(ServerContext* context, const v1::ReleaseLockRequest* r, v1::ReleaseLockResponse*) override {
+      if (Status s = s_.authorize<v1::Rig>(context, __func__); !s.ok()) return s;
       if (r->lease_id().empty()) return invalid("lease_id", "is empty");
       if (!s_.rig.lock().release(r->lease_id())) return notHolder(r->lease_id());
       return Status::OK;
     }
-    Status Home(ServerContext*, const v1::HomeRequest* r, v1::RigStatus* out) override {
+    Status Home(ServerContext* context, const v1::HomeRequest* r, v1::RigStatus* out) override {
+      if (Status s = s_.authorize<v1::Rig>(context, __func__); !s.ok()) return s;
       return answer(s_.rig.home(r->lease_id()), out, [](const RigStatusInfo& s, v1::RigStatus& o) { toProto(s, o); });
     }
-    Status Move(ServerContext*, const v1::MoveRequest* r, v1::RigStatus* out) override {
+    Status Move(ServerContext* context, const v1::MoveRequest* r, v1::RigStatus* out) override {
+      if (Status s = s_.authorize<v1::Rig>(context, __func__); !s.ok()) return s;
       return answer(s_.rig.move(r->lease_id(), r->turntable_deg()), out, [](const RigStatusInfo& s, v1::RigStatus& o) { toProto(s, o); });
     }
-    Status TuneFilters(ServerContext*, const v1::TuneFiltersRequest* r, v1::RigStatus* out) override {
+    Status TuneFilters(ServerContext* context, const v1::TuneFiltersRequest* r, v1::RigStatus* out) override {
+      if (Status s = s_.authorize<v1::Rig>(context, __func__); !s.ok()) return s;
       if (r->illumination_nm() == 0 && r->detection_nm() == 0)
         return invalid("illumination_nm", "and detection_nm are both 0: nothing to tune");
       return answer(s_.rig.tune(r->lease_id(), r->illumination_nm(), r->detection_nm()), out,
                     [](const RigStatusInfo& s, v1::RigStatus& o) { toProto(s, o); });
     }
-    Status SelectLed(ServerContext*, const v1::SelectLedRequest* r, v1::RigStatus* out) override {
+    Status SelectLed(ServerContext* context, const v1::SelectLedRequest* r, v1::RigStatus* out) override {
+      if (Status s = s_.authorize<v1::Rig>(context, __func__); !s.ok()) return s;
       return answer(s_.rig.selectLed(r->lease_id(), r->slot()), out, [](const RigStatusInfo& s, v1::RigStatus& o) { toProto(s, o); });
     }
-    Status SnapFrame(ServerContext*, const v1::SnapFrameRequest* r, grpc::ServerWriter<v1::FrameChunk>* writer) override {
+    Status SnapFrame(ServerContext* context, const v1::SnapFrameRequest* r, grpc::ServerWriter<v1::FrameChunk>* writer) override {
+      if (Status s = s_.authorize<v1::Rig>(context, __func__); !s.ok()) return s;
       ApiResult<hal::Frame> frame = s_.rig.snap(r->lease_id(), r->exposure_us(), r->dark());
       if (const auto* error = std::get_if<ApiError>(&frame)) return toStatus(*error);
       return writeFrame(std::get<hal::Frame>(frame), writer);
@@ -174,14 +196,21 @@ struct Daemon::Services {
   class PlanService final : public v1::Plans::Service {
   public:
     explicit PlanService(Services& s) : s_(s) {}
-    Status BuildPlan(ServerContext*, const v1::BuildPlanRequest* r, v1::Plan* out) override {
+    Status BuildPlan(ServerContext* context, const v1::BuildPlanRequest* r, v1::Plan* out) override {
+      if (Status s = s_.authorize<v1::Plans>(context, __func__); !s.ok()) return s;
       PlanResult plan = buildPlan(fromProto(*r), s_.rig.limits());
       if (const auto* error = std::get_if<FieldError>(&plan)) return toStatus(*error);
       toProto(std::get<PlanSpec>(plan), *out);
       return Status::OK;
     }
-    Status ValidatePlan(ServerContext*, const v1::Plan* r, v1::PlanEstimate* out) override { return estimate(*r, out); }
-    Status EstimatePlan(ServerContext*, const v1::Plan* r, v1::PlanEstimate* out) override { return estimate(*r, out); }
+    Status ValidatePlan(ServerContext* context, const v1::Plan* r, v1::PlanEstimate* out) override {
+      if (Status s = s_.authorize<v1::Plans>(context, __func__); !s.ok()) return s;
+      return estimate(*r, out);
+    }
+    Status EstimatePlan(ServerContext* context, const v1::Plan* r, v1::PlanEstimate* out) override {
+      if (Status s = s_.authorize<v1::Plans>(context, __func__); !s.ok()) return s;
+      return estimate(*r, out);
+    }
 
   private:
     Status estimate(const v1::Plan& r, v1::PlanEstimate* out) {
@@ -203,7 +232,8 @@ struct Daemon::Services {
   class SessionService final : public v1::Sessions::Service {
   public:
     explicit SessionService(Services& s) : s_(s) {}
-    Status CreateSession(ServerContext*, const v1::CreateSessionRequest* r, v1::Session* out) override {
+    Status CreateSession(ServerContext* context, const v1::CreateSessionRequest* r, v1::Session* out) override {
+      if (Status s = s_.authorize<v1::Sessions>(context, __func__); !s.ok()) return s;
       if (r->name().empty() || r->name().size() > 128 || !printable(r->name())) return invalid("name", "must be 1…128 printable characters");
       if (r->material().size() > 128 || !printable(r->material())) return invalid("material", "must be 0…128 printable characters");
       if (!r->has_plan()) return invalid("plan", "is missing");
@@ -215,23 +245,30 @@ struct Daemon::Services {
       return answer(s_.sessions.create(r->name(), r->material(), plan, planToJson(stored)), out,
                     [](const SessionInfo& s, v1::Session& o) { toProto(s, o); });
     }
-    Status StartSession(ServerContext*, const v1::SessionRequest* r, v1::Session* out) override {
+    Status StartSession(ServerContext* context, const v1::SessionRequest* r, v1::Session* out) override {
+      if (Status s = s_.authorize<v1::Sessions>(context, __func__); !s.ok()) return s;
       return call(r->id(), out, [&] { return s_.sessions.start(r->id()); });
     }
-    Status PauseSession(ServerContext*, const v1::SessionRequest* r, v1::Session* out) override {
-      return call(r->id(), out, [&] { return s_.sessions.pause(r->id()); });
+    Status PauseSession(ServerContext* context, const v1::SessionRequest* r, v1::Session* out) override {
+      if (Status s = s_.authorize<v1::Sessions>(context, __func__); !s.ok()) return s;
+      if (r->reason().size() > 512) return invalid("reason", "must be at most 512 characters (it is recorded in the file)");
+      return call(r->id(), out, [&] { return s_.sessions.pause(r->id(), r->reason()); });
     }
-    Status ResumeSession(ServerContext*, const v1::SessionRequest* r, v1::Session* out) override {
+    Status ResumeSession(ServerContext* context, const v1::SessionRequest* r, v1::Session* out) override {
+      if (Status s = s_.authorize<v1::Sessions>(context, __func__); !s.ok()) return s;
       return call(r->id(), out, [&] { return s_.sessions.resume(r->id()); });
     }
-    Status CancelSession(ServerContext*, const v1::CancelSessionRequest* r, v1::Session* out) override {
+    Status CancelSession(ServerContext* context, const v1::CancelSessionRequest* r, v1::Session* out) override {
+      if (Status s = s_.authorize<v1::Sessions>(context, __func__); !s.ok()) return s;
       if (r->reason().empty() || r->reason().size() > 512) return invalid("reason", "must be 1…512 characters (it is recorded in the file)");
       return call(r->id(), out, [&] { return s_.sessions.cancel(r->id(), r->reason()); });
     }
-    Status GetSession(ServerContext*, const v1::SessionRequest* r, v1::Session* out) override {
+    Status GetSession(ServerContext* context, const v1::SessionRequest* r, v1::Session* out) override {
+      if (Status s = s_.authorize<v1::Sessions>(context, __func__); !s.ok()) return s;
       return call(r->id(), out, [&] { return s_.sessions.get(r->id()); });
     }
-    Status ListSessions(ServerContext*, const v1::ListSessionsRequest* r, v1::ListSessionsResponse* out) override {
+    Status ListSessions(ServerContext* context, const v1::ListSessionsRequest* r, v1::ListSessionsResponse* out) override {
+      if (Status s = s_.authorize<v1::Sessions>(context, __func__); !s.ok()) return s;
       std::vector<SessionState> states;
       for (int i = 0; i < r->states_size(); ++i) {
         const int s = r->states(i);
@@ -242,6 +279,7 @@ struct Daemon::Services {
       return Status::OK;
     }
     Status WatchSession(ServerContext* context, const v1::SessionRequest* r, grpc::ServerWriter<v1::SessionEvent>* writer) override {
+      if (Status s = s_.authorize<v1::Sessions>(context, __func__); !s.ok()) return s;
       if (Status s = checkSessionId(r->id()); !s.ok()) return s;
       ApiResult<SessionInfo> first = s_.sessions.get(r->id());
       if (const auto* error = std::get_if<ApiError>(&first)) return toStatus(*error);
@@ -290,7 +328,8 @@ struct Daemon::Services {
   class DataService final : public v1::Data::Service {
   public:
     explicit DataService(Services& s) : s_(s) {}
-    Status GetTableSlice(ServerContext*, const v1::TableSliceRequest* r, v1::TableSlice* out) override {
+    Status GetTableSlice(ServerContext* context, const v1::TableSliceRequest* r, v1::TableSlice* out) override {
+      if (Status s = s_.authorize<v1::Data>(context, __func__); !s.ok()) return s;
       if (Status s = checkSessionId(r->session_id()); !s.ok()) return s;
       ApiResult<SessionInfo> session = s_.sessions.get(r->session_id());
       if (const auto* error = std::get_if<ApiError>(&session)) return toStatus(*error);
@@ -323,7 +362,8 @@ struct Daemon::Services {
       }
       return Status::OK;
     }
-    Status GetFrame(ServerContext*, const v1::FrameRequest* r, grpc::ServerWriter<v1::FrameChunk>* writer) override {
+    Status GetFrame(ServerContext* context, const v1::FrameRequest* r, grpc::ServerWriter<v1::FrameChunk>* writer) override {
+      if (Status s = s_.authorize<v1::Data>(context, __func__); !s.ok()) return s;
       if (Status s = checkSessionId(r->session_id()); !s.ok()) return s;
       ApiResult<std::filesystem::path> file = s_.sessions.fileOf(r->session_id());
       if (const auto* error = std::get_if<ApiError>(&file)) return toStatus(*error);
@@ -344,6 +384,7 @@ struct Daemon::Services {
       return writeFrame(frame, writer);
     }
     Status DownloadSessionFile(ServerContext* context, const v1::DownloadRequest* r, grpc::ServerWriter<v1::FileChunk>* writer) override {
+      if (Status s = s_.authorize<v1::Data>(context, __func__); !s.ok()) return s;
       if (Status s = checkSessionId(r->session_id()); !s.ok()) return s;
       ApiResult<std::filesystem::path> file = s_.sessions.fileOf(r->session_id());
       if (const auto* error = std::get_if<ApiError>(&file)) return toStatus(*error);
@@ -405,7 +446,16 @@ Daemon::Daemon(const DaemonConfig& config) : config_(config) {
   grpc::reflection::InitProtoReflectionServerBuilderPlugin();
   grpc::ServerBuilder builder;
   int tcpPort = 0;
-  if (!config_.listenTcp.empty()) builder.AddListeningPort(config_.listenTcp, grpc::InsecureServerCredentials(), &tcpPort);
+  if (!config_.listenTcp.empty()) {
+    // TLS on the TCP port only: the unix socket is local and guarded by its file's permissions.
+    std::shared_ptr<grpc::ServerCredentials> credentials = grpc::InsecureServerCredentials();
+    if (config_.tls()) {
+      grpc::SslServerCredentialsOptions tls;  // no client certificate is asked for: clients send a token
+      tls.pem_key_cert_pairs.push_back({config_.tlsKeyPem, config_.tlsCertPem});
+      credentials = grpc::SslServerCredentials(tls);
+    }
+    builder.AddListeningPort(config_.listenTcp, credentials, &tcpPort);
+  }
   if (!config_.listenUnix.empty() && config_.listenUnix != "none") {
     std::filesystem::remove(config_.listenUnix);  // a socket left by a killed daemon
     builder.AddListeningPort("unix:" + config_.listenUnix, grpc::InsecureServerCredentials());
@@ -422,6 +472,16 @@ Daemon::Daemon(const DaemonConfig& config) : config_(config) {
     addresses_.push_back(host + ":" + std::to_string(tcpPort));
   }
   if (!config_.listenUnix.empty() && config_.listenUnix != "none") addresses_.push_back("unix:" + config_.listenUnix);
+  spdlog::info("auth: {}; TLS: {}",
+               config_.auth() ? std::to_string(config_.authTokens.size()) + " token(s) from " + config_.authTokenFile.string()
+                              : std::string("off (no [auth])"),
+               config_.tls() ? "on for tcp (" + config_.tlsCertPath.string() + ")" : std::string("off"));
+  if (!config_.listenTcp.empty() && !config_.tls()) {
+    const std::string host = config_.listenTcp.substr(0, config_.listenTcp.rfind(':'));
+    if (host != "127.0.0.1" && host != "localhost" && host != "[::1]")
+      spdlog::warn("listening on {} without TLS: tokens and data cross the network in the clear ([listen] tls_cert / tls_key)",
+                   config_.listenTcp);
+  }
   server_->GetHealthCheckService()->SetServingStatus(true);
   sessions_->loadExisting();
 }

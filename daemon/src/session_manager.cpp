@@ -14,6 +14,21 @@ namespace {
 constexpr std::size_t kMaxNotices = 100;
 constexpr std::size_t kMaxLoggedEvents = 2000;
 
+/// The rig time a FULL plan of the same angles, pairs and bracket would take: what an adaptive
+/// plan is measured against (a FULL plan's own estimate, for a FULL plan).
+double fullPlanOf(PlanSpec plan, const RigLimits& limits, const TimingModel& timing, int widthPx, int heightPx) {
+  if (plan.strategy == Strategy::kCustom) return 0.0;  // no angle/pair set to compare with
+  plan.strategy = Strategy::kFull;
+  plan.basisDeg.clear();
+  plan.pairsPerAngle = 0;
+  plan.targetRestDb = plan.targetHighlightDb = 0.0;
+  try {
+    return estimatePlan(plan, limits, timing, widthPx, heightPx).rigTimeS;
+  } catch (const std::exception&) {
+    return 0.0;  // "not recorded": the report extrapolates instead
+  }
+}
+
 /// UTC now as "%Y-%m-%dT%H:%M:%SZ" (iso) or "%Y%m%d-%H%M%S-" (an id prefix).
 std::string utcNow(bool iso) {
   const std::time_t now = std::time(nullptr);
@@ -49,6 +64,7 @@ struct SessionManager::Entry {
   std::unique_ptr<store::SessionWriter> writer;
   RunControl control;
   std::string cancelReason;
+  std::string pauseReason;  ///< what the operator said when pausing ("" → "paused on request")
   std::deque<SessionEvent> log;
   std::uint64_t nextSequence = 1;
 };
@@ -80,9 +96,27 @@ void SessionManager::publish(Entry& e, SessionEvent event) {
   changed_.notify_all();
 }
 
+void SessionManager::openWriter(Entry& e) {
+  if (e.writer) return;
+  e.writer = std::make_unique<store::SessionWriter>(store::SessionWriter::resume(e.info.file));
+  const std::string& salvaged = e.writer->salvageNote();
+  if (salvaged.empty()) return;
+  // A crash left the file damaged and it was rebuilt: the operator must hear of it.
+  spdlog::warn("session {}: {}", e.info.id, salvaged);
+  NoticeEvent n{.severity = Severity::kWarning, .device = "store", .message = salvaged, .rigTimeS = rig_.rigTimeS()};
+  e.writer->appendNotice("WARNING store: " + salvaged);
+  e.info.notices.push_back(n);
+  while (e.info.notices.size() > kMaxNotices) e.info.notices.pop_front();
+  e.info.progress.stepsDone = e.writer->summary().steps.size();
+  SessionEvent ev;
+  ev.kind = SessionEvent::Kind::kNotice;
+  ev.notice = n;
+  publish(e, std::move(ev));
+}
+
 void SessionManager::transition(Entry& e, SessionState to, const std::string& reason) {
   const double rigTime = rig_.rigTimeS();
-  if (!e.writer) e.writer = std::make_unique<store::SessionWriter>(store::SessionWriter::resume(e.info.file));
+  openWriter(e);
   e.writer->appendState({.state = static_cast<std::int32_t>(to), .rigTimeS = rigTime, .unixTimeS = unixNow(), .reason = reason});
   spdlog::info("session {}: {} → {}{}{}", e.info.id, toString(e.info.state), toString(to), reason.empty() ? "" : ": ", reason);
   e.info.state = to;
@@ -165,8 +199,19 @@ void SessionManager::loadExisting() {
       transition(*interrupted, SessionState::kPaused, "could not resume after a restart: " + error->message);
       return;
     }
-    // Journalled as running → running: the file shows every restart the session survived.
-    transition(*interrupted, SessionState::kRunning, "resumed after a daemon restart");
+    try {
+      // Journalled as running → running: the file shows every restart the session survived.
+      transition(*interrupted, SessionState::kRunning, "resumed after a daemon restart");
+    } catch (const std::exception& ex) {
+      // Not even a salvage could open the file for writing: the daemon serves on (the other
+      // sessions, the rig), and the session is listed as failed, its file left as it is.
+      rig_.releaseFromSession();
+      spdlog::error("session {}: cannot resume: {}", interrupted->info.id, ex.what());
+      interrupted->writer.reset();
+      interrupted->info.state = SessionState::kFailed;
+      interrupted->info.stateReason = std::string("the session file cannot be resumed: ") + ex.what();
+      return;
+    }
     launch(*interrupted, true);
   }
 }
@@ -217,6 +262,8 @@ ApiResult<SessionInfo> SessionManager::create(const std::string& name, const std
   info.plan = plan;
   info.plan.tableResolution = static_cast<unsigned>(meta.tableResolution);
   info.estimate = estimatePlan(info.plan, limits, config_.timing, sensor->widthPx, sensor->heightPx);
+  meta.estimatedRigTimeS = info.estimate.rigTimeS;
+  meta.fullPlanRigTimeS = fullPlanOf(info.plan, limits, config_.timing, sensor->widthPx, sensor->heightPx);
   info.file = config_.storageDir / (info.id + ".h5");
   info.progress.stepsTotal = expandPlan(info.plan, pairs).size();
   info.progress.etaS = info.estimate.rigTimeS;
@@ -285,7 +332,10 @@ void SessionManager::runThread(Entry* e, bool resuming) {
       publish(*e, ev);
     };
     try {
-      if (!e->writer) e->writer = std::make_unique<store::SessionWriter>(store::SessionWriter::resume(e->info.file));
+      {
+        std::lock_guard lock(mutex_);
+        openWriter(*e);
+      }
       result = engine.run(*e->writer, e->info.plan, e->control, listener);
     } catch (const std::exception& ex) {
       result = {RunOutcome::kPaused, std::string("store: ") + ex.what()};
@@ -302,7 +352,12 @@ void SessionManager::runThread(Entry* e, bool resuming) {
   try {
     switch (result.outcome) {
       case RunOutcome::kDone: transition(*e, SessionState::kDone, result.reason); break;
-      case RunOutcome::kPaused: transition(*e, SessionState::kPaused, result.reason); break;
+      case RunOutcome::kPaused:
+        transition(*e, SessionState::kPaused, result.reason == "paused on request" && !e->pauseReason.empty()
+                                                  ? "paused on request: " + e->pauseReason
+                                                  : result.reason);
+        e->pauseReason.clear();
+        break;
       case RunOutcome::kFailed: transition(*e, SessionState::kFailed, result.reason); break;
       case RunOutcome::kCancelled: transition(*e, SessionState::kCancelled, e->cancelReason); break;
     }
@@ -337,12 +392,13 @@ ApiResult<SessionInfo> SessionManager::resume(const std::string& id) {
   return e.info;
 }
 
-ApiResult<SessionInfo> SessionManager::pause(const std::string& id) {
+ApiResult<SessionInfo> SessionManager::pause(const std::string& id, const std::string& reason) {
   std::unique_lock lock(mutex_);
   auto found = find(id);
   if (auto* err = std::get_if<ApiError>(&found)) return *err;
   Entry& e = *std::get<Entry*>(found);
   if (e.info.state != SessionState::kRunning) return wrongState(id, e.info.state, "only a running session can be paused");
+  e.pauseReason = reason;
   e.control.pause = true;
   // The engine stops before its next frame; wait a little so the answer usually says "paused".
   changed_.wait_for(lock, std::chrono::seconds(5), [&] { return e.info.state != SessionState::kRunning; });

@@ -231,6 +231,22 @@ void writeIntAttr(const Context& ctx, hid_t obj, const char* name, std::int64_t 
   ctx.check(H5Awrite(attr.get(), H5T_NATIVE_INT64, &value), op("writing attribute", name));
 }
 
+void writeDoubleAttr(const Context& ctx, hid_t obj, const char* name, double value) {
+  Id space = h5::dataspace(ctx, {});
+  Id attr = ctx.own(H5Acreate2(obj, name, H5T_IEEE_F64LE, space.get(), H5P_DEFAULT, H5P_DEFAULT),
+                    H5Aclose, op("creating attribute", name));
+  ctx.check(H5Awrite(attr.get(), H5T_NATIVE_DOUBLE, &value), op("writing attribute", name));
+}
+
+/// An attribute added after format version 1 first shipped: files written before lack it.
+double readOptionalDoubleAttr(const Context& ctx, hid_t obj, const char* name, double absent) {
+  if (H5Aexists(obj, name) <= 0) return absent;
+  Id attr = ctx.own(H5Aopen(obj, name, H5P_DEFAULT), H5Aclose, op("opening attribute", name));
+  double value = absent;
+  ctx.check(H5Aread(attr.get(), H5T_NATIVE_DOUBLE, &value), op("reading attribute", name));
+  return value;
+}
+
 std::string readStringAttr(const Context& ctx, hid_t obj, const char* name) {
   Id attr = ctx.own(H5Aopen(obj, name, H5P_DEFAULT), H5Aclose, op("opening attribute", name));
   Id type = ctx.own(H5Aget_type(attr.get()), H5Tclose, op("reading attribute", name));
@@ -448,6 +464,8 @@ void writeLayout(const Context& ctx, hid_t file, const SessionMetadata& m, const
   writeIntAttr(ctx, file, "table_resolution", m.tableResolution);
   writeIntAttr(ctx, file, "frame_width_px", m.frameWidthPx);
   writeIntAttr(ctx, file, "frame_height_px", m.frameHeightPx);
+  writeDoubleAttr(ctx, file, "estimated_rig_time_s", m.estimatedRigTimeS);
+  writeDoubleAttr(ctx, file, "full_plan_rig_time_s", m.fullPlanRigTimeS);
 
   for (const char* g : {"/metadata", "/axes", "/frames", "/table", "/pca"}) makeGroup(ctx, file, g);
 
@@ -572,6 +590,8 @@ SessionMetadata readMetadata(const Context& ctx, hid_t file, const Types& types)
   m.tableResolution = static_cast<int>(readIntAttr(ctx, file, "table_resolution"));
   m.frameWidthPx = static_cast<int>(readIntAttr(ctx, file, "frame_width_px"));
   m.frameHeightPx = static_cast<int>(readIntAttr(ctx, file, "frame_height_px"));
+  m.estimatedRigTimeS = readOptionalDoubleAttr(ctx, file, "estimated_rig_time_s", 0.0);
+  m.fullPlanRigTimeS = readOptionalDoubleAttr(ctx, file, "full_plan_rig_time_s", 0.0);
   m.planJson = readScalarString(ctx, file, "/metadata/plan_json");
   m.rigConfigToml = readScalarString(ctx, file, "/metadata/rig_config_toml");
   {
@@ -678,6 +698,7 @@ struct SessionWriter::Impl {
   std::size_t pixelsPerFrame = 0;
   std::size_t pairs = 0;
   std::size_t bins = 0;
+  std::string salvageNote;  // set when resume() had to rebuild the file
 
   ~Impl() {
     ds.close();
@@ -746,7 +767,107 @@ SessionWriter SessionWriter::create(const std::filesystem::path& file, const Ses
   return SessionWriter(std::move(impl));
 }
 
+namespace {
+
+/// How an existing file's /frames/pixels is compressed (a salvaged copy keeps it).
+FrameCompression frameCompressionOf(const std::filesystem::path& file) {
+  std::lock_guard lock(g_hdf5);
+  Context ctx;
+  ctx.path = file.string();
+  Id fapl = fileAccess(ctx);
+  Id f = ctx.own(H5Fopen(ctx.path.c_str(), H5F_ACC_RDONLY | H5F_ACC_SWMR_READ, fapl.get()), H5Fclose, "opening for read");
+  Id pixels = openDataset(ctx, f.get(), kPixels);
+  Id dcpl = ctx.own(H5Dget_create_plist(pixels.get()), H5Pclose, "reading /frames/pixels' filters");
+  FrameCompression c = FrameCompression::kNone;
+  for (int i = 0, n = H5Pget_nfilters(dcpl.get()); i < n; ++i) {
+    unsigned flags = 0, config = 0;
+    std::size_t elements = 0;
+    const H5Z_filter_t id = H5Pget_filter2(dcpl.get(), static_cast<unsigned>(i), &flags, &elements, nullptr, 0, nullptr, &config);
+    if (id == H5Z_FILTER_DEFLATE) c = FrameCompression::kGzip;
+    if (id == kBloscFilter) c = FrameCompression::kBlosc;
+  }
+  return c;
+}
+
+}  // namespace
+
 SessionWriter SessionWriter::resume(const std::filesystem::path& file) {
+  try {
+    return resumeInPlace(file);
+  } catch (const StoreError& e) {
+    if (!std::filesystem::exists(file)) throw;
+    return salvage(file, e.what());
+  }
+}
+
+SessionWriter SessionWriter::salvage(const std::filesystem::path& file, const std::string& why) {
+  // Everything a reader can still read goes into a fresh file: metadata, states, every step
+  // whose frames all read back (checksums verified), their frames, decisions, notices, PCA,
+  // table slabs. What follows the first unreadable step is dropped: it is measured again.
+  // No writer will ever finish what is half-written here: a bad checksum is final at once
+  // (a live SWMR reader retries it, for a writer mid-flush, 100 times with back-off).
+  SessionReader reader = SessionReader::open(file, 1);
+  const SessionSummary old = reader.summary();
+  const std::vector<FrameRecord> records = reader.frameRecords();
+  std::filesystem::path fresh = file;
+  fresh += ".salvaging";
+  std::filesystem::remove(fresh);
+  std::uint64_t keptSteps = 0, keptFrames = 0;
+  {
+    SessionWriter out = create(fresh, old.metadata, {.frameCompression = frameCompressionOf(file)});
+    // Rows past the end of what reached the disk read back as zeros: a record is kept only
+    // while it continues the ones before it (states 1…6; step k is the k-th, its frames follow
+    // the previous step's and carry its step and pair).
+    for (const StateRecord& st : old.states) {
+      if (st.state < 1 || st.state > 6) break;
+      out.appendState(st);
+    }
+    for (const StepRecord& step : old.steps) {
+      if (step.step != keptSteps || step.firstFrame != keptFrames || step.frameCount == 0 ||
+          step.firstFrame + step.frameCount > records.size())
+        break;
+      bool consistent = true;
+      for (std::uint64_t i = step.firstFrame; i < step.firstFrame + step.frameCount; ++i)
+        consistent = consistent && records[i].step == step.step && records[i].pairIndex == step.pairIndex;
+      if (!consistent) break;
+      std::vector<std::vector<std::uint16_t>> frames;
+      try {
+        for (std::uint64_t i = step.firstFrame; i < step.firstFrame + step.frameCount; ++i) frames.push_back(reader.framePixels(i));
+      } catch (const StoreError&) {
+        break;
+      }
+      for (std::size_t i = 0; i < frames.size(); ++i) out.appendFrame(records[step.firstFrame + i], frames[i]);
+      out.appendStep(step);
+      keptFrames += frames.size();
+      ++keptSteps;
+    }
+    try {
+      for (const std::string& d : reader.decisions()) out.appendDecision(d);
+      for (const std::string& n : reader.notices()) out.appendNotice(n);
+      const PcaRecord pca = reader.pca();
+      if (!pca.basis.empty()) out.writePca(pca);
+      for (std::size_t p = 0; p < old.metadata.excitationNm.size(); ++p) out.writeTableSlab(p, reader.tableSlab(p));
+    } catch (const StoreError&) {
+      // Texts past the damage are lost (the engine notes its resumption again); the table is
+      // rebuilt from the frames on resume.
+    }
+  }
+  // The damaged file stays beside the session (an extension the daemon's scan skips).
+  std::filesystem::path damaged = file;
+  damaged += ".damaged";
+  for (int n = 2; std::filesystem::exists(damaged); ++n) (damaged = file) += ".damaged-" + std::to_string(n);
+  std::filesystem::rename(file, damaged);
+  std::filesystem::rename(fresh, file);
+  SessionWriter w = resumeInPlace(file);
+  w.impl_->salvageNote = "the file could not be resumed in place (" + why + "); rebuilt from its readable part: " +
+                         std::to_string(keptSteps) + " of " + std::to_string(old.steps.size()) + " steps, " +
+                         std::to_string(keptFrames) + " frames kept; the damaged file is " + damaged.filename().string();
+  return w;
+}
+
+const std::string& SessionWriter::salvageNote() const { return impl_->salvageNote; }
+
+SessionWriter SessionWriter::resumeInPlace(const std::filesystem::path& file) {
   std::lock_guard lock(g_hdf5);
   initHdf5Once();
   auto impl = std::make_unique<Impl>();
@@ -1005,7 +1126,9 @@ SessionReader::~SessionReader() {
   impl_.reset();
 }
 
-SessionReader SessionReader::open(const std::filesystem::path& file) {
+SessionReader SessionReader::open(const std::filesystem::path& file) { return open(file, 0); }
+
+SessionReader SessionReader::open(const std::filesystem::path& file, unsigned metadataReadAttempts) {
   std::lock_guard lock(g_hdf5);
   initHdf5Once();
   auto impl = std::make_unique<Impl>();
@@ -1014,6 +1137,8 @@ SessionReader SessionReader::open(const std::filesystem::path& file) {
   if (!std::filesystem::exists(file)) ctx.reject("opening: the file does not exist");
   impl->types = makeTypes(ctx);
   Id fapl = fileAccess(ctx);
+  if (metadataReadAttempts > 0)
+    ctx.check(H5Pset_metadata_read_attempts(fapl.get(), metadataReadAttempts), "setting metadata read attempts");
   impl->file = ctx.own(H5Fopen(ctx.path.c_str(), H5F_ACC_RDONLY | H5F_ACC_SWMR_READ, fapl.get()), H5Fclose,
                        "opening for SWMR read");
   impl->metadata = readMetadata(ctx, impl->file.get(), impl->types);

@@ -766,3 +766,66 @@ TEST_CASE("resume after a crash with frames written but no step at all drops the
   CHECK(w.summary().steps.empty());
   CHECK(w.appendFrame(frameRecord(0, 0, 0), framePixels(0)) == 0);
 }
+
+TEST_CASE("a crashed file whose tail never reached the disk is salvaged: the readable steps kept, nothing broken",
+          "[store][crash]") {
+  // HDF5 1.10 SWMR files killed mid-flush can reference metadata beyond what reached the disk
+  // ("addr overflow" on the in-place resume: seen in the daemon's kill -9 test). Cutting the
+  // crashed file's tail at many points reproduces every such state: each must resume (in place
+  // or salvaged) to a file whose steps are contiguous and whose frames read back exactly, or
+  // fail with a StoreError naming the file — and the salvage path must be exercised.
+  const fs::path pristine = freshPath("salvage_pristine.h5");
+  const pid_t pid = ::fork();
+  REQUIRE(pid >= 0);
+  if (pid == 0) {
+    try {
+      auto w = st::SessionWriter::create(pristine, metadata());
+      w.appendState({1, 0.0, 0.0, "running"});
+      for (std::uint64_t step = 0; step < 6; ++step) writeStep(w, step, static_cast<std::int32_t>(step % 3), 2, true);
+      w.appendDecision("kept decision");
+      writeStep(w, 6, 0, 2, false);
+      ::raise(SIGKILL);
+    } catch (...) {
+    }
+    ::_exit(1);
+  }
+  int status = 0;
+  REQUIRE(::waitpid(pid, &status, 0) == pid);
+  REQUIRE(WIFSIGNALED(status));
+  const std::uintmax_t size = fs::file_size(pristine);
+  int salvaged = 0, refused = 0;
+  // 40 cuts over the file's second half (prime-ish stride: they land on every kind of block).
+  for (std::uintmax_t cut = 61; cut < size / 2; cut += size / 80 + 7) {
+    const fs::path file = freshPath("salvage.h5");
+    fs::remove(fs::path(file.string() + ".damaged"));
+    fs::copy_file(pristine, file);
+    fs::resize_file(file, size - cut);
+    try {
+      auto w = st::SessionWriter::resume(file);
+      if (!w.salvageNote().empty()) {
+        ++salvaged;
+        CHECK(w.salvageNote().find("salvage.h5.damaged") != std::string::npos);
+        CHECK(fs::exists(fs::path(file.string() + ".damaged")));
+      }
+      const st::SessionSummary s = w.summary();
+      CHECK(s.steps.size() <= 6);
+      CHECK(s.states.size() == 1);
+      std::uint64_t expectedFirst = 0;
+      for (std::size_t i = 0; i < s.steps.size(); ++i) {
+        CHECK(s.steps[i].step == i);
+        CHECK(s.steps[i].firstFrame == expectedFirst);
+        expectedFirst += s.steps[i].frameCount;
+      }
+      CHECK(s.frameCount == expectedFirst);
+      for (std::uint64_t i = 0; i < s.frameCount; ++i) CHECK(w.framePixels(i) == framePixels(i));
+      // The resumed file takes new steps after the kept ones.
+      writeStep(w, s.steps.size(), 0, 1, true);
+      CHECK(w.summary().frameCount == s.frameCount + 1);
+    } catch (const st::StoreError& e) {
+      ++refused;
+      CHECK(std::string(e.what()).find("salvage.h5") != std::string::npos);
+    }
+  }
+  INFO(salvaged << " salvaged, " << refused << " refused");
+  CHECK(salvaged > 0);
+}

@@ -6,7 +6,8 @@
 
 namespace brrdf::daemon {
 
-enum class ApiCode { kInvalidArgument, kNotFound, kFailedPrecondition, kAlreadyExists, kUnavailable, kResourceExhausted, kInternal };
+enum class ApiCode { kInvalidArgument, kNotFound, kFailedPrecondition, kAlreadyExists, kUnavailable, kResourceExhausted, kUnauthenticated,
+                     kInternal };
 
 struct ApiError {
   ApiCode code = ApiCode::kInternal;

@@ -6,6 +6,7 @@
 #include <filesystem>
 #include <string>
 #include <string_view>
+#include <vector>
 
 #include "brrdf/core/hdr.hpp"
 #include "brrdf/daemon/plan.hpp"
@@ -13,6 +14,12 @@
 #include "brrdf/store/session_file.hpp"
 
 namespace brrdf::daemon {
+
+/// One line of [auth] token_file: `name token` or `token` (then the name is "line N").
+struct AuthToken {
+  std::string name;   ///< for the log; never the token
+  std::string token;  ///< ≥ 16 printable ASCII characters, no spaces
+};
 
 struct DaemonConfig {
   std::filesystem::path rigConfigPath;   ///< [rig] config, relative to brrdfd.toml's folder
@@ -23,12 +30,20 @@ struct DaemonConfig {
   std::uint64_t minFreeBytes = 1ull << 30;  ///< [storage] min_free_mb: pause below this
   std::string listenTcp = "127.0.0.1:50151";  ///< [listen] tcp ("" = none)
   std::string listenUnix;                ///< [listen] unix socket path ("" = <storage>/brrdfd.sock)
+  std::filesystem::path tlsCertPath;     ///< [listen] tls_cert: PEM certificate (chain) of the TCP port ("" = plaintext)
+  std::filesystem::path tlsKeyPath;      ///< [listen] tls_key: its PEM private key
+  std::string tlsCertPem, tlsKeyPem;     ///< their text, read and checked when the config is loaded
+  std::filesystem::path authTokenFile;   ///< [auth] token_file ("" = no [auth]: no token needed)
+  std::vector<AuthToken> authTokens;     ///< its tokens (none iff authTokenFile is "")
   unsigned tableResolution = 32;         ///< [capture] table_resolution default
   int retries = 2;                       ///< [capture] retries of a failed device call per step
   bool autoResume = true;                ///< [capture] resume sessions that were running at a crash
   SensorNoiseModel noise;                ///< [sensor]: the camera's photon-transfer values
   TimingModel timing;                    ///< [timing]: the rig-time model of estimates
   std::string logLevel = "info";         ///< [log] level
+
+  [[nodiscard]] bool tls() const { return !tlsCertPem.empty(); }
+  [[nodiscard]] bool auth() const { return !authTokens.empty(); }
 };
 
 /// A timeout of the config (seconds) as the HAL takes it.
@@ -46,8 +61,12 @@ public:
   using std::runtime_error::runtime_error;
 };
 
-/// Parses brrdfd.toml (and the rig config it names). Unknown keys are refused.
+/// Parses brrdfd.toml (and the rig config, the token file and the TLS files it names). Unknown
+/// keys are refused.
 [[nodiscard]] DaemonConfig parseDaemonConfig(std::string_view toml, const std::filesystem::path& file);
 [[nodiscard]] DaemonConfig loadDaemonConfig(const std::filesystem::path& file);
+/// The tokens of an [auth] token_file's text: one a line, `name token` or `token`; blank lines
+/// and `#` comments skipped. Throws ConfigError naming `file` and the line (never the token).
+[[nodiscard]] std::vector<AuthToken> parseTokenFile(std::string_view text, const std::filesystem::path& file);
 
 }  // namespace brrdf::daemon

@@ -68,7 +68,7 @@ public:
   ApiResult<SessionInfo> create(const std::string& name, const std::string& material, const PlanSpec& plan,
                                 const std::string& planJson);
   ApiResult<SessionInfo> start(const std::string& id);
-  ApiResult<SessionInfo> pause(const std::string& id);
+  ApiResult<SessionInfo> pause(const std::string& id, const std::string& reason = "");
   ApiResult<SessionInfo> resume(const std::string& id);
   ApiResult<SessionInfo> cancel(const std::string& id, const std::string& reason);
   ApiResult<SessionInfo> get(const std::string& id);
@@ -91,6 +91,7 @@ private:
   struct Entry;
   ApiResult<Entry*> find(const std::string& id);
   void transition(Entry& e, SessionState to, const std::string& reason);  // journal + event; entry locked by caller
+  void openWriter(Entry& e);  // resumes the session's file if it is closed; entry locked by caller
   void publish(Entry& e, SessionEvent event);
   void launch(Entry& e, bool resuming);
   void runThread(Entry* e, bool resuming);

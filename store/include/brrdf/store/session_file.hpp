@@ -65,6 +65,8 @@ struct SessionMetadata {
   int tableResolution = 32;          ///< N: the table has N³ Rusinkiewicz bins per pair
   int frameWidthPx = 0;
   int frameHeightPx = 0;
+  double estimatedRigTimeS = 0;      ///< the plan's rig-time estimate at creation (0: not recorded)
+  double fullPlanRigTimeS = 0;       ///< what a FULL plan of the same angles and pairs would take
 };
 
 /// How /frames/pixels is compressed (Fletcher32 is always on, after the compressor).
@@ -149,7 +151,16 @@ public:
   /// which HDF5 1.10 leaves set after a crash), drops frames beyond the last recorded step
   /// (those of a step that did not complete: they will be measured again, never duplicated),
   /// and starts SWMR writing.
+  /// When the dead writer left the file's structure damaged (HDF5 1.10 SWMR files killed
+  /// mid-flush can reference metadata that never reached the disk: "addr overflow"), the file
+  /// is rebuilt from what still reads back (salvage()) and resumed; salvageNote() says so.
   static SessionWriter resume(const std::filesystem::path& file);
+  /// Copies the readable part of `file` — metadata, states, every step whose frames all pass
+  /// their checksums, decisions, notices, PCA, table — into a fresh file that replaces it; the
+  /// original is kept as `<file>.damaged`. `why` is what made the in-place resume fail.
+  static SessionWriter salvage(const std::filesystem::path& file, const std::string& why);
+  /// Non-empty when resume() had to salvage the file: what was kept and where the damaged one is.
+  [[nodiscard]] const std::string& salvageNote() const;
 
   SessionWriter(SessionWriter&&) noexcept;
   SessionWriter& operator=(SessionWriter&&) noexcept;
@@ -181,6 +192,7 @@ public:
 private:
   struct Impl;
   explicit SessionWriter(std::unique_ptr<Impl> impl);
+  static SessionWriter resumeInPlace(const std::filesystem::path& file);
   std::unique_ptr<Impl> impl_;
 };
 
@@ -188,6 +200,9 @@ private:
 class SessionReader {
 public:
   static SessionReader open(const std::filesystem::path& file);
+  /// metadataReadAttempts: how often a metadata checksum failure is retried (HDF5's SWMR
+  /// default is 100, with back-off, for a writer mid-flush); 1 for a file no writer will finish.
+  static SessionReader open(const std::filesystem::path& file, unsigned metadataReadAttempts);
   SessionReader(SessionReader&&) noexcept;
   SessionReader& operator=(SessionReader&&) noexcept;
   ~SessionReader();
