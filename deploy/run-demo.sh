@@ -1,13 +1,14 @@
 #!/usr/bin/env bash
 # run-demo.sh — the README's first command: install, build, start brrdf-sim and brrdfd on this
-# machine, and run a real capture end to end through the gRPC API (a Python client generated
-# from proto/), then read the session file with h5py. Everything stays on 127.0.0.1.
+# machine, and run a PCA-steered capture end to end with brrdfctl over gRPC, then fetch the
+# session file and write a report folder (out/demo/report/index.html). Everything stays on
+# 127.0.0.1.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
 ./deploy/install-deps.sh
 cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo
-cmake --build build -j "$(nproc)" --target brrdf-sim brrdfd brrdf_python_stubs
+cmake --build build -j "$(nproc)" --target brrdf-sim brrdfd brrdfctl
 
 out=out/demo
 mkdir -p "$out"
@@ -25,9 +26,20 @@ pids+=($!)
 for _ in $(seq 100); do grep -q "listening on" "$out/brrdfd.log" && break; sleep 0.1; done
 grep "listening on" "$out/brrdfd.log" || { cat "$out/brrdfd.log"; exit 1; }
 
-# A FULL plan: 3 turntable angles × 15 wavelength pairs (λ 400…720 nm in 80 nm steps) × a
-# 4-exposure bracket, dark frames first; followed live, the file read while it is written.
-/usr/bin/python3 client/python/brrdf_capture.py --stubs build/proto/python --address 127.0.0.1:50151 \
-  --name "demo: fluorescent yellow" --material fluorescent-yellow --angles 20,60,100 \
-  --grid 400:720:80 --exposures-us 2000,30000,400000,4000000 --reflection-check | tee "$out/capture.txt"
-echo "session files: build/sessions/ (docs/file-format.md); logs: $out/"
+# brrdfctl, as a scientist at a desk would use it: the rig's status, a PCA-steered plan
+# estimated before anything runs, the capture followed live, the session file fetched (resumable,
+# SHA-256 checked), and a report folder to open in a browser.
+ctl=./build/client/brrdfctl
+export BRRDF_SERVER=127.0.0.1:50151
+plan_flags=(--first 20 --last 100 --step 20 --basis 20,60,100 --pairs-per-angle 4
+  --grid 400:720:80 --exposures-us 2000,30000,400000,4000000)
+"$ctl" status | tee "$out/status.txt"
+"$ctl" plan full "${plan_flags[@]}" --estimate | tee "$out/plan-full.txt"
+"$ctl" plan pca "${plan_flags[@]}" --estimate -o "$out/plan-pca.json" | tee "$out/plan-pca.txt"
+"$ctl" capture --sample fluorescent-yellow --name "demo: fluorescent yellow, PCA-steered" \
+  --plan "$out/plan-pca.json" --follow | tee "$out/capture.txt"
+id=$("$ctl" sessions --json | /usr/bin/python3 -c 'import json,sys; print(json.load(sys.stdin)["sessions"][0]["id"])')
+"$ctl" show "$id" | tee "$out/show.txt"
+"$ctl" fetch "$id" -o "$out/session.h5"
+"$ctl" report "$out/session.h5" -o "$out/report" | tee "$out/report.txt"
+echo "report: $out/report/index.html (open it in a browser); session file: $out/session.h5 (docs/file-format.md)"

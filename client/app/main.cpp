@@ -140,10 +140,13 @@ int main(int argc, char** argv) {
   } catch (const CLI::Success& e) {
     return app.exit(e);
   } catch (const CLI::ParseError& e) {
-    (void)app.exit(e);  // prints what was wrong and where to look
+    // The documented error shape (docs/brrdfctl.md, Output): "brrdfctl: …" and "  try: …".
+    const auto parsed = app.get_subcommands();
+    const std::string hint = parsed.empty() ? "brrdfctl --help" : "brrdfctl " + parsed.back()->get_name() + " --help";
+    std::fprintf(stderr, "brrdfctl: %s\n  try: %s\n", e.what(), hint.c_str());
     if (json)
       std::printf("%s\n", JsonObject().raw("error", JsonObject().text("code", "USAGE").integer("exit_code", kExitUsage)
-                                                        .text("message", e.what()).text("hint", "brrdfctl --help").str()).str().c_str());
+                                                        .text("message", e.what()).text("hint", hint).str()).str().c_str());
     return kExitUsage;
   }
 

@@ -14,6 +14,7 @@ writes (SWMR) and after, and prints a summary. Exit status 0 only if the session
 the file holds every frame the estimate promised.
 """
 import argparse
+import os
 import sys
 import threading
 import time
@@ -22,7 +23,12 @@ import time
 def parse_args(argv):
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--stubs", required=True, help="folder with the generated brrdf/v1/*_pb2*.py")
-    p.add_argument("--address", default="127.0.0.1:50151", help="brrdfd's address (host:port or unix:PATH)")
+    p.add_argument("--address", default=os.environ.get("BRRDF_SERVER", "127.0.0.1:50151"),
+                   help="brrdfd's address (host:port or unix:PATH; default $BRRDF_SERVER)")
+    p.add_argument("--token", default=os.environ.get("BRRDF_TOKEN", ""),
+                   help="the token brrdfd asks for (default $BRRDF_TOKEN); sent as authorization: Bearer …")
+    p.add_argument("--tls-ca", default=os.environ.get("BRRDF_TLS_CA", ""),
+                   help="PEM root certificate: connect with TLS (default $BRRDF_TLS_CA)")
     p.add_argument("--name", default="python capture")
     p.add_argument("--material", default="spectralon")
     p.add_argument("--angles", default="30,60", help="turntable angles in degrees, comma-separated")
@@ -33,6 +39,45 @@ def parse_args(argv):
     return p.parse_args(argv)
 
 
+def open_channel(grpc, address, token, tls_ca):
+    """A channel to brrdfd: TLS when a root certificate is given, the token on every call."""
+    if tls_ca:
+        with open(tls_ca, "rb") as f:
+            channel = grpc.secure_channel(address, grpc.ssl_channel_credentials(root_certificates=f.read()))
+    else:
+        channel = grpc.insecure_channel(address)
+    if not token:
+        return channel
+
+    class Token(grpc.UnaryUnaryClientInterceptor, grpc.UnaryStreamClientInterceptor,
+                grpc.StreamUnaryClientInterceptor, grpc.StreamStreamClientInterceptor):
+        def _add(self, details):
+            metadata = list(details.metadata or []) + [("authorization", "Bearer " + token)]
+            return details._replace(metadata=metadata) if hasattr(details, "_replace") else _Details(details, metadata)
+
+        def intercept_unary_unary(self, continuation, details, request):
+            return continuation(self._add(details), request)
+
+        intercept_unary_stream = intercept_unary_unary
+
+        def intercept_stream_unary(self, continuation, details, requests):
+            return continuation(self._add(details), requests)
+
+        intercept_stream_stream = intercept_stream_unary
+
+    return grpc.intercept_channel(channel, Token())
+
+
+class _Details:
+    """grpc.ClientCallDetails with other metadata (grpc's own is not a namedtuple everywhere)."""
+
+    def __init__(self, details, metadata):
+        self.method, self.timeout, self.metadata = details.method, details.timeout, metadata
+        self.credentials = getattr(details, "credentials", None)
+        self.wait_for_ready = getattr(details, "wait_for_ready", None)
+        self.compression = getattr(details, "compression", None)
+
+
 def main(argv):
     args = parse_args(argv)
     sys.path.insert(0, args.stubs)
@@ -40,7 +85,7 @@ def main(argv):
     import h5py
     from brrdf.v1 import plan_pb2, plan_pb2_grpc, session_pb2, session_pb2_grpc, types_pb2
 
-    channel = grpc.insecure_channel(args.address)
+    channel = open_channel(grpc, args.address, args.token, args.tls_ca)
     grpc.channel_ready_future(channel).result(timeout=30)
     plans = plan_pb2_grpc.PlansStub(channel)
     sessions = session_pb2_grpc.SessionsStub(channel)

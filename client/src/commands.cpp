@@ -371,48 +371,41 @@ int unlockCommand(Connection& c, const Output& o) {
 }
 
 namespace {
-int printRig(const Connection& c, const Output& o, const v1::RigStatus& s) {
+
+/// One manual control call: the renewed lease into the request, the call, the rig after it.
+template <class Request>
+int control(Connection& c, const Output& o, const std::string& what, Request request, double deadlineS,
+            grpc::Status (v1::Rig::Stub::*rpc)(grpc::ClientContext*, const Request&, v1::RigStatus*), const char* rpcName) {
+  request.set_lease_id(leaseForControl(c, what));
+  v1::RigStatus s;
+  c.check(((*c.rig).*rpc)(c.context(deadlineS).get(), request, &s), rpcName);
   o.print(o.json ? toJson(s) : describeStatus(s, c.settings().server));
   return kExitOk;
 }
+
 }  // namespace
 
-int homeCommand(Connection& c, const Output& o) {
-  v1::HomeRequest r;
-  r.set_lease_id(leaseForControl(c, "home"));
-  v1::RigStatus s;
-  c.check(c.rig->Home(c.context(120).get(), r, &s), "Home");
-  return printRig(c, o, s);
-}
+int homeCommand(Connection& c, const Output& o) { return control(c, o, "home", v1::HomeRequest{}, 120, &v1::Rig::Stub::Home, "Home"); }
 
 int moveCommand(Connection& c, const Output& o, double deg) {
   v1::MoveRequest r;
-  r.set_lease_id(leaseForControl(c, "move"));
   r.set_turntable_deg(deg);
-  v1::RigStatus s;
-  c.check(c.rig->Move(c.context(120).get(), r, &s), "Move");
-  return printRig(c, o, s);
+  return control(c, o, "move", r, 120, &v1::Rig::Stub::Move, "Move");
 }
 
 int tuneCommand(Connection& c, const Output& o, std::optional<double> illuminationNm, std::optional<double> detectionNm) {
   if (!illuminationNm && !detectionNm)
     throw ClientError(kExitUsage, "USAGE", "tune needs --illumination NM, --detection NM or both", "e.g. brrdfctl tune --illumination 480 --detection 560");
   v1::TuneFiltersRequest r;
-  r.set_lease_id(leaseForControl(c, "tune"));
   r.set_illumination_nm(illuminationNm.value_or(0.0));
   r.set_detection_nm(detectionNm.value_or(0.0));
-  v1::RigStatus s;
-  c.check(c.rig->TuneFilters(c.context(60).get(), r, &s), "TuneFilters");
-  return printRig(c, o, s);
+  return control(c, o, "tune", r, 60, &v1::Rig::Stub::TuneFilters, "TuneFilters");
 }
 
 int ledCommand(Connection& c, const Output& o, int slot) {
   v1::SelectLedRequest r;
-  r.set_lease_id(leaseForControl(c, "led"));
   r.set_slot(slot);
-  v1::RigStatus s;
-  c.check(c.rig->SelectLed(c.context(60).get(), r, &s), "SelectLed");
-  return printRig(c, o, s);
+  return control(c, o, "led", r, 60, &v1::Rig::Stub::SelectLed, "SelectLed");
 }
 
 int snapCommand(Connection& c, const Output& o, double exposureUs, bool dark, const std::string& file) {
@@ -736,7 +729,8 @@ int fetchCommand(Connection& c, const Output& o, const std::string& id, const st
     const grpc::Status end = stream->Finish();
     o.endBar();
     if (end.ok()) break;
-    if (end.error_code() == grpc::StatusCode::OUT_OF_RANGE && have > 0) {
+    // brrdfd refuses an offset beyond the file as INVALID_ARGUMENT ("offset_bytes … is beyond the file's …").
+    if ((end.error_code() == grpc::StatusCode::OUT_OF_RANGE || end.error_code() == grpc::StatusCode::INVALID_ARGUMENT) && have > 0) {
       // The .part is longer than the file (another session's, or the file shrank): start over.
       std::filesystem::remove(part);
       throw ClientError(kExitFailure, "OUT_OF_RANGE", part + " does not fit this session's file (" + end.error_message() + "); removed it",

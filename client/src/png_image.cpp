@@ -115,4 +115,12 @@ std::string cssGradient(bool diverging, int stops) {
   return s + ")";
 }
 
+std::vector<double> distinct(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  std::vector<double> out;
+  for (double x : v)
+    if (out.empty() || x - out.back() > 1e-6) out.push_back(x);
+  return out;
+}
+
 }  // namespace brrdf::client::detail

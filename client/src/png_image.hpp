@@ -36,6 +36,9 @@ void writePng(const std::filesystem::path& file, const RgbImage& image);
 [[nodiscard]] Rgb sequentialColour(double t);
 /// Diverging map (blue → white → red) for t ∈ [−1, 1].
 [[nodiscard]] Rgb divergingColour(double t);
+/// Sorted distinct values (closer than 1e-6 count as one): the wavelength and angle axes of a
+/// session's pairs and angles.
+[[nodiscard]] std::vector<double> distinct(std::vector<double> v);
 /// "#rrggbb".
 [[nodiscard]] std::string cssColour(Rgb c);
 /// A CSS linear-gradient (left → right) sampling a map at `stops` points over its domain.

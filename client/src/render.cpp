@@ -51,14 +51,6 @@ SampledSpectrum illuminantSpectrum(Illuminant illuminant) {
   return SampledSpectrum({300.0, 830.0}, {1.0, 1.0});
 }
 
-/// Sorted distinct values (to 1e-6 nm).
-std::vector<double> distinct(std::vector<double> v) {
-  std::sort(v.begin(), v.end());
-  std::vector<double> out;
-  for (double x : v)
-    if (out.empty() || x - out.back() > 1e-6) out.push_back(x);
-  return out;
-}
 
 /// The width each sample of a sorted wavelength list stands for (half the distance to each
 /// neighbour, the full distance at the ends; 20 nm for a single sample).
@@ -132,13 +124,13 @@ RenderResult renderSphere(const std::filesystem::path& sessionFile, const std::f
 
   double betaDeg = options.betaDeg;
   if (betaDeg == 0.0) {
-    const std::vector<double> angles = distinct(m.anglesDeg);
+    const std::vector<double> angles = detail::distinct(m.anglesDeg);
     betaDeg = angles.empty() ? 40.0 : angles[angles.size() / 2];
   }
   const double beta = betaDeg * kPi / 180.0;
 
   // Spectral bookkeeping: per pair its excitation width and emission sample.
-  const std::vector<double> exNm = distinct(m.excitationNm), emNm = distinct(m.emissionNm);
+  const std::vector<double> exNm = detail::distinct(m.excitationNm), emNm = detail::distinct(m.emissionNm);
   const std::vector<double> exWidth = sampleWidths(exNm), emWidth = sampleWidths(emNm);
   const SampledSpectrum illuminant = illuminantSpectrum(options.illuminant);
   const CieObserver& cmf = cie1931Observer();

@@ -38,6 +38,7 @@
 #include "brrdf/sim/material_file.hpp"
 #include "brrdf/store/session_file.hpp"
 #include "brrdf/v1/plan.pb.h"
+#include "brrdf/client/output.hpp"
 #include "png_image.hpp"
 
 namespace brrdf::client {
@@ -63,38 +64,6 @@ fs::path defaultMaterialsDir() {
 
 // ---------------------------------------------------------------------------------------------
 // Formatting
-
-std::string jsonNumber(double v) {
-  if (!std::isfinite(v)) return "null";
-  char buf[64];
-  const auto r = std::to_chars(buf, buf + sizeof buf, v);
-  return std::string(buf, r.ptr);
-}
-
-std::string jsonString(std::string_view s) {
-  std::string out = "\"";
-  for (const char ch : s) {
-    const auto c = static_cast<unsigned char>(ch);
-    switch (ch) {
-      case '"': out += "\\\""; break;
-      case '\\': out += "\\\\"; break;
-      case '\n': out += "\\n"; break;
-      case '\r': out += "\\r"; break;
-      case '\t': out += "\\t"; break;
-      case '\b': out += "\\b"; break;
-      case '\f': out += "\\f"; break;
-      default:
-        if (c < 0x20) {
-          char buf[8];
-          std::snprintf(buf, sizeof buf, "\\u%04x", static_cast<unsigned>(c));
-          out += buf;
-        } else {
-          out += ch;
-        }
-    }
-  }
-  return out + "\"";
-}
 
 std::string html(std::string_view s) {
   std::string out;
@@ -165,13 +134,6 @@ std::string lower(std::string s) {
 // ---------------------------------------------------------------------------------------------
 // The session as read
 
-std::vector<double> distinct(std::vector<double> v) {
-  std::sort(v.begin(), v.end());
-  std::vector<double> out;
-  for (double x : v)
-    if (out.empty() || x - out.back() > 1e-6) out.push_back(x);
-  return out;
-}
 
 std::size_t indexIn(const std::vector<double>& sorted, double x) {
   const auto it = std::lower_bound(sorted.begin(), sorted.end(), x - 1e-6);
@@ -247,8 +209,8 @@ Session loadSession(const fs::path& file) {
     s.decisions.clear();  // decisions are commentary: a report without them is still a report
   }
 
-  s.ex = distinct(m.excitationNm);
-  s.em = distinct(m.emissionNm);
+  s.ex = detail::distinct(m.excitationNm);
+  s.em = detail::distinct(m.emissionNm);
   s.cell.assign(s.ex.size(), std::vector<std::ptrdiff_t>(s.em.size(), -1));
   for (std::size_t p = 0; p < s.pairs; ++p) {
     s.row.push_back(indexIn(s.ex, m.excitationNm[p]));
@@ -592,7 +554,7 @@ ReportResult writeReport(const std::filesystem::path& sessionFile, const std::fi
     }
   }
   result.rigTimeS = lightTime + darkTime;
-  const std::size_t angleCount = distinct(m.anglesDeg).size();
+  const std::size_t angleCount = detail::distinct(m.anglesDeg).size();
   if (m.fullPlanRigTimeS > 0) {
     result.fullPlanRigTimeS = m.fullPlanRigTimeS;
   } else {
@@ -842,7 +804,7 @@ ReportResult writeReport(const std::filesystem::path& sessionFile, const std::fi
              (light == Illuminant::kD65 ? "D65 (daylight)" : "A (incandescent, 2856 K)") + "</figcaption></figure>";
     }
     {
-      const std::vector<double> angles = distinct(m.anglesDeg);
+      const std::vector<double> angles = detail::distinct(m.anglesDeg);
       beta = angles.empty() ? 40.0 : angles[angles.size() / 2];
     }
     sec += "</div>\n<p>The table rendered on a sphere seen along the camera axis, light at β = " + fmt(beta, 4) +

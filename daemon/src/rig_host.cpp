@@ -26,6 +26,7 @@ RigHost::RigHost(const DaemonConfig& config) : config_(config) {
     if (r.ok) spdlog::info("{} at {}: {}", r.role, r.uri, r.detail);
     else spdlog::warn("{} at {} did not open: {}", r.role, r.uri, r.detail);
   clock_ = std::make_unique<RigClock>(*rig_);
+  readIdentities();
   poll();
   poller_ = std::thread([this] { pollLoop(); });
 }
@@ -55,6 +56,20 @@ double RigHost::rigTimeS() {
   return clock_->nowS();
 }
 
+void RigHost::readIdentities() {
+  auto text = [](auto* device) -> std::string {
+    if (device == nullptr) return "";
+    hal::Result<hal::DeviceIdentity> id = device->identity();
+    if (!id.ok()) return "";
+    std::string out = id->model;
+    for (const std::string* part : {&id->serial, &id->firmware})
+      if (!part->empty()) out += (out.empty() ? "" : ", ") + *part;
+    return out;
+  };
+  identities_ = {text(rig_->turntable()), text(rig_->illuminationFilter()), text(rig_->detectionFilter()),
+                 text(rig_->ledWheel()), text(rig_->camera())};
+}
+
 void RigHost::poll() {
   std::shared_lock swap(rigSwap_);
   RigStatusInfo s;
@@ -66,7 +81,8 @@ void RigHost::poll() {
       if (r.role == kRoles[i]) {
         d.uri = r.uri;
         d.connected = r.ok;
-        (r.ok ? d.identity : d.error) = r.detail;
+        if (r.ok) d.identity = identities_[i].empty() ? r.detail : identities_[i];
+        else d.error = r.detail;
       }
     s.devices.push_back(d);
   }
@@ -134,6 +150,7 @@ void RigHost::reopenMissing() {
       std::lock_guard lock(clockMutex_);
       rig_ = std::move(fresh);
       clock_ = std::make_unique<RigClock>(*rig_);
+      readIdentities();
     }
     if (rig_->allOpen() || std::chrono::steady_clock::now() >= until) break;
     std::this_thread::sleep_for(std::chrono::seconds(2));

@@ -78,6 +78,26 @@ st::FrameRecord frameRecord(std::uint64_t step, std::int32_t pair, std::uint64_t
   return r;
 }
 
+/// Runs `write` in a forked child that then dies by SIGKILL with the writer `write` returns
+/// still open: a crash right after it.
+template <class Write>
+void writeThenKill(Write write) {
+  const pid_t pid = ::fork();
+  REQUIRE(pid >= 0);
+  if (pid == 0) {
+    try {
+      st::SessionWriter open = write();
+      ::raise(SIGKILL);
+    } catch (...) {
+    }
+    ::_exit(1);
+  }
+  int status = 0;
+  REQUIRE(::waitpid(pid, &status, 0) == pid);
+  REQUIRE(WIFSIGNALED(status));
+  REQUIRE(WTERMSIG(status) == SIGKILL);
+}
+
 /// Appends `count` frames of step `step` and (when `complete`) its step record.
 void writeStep(st::SessionWriter& w, std::uint64_t step, std::int32_t pair, std::uint32_t count, bool complete) {
   const std::uint64_t first = w.summary().frameCount;
@@ -657,24 +677,14 @@ TEST_CASE("an HDF5 failure names the file, the operation and HDF5's own message"
 TEST_CASE("after kill -9 the file opens, resumes without the unfinished step, and never duplicates a frame",
           "[store][crash]") {
   const fs::path file = freshPath("crash.h5");
-  const pid_t pid = ::fork();
-  REQUIRE(pid >= 0);
-  if (pid == 0) {
-    try {
-      auto w = st::SessionWriter::create(file, metadata());
-      writeStep(w, 0, -1, 2, true);   // dark series: frames 0, 1
-      writeStep(w, 1, 0, 3, true);    // frames 2..4
-      w.appendState({1, 0.0, 0.0, "running"});
-      writeStep(w, 2, 1, 4, false);   // frames 5..8, no step record: interrupted
-      ::raise(SIGKILL);
-    } catch (...) {
-    }
-    ::_exit(1);
-  }
-  int status = 0;
-  REQUIRE(::waitpid(pid, &status, 0) == pid);
-  REQUIRE(WIFSIGNALED(status));
-  REQUIRE(WTERMSIG(status) == SIGKILL);
+  writeThenKill([&] {
+    auto w = st::SessionWriter::create(file, metadata());
+    writeStep(w, 0, -1, 2, true);   // dark series: frames 0, 1
+    writeStep(w, 1, 0, 3, true);    // frames 2..4
+    w.appendState({1, 0.0, 0.0, "running"});
+    writeStep(w, 2, 1, 4, false);   // frames 5..8, no step record: interrupted
+    return w;
+  });
 
   {
     // A reader opens the crashed file as it is: all 9 frames, 2 steps.
@@ -747,20 +757,11 @@ TEST_CASE("after kill -9 the file opens, resumes without the unfinished step, an
 
 TEST_CASE("resume after a crash with frames written but no step at all drops them all", "[store][crash]") {
   const fs::path file = freshPath("crash_early.h5");
-  const pid_t pid = ::fork();
-  REQUIRE(pid >= 0);
-  if (pid == 0) {
-    try {
-      auto w = st::SessionWriter::create(file, metadata());
-      writeStep(w, 0, 0, 2, false);
-      ::raise(SIGKILL);
-    } catch (...) {
-    }
-    ::_exit(1);
-  }
-  int status = 0;
-  REQUIRE(::waitpid(pid, &status, 0) == pid);
-  REQUIRE(WIFSIGNALED(status));
+  writeThenKill([&] {
+    auto w = st::SessionWriter::create(file, metadata());
+    writeStep(w, 0, 0, 2, false);
+    return w;
+  });
   auto w = st::SessionWriter::resume(file);
   CHECK(w.summary().frameCount == 0);
   CHECK(w.summary().steps.empty());
@@ -775,23 +776,14 @@ TEST_CASE("a crashed file whose tail never reached the disk is salvaged: the rea
   // or salvaged) to a file whose steps are contiguous and whose frames read back exactly, or
   // fail with a StoreError naming the file — and the salvage path must be exercised.
   const fs::path pristine = freshPath("salvage_pristine.h5");
-  const pid_t pid = ::fork();
-  REQUIRE(pid >= 0);
-  if (pid == 0) {
-    try {
-      auto w = st::SessionWriter::create(pristine, metadata());
-      w.appendState({1, 0.0, 0.0, "running"});
-      for (std::uint64_t step = 0; step < 6; ++step) writeStep(w, step, static_cast<std::int32_t>(step % 3), 2, true);
-      w.appendDecision("kept decision");
-      writeStep(w, 6, 0, 2, false);
-      ::raise(SIGKILL);
-    } catch (...) {
-    }
-    ::_exit(1);
-  }
-  int status = 0;
-  REQUIRE(::waitpid(pid, &status, 0) == pid);
-  REQUIRE(WIFSIGNALED(status));
+  writeThenKill([&] {
+    auto w = st::SessionWriter::create(pristine, metadata());
+    w.appendState({1, 0.0, 0.0, "running"});
+    for (std::uint64_t step = 0; step < 6; ++step) writeStep(w, step, static_cast<std::int32_t>(step % 3), 2, true);
+    w.appendDecision("kept decision");
+    writeStep(w, 6, 0, 2, false);
+    return w;
+  });
   const std::uintmax_t size = fs::file_size(pristine);
   int salvaged = 0, refused = 0;
   // 40 cuts over the file's second half (prime-ish stride: they land on every kind of block).

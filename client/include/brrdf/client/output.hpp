@@ -5,6 +5,7 @@
 
 #include <cstdint>
 #include <string>
+#include <string_view>
 #include <utility>
 #include <vector>
 
@@ -15,7 +16,7 @@ namespace brrdf::client {
 /// One line of JSON (no newline): proto field names, every field, enums by name.
 [[nodiscard]] std::string toJson(const google::protobuf::Message& m);
 /// A JSON string literal of `s` (quotes included).
-[[nodiscard]] std::string jsonString(const std::string& s);
+[[nodiscard]] std::string jsonString(std::string_view s);
 /// A JSON number; NaN and ±inf become null.
 [[nodiscard]] std::string jsonNumber(double v);
 

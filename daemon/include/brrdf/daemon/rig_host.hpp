@@ -3,6 +3,7 @@
 // the manual control calls.
 #pragma once
 
+#include <array>
 #include <condition_variable>
 #include <mutex>
 #include <shared_mutex>
@@ -77,6 +78,8 @@ private:
 
   const DaemonConfig& config_;
   std::unique_ptr<hal::Rig> rig_;
+  std::array<std::string, 5> identities_;  // "model serial firmware" per device, read once per rig open
+  void readIdentities();                     // only while nothing else uses the devices
   std::shared_mutex rigSwap_;   // poll() reads rig_ shared; reopenMissing() replaces it exclusively
   RigLock lock_;
   std::mutex deviceMutex_;      // held by a session run (whole run) or one manual call
