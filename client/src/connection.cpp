@@ -115,7 +115,7 @@ ClientError Connection::errorOf(const grpc::Status& status, const std::string& w
     case grpc::StatusCode::FAILED_PRECONDITION:
     case grpc::StatusCode::ABORTED:
     case grpc::StatusCode::RESOURCE_EXHAUSTED:
-      return ClientError(exitCodeOf(code), name, what + " refused now: " + said, "brrdfctl status shows who holds the rig");
+      return ClientError(exitCodeOf(code), name, what + " refused now: " + said, "brrdfctl status shows who holds the rig; brrdfctl show ID a session's state");
     default:
       return ClientError(exitCodeOf(code), name, what + " failed (" + name + "): " + said, "the daemon's log may say more");
   }
