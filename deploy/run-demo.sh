@@ -31,11 +31,11 @@ grep "listening on" "$out/brrdfd.log" || { cat "$out/brrdfd.log"; exit 1; }
 # SHA-256 checked), and a report folder to open in a browser.
 ctl=./build/client/brrdfctl
 export BRRDF_SERVER=127.0.0.1:50151
-plan_flags=(--first 20 --last 100 --step 20 --basis 20,60,100 --pairs-per-angle 4
-  --grid 400:720:80 --exposures-us 2000,30000,400000,4000000)
+plan_flags=(--first 20 --last 100 --step 20 --grid 400:720:80 --exposures-us 2000,30000,400000,4000000)
 "$ctl" status | tee "$out/status.txt"
 "$ctl" plan full "${plan_flags[@]}" --estimate | tee "$out/plan-full.txt"
-"$ctl" plan pca "${plan_flags[@]}" --estimate -o "$out/plan-pca.json" | tee "$out/plan-pca.txt"
+"$ctl" plan pca "${plan_flags[@]}" --basis 20,60,100 --pairs-per-angle 4 --estimate -o "$out/plan-pca.json" |
+  tee "$out/plan-pca.txt"
 "$ctl" capture --sample fluorescent-yellow --name "demo: fluorescent yellow, PCA-steered" \
   --plan "$out/plan-pca.json" --follow | tee "$out/capture.txt"
 id=$("$ctl" sessions --json | /usr/bin/python3 -c 'import json,sys; print(json.load(sys.stdin)["sessions"][0]["id"])')
