@@ -20,6 +20,8 @@ packages=(
   libpng-dev libopenexr-dev
   # tests and benchmarks
   catch2 libbenchmark-dev umockdev libumockdev-dev tmux
+  # TLS: libssl for the daemon and client, the openssl tool for the tests' certificates
+  libssl-dev openssl
   # Python side: scripting, independent Modbus peer, charts, reading results
   python3 python3-numpy python3-h5py python3-pymodbus python3-serial-asyncio python3-grpcio python3-protobuf
   python3-grpc-tools

@@ -29,22 +29,28 @@ double fullPlanOf(PlanSpec plan, const RigLimits& limits, const TimingModel& tim
   }
 }
 
-/// UTC now as "%Y-%m-%dT%H:%M:%SZ" (iso) or "%Y%m%d-%H%M%S-" (an id prefix).
-std::string utcNow(bool iso) {
+/// UTC now as "%Y-%m-%dT%H:%M:%SZ".
+std::string utcNow() {
   const std::time_t now = std::time(nullptr);
   std::tm tm{};
   gmtime_r(&now, &tm);
   char text[64];
-  if (iso) std::strftime(text, sizeof text, "%Y-%m-%dT%H:%M:%SZ", &tm);
-  else std::strftime(text, sizeof text, "%Y%m%d-%H%M%S-", &tm);
+  std::strftime(text, sizeof text, "%Y-%m-%dT%H:%M:%SZ", &tm);
   return text;
 }
 
+/// "20261213-235931-977a": UTC time, then the millisecond and one random hex digit — ids sort
+/// as the sessions were created (ListSessions is newest first), also within one second.
 std::string newSessionId() {
   static std::mt19937 random{std::random_device{}()};
-  char suffix[8];
-  std::snprintf(suffix, sizeof suffix, "%04x", static_cast<unsigned>(random() & 0xffff));
-  return utcNow(false) + suffix;
+  const auto ms = std::chrono::duration_cast<std::chrono::milliseconds>(std::chrono::system_clock::now().time_since_epoch()).count();
+  const std::time_t seconds = static_cast<std::time_t>(ms / 1000);
+  std::tm tm{};
+  gmtime_r(&seconds, &tm);
+  char id[48];
+  const std::size_t n = std::strftime(id, sizeof id, "%Y%m%d-%H%M%S-", &tm);
+  std::snprintf(id + n, sizeof id - n, "%03d%x", static_cast<int>(ms % 1000), static_cast<unsigned>(random() & 0xf));
+  return id;
 }
 
 double unixNow() {
@@ -229,7 +235,7 @@ ApiResult<SessionInfo> SessionManager::create(const std::string& name, const std
   meta.name = name;
   meta.material = material;
   meta.softwareVersion = BRRDF_VERSION;
-  meta.createdUtc = utcNow(true);
+  meta.createdUtc = utcNow();
   meta.planJson = planJson;
   meta.rigConfigToml = config_.rigConfigToml;
   const auto identify = [&](const char* role, auto* device) {

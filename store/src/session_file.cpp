@@ -796,7 +796,13 @@ SessionWriter SessionWriter::resume(const std::filesystem::path& file) {
     return resumeInPlace(file);
   } catch (const StoreError& e) {
     if (!std::filesystem::exists(file)) throw;
-    return salvage(file, e.what());
+    try {
+      return salvage(file, e.what());
+    } catch (const StoreError& salvaging) {
+      // Both failed (not a session file at all, say): the first error is the one that names
+      // what is wrong with the file; the second says the salvage found nothing to keep.
+      throw StoreError(std::string(e.what()) + "; salvaging it failed too: " + salvaging.what());
+    }
   }
 }
 
@@ -878,6 +884,11 @@ SessionWriter SessionWriter::resumeInPlace(const std::filesystem::path& file) {
   impl->types = makeTypes(ctx);
   impl->file = openForResume(ctx);
   const hid_t f = impl->file.get();
+  // A writer killed mid-flush can leave metadata the file references beyond the superblock's
+  // end of allocation (HDF5 1.10 SWMR); the next flush that rewrites it then fails with "addr
+  // overflow … eoa = …" (seen in the daemon's kill -9 test). h5clear --increment's remedy:
+  // EOA = max(EOA, EOF) + 1 MiB, a hole the library never reads.
+  ctx.check(H5Fincrement_filesize(f, 1 << 20), "resuming: moving the end of allocation past what the dead writer left");
   impl->summary.metadata = readMetadata(ctx, f, impl->types);
   impl->deriveSizes();
   {

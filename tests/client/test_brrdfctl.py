@@ -150,6 +150,7 @@ class Rig:
         for d in (self.home, self.state_home, self.config_home, self.work):
             os.makedirs(d)
         self.auth = auth
+        self.tls_ca = None
 
     # ---- the simulator ----
     def start_sim(self):
@@ -197,8 +198,20 @@ class Rig:
                 "[led_wheel]\nuri = \"tcp://127.0.0.1:%d\"\nopen_slot = 1\ndark_slot = 6\nmove_timeout_s = 3\n" % p["wheel"] +
                 "[[led_wheel.leds]]\nslot = 2\nnominal_nm = 380\n"
                 "[camera]\nuri = \"gige://127.0.0.1\"\nframe_timeout_s = 3\n")
+        listen_tls = ""
+        self.tls_ca = None
+        if self.auth:
+            # The daemon's TCP port with TLS: a self-signed certificate for 127.0.0.1, made here.
+            for name in ("daemon", "other"):
+                subprocess.run(["openssl", "req", "-x509", "-newkey", "rsa:2048", "-nodes", "-days", "1",
+                                "-keyout", os.path.join(self.dir, name + "-key.pem"),
+                                "-out", os.path.join(self.dir, name + "-cert.pem"),
+                                "-subj", "/CN=127.0.0.1", "-addext", "subjectAltName=IP:127.0.0.1"],
+                               check=True, capture_output=True)
+            self.tls_ca = os.path.join(self.dir, "daemon-cert.pem")
+            listen_tls = "tls_cert = \"daemon-cert.pem\"\ntls_key = \"daemon-key.pem\"\n"
         daemon = ("[rig]\nconfig = \"rig.toml\"\n[storage]\ndir = \"sessions\"\nmin_free_mb = 1\n"
-                  "[listen]\ntcp = \"127.0.0.1:0\"\n[capture]\ntable_resolution = 16\nretries = 2\nauto_resume = true\n"
+                  "[listen]\ntcp = \"127.0.0.1:0\"\n" + listen_tls + "[capture]\ntable_resolution = 16\nretries = 2\nauto_resume = true\n"
                   "[sensor]\nread_noise_dn = 2.42\nblack_level_dn = 100\nsaturation_dn = 57100\n")
         if self.auth:
             tokens = os.path.join(self.dir, "tokens.txt")
@@ -249,6 +262,8 @@ class Rig:
                    USER="tester", LC_ALL="C.UTF-8")
         if server and self.address:
             env["BRRDF_SERVER"] = self.address
+        if self.tls_ca:
+            env["BRRDF_TLS_CA"] = self.tls_ca
         for k, v in extra.items():
             if v is None:
                 env.pop(k, None)
@@ -925,10 +940,31 @@ class TestSessionControl(RigTestCase):
 
 
 class TestAuth(RigTestCase):
-    """A daemon with [auth] token_file: no token or a wrong one → 4; the right one from the flag,
-    the environment or a config file → 0. The token is never printed."""
+    """A daemon with [auth] token_file and TLS on its TCP port: no token or a wrong one → 4; the
+    right one from the flag, the environment or a config file → 0. The token is never printed.
+    (Every call here trusts the daemon's certificate through BRRDF_TLS_CA.)"""
     TIME_SCALE = 500
     AUTH = True
+
+    def test_tls(self):
+        # Plaintext to a TLS port, or a root that did not sign the daemon's certificate: the
+        # daemon cannot be reached (3), and the message names the address.
+        for env in (self.rig.env(BRRDF_TLS_CA=None), self.rig.env(BRRDF_TLS_CA=os.path.join(self.rig.dir, "other-cert.pem"))):
+            r = self.ctl("--token", TOKEN, "status", env=env)
+            self.assertEqual(r.returncode, 3, self.describe(r))
+            self.assertIn("cannot reach brrdfd at " + self.rig.address, r.stderr)
+        r = self.ctl("--token", TOKEN, "--json", "status", env=self.rig.env(BRRDF_TLS_CA=None))
+        self.assertEqual(json.loads(r.stdout)["error"]["exit_code"], 3)
+        # The right root by flag, by environment, by config file (relative to it): connected.
+        self.ok("--token", TOKEN, "--tls-ca", self.rig.tls_ca, "status", env=self.rig.env(BRRDF_TLS_CA=None))
+        self.ok("--token", TOKEN, "status")
+        cfg = os.path.join(self.rig.dir, "brrdfctl-tls.toml")
+        with open(cfg, "w") as f:
+            f.write('server = "%s"\ntls_ca = "daemon-cert.pem"\n' % self.rig.address)
+        self.ok("--token", TOKEN, "--config", cfg, "status", env=self.rig.env(server=False, BRRDF_TLS_CA=None))
+        r = self.ctl("--tls-ca", os.path.join(self.rig.dir, "missing.pem"), "status")
+        self.assertEqual(r.returncode, 2, self.describe(r))
+        self.assertIn("missing.pem does not exist", r.stderr)
 
     def test_no_token(self):
         for args in (["status"], ["sessions"], ["--json", "status"], ["plan", "full", *SMALL, "--estimate"]):

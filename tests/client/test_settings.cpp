@@ -75,7 +75,7 @@ TEST_CASE("settings: a flag beats the environment, which beats the config file, 
   fs::remove_all(empty);
 }
 
-TEST_CASE("settings: TLS is on with a CA (relative to the config file) or when asked; XDG_CONFIG_HOME is honoured", "[client][settings]") {
+TEST_CASE("settings: TLS is on with a CA (relative to the config file) or when asked, and XDG_CONFIG_HOME is honoured", "[client][settings]") {
   const fs::path dir = tempDir("tls");
   write(dir / "xdg" / "brrdf" / "brrdfctl.toml", "tls_ca = \"ca.pem\"\n");
   write(dir / "xdg" / "brrdf" / "ca.pem", "-----BEGIN CERTIFICATE-----\n");
@@ -143,7 +143,7 @@ TEST_CASE("exit codes: each gRPC status maps to the documented code", "[client][
   CHECK(auth.hint().find("--token") != std::string::npos);
 }
 
-TEST_CASE("output: JSON uses proto field names and prints every field; strings and numbers are escaped", "[client][output]") {
+TEST_CASE("output: JSON uses proto field names and prints every field, strings and numbers escaped", "[client][output]") {
   brrdf::v1::RigStatus s;
   s.set_turntable_deg(42.5);
   s.mutable_lock()->set_client_name("a\"b");
