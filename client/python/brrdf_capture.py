@@ -174,5 +174,16 @@ def main(argv):
     return 0
 
 
+def run(argv):
+    """main(), with a refused or failed call said in one line (its gRPC code and the daemon's words)."""
+    try:
+        return main(argv)
+    except Exception as e:  # grpc.RpcError is only importable once the stubs' folder is on the path
+        if hasattr(e, "code") and hasattr(e, "details"):
+            print(f"brrdf_capture: {e.code().name}: {e.details()}", file=sys.stderr)
+            return 2
+        raise
+
+
 if __name__ == "__main__":
-    sys.exit(main(sys.argv[1:]))
+    sys.exit(run(sys.argv[1:]))

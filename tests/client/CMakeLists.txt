@@ -11,12 +11,12 @@ catch_discover_tests(test_client TEST_PREFIX "client: " PROPERTIES TIMEOUT 300)
 
 # brrdfctl end to end (test_brrdfctl.py): the real binary against a real brrdf-sim + brrdfd, one
 # ctest per test class. Each class serves the simulator's GigE camera on 127.0.0.1: one at a time.
-add_dependencies(test_client brrdfd brrdf-sim)
+add_dependencies(test_client brrdfd brrdf-sim brrdf_python_stubs)
 foreach(brrdfctl_test_class TestCommands TestSessionControl TestAuth TestReconnect)
   add_test(NAME "client: brrdfctl ${brrdfctl_test_class}"
            COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_brrdfctl.py ${brrdfctl_test_class})
   set_tests_properties("client: brrdfctl ${brrdfctl_test_class}" PROPERTIES
     RESOURCE_LOCK gige
     TIMEOUT 600
-    ENVIRONMENT "BRRDFCTL=$<TARGET_FILE:brrdfctl>;BRRDFD=$<TARGET_FILE:brrdfd>;BRRDF_SIM=$<TARGET_FILE:brrdf-sim>;BRRDF_MATERIALS_DIR=${PROJECT_SOURCE_DIR}/simulator/materials")
+    ENVIRONMENT "BRRDFCTL=$<TARGET_FILE:brrdfctl>;BRRDFD=$<TARGET_FILE:brrdfd>;BRRDF_SIM=$<TARGET_FILE:brrdf-sim>;BRRDF_MATERIALS_DIR=${PROJECT_SOURCE_DIR}/simulator/materials;BRRDF_PYTHON_STUBS=${PROJECT_BINARY_DIR}/proto/python")
 endforeach()

@@ -35,6 +35,8 @@ REPO = os.path.abspath(os.path.join(os.path.dirname(os.path.abspath(__file__)), 
 BRRDFCTL = os.environ.get("BRRDFCTL", os.path.join(REPO, "build", "client", "brrdfctl"))
 BRRDFD = os.environ.get("BRRDFD", os.path.join(REPO, "build", "daemon", "brrdfd"))
 BRRDF_SIM = os.environ.get("BRRDF_SIM", os.path.join(REPO, "build", "simulator", "brrdf-sim"))
+PYTHON_STUBS = os.environ.get("BRRDF_PYTHON_STUBS", os.path.join(REPO, "build", "proto", "python"))
+PYTHON_CLIENT = os.path.join(REPO, "client", "python", "brrdf_capture.py")
 MATERIALS_DIR = os.environ.get("BRRDF_MATERIALS_DIR", os.path.join(REPO, "simulator", "materials"))
 
 MATERIAL = "fluorescent-yellow"
@@ -945,6 +947,27 @@ class TestAuth(RigTestCase):
     (Every call here trusts the daemon's certificate through BRRDF_TLS_CA.)"""
     TIME_SCALE = 500
     AUTH = True
+
+    def test_python_client_with_token_and_tls(self):
+        # The Python example on the same daemon: TLS root and token from its flags, or from the
+        # BRRDF_* environment as brrdfctl takes them; without the token the daemon refuses it.
+        args = ["/usr/bin/python3", PYTHON_CLIENT, "--stubs", PYTHON_STUBS, "--address", self.rig.address,
+                "--material", "spectralon", "--angles", "30", "--grid", "400:720:320", "--exposures-us", "2000,30000",
+                "--timeout-s", "120"]
+        env = self.rig.env(BRRDF_TLS_CA=None)
+        r = subprocess.run(args + ["--token", TOKEN, "--tls-ca", self.rig.tls_ca], capture_output=True, text=True,
+                           timeout=180, env=env, cwd=self.rig.work)
+        self.assertEqual(r.returncode, 0, r.stdout + r.stderr)
+        self.assertRegex(r.stdout, r"session \S+: ")
+        self.assertIn("state DONE", r.stdout)
+        r = subprocess.run(args, capture_output=True, text=True, timeout=180, env=self.rig.env(BRRDF_TOKEN=TOKEN),
+                           cwd=self.rig.work)
+        self.assertEqual(r.returncode, 0, r.stdout + r.stderr)
+        r = subprocess.run(args + ["--tls-ca", self.rig.tls_ca], capture_output=True, text=True, timeout=180, env=env,
+                           cwd=self.rig.work)
+        self.assertNotEqual(r.returncode, 0, r.stdout)
+        self.assertIn("UNAUTHENTICATED", r.stderr)
+        self.assertNotIn(TOKEN, r.stdout + r.stderr)
 
     def test_tls(self):
         # Plaintext to a TLS port, or a root that did not sign the daemon's certificate: the
