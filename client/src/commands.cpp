@@ -719,9 +719,7 @@ int fetchCommand(Connection& c, const Output& o, const std::string& id, const st
       if (o.bar && total > 0) {
         const double t = secondsSince(wallStart);
         const double rate = static_cast<double>(have - resumedFrom) / std::max(1e-3, t);
-        o.drawBar("[" + std::string(static_cast<std::size_t>(24.0 * static_cast<double>(have) / static_cast<double>(total)), '#') +
-                  std::string(24 - static_cast<std::size_t>(24.0 * static_cast<double>(have) / static_cast<double>(total)), '.') + "] " +
-                  formatBytes(have) + " of " + formatBytes(total) + "  " + formatBytes(static_cast<std::uint64_t>(rate)) + "/s  ETA " +
+        o.drawBar(progressBar(static_cast<double>(have) / static_cast<double>(total), 24) + " " + formatBytes(have) + " of " + formatBytes(total) + "  " + formatBytes(static_cast<std::uint64_t>(rate)) + "/s  ETA " +
                   formatDuration(rate > 0 ? static_cast<double>(total - have) / rate : -1));
       }
     }

@@ -123,14 +123,17 @@ std::string formatTable(const std::vector<std::vector<std::string>>& rows) {
   return out;
 }
 
+std::string progressBar(double fraction, int width) {
+  const int filled = static_cast<int>(std::lround(std::clamp(fraction, 0.0, 1.0) * width));
+  return "[" + std::string(static_cast<std::size_t>(filled), '#') + std::string(static_cast<std::size_t>(width - filled), '.') + "]";
+}
+
 std::string progressLine(const ProgressView& v) {
   const double total = v.rigSpentS + v.rigLeftS;
   double fraction = total > 0 ? v.rigSpentS / total : 0.0;
   if (v.stepsTotal > 0 && v.stepsDone >= v.stepsTotal) fraction = 1.0;
   fraction = std::clamp(fraction, 0.0, 1.0);
-  const int filled = static_cast<int>(std::lround(fraction * v.width));
-  std::string bar = "[" + std::string(static_cast<std::size_t>(filled), '#') +
-                    std::string(static_cast<std::size_t>(v.width - filled), '.') + "]";
+  const std::string bar = progressBar(fraction, v.width);
   char pct[16];
   std::snprintf(pct, sizeof pct, "%4.0f%%", fraction * 100.0);
   std::string line = bar + " " + pct + "  " + std::to_string(v.stepsDone) + "/" + std::to_string(v.stepsTotal) +

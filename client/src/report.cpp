@@ -37,8 +37,9 @@
 #include "brrdf/sim/ground_truth.hpp"
 #include "brrdf/sim/material_file.hpp"
 #include "brrdf/store/session_file.hpp"
-#include "brrdf/v1/plan.pb.h"
 #include "brrdf/client/output.hpp"
+#include "brrdf/v1/plan.pb.h"
+#include "brrdf/v1/session.pb.h"
 #include "png_image.hpp"
 
 namespace brrdf::client {
@@ -96,15 +97,6 @@ std::string fmtFixed(double v, int decimals) {
   return buf;
 }
 
-std::string fmtDuration(double s) {
-  if (!std::isfinite(s)) return "—";
-  char buf[64];
-  if (s < 120) std::snprintf(buf, sizeof buf, "%.1f s", s);
-  else if (s < 7200) std::snprintf(buf, sizeof buf, "%.1f min", s / 60);
-  else std::snprintf(buf, sizeof buf, "%.2f h", s / 3600);
-  return buf;
-}
-
 std::string fmtList(const std::vector<double>& v) {
   std::string s;
   for (std::size_t i = 0; i < v.size(); ++i) s += (i ? ", " : "") + fmt(v[i], 6);
@@ -119,11 +111,10 @@ std::string fmtRange(const std::vector<double>& v, const char* unit) {
          " values)";
 }
 
+/// A /states row's state by the API's name (the file stores brrdf.v1.SessionState numbers).
 std::string stateName(std::int32_t s) {
-  static const char* const names[] = {"UNSPECIFIED", "CREATED", "RUNNING", "PAUSED",
-                                      "DONE",        "FAILED",  "CANCELLED"};
-  if (s >= 0 && s < 7) return names[s];
-  return "state " + std::to_string(s);
+  const std::string& name = v1::SessionState_Name(static_cast<v1::SessionState>(s));
+  return name.empty() ? "state " + std::to_string(s) : name;
 }
 
 std::string lower(std::string s) {
@@ -676,7 +667,7 @@ ReportResult writeReport(const std::filesystem::path& sessionFile, const std::fi
       const double pct = std::isfinite(v) ? 100.0 * v / top : 0.0;
       return "<div class=\"barrow\"><span class=\"barlabel\">" + html(label) +
              "</span><span class=\"barbox\"><span class=\"barfill\" style=\"width:" + fmtFixed(pct, 1) +
-             "%;background:" + colour + "\"></span></span><span>" + fmtDuration(v) + "</span></div>\n";
+             "%;background:" + colour + "\"></span></span><span>" + formatDuration(v) + "</span></div>\n";
     };
     std::string sec = "<h2>Rig time</h2>\n";
     sec += bar("this session", spent, "#3b7dd8");

@@ -632,7 +632,7 @@ struct RunEngine::Run {
       return {RunOutcome::kDone, "all " + std::to_string(steps.size()) + " steps measured"};
     } catch (const Interrupted&) {
       if (control.cancel.load()) return {RunOutcome::kCancelled, ""};
-      return {RunOutcome::kPaused, "paused on request"};
+      return {RunOutcome::kPaused, "paused on request", true};
     } catch (const Fault& f) {
       const std::string reason = (f.device.empty() ? std::string("engine") : f.device) + ": " + f.message;
       notice(Severity::kError, f.device, f.message);

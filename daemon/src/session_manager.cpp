@@ -70,7 +70,7 @@ struct SessionManager::Entry {
   std::unique_ptr<store::SessionWriter> writer;
   RunControl control;
   std::string cancelReason;
-  std::string pauseReason;  ///< what the operator said when pausing ("" → "paused on request")
+  std::string pauseReason;  ///< what the operator said when pausing (appended to the engine's reason)
   std::deque<SessionEvent> log;
   std::uint64_t nextSequence = 1;
 };
@@ -109,11 +109,14 @@ void SessionManager::openWriter(Entry& e) {
   if (salvaged.empty()) return;
   // A crash left the file damaged and it was rebuilt: the operator must hear of it.
   spdlog::warn("session {}: {}", e.info.id, salvaged);
-  NoticeEvent n{.severity = Severity::kWarning, .device = "store", .message = salvaged, .rigTimeS = rig_.rigTimeS()};
   e.writer->appendNotice("WARNING store: " + salvaged);
+  e.info.progress.stepsDone = e.writer->summary().steps.size();
+  addNotice(e, {.severity = Severity::kWarning, .device = "store", .message = salvaged, .rigTimeS = rig_.rigTimeS()});
+}
+
+void SessionManager::addNotice(Entry& e, const NoticeEvent& n) {
   e.info.notices.push_back(n);
   while (e.info.notices.size() > kMaxNotices) e.info.notices.pop_front();
-  e.info.progress.stepsDone = e.writer->summary().steps.size();
   SessionEvent ev;
   ev.kind = SessionEvent::Kind::kNotice;
   ev.notice = n;
@@ -322,12 +325,7 @@ void SessionManager::runThread(Entry* e, bool resuming) {
     };
     listener.notice = [this, e](const NoticeEvent& n) {
       std::lock_guard lock(mutex_);
-      e->info.notices.push_back(n);
-      while (e->info.notices.size() > kMaxNotices) e->info.notices.pop_front();
-      SessionEvent ev;
-      ev.kind = SessionEvent::Kind::kNotice;
-      ev.notice = n;
-      publish(*e, ev);
+      addNotice(*e, n);
     };
     listener.decision = [this, e](const std::string& d) {
       std::lock_guard lock(mutex_);
@@ -359,9 +357,8 @@ void SessionManager::runThread(Entry* e, bool resuming) {
     switch (result.outcome) {
       case RunOutcome::kDone: transition(*e, SessionState::kDone, result.reason); break;
       case RunOutcome::kPaused:
-        transition(*e, SessionState::kPaused, result.reason == "paused on request" && !e->pauseReason.empty()
-                                                  ? "paused on request: " + e->pauseReason
-                                                  : result.reason);
+        transition(*e, SessionState::kPaused,
+                   result.requested && !e->pauseReason.empty() ? result.reason + ": " + e->pauseReason : result.reason);
         e->pauseReason.clear();
         break;
       case RunOutcome::kFailed: transition(*e, SessionState::kFailed, result.reason); break;

@@ -42,6 +42,9 @@ private:
 /// Columns padded to their widest cell; the first row is the header.
 [[nodiscard]] std::string formatTable(const std::vector<std::vector<std::string>>& rows);
 
+/// "[#####.....]": `fraction` (clamped to [0, 1]) of `width` cells filled.
+[[nodiscard]] std::string progressBar(double fraction, int width);
+
 /// What one progress line shows.
 struct ProgressView {
   std::uint64_t stepsDone = 0, stepsTotal = 0;

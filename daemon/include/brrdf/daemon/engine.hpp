@@ -61,6 +61,7 @@ enum class RunOutcome { kDone, kPaused, kFailed, kCancelled };
 struct RunResult {
   RunOutcome outcome = RunOutcome::kFailed;
   std::string reason;  ///< why it paused / failed, in words, naming the device
+  bool requested = false;  ///< kPaused because RunControl::pause was set (not a fault)
 };
 
 /// The rig's clock: the simulator's rig time (Modbus registers 0x0200–0x0201) when the turntable

@@ -92,6 +92,7 @@ private:
   ApiResult<Entry*> find(const std::string& id);
   void transition(Entry& e, SessionState to, const std::string& reason);  // journal + event; entry locked by caller
   void openWriter(Entry& e);  // resumes the session's file if it is closed; entry locked by caller
+  void addNotice(Entry& e, const NoticeEvent& n);  // kept (the last kMaxNotices) and published; locked by caller
   void publish(Entry& e, SessionEvent event);
   void launch(Entry& e, bool resuming);
   void runThread(Entry* e, bool resuming);
