@@ -9,6 +9,7 @@ add_library(brrdf_core STATIC
   src/cie_tables.cpp
   src/hdr.cpp
   src/metering.cpp
+  src/rig_timing.cpp
   src/geometry.cpp
   src/rusinkiewicz.cpp
   src/table.cpp

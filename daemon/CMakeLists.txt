@@ -8,12 +8,12 @@ find_package(Threads REQUIRED)
 find_package(gRPC CONFIG REQUIRED)
 
 add_library(brrdf_daemon STATIC
-  src/plan.cpp src/adaptive.cpp src/config.cpp src/engine.cpp src/rig_lock.cpp src/rig_host.cpp
+  src/config.cpp src/rig_lock.cpp src/rig_host.cpp
   src/session_manager.cpp src/convert.cpp src/services.cpp src/auth.cpp)
 add_library(brrdf::daemon ALIAS brrdf_daemon)
 target_include_directories(brrdf_daemon PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(brrdf_daemon
-  PUBLIC brrdf::core brrdf::hal brrdf::store brrdf::proto gRPC::grpc++_reflection brrdf::options
+  PUBLIC brrdf::acquisition brrdf::core brrdf::hal brrdf::store brrdf::proto gRPC::grpc++_reflection brrdf::options
   PRIVATE spdlog::spdlog tomlplusplus::tomlplusplus OpenSSL::Crypto Threads::Threads)
 target_compile_definitions(brrdf_daemon PRIVATE BRRDF_VERSION="${PROJECT_VERSION}")
 brrdf_optimize(brrdf_daemon)

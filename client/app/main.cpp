@@ -19,8 +19,8 @@ void addPlanFlags(CLI::App* cmd, PlanFlags& f) {
   cmd->add_option("--first", f.firstDeg, "first turntable angle β (deg)")->capture_default_str();
   cmd->add_option("--last", f.lastDeg, "last turntable angle (deg)")->capture_default_str();
   cmd->add_option("--step", f.stepDeg, "angle step (deg)")->capture_default_str();
-  cmd->add_option("--basis", f.basisDeg, "pca/ours: the fully measured angles (deg)")->delimiter(',');
-  cmd->add_option("--pairs-per-angle", f.pairsPerAngle, "pca: k pairs at the other angles (0: the daemon's choice)");
+  cmd->add_option("--basis", f.basisDeg, "pca, pca-metered, ours: the fully measured angles (deg)")->delimiter(',');
+  cmd->add_option("--pairs-per-angle", f.pairsPerAngle, "pca, pca-metered: k pairs at the other angles; ours: 0 = from the data");
   cmd->add_option("--exposures-us", f.exposuresUs, "a FIXED exposure bracket (µs); default: the paper's")->delimiter(',');
   cmd->add_option("--grid", f.grid, "wavelength pairs: excitation first:last:step[/emission first:last:step] (nm)");
   cmd->add_option("--table-resolution", f.tableResolution, "N of the N³ table (0: the daemon's default)");
@@ -83,7 +83,9 @@ int main(int argc, char** argv) {
   PlanFlags planFlags;
   std::string planOut;
   bool estimate = false;
-  plan->add_option("STRATEGY", planFlags.strategy, "full, pca or ours")->required()->check(CLI::IsMember({"full", "pca", "ours"}));
+  plan->add_option("STRATEGY", planFlags.strategy, "full, pca (the paper), pca-metered (the paper's model, metered brackets) or ours")
+      ->required()
+      ->check(CLI::IsMember({"full", "pca", "pca-metered", "ours"}));
   addPlanFlags(plan, planFlags);
   plan->add_option("-o,--output", planOut, "write the plan JSON here");
   plan->add_flag("--estimate", estimate, "print rig time, frames, bytes and steps");
@@ -91,7 +93,7 @@ int main(int argc, char** argv) {
   auto* capture = app.add_subcommand("capture", "create and start a session");
   CaptureFlags cf;
   capture->add_option("--sample", cf.sample, "what is on the turntable (the session's material)")->required();
-  capture->add_option("--plan", cf.plan, "a plan JSON file, or full / pca / ours with the plan flags")->required();
+  capture->add_option("--plan", cf.plan, "a plan JSON file, or full / pca / pca-metered / ours with the plan flags")->required();
   capture->add_option("--name", cf.name, "the session's name (default: sample and time)");
   capture->add_flag("--follow", cf.follow, "show progress until the session leaves RUNNING");
   capture->add_option("--reconnect-s", cf.reconnectS, "--follow: keep trying this long after a lost connection")->capture_default_str();

@@ -166,8 +166,9 @@ void reconnect(Connection& c, const Output& o, const grpc::Status& lost, double 
 v1::Plan::Strategy strategyOf(const std::string& name) {
   if (name == "full") return v1::Plan::FULL;
   if (name == "pca") return v1::Plan::PCA_STEERED;
+  if (name == "pca-metered") return v1::Plan::PCA_STEERED_METERED;
   if (name == "ours") return v1::Plan::OURS;
-  throw ClientError(kExitUsage, "USAGE", "unknown plan strategy \"" + name + "\"", "use full, pca or ours (or a plan JSON file)");
+  throw ClientError(kExitUsage, "USAGE", "unknown plan strategy \"" + name + "\"", "use full, pca, pca-metered or ours (or a plan JSON file)");
 }
 
 void parseRange(const std::string& text, double& first, double& last, double& step, const std::string& what) {
@@ -484,7 +485,7 @@ int planCommand(Connection& c, const Output& o, const PlanFlags& flags, const st
 int captureCommand(Connection& c, const Output& o, const CaptureFlags& f) {
   if (f.sample.empty()) throw ClientError(kExitUsage, "USAGE", "capture needs --sample NAME (what is on the turntable)", "e.g. --sample fluorescent-yellow");
   v1::Plan plan;
-  if (f.plan == "full" || f.plan == "pca" || f.plan == "ours") {
+  if (f.plan == "full" || f.plan == "pca" || f.plan == "pca-metered" || f.plan == "ours") {
     PlanFlags pf = f.planFlags;
     pf.strategy = f.plan;
     c.check(c.plans->BuildPlan(c.call().get(), buildPlanRequest(pf), &plan), "BuildPlan");

@@ -280,6 +280,29 @@ std::optional<SurfacePoint> intersectPixel(const RigGeometry& rig, double xPx, d
   return hit;
 }
 
+double pointSourceFactor(const RigGeometry& rig, const Eigen::Vector3d& normal) {
+  const Eigen::Vector3d centre = rig.sphereCentreMm, light = rig.lightPositionMm();
+  const Eigen::Vector3d point = centre + rig.sphereRadiusMm * normal;
+  const double cosI = normal.dot((light - point).normalized());
+  if (!(cosI > 0.0)) return 0.0;
+  return cosI * (light - centre).squaredNorm() / (light - point).squaredNorm();
+}
+
+std::vector<float> computeGeometricFactor(const RigGeometry& rig, const SphereView& view, double minCos) {
+  const Eigen::Vector3d centre = rig.sphereCentreMm, light = rig.lightPositionMm();
+  const double d0Squared = (light - centre).squaredNorm();
+  std::vector<float> factor(view.mask.size(), 0.0f);
+  for (std::size_t i = 0; i < view.mask.size(); ++i) {
+    if (!view.mask[i]) continue;
+    const Eigen::Vector3d n = view.normal[i].cast<double>();
+    const double cosI = n.dot(view.wi[i].cast<double>()), cosO = n.dot(view.wo[i].cast<double>());
+    if (cosI < minCos || cosO < minCos) continue;
+    const Eigen::Vector3d point = centre + rig.sphereRadiusMm * n;
+    factor[i] = static_cast<float>(cosI * d0Squared / (light - point).squaredNorm());
+  }
+  return factor;
+}
+
 SphereView computeSphereView(const RigGeometry& rig) {
   rig.validate();
   const CameraIntrinsics& cam = rig.camera;

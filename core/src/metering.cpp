@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <map>
 #include <string>
 
 #include "brrdf/core/error.hpp"
@@ -266,6 +267,65 @@ Bracket meterBracket(std::span<const float> predictedRatesDnPerS, const Exposure
     out.costS += costs[k];
   }
   return out;
+}
+
+std::vector<double> repeatFrames(const std::vector<float>& shortRates, std::vector<double> varianceRatio,
+                                 const std::vector<double>& taken, const MeteringTarget& target,
+                                 const SensorNoiseModel& noise) {
+  constexpr std::size_t kMaxFrames = 16;
+  if (varianceRatio.empty() || taken.size() >= kMaxFrames) return {};
+  std::map<double, std::size_t> votes;
+  for (const float rate : shortRates) {
+    // Only frames well below the cap repeat: those of pixels limited by the well. A pixel
+    // short at the cap is too dim for its target, and repeating 16 s frames for it would cost
+    // more than the whole fixed bracket.
+    double best = 0;
+    for (double t : taken)
+      if ((double{rate} + target.darkRateDnPerS) * t * 1e-6 < target.headroom * (noise.saturationDn - noise.blackLevelDn) &&
+          t <= target.maxExposureUs / 8.0)
+        best = std::max(best, t);
+    if (best > 0) ++votes[best];
+  }
+  if (votes.empty()) return {};
+  const double t = std::max_element(votes.begin(), votes.end(), [](const auto& a, const auto& b) {
+                     return a.second < b.second;
+                   })->first;
+  std::sort(varianceRatio.begin(), varianceRatio.end());
+  const double ratio = varianceRatio[varianceRatio.size() * 9 / 10];
+  const auto have = static_cast<std::size_t>(std::count(taken.begin(), taken.end(), t));
+  const auto want = static_cast<std::size_t>(std::ceil(static_cast<double>(have) * ratio));
+  return std::vector<double>(std::min(want > have ? want - have : 0, kMaxFrames - taken.size()), t);
+}
+
+std::vector<double> closedLoopExposures(std::span<const float> ratesDnPerS, std::span<const float> variancesDn2PerS2,
+                                        const std::vector<double>& taken, const ExposureLadder& ladder,
+                                        const SensorNoiseModel& noise, const MeteringTarget& target) {
+  if (taken.empty() || ratesDnPerS.size() != variancesDn2PerS2.size())
+    throw InvalidInput("closedLoopExposures: need the exposures taken and one variance per rate");
+  const double shortestUs = *std::min_element(taken.begin(), taken.end());
+  const double saturatingRate = (noise.saturationDn - noise.blackLevelDn) / (shortestUs * 1e-6);
+  std::vector<float> shortRates;
+  std::vector<double> shortVarianceRatio;  // merged variance / required, for unclipped short pixels
+  for (std::size_t i = 0; i < ratesDnPerS.size(); ++i) {
+    const double var = variancesDn2PerS2[i];
+    if (!std::isfinite(var)) {
+      shortRates.push_back(static_cast<float>(4.0 * saturatingRate));
+      continue;
+    }
+    const double r = std::max(0.0, double{ratesDnPerS[i]});
+    const double need = std::max(r, target.floorRateDnPerS) / target.snr;
+    if (std::sqrt(var) > need * 1.05) {
+      shortRates.push_back(static_cast<float>(r));
+      shortVarianceRatio.push_back(var / (need * need));
+    }
+  }
+  if (shortRates.empty()) return {};
+  const Bracket more = meterBracket(shortRates, ladder, noise, target);
+  std::vector<double> added;
+  for (double t : more.exposuresUs)
+    if (std::find(taken.begin(), taken.end(), t) == taken.end()) added.push_back(t);
+  if (added.empty()) added = repeatFrames(shortRates, shortVarianceRatio, taken, target, noise);
+  return added;
 }
 
 }  // namespace brrdf

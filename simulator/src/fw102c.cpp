@@ -1,6 +1,8 @@
 // fw102c.cpp — FW102C-style filter wheel protocol: echo, answer, "> " prompt after the move.
 #include "brrdf/sim/fw102c.hpp"
 
+#include "brrdf/core/rig_timing.hpp"
+
 #include <algorithm>
 #include <cctype>
 #include <charconv>
@@ -31,9 +33,7 @@ AsciiEngine Fw102c::engine() {
 }
 
 double Fw102c::moveTimeLocked(int fromSlot, int toSlot) const {
-  const int d = std::abs(toSlot - fromSlot);
-  const int slots = std::min(d, pcount_ - d);
-  return slots * (speed_ == 1 ? config_.slotTimeFastS : config_.slotTimeSlowS);
+  return timing::wheelMoveS(fromSlot, toSlot, pcount_, speed_ == 1 ? config_.slotTimeFastS : config_.slotTimeSlowS);
 }
 
 void Fw102c::commitLocked(double nowS) {

@@ -66,9 +66,9 @@ std::shared_ptr<const Renderer::AngularImages> Renderer::angularImages(double be
   RigGeometry rig = config_.geometry;
   rig.betaDeg = betaDeg;
   const SphereView view = computeSphereView(rig);
-  const Eigen::Vector3d centre = rig.sphereCentreMm;
-  const Eigen::Vector3d light = rig.lightPositionMm();
-  const double d0 = (light - centre).norm();
+  // Irradiance of a point source, cosθi / d² relative to the sphere centre's distance: the same
+  // factor the pipeline divides by (core), here over every lit, visible pixel (no rim cut).
+  const std::vector<float> geometricFactor = computeGeometricFactor(rig, view, 0.0);
   const std::size_t n = view.mask.size();
   const std::size_t lobeCount = material_.lobes().size();
 
@@ -87,10 +87,7 @@ std::shared_ptr<const Renderer::AngularImages> Renderer::angularImages(double be
     dirs.cosThetaH = normal.dot(half);
     dirs.cosThetaD = wi.dot(half);
     if (!dirs.aboveSurface()) continue;
-    // Irradiance of a point source: cosθi / d², relative to the sphere centre's distance.
-    const Eigen::Vector3d point = centre + rig.sphereRadiusMm * normal;
-    const double falloff = d0 * d0 / (light - point).squaredNorm();
-    const double geometric = dirs.cosThetaI * falloff;
+    const double geometric = geometricFactor[i];
     // A speckle mix shows one component per surface point (the texture is fixed to the sphere);
     // the lobes of the other component are dark there.
     const bool speckle = material_.isMix() && material_.showsSpeckles(normal, dirs.cosThetaO);

@@ -10,6 +10,7 @@
 #include <stdexcept>
 #include <string>
 
+#include "brrdf/core/rig_timing.hpp"
 #include "brrdf/sim/clock.hpp"
 #include "brrdf/sim/fw102c.hpp"
 #include "brrdf/sim/turntable.hpp"
@@ -53,7 +54,7 @@ double centiRounded(double v) { return std::round(v * 100.0) / 100.0; }
 double frameS(const SensorConfig& sensor, double exposureUs) {
   if (!(std::isfinite(exposureUs) && exposureUs > 0.0))
     throw std::invalid_argument("rig time: exposure must be finite and > 0 µs, got " + num(exposureUs));
-  return exposureUs * 1e-6 + sensor.readoutS;
+  return timing::frameS(exposureUs, sensor.readoutS);
 }
 
 void checkFilterTarget(const TunableFilterConfig& f, const char* which, double nm) {

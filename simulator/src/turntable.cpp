@@ -4,6 +4,8 @@
 #include <algorithm>
 #include <cmath>
 
+#include "brrdf/core/rig_timing.hpp"
+
 namespace brrdf::sim {
 
 Turntable::Turntable(VirtualClock& clock, TurntableConfig config)
@@ -11,15 +13,7 @@ Turntable::Turntable(VirtualClock& clock, TurntableConfig config)
 
 double Turntable::trapezoidDurationS(double distanceDeg, double speedDegS, double accelDegS2,
                                      double decelDegS2) {
-  const double d = std::abs(distanceDeg);
-  if (d <= 0.0) return 0.0;
-  const double rampDeg = speedDegS * speedDegS / (2.0 * accelDegS2) +
-                         speedDegS * speedDegS / (2.0 * decelDegS2);
-  if (rampDeg <= d)
-    return speedDegS / accelDegS2 + speedDegS / decelDegS2 + (d - rampDeg) / speedDegS;
-  // Triangular: the peak speed where the acceleration and deceleration ramps meet.
-  const double peak = std::sqrt(2.0 * d * accelDegS2 * decelDegS2 / (accelDegS2 + decelDegS2));
-  return peak / accelDegS2 + peak / decelDegS2;
+  return timing::trapezoidMoveS(distanceDeg, speedDegS, accelDegS2, decelDegS2);
 }
 
 Turntable::State Turntable::stateAtLocked(double tS) const {

@@ -2,6 +2,8 @@
 // immediate `!`/`@`, error latch, settling on rig time.
 #include "brrdf/sim/varispec.hpp"
 
+#include "brrdf/core/rig_timing.hpp"
+
 #include <algorithm>
 #include <cctype>
 #include <charconv>
@@ -52,9 +54,7 @@ AsciiEngine VariSpec::engine() {
 }
 
 double VariSpec::settleTimeS(double deltaNm) const {
-  const double span = std::max(config_.maxNm - config_.minNm, 1e-9);
-  const double f = std::clamp(std::abs(deltaNm) / span, 0.0, 1.0);
-  return config_.settleMinS + (config_.settleMaxS - config_.settleMinS) * f;
+  return timing::filterSettleS(deltaNm, config_.settleMinS, config_.settleMaxS, config_.maxNm - config_.minNm);
 }
 
 bool VariSpec::initialisedLocked(double nowS) const {

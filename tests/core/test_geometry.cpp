@@ -448,3 +448,37 @@ TEST_CASE("bad geometry input throws", "[geometry]") {
   CHECK_FALSE(sphereCentreFromEdgePoints(few, good.camera, 40.0).has_value());
   CHECK_THROWS_AS(sphereCentreFromEdgePoints(few, good.camera, 0.0), InvalidInput);
 }
+
+TEST_CASE("geometric factor: cosθi (d₀/d)² with its analytic values, the rim cut, one computation", "[geometry]") {
+  const RigGeometry rig = RigGeometry::defaultRig(30.0);
+  const Eigen::Vector3d centre = rig.sphereCentreMm, light = rig.lightPositionMm();
+  const double d0 = (light - centre).norm();
+  // Facing the light: cosθi = 1 at distance d₀ − r.
+  const Eigen::Vector3d towardsLight = (light - centre).normalized();
+  CHECK(pointSourceFactor(rig, towardsLight) ==
+        Approx(d0 * d0 / ((d0 - rig.sphereRadiusMm) * (d0 - rig.sphereRadiusMm))).epsilon(1e-12));
+  CHECK(pointSourceFactor(rig, -towardsLight) == 0.0);  // the far side is unlit
+
+  const SphereView view = computeSphereView(rig);
+  const std::vector<float> factor = computeGeometricFactor(rig, view);
+  const std::vector<float> uncut = computeGeometricFactor(rig, view, 0.0);
+  std::size_t samples = 0, rim = 0;
+  for (std::size_t i = 0; i < view.mask.size(); ++i) {
+    if (!view.mask[i]) {
+      REQUIRE(factor[i] == 0.0f);
+      continue;
+    }
+    const Eigen::Vector3d n = view.normal[i].cast<double>();
+    const double cosO = n.dot(view.wo[i].cast<double>()), cosI = n.dot(view.wi[i].cast<double>());
+    REQUIRE(uncut[i] == Approx(pointSourceFactor(rig, n)).epsilon(1e-5).margin(1e-5));  // the view's ωi is float
+    if (cosI < kRimCutCos || cosO < kRimCutCos) {
+      REQUIRE(factor[i] == 0.0f);
+      ++rim;
+    } else {
+      REQUIRE(factor[i] == uncut[i]);
+      ++samples;
+    }
+  }
+  CHECK(samples > 1000);
+  CHECK(rim > 0);
+}

@@ -427,17 +427,21 @@ TEST_CASE("a METERED plan takes only the exposures each step needs, metered on t
   store::SessionReader reader = store::SessionReader::open(done.file_path());
   const store::SessionSummary summary = reader.summary();
   REQUIRE(summary.steps.size() == 19);  // darks + 3 angles × 6 pairs
-  // The first angle probes with the whole ladder; the later ones take fewer frames.
+  // A pair's first step probes with one 16 ms frame and closes the loop from its own merge; the
+  // later angles are metered on the previous one. Either way, fewer frames than the ladder.
   std::size_t first = 0, later = 0;
+  const std::vector<store::FrameRecord> frames = reader.frameRecords();
   for (const store::StepRecord& s : summary.steps) {
     if (s.pairIndex < 0) continue;
     (s.turntableDeg == 30 ? first : later) += s.frameCount;
+    if (s.turntableDeg == 30) CHECK(frames.at(s.firstFrame).exposureUs == 16000);
   }
-  CHECK(first == 6 * ladder.size());
+  CHECK(first < 6 * ladder.size());
+  CHECK(first >= 6);
   CHECK(later < 12 * ladder.size());
   CHECK(later >= 12);
   bool summarised = false;
-  for (const std::string& d : done.decisions()) summarised = summarised || d.find("metered brackets: 12 steps") != std::string::npos;
+  for (const std::string& d : done.decisions()) summarised = summarised || d.find("metered brackets: 18 steps") != std::string::npos;
   CHECK(summarised);
   CHECK(done.progress().rig_time_spent_s() < created.estimate().rig_time_s());  // the estimate is the full ladder
   // Still Lambertian-flat: the metered merge keeps its noise target.

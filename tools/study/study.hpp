@@ -80,15 +80,6 @@ struct MeteringPolicy {
   double headroom = 0.7;
 };
 
-/// Where one frame's well cannot bring pixels to their target (SNR ≈ √(well·headroom) ≈ 400
-/// here), repeats of one frame that the merge averages: the longest frame (≤ cap/8) that
-/// keeps most of the short pixels unsaturated, as often as the 90th percentile of their
-/// variance excess asks, at most 16 frames per pair. shortRates: the short pixels' rates
-/// (DN/s); varianceRatio: merged variance / required for each. Empty when nothing helps.
-[[nodiscard]] std::vector<double> repeatFrames(const std::vector<float>& shortRates, std::vector<double> varianceRatio,
-                                               const std::vector<double>& taken, const MeteringTarget& target,
-                                               const SensorNoiseModel& noise);
-
 /// One material on the virtual rig.
 class StudyRig {
 public:

@@ -51,22 +51,14 @@ const AngleView& StudyRig::view(double betaDeg) {
   RigGeometry rig = config_.geometry;
   rig.betaDeg = betaDeg;
   const SphereView sphere = computeSphereView(rig);
-  const Eigen::Vector3d centre = rig.sphereCentreMm, light = rig.lightPositionMm();
-  const double d0 = (light - centre).norm();
+  const std::vector<float> factor = computeGeometricFactor(rig, sphere);
   AngleView v;
   v.betaDeg = betaDeg;
   std::vector<double> geometric;
-  for (std::size_t i = 0; i < sphere.mask.size(); ++i) {
-    if (!sphere.mask[i]) continue;
-    const Eigen::Vector3d normal = sphere.normal[i].cast<double>();
-    const double cosI = normal.dot(sphere.wi[i].cast<double>());
-    const double cosO = normal.dot(sphere.wo[i].cast<double>());
-    // Grazing pixels carry almost no light and a calibration that divides by ~0: leave out
-    // the outermost rim (cos < 0.05, θ > 87°) as a real pipeline would.
-    if (cosI < 0.05 || cosO < 0.05) continue;
-    const Eigen::Vector3d point = centre + rig.sphereRadiusMm * normal;
+  for (std::size_t i = 0; i < factor.size(); ++i) {
+    if (!(factor[i] > 0)) continue;
     v.pixels.push_back(static_cast<std::uint32_t>(i));
-    geometric.push_back(cosI * d0 * d0 / (light - point).squaredNorm());
+    geometric.push_back(factor[i]);
   }
   if (v.pixels.empty()) throw std::runtime_error("study: no sphere pixel at β = " + std::to_string(betaDeg));
   v.geometric = Eigen::Map<const Eigen::VectorXd>(geometric.data(), static_cast<Eigen::Index>(geometric.size()));
@@ -178,68 +170,22 @@ std::vector<double> StudyRig::captureMetered(double betaDeg, std::size_t pair, c
     taken = b.exposuresUs;
   }
   capture(betaDeg, pair, taken, out);
+  std::vector<float> rate(v.pixels.size()), variance(v.pixels.size());
   for (int round = 0; round < 4; ++round) {
-    // What the merge says each pixel's rate is, and which pixels are still short of the target:
-    // clipped (rate unknown: at least what would saturate the shortest frame taken) or too noisy.
-    const double shortestUs = *std::min_element(taken.begin(), taken.end());
-    const double saturatingRate = (noise_.saturationDn - noise_.blackLevelDn) / (shortestUs * 1e-6);
-    std::vector<float> shortRates;
-    std::vector<double> shortVarianceRatio;  // merged variance / required, for unclipped short pixels
+    // What the merge says each pixel's rate is (clipped: variance +inf), for the closed loop.
     for (std::size_t i = 0; i < v.pixels.size(); ++i) {
       const auto row = static_cast<Eigen::Index>(i);
       const double denom = scale * v.geometric[row];
-      const double var = double{out.variance(row, col)} * denom * denom;
-      const double r = std::max(0.0, double{out.f(row, col)} * denom);
-      if (!std::isfinite(var)) {
-        shortRates.push_back(static_cast<float>(4.0 * saturatingRate));
-        continue;
-      }
-      const double need = std::max(r, target.floorRateDnPerS) / target.snr;
-      if (std::sqrt(var) > need * 1.05) {
-        shortRates.push_back(static_cast<float>(r));
-        shortVarianceRatio.push_back(var / (need * need));
-      }
+      rate[i] = static_cast<float>(double{out.f(row, col)} * denom);
+      variance[i] = static_cast<float>(double{out.variance(row, col)} * denom * denom);
     }
-    if (shortRates.empty()) break;
-    const Bracket more = meterBracket(shortRates, ladder, noise_, target);
-    std::vector<double> added;
-    for (double t : more.exposuresUs)
-      if (std::find(taken.begin(), taken.end(), t) == taken.end()) added.push_back(t);
-    if (added.empty()) added = repeatFrames(shortRates, shortVarianceRatio, taken, target, noise_);
-    if (added.empty()) break;  // the target is out of reach (cap, full well): best effort taken
+    const std::vector<double> added = closedLoopExposures(rate, variance, taken, ladder, noise_, target);
+    if (added.empty()) break;  // on target, or out of reach (cap, full well): best effort taken
     taken.insert(taken.end(), added.begin(), added.end());
     std::sort(taken.begin(), taken.end());
     capture(betaDeg, pair, taken, out);  // re-merge everything taken (the frames are re-exposed identically)
   }
   return taken;
-}
-
-std::vector<double> repeatFrames(const std::vector<float>& shortRates, std::vector<double> varianceRatio,
-                                 const std::vector<double>& taken, const MeteringTarget& target,
-                                 const SensorNoiseModel& noise) {
-  constexpr std::size_t kMaxFrames = 16;
-  if (varianceRatio.empty() || taken.size() >= kMaxFrames) return {};
-  std::map<double, std::size_t> votes;
-  for (const float rate : shortRates) {
-    // Only frames well below the cap repeat: those of pixels limited by the well. A pixel
-    // short at the cap is too dim for its target, and repeating 16 s frames for it would cost
-    // more than the whole fixed bracket.
-    double best = 0;
-    for (double t : taken)
-      if ((double{rate} + target.darkRateDnPerS) * t * 1e-6 < target.headroom * (noise.saturationDn - noise.blackLevelDn) &&
-          t <= target.maxExposureUs / 8.0)
-        best = std::max(best, t);
-    if (best > 0) ++votes[best];
-  }
-  if (votes.empty()) return {};
-  const double t = std::max_element(votes.begin(), votes.end(), [](const auto& a, const auto& b) {
-                     return a.second < b.second;
-                   })->first;
-  std::sort(varianceRatio.begin(), varianceRatio.end());
-  const double ratio = varianceRatio[varianceRatio.size() * 9 / 10];
-  const auto have = static_cast<std::size_t>(std::count(taken.begin(), taken.end(), t));
-  const auto want = static_cast<std::size_t>(std::ceil(static_cast<double>(have) * ratio));
-  return std::vector<double>(std::min(want > have ? want - have : 0, kMaxFrames - taken.size()), t);
 }
 
 // --- scoring ---------------------------------------------------------------------------------

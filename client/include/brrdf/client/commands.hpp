@@ -29,7 +29,7 @@ struct Output {
 
 /// The plan flags of `plan` and `capture --plan full|pca|ours`.
 struct PlanFlags {
-  std::string strategy;  ///< "full", "pca", "ours"
+  std::string strategy;  ///< "full", "pca", "pca-metered", "ours"
   double firstDeg = 20, lastDeg = 100, stepDeg = 40;
   std::vector<double> basisDeg;
   unsigned pairsPerAngle = 0;

@@ -88,6 +88,22 @@ struct SphereView {
 /// Ray-traces every pixel centre. Throws InvalidInput for an invalid rig.
 [[nodiscard]] SphereView computeSphereView(const RigGeometry& rig);
 
+/// The irradiance a sphere point of unit `normal` receives from the rig's point source, relative
+/// to what a surface facing the light at the sphere centre's distance receives:
+/// cosθi · (d₀/d)², d₀ = |light − centre|, d = |light − point|. 0 when unlit (cosθi ≤ 0).
+/// f = L / (E₀ · this) is what the pipeline divides every merged radiance by.
+[[nodiscard]] double pointSourceFactor(const RigGeometry& rig, const Eigen::Vector3d& normal);
+
+/// Grazing pixels carry almost no light and a calibration that divides by ~0: the pipeline
+/// leaves out the outermost rim, cosθi or cosθo below this (θ > 87.1°).
+inline constexpr double kRimCutCos = 0.05;
+
+/// The geometric factor of every pixel of a view (pointSourceFactor of its normal), 0 where the
+/// pixel is not a sample: not on the lit, visible sphere, or cosθi or cosθo < minCos. The one
+/// computation the run engine, the study and the simulator's truth share.
+[[nodiscard]] std::vector<float> computeGeometricFactor(const RigGeometry& rig, const SphereView& view,
+                                                        double minCos = kRimCutCos);
+
 /// Bin of every pixel at one β, computed once and reused for all wavelength pairs.
 struct BinIndexImage {
   int widthPx = 0;

@@ -87,6 +87,26 @@ struct Bracket {
                                    const ExposureLadder& ladder, const SensorNoiseModel& noise,
                                    const MeteringTarget& target);
 
+/// Where one frame's well cannot bring pixels to their target (SNR ≈ √(well·headroom)),
+/// repeats of one frame that the merge averages: the longest frame taken (≤ cap/8) that keeps
+/// most of the short pixels unsaturated, as often as the 90th percentile of their variance
+/// excess asks, at most 16 frames per step. shortRates: the short pixels' rates (DN/s);
+/// varianceRatio: merged variance / required for each. Empty when nothing helps.
+[[nodiscard]] std::vector<double> repeatFrames(const std::vector<float>& shortRates, std::vector<double> varianceRatio,
+                                               const std::vector<double>& taken, const MeteringTarget& target,
+                                               const SensorNoiseModel& noise);
+
+/// The closed loop of a metered measurement: given the merge of the exposures `taken` so far
+/// (per pixel its rate and variance, +inf where clipped), the exposures to add so that the
+/// pixels still short of the target (clipped: rate unknown, at least 4× what saturates the
+/// shortest frame; or σ more than 5 % above max(r, floor)/snr) meet it — a new metered bracket
+/// from their rates, or, where every exposure it asks for is taken already, repeats
+/// (repeatFrames). Empty when nothing is short, or nothing more helps (best effort).
+[[nodiscard]] std::vector<double> closedLoopExposures(std::span<const float> ratesDnPerS,
+                                                      std::span<const float> variancesDn2PerS2,
+                                                      const std::vector<double>& taken, const ExposureLadder& ladder,
+                                                      const SensorNoiseModel& noise, const MeteringTarget& target);
+
 /// The paper's fixed bracket: every ladder exposure ≤ the cap, with its cost (pixelsUnmet 0:
 /// not evaluated). Throws InvalidInput as meterBracket does for the ladder and cap.
 [[nodiscard]] Bracket fixedBracket(const ExposureLadder& ladder, const MeteringTarget& target);

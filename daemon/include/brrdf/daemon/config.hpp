@@ -9,11 +9,15 @@
 #include <vector>
 
 #include "brrdf/core/hdr.hpp"
-#include "brrdf/daemon/plan.hpp"
+#include "brrdf/acquisition/engine_config.hpp"
+#include "brrdf/acquisition/plan.hpp"
 #include "brrdf/hal/rig_config.hpp"
 #include "brrdf/store/session_file.hpp"
 
 namespace brrdf::daemon {
+
+// The daemon drives the acquisition library; its names are the daemon's vocabulary too.
+using namespace brrdf::acquisition;  // NOLINT(google-build-using-namespace)
 
 /// One line of [auth] token_file: `name token` or `token` (then the name is "line N").
 struct AuthToken {
@@ -21,13 +25,13 @@ struct AuthToken {
   std::string token;  ///< ≥ 16 printable ASCII characters, no spaces
 };
 
-struct DaemonConfig {
+/// brrdfd.toml: the engine's part (rig, sensor, timing, retries, table resolution, free-disk
+/// floor) and what only a daemon has.
+struct DaemonConfig : EngineConfig {
   std::filesystem::path rigConfigPath;   ///< [rig] config, relative to brrdfd.toml's folder
   std::string rigConfigToml;             ///< its text, recorded in every session file
-  hal::RigConfig rig;
   std::filesystem::path storageDir = "/var/lib/brrdf/sessions";  ///< [storage] dir
   store::FrameCompression frameCompression = store::FrameCompression::kNone;  ///< [storage] frame_compression
-  std::uint64_t minFreeBytes = 1ull << 30;  ///< [storage] min_free_mb: pause below this
   std::string listenTcp = "127.0.0.1:50151";  ///< [listen] tcp ("" = none)
   std::string listenUnix;                ///< [listen] unix socket path ("" = <storage>/brrdfd.sock)
   std::filesystem::path tlsCertPath;     ///< [listen] tls_cert: PEM certificate (chain) of the TCP port ("" = plaintext)
@@ -35,25 +39,12 @@ struct DaemonConfig {
   std::string tlsCertPem, tlsKeyPem;     ///< their text, read and checked when the config is loaded
   std::filesystem::path authTokenFile;   ///< [auth] token_file ("" = no [auth]: no token needed)
   std::vector<AuthToken> authTokens;     ///< its tokens (none iff authTokenFile is "")
-  unsigned tableResolution = 32;         ///< [capture] table_resolution default
-  int retries = 2;                       ///< [capture] retries of a failed device call per step
   bool autoResume = true;                ///< [capture] resume sessions that were running at a crash
-  SensorNoiseModel noise;                ///< [sensor]: the camera's photon-transfer values
-  TimingModel timing;                    ///< [timing]: the rig-time model of estimates
   std::string logLevel = "info";         ///< [log] level
 
   [[nodiscard]] bool tls() const { return !tlsCertPem.empty(); }
   [[nodiscard]] bool auth() const { return !authTokens.empty(); }
 };
-
-/// A timeout of the config (seconds) as the HAL takes it.
-[[nodiscard]] inline std::chrono::milliseconds millisecondsOf(double seconds) {
-  return std::chrono::milliseconds(static_cast<long>(seconds * 1000));
-}
-/// How long one frame of `exposureUs` may take to arrive: the exposure plus camera.frame_timeout_s.
-[[nodiscard]] inline std::chrono::milliseconds frameTimeout(const hal::RigConfig& rig, double exposureUs) {
-  return std::chrono::milliseconds(static_cast<long>(exposureUs / 1000.0 + rig.camera.frameTimeoutS * 1000));
-}
 
 /// Thrown for a config that cannot be used; the message names the file, the key and why.
 class ConfigError : public std::runtime_error {

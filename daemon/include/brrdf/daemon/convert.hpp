@@ -8,7 +8,7 @@
 #include <grpcpp/support/status.h>
 
 #include "brrdf/daemon/api_error.hpp"
-#include "brrdf/daemon/plan.hpp"
+#include "brrdf/acquisition/plan.hpp"
 #include "brrdf/daemon/rig_host.hpp"
 #include "brrdf/daemon/session_manager.hpp"
 #include "brrdf/v1/plan.pb.h"

@@ -15,7 +15,7 @@
 
 #include "brrdf/daemon/api_error.hpp"
 #include "brrdf/daemon/config.hpp"
-#include "brrdf/daemon/engine.hpp"
+#include "brrdf/acquisition/engine.hpp"
 #include "brrdf/daemon/rig_lock.hpp"
 #include "brrdf/hal/rig.hpp"
 

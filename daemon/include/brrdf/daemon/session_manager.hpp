@@ -22,8 +22,8 @@
 #include <vector>
 
 #include "brrdf/daemon/api_error.hpp"
-#include "brrdf/daemon/engine.hpp"
-#include "brrdf/daemon/plan.hpp"
+#include "brrdf/acquisition/engine.hpp"
+#include "brrdf/acquisition/plan.hpp"
 #include "brrdf/daemon/rig_host.hpp"
 #include "brrdf/store/session_file.hpp"
 

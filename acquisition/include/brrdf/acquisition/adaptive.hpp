@@ -23,16 +23,10 @@
 #include "brrdf/core/pca.hpp"
 #include "brrdf/core/reconstruction.hpp"
 #include "brrdf/core/spectral.hpp"
-#include "brrdf/daemon/plan.hpp"
+#include "brrdf/acquisition/pipeline.hpp"
+#include "brrdf/acquisition/plan.hpp"
 
-namespace brrdf::daemon {
-
-/// One angle's merged, geometry-corrected image of one pair: f per pixel (0 where not a
-/// sample), its variance (+inf where unusable).
-struct PairImage {
-  std::vector<float> f;
-  std::vector<float> variance;
-};
+namespace brrdf::acquisition {
 
 class AdaptivePlanner {
 public:
@@ -81,4 +75,4 @@ private:
   std::unique_ptr<Reconstructor> reconstructor_;
 };
 
-}  // namespace brrdf::daemon
+}  // namespace brrdf::acquisition

@@ -9,10 +9,10 @@
 #include <vector>
 
 #include "brrdf/core/error.hpp"
-#include "brrdf/daemon/plan.hpp"
+#include "brrdf/acquisition/plan.hpp"
 
 using namespace brrdf;
-using namespace brrdf::daemon;
+using namespace brrdf::acquisition;
 
 namespace {
 
@@ -60,7 +60,7 @@ struct BadCase {
 
 }  // namespace
 
-TEST_CASE("the reference plans are valid", "[daemon][plan]") {
+TEST_CASE("the reference plans are valid", "[acquisition][plan]") {
   const RigLimits rig = simRig();
   CHECK_FALSE(validatePlan(fullPlan(), rig).has_value());
   CHECK_FALSE(validatePlan(pcaPlan(), rig).has_value());
@@ -72,7 +72,7 @@ TEST_CASE("the reference plans are valid", "[daemon][plan]") {
   CHECK_FALSE(validatePlan(ours, rig).has_value());
 }
 
-TEST_CASE("every validation rule names its field and the bad value", "[daemon][plan]") {
+TEST_CASE("every validation rule names its field and the bad value", "[acquisition][plan]") {
   const auto noRig = [](RigLimits&) {};
   const auto with = [](std::function<void(PlanSpec&)> f, std::function<PlanSpec()> base = fullPlan) {
     return [f, base] {
@@ -213,7 +213,7 @@ TEST_CASE("every validation rule names its field and the bad value", "[daemon][p
   }
 }
 
-TEST_CASE("the excitation slot: xenon in the filter's range, else an LED within 0.5 nm", "[daemon][plan]") {
+TEST_CASE("the excitation slot: xenon in the filter's range, else an LED within 0.5 nm", "[acquisition][plan]") {
   const RigLimits rig = simRig();
   CHECK(slotForExcitation(400.0, rig) == 1);
   CHECK(slotForExcitation(720.0, rig) == 1);
@@ -223,7 +223,7 @@ TEST_CASE("the excitation slot: xenon in the filter's range, else an LED within 
   CHECK_FALSE(slotForExcitation(740.0, rig).has_value());
 }
 
-TEST_CASE("buildPlan: the request's own fields", "[daemon][plan]") {
+TEST_CASE("buildPlan: the request's own fields", "[acquisition][plan]") {
   const RigLimits rig = simRig();
   BuildRequest base;
   base.strategy = Strategy::kFull;
@@ -279,7 +279,7 @@ TEST_CASE("buildPlan: the request's own fields", "[daemon][plan]") {
   }
 }
 
-TEST_CASE("buildPlan: angles and defaults", "[daemon][plan]") {
+TEST_CASE("buildPlan: angles and defaults", "[acquisition][plan]") {
   const RigLimits rig = simRig();
   BuildRequest r;
   r.strategy = Strategy::kFull;
@@ -352,7 +352,7 @@ TEST_CASE("buildPlan: angles and defaults", "[daemon][plan]") {
   }
 }
 
-TEST_CASE("expandPlan: FULL on the paper grid", "[daemon][plan]") {
+TEST_CASE("expandPlan: FULL on the paper grid", "[acquisition][plan]") {
   const PlanSpec plan = fullPlan();
   const PairSet pairs = pairSetOf(plan.grid);
   REQUIRE(pairs.size() == 170);
@@ -374,7 +374,7 @@ TEST_CASE("expandPlan: FULL on the paper grid", "[daemon][plan]") {
   }
 }
 
-TEST_CASE("expandPlan: the dark series is the union of every bracket, ascending", "[daemon][plan]") {
+TEST_CASE("expandPlan: the dark series is the union of every bracket, ascending", "[acquisition][plan]") {
   const PlanSpec plan = customPlan();
   const std::vector<ExecStep> steps = expandPlan(plan, pairSetOf(plan.grid));
   REQUIRE(steps.size() == 3);
@@ -384,7 +384,7 @@ TEST_CASE("expandPlan: the dark series is the union of every bracket, ascending"
   CHECK(darkExposuresUs(plan) == std::vector<double>{1000.0, 2000.0, 4000.0});
 }
 
-TEST_CASE("expandPlan: CUSTOM keeps the order", "[daemon][plan]") {
+TEST_CASE("expandPlan: CUSTOM keeps the order", "[acquisition][plan]") {
   const PlanSpec plan = customPlan();
   const PairSet pairs = pairSetOf(plan.grid);
   const std::vector<ExecStep> steps = expandPlan(plan, pairs);
@@ -398,7 +398,7 @@ TEST_CASE("expandPlan: CUSTOM keeps the order", "[daemon][plan]") {
   CHECK(steps[2].index == 2);
 }
 
-TEST_CASE("expandPlan: PCA_STEERED only the basis angles, all pairs", "[daemon][plan]") {
+TEST_CASE("expandPlan: PCA_STEERED only the basis angles, all pairs", "[acquisition][plan]") {
   PlanSpec plan = pcaPlan();
   plan.basisDeg = {30.0, 10.0};  // any order; the steps follow the angles
   const std::vector<ExecStep> steps = expandPlan(plan, pairSetOf(plan.grid));
@@ -417,7 +417,7 @@ TEST_CASE("expandPlan: PCA_STEERED only the basis angles, all pairs", "[daemon][
   CHECK_FALSE(more[1].basis);
 }
 
-TEST_CASE("timing primitives", "[daemon][plan]") {
+TEST_CASE("timing primitives", "[acquisition][plan]") {
   const TimingModel t;
   // Trapezoid: the ramps take v/a = 0.5 s each and cover v²/a = 10°.
   CHECK(moveTimeS(0.0, t) == 0.0);
@@ -433,7 +433,7 @@ TEST_CASE("timing primitives", "[daemon][plan]") {
   CHECK(wheelMoveS(2, 2, 6, t) == 0.0);
 }
 
-TEST_CASE("estimatePlan: a tiny plan against a hand computation", "[daemon][plan]") {
+TEST_CASE("estimatePlan: a tiny plan against a hand computation", "[acquisition][plan]") {
   RigLimits rig = simRig();
   rig.darkSlot = 4;
   PlanSpec plan;
@@ -480,7 +480,7 @@ TEST_CASE("estimatePlan: a tiny plan against a hand computation", "[daemon][plan
   }
 }
 
-TEST_CASE("estimatePlan: FULL frames and exposure on the paper bracket", "[daemon][plan]") {
+TEST_CASE("estimatePlan: FULL frames and exposure on the paper bracket", "[acquisition][plan]") {
   PlanSpec plan = fullPlan();
   plan.turntableDeg = {10.0, 20.0, 30.0};
   const PlanEstimate e = estimatePlan(plan, simRig(), TimingModel{}, 100, 100);
@@ -498,7 +498,7 @@ TEST_CASE("estimatePlan: FULL frames and exposure on the paper bracket", "[daemo
   CHECK_THROWS_AS(estimatePlan(plan, simRig(), TimingModel{}, 100, 100), InvalidInput);
 }
 
-TEST_CASE("estimatePlan: adaptive plans and warnings", "[daemon][plan]") {
+TEST_CASE("estimatePlan: adaptive plans and warnings", "[acquisition][plan]") {
   const RigLimits rig = simRig();
   const auto has = [](const PlanEstimate& e, const std::string& text) {
     for (const std::string& w : e.warnings)

@@ -1,5 +1,5 @@
 // adaptive.cpp — basis model, pair selection and per-angle reconstruction for the adaptive plans.
-#include "brrdf/daemon/adaptive.hpp"
+#include "brrdf/acquisition/adaptive.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -9,10 +9,12 @@
 
 #include "brrdf/core/pair_selection.hpp"
 
-namespace brrdf::daemon {
+namespace brrdf::acquisition {
 namespace {
 
 constexpr std::size_t kMaxSamplesPerAngle = 20000;  // bounds memory: P floats per sample
+/// The fraction of an angle's sphere pixels a reconstruction must reach to be stored.
+constexpr double kMinReconstructedFraction = 0.5;
 
 std::string pairList(const PairSet& pairs, const std::vector<std::size_t>& chosen) {
   std::ostringstream s;
@@ -26,7 +28,7 @@ std::string pairList(const PairSet& pairs, const std::vector<std::size_t>& chose
 AdaptivePlanner::AdaptivePlanner(const PlanSpec& plan, const PairSet& pairs) : plan_(plan), pairs_(pairs) {}
 
 bool AdaptivePlanner::adaptive() const {
-  return plan_.strategy == Strategy::kPcaSteered || plan_.strategy == Strategy::kOurs;
+  return adaptiveStrategy(plan_.strategy);
 }
 
 void AdaptivePlanner::addBasisImage(double deg, std::size_t pair, const PairImage& image, std::span<const std::int32_t> bins) {
@@ -70,7 +72,7 @@ std::vector<std::string> AdaptivePlanner::buildModel() {
     throw std::runtime_error("the basis angles gave " + std::to_string(diagonalMeans.size()) + " sphere samples for " +
                              std::to_string(P) + " pairs: too few for a PCA");
   }
-  const bool paper = plan_.strategy == Strategy::kPcaSteered;
+  const bool paper = plan_.strategy == Strategy::kPcaSteered || plan_.strategy == Strategy::kPcaSteeredMetered;
   const double scale = saturationScaleFor(diagonalMeans);
   saturation_ = scale > 0 ? Saturation(scale) : Saturation::identity();
   CovarianceAccumulator acc(P);
@@ -150,6 +152,19 @@ AdaptivePlanner::AngleResult AdaptivePlanner::reconstructAngle(double deg, const
     samples.push_back(reconstructor_->reconstruct(measured, variances));
     pixels.push_back(static_cast<std::uint32_t>(i));
   }
+  // Never silent: an angle where too few of the sphere's pixels could be reconstructed (the
+  // selected pairs below the noise floor or clipped there) has no result to store.
+  std::size_t spherePixels = 0;
+  for (std::int32_t b : bins) spherePixels += b >= 0 ? 1 : 0;
+  if (static_cast<double>(samples.size()) < kMinReconstructedFraction * static_cast<double>(spherePixels)) {
+    std::ostringstream d;
+    d << "β " << deg << "°: insufficient coverage — " << samples.size() << " of " << spherePixels
+      << " sphere pixels could be reconstructed from " << k << " pairs (a result needs "
+      << kMinReconstructedFraction * 100 << " %) → measuring its other " << (pairs_.size() - k) << " pairs";
+    r.decisions.push_back(d.str());
+    r.measureFully = true;
+    return r;
+  }
   double chi2 = 0.0;
   const ReconstructionStatus status = reconstructor_->assessBatch(samples, &chi2);
   std::ostringstream d;
@@ -168,4 +183,4 @@ AdaptivePlanner::AngleResult AdaptivePlanner::reconstructAngle(double deg, const
   return r;
 }
 
-}  // namespace brrdf::daemon
+}  // namespace brrdf::acquisition

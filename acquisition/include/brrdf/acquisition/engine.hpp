@@ -15,12 +15,12 @@
 #include <string>
 #include <vector>
 
-#include "brrdf/daemon/config.hpp"
-#include "brrdf/daemon/plan.hpp"
+#include "brrdf/acquisition/engine_config.hpp"
+#include "brrdf/acquisition/plan.hpp"
 #include "brrdf/hal/rig.hpp"
 #include "brrdf/store/session_file.hpp"
 
-namespace brrdf::daemon {
+namespace brrdf::acquisition {
 
 /// Values of brrdf.v1.SessionState (the file's /states records use them too).
 enum class SessionState : std::int32_t { kCreated = 1, kRunning = 2, kPaused = 3, kDone = 4, kFailed = 5, kCancelled = 6 };
@@ -78,11 +78,11 @@ private:
 };
 
 /// The rig limits a plan is validated against: the rig config and what the devices reported.
-[[nodiscard]] RigLimits rigLimitsOf(hal::Rig& rig, const DaemonConfig& config);
+[[nodiscard]] RigLimits rigLimitsOf(hal::Rig& rig, const EngineConfig& config);
 
 class RunEngine {
 public:
-  RunEngine(hal::Rig& rig, const DaemonConfig& config);
+  RunEngine(hal::Rig& rig, const EngineConfig& config);
 
   /// Runs the remaining steps of the session in `writer`. `plan` is the session's plan.
   /// Never throws: every failure becomes a RunResult with its reason.
@@ -92,7 +92,7 @@ public:
 private:
   struct Run;
   hal::Rig& rig_;
-  const DaemonConfig& config_;
+  const EngineConfig& config_;
 };
 
-}  // namespace brrdf::daemon
+}  // namespace brrdf::acquisition

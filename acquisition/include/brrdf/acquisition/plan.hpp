@@ -14,10 +14,15 @@
 #include "brrdf/core/spectral.hpp"
 #include "brrdf/hal/rig_config.hpp"
 
-namespace brrdf::daemon {
+namespace brrdf::acquisition {
 
 /// Plan.Strategy (0 = STRATEGY_UNSPECIFIED, rejected by validation).
-enum class Strategy { kUnspecified = 0, kFull = 1, kPcaSteered = 2, kOurs = 3, kCustom = 4 };
+/// PCA_STEERED is the paper's method as published (fixed bracket, saturated PCA, greedy cond(P),
+/// P⁺); PCA_STEERED_METERED the same with OURS' metering, so that a comparison can say how much
+/// of a saving is metering and how much is the model.
+enum class Strategy { kUnspecified = 0, kFull = 1, kPcaSteered = 2, kOurs = 3, kCustom = 4, kPcaSteeredMetered = 5 };
+/// PCA_STEERED, PCA_STEERED_METERED and OURS: steps after the basis angles are decided at run time.
+[[nodiscard]] bool adaptiveStrategy(Strategy strategy);
 /// Bracket.Kind (0 = KIND_UNSPECIFIED, rejected by validation).
 enum class BracketKind { kUnspecified = 0, kFixed = 1, kMetered = 2 };
 
@@ -210,4 +215,4 @@ struct PlanEstimate {
                                         const TimingModel& timing, int frameWidthPx,
                                         int frameHeightPx, const RigState& start);
 
-}  // namespace brrdf::daemon
+}  // namespace brrdf::acquisition

@@ -1,6 +1,6 @@
 // plan.cpp — plan building, validation, expansion into executable steps and the rig-time
 // estimate (the same charges as brrdf-sim's rig-time ledger, without linking the simulator).
-#include "brrdf/daemon/plan.hpp"
+#include "brrdf/acquisition/plan.hpp"
 
 #include <algorithm>
 #include <array>
@@ -11,8 +11,9 @@
 
 #include "brrdf/core/error.hpp"
 #include "brrdf/core/metering.hpp"
+#include "brrdf/core/rig_timing.hpp"
 
-namespace brrdf::daemon {
+namespace brrdf::acquisition {
 namespace {
 
 constexpr double kAngleTolDeg = 1e-6;
@@ -36,6 +37,7 @@ const char* strategyName(Strategy s) {
   switch (s) {
     case Strategy::kFull: return "FULL";
     case Strategy::kPcaSteered: return "PCA_STEERED";
+    case Strategy::kPcaSteeredMetered: return "PCA_STEERED_METERED";
     case Strategy::kOurs: return "OURS";
     case Strategy::kCustom: return "CUSTOM";
     case Strategy::kUnspecified: break;
@@ -44,11 +46,19 @@ const char* strategyName(Strategy s) {
 }
 
 bool knownStrategy(Strategy s) {
-  return s == Strategy::kFull || s == Strategy::kPcaSteered || s == Strategy::kOurs ||
-         s == Strategy::kCustom;
+  return s == Strategy::kFull || s == Strategy::kPcaSteered || s == Strategy::kPcaSteeredMetered ||
+         s == Strategy::kOurs || s == Strategy::kCustom;
 }
 
-bool adaptiveStrategy(Strategy s) { return s == Strategy::kPcaSteered || s == Strategy::kOurs; }
+bool paperStrategy(Strategy s) { return s == Strategy::kPcaSteered || s == Strategy::kPcaSteeredMetered; }
+
+}  // namespace
+
+bool adaptiveStrategy(Strategy s) {
+  return s == Strategy::kPcaSteered || s == Strategy::kPcaSteeredMetered || s == Strategy::kOurs;
+}
+
+namespace {
 
 bool bracketSet(const BracketSpec& b) {
   return b.kind != BracketKind::kUnspecified || !b.exposuresUs.empty();
@@ -165,7 +175,7 @@ std::optional<FieldError> checkGrid(const GridSpec& g, const RigLimits& rig, std
 
 /// k used for the non-basis angles of an adaptive plan (the estimate's, and the frame bound's).
 std::size_t adaptivePairs(const PlanSpec& plan, std::size_t pairCount) {
-  if (plan.strategy == Strategy::kPcaSteered) return std::min<std::size_t>(plan.pairsPerAngle, pairCount);
+  if (paperStrategy(plan.strategy)) return std::min<std::size_t>(plan.pairsPerAngle, pairCount);
   if (plan.pairsPerAngle > 0) return std::min<std::size_t>(plan.pairsPerAngle, pairCount);
   return std::min<std::size_t>(kOursEstimatedPairs, pairCount);
 }
@@ -202,7 +212,7 @@ std::optional<int> slotForExcitation(double excitationNm, const RigLimits& rig) 
 std::optional<FieldError> validatePlan(const PlanSpec& plan, const RigLimits& rig) {
   // strategy
   if (!knownStrategy(plan.strategy))
-    return fieldError("plan.strategy", "the strategy must be FULL, PCA_STEERED, OURS or CUSTOM, got " +
+    return fieldError("plan.strategy", "the strategy must be FULL (1), PCA_STEERED (2), PCA_STEERED_METERED (5), OURS (3) or CUSTOM (4), got " +
                                            std::to_string(static_cast<int>(plan.strategy)) +
                                            " (STRATEGY_UNSPECIFIED is 0)");
   const bool custom = plan.strategy == Strategy::kCustom;
@@ -252,8 +262,8 @@ std::optional<FieldError> validatePlan(const PlanSpec& plan, const RigLimits& ri
                                                   std::to_string(k));
   if (pairs) {
     const std::size_t n = pairs->size();
-    if (plan.strategy == Strategy::kPcaSteered && (k < 1 || k > n))
-      return fieldError("plan.pairs_per_angle", "PCA_STEERED needs 1 ≤ pairs_per_angle ≤ " + std::to_string(n) +
+    if (paperStrategy(plan.strategy) && (k < 1 || k > n))
+      return fieldError("plan.pairs_per_angle", sname + " needs 1 ≤ pairs_per_angle ≤ " + std::to_string(n) +
                                                     " (the grid's pair count), got " + std::to_string(k));
     if (plan.strategy == Strategy::kOurs && k > n)
       return fieldError("plan.pairs_per_angle", "OURS needs pairs_per_angle 0 (from the data) or ≤ " +
@@ -373,7 +383,9 @@ PlanResult buildPlan(const BuildRequest& r, const RigLimits& rig) {
   plan.tableResolution = r.tableResolution;
   plan.pairsPerAngle = r.pairsPerAngle;
   plan.bracket = r.bracket ? *r.bracket
-                           : (r.strategy == Strategy::kOurs ? defaultMeteredBracket() : paperFixedBracket());
+                           : (r.strategy == Strategy::kOurs || r.strategy == Strategy::kPcaSteeredMetered
+                                  ? defaultMeteredBracket()
+                                  : paperFixedBracket());
   plan.basisDeg = r.basisDeg;
   if (adaptiveStrategy(r.strategy) && plan.basisDeg.empty()) {
     const double lo = plan.turntableDeg.front(), hi = plan.turntableDeg.back();
@@ -384,7 +396,7 @@ PlanResult buildPlan(const BuildRequest& r, const RigLimits& rig) {
       if (!isBasis(*best, plan.basisDeg)) plan.basisDeg.push_back(*best);
     }
   }
-  if (r.strategy == Strategy::kPcaSteered && plan.pairsPerAngle == 0) {
+  if (paperStrategy(r.strategy) && plan.pairsPerAngle == 0) {
     plan.pairsPerAngle = 5;
     try {
       plan.pairsPerAngle = static_cast<unsigned>(std::min<std::size_t>(5, pairSetOf(plan.grid).size()));
@@ -459,9 +471,17 @@ std::vector<ExecStep> expandPlan(const PlanSpec& plan, const PairSet& pairs) {
   std::vector<std::int32_t> all(pairs.size());
   for (std::size_t i = 0; i < all.size(); ++i) all[i] = static_cast<std::int32_t>(i);
   const bool adaptive = adaptiveStrategy(plan.strategy);
+  // A metered plan measures the diagonal pairs first at its first angle: the brightest of them
+  // sets the material's diffuse level, and with it the noise floor of every later bracket.
+  std::vector<std::int32_t> diagonalFirst;
+  for (std::size_t d : pairs.diagonalIndices()) diagonalFirst.push_back(static_cast<std::int32_t>(d));
+  for (std::size_t d : pairs.offDiagonalIndices()) diagonalFirst.push_back(static_cast<std::int32_t>(d));
+  bool first = true;
   for (double deg : plan.turntableDeg) {
     if (adaptive && !isBasis(deg, plan.basisDeg)) continue;
-    std::vector<ExecStep> s = stepsForAngle(deg, all, plan.bracket, out.size());
+    const bool reorder = first && plan.bracket.kind == BracketKind::kMetered;
+    first = false;
+    std::vector<ExecStep> s = stepsForAngle(deg, reorder ? diagonalFirst : all, plan.bracket, out.size());
     for (ExecStep& e : s) {
       e.basis = adaptive;
       out.push_back(std::move(e));
@@ -477,24 +497,17 @@ RigState defaultStart(const RigLimits& rig) {
 }
 
 double moveTimeS(double distanceDeg, const TimingModel& t) {
-  const double d = std::abs(distanceDeg);
-  if (d <= 0.0) return 0.0;
-  const double v = t.speedDegPerS, a = t.accelDegPerS2;
-  const double rampDeg = v * v / a;  // accel + decel ramps, v²/2a each
-  if (rampDeg <= d) return 2.0 * v / a + (d - rampDeg) / v;
-  const double peak = std::sqrt(d * a);  // triangular: d = peak²/a
-  return 2.0 * peak / a;
+  return timing::trapezoidMoveS(distanceDeg, t.speedDegPerS, t.accelDegPerS2, t.accelDegPerS2);
 }
 
 double filterSettleS(double deltaNm, const TimingModel& t) {
+  // A driver sends no W for the wavelength already tuned: an unchanged filter costs nothing.
   if (deltaNm == 0.0) return 0.0;
-  const double f = std::min(1.0, std::abs(deltaNm) / std::max(t.filterSpanNm, 1e-9));
-  return t.filterSettleMinS + (t.filterSettleMaxS - t.filterSettleMinS) * f;
+  return timing::filterSettleS(deltaNm, t.filterSettleMinS, t.filterSettleMaxS, t.filterSpanNm);
 }
 
 double wheelMoveS(int fromSlot, int toSlot, int slotCount, const TimingModel& t) {
-  const int d = std::abs(toSlot - fromSlot);
-  return static_cast<double>(std::min(d, slotCount - d)) * t.wheelSlotS;
+  return timing::wheelMoveS(fromSlot, toSlot, slotCount, t.wheelSlotS);
 }
 
 double stepTimeS(const ExecStep& step, RigState& state, const PairSet& pairs, const RigLimits& rig,
@@ -515,7 +528,7 @@ double stepTimeS(const ExecStep& step, RigState& state, const PairSet& pairs, co
   };
   if (step.kind == StepKind::kDarkSeries) {
     wheelTo(rig.darkSlot);
-    for (double t : step.exposuresUs) s += t * 1e-6 + timing.readoutS;
+    for (double t : step.exposuresUs) s += brrdf::timing::frameS(t, timing.readoutS);
     wheelTo(rig.openSlot);
     return s;
   }
@@ -536,7 +549,7 @@ double stepTimeS(const ExecStep& step, RigState& state, const PairSet& pairs, co
     s += filterSettleS(pair.emissionNm - state.detectionNm, timing);
     state.detectionNm = pair.emissionNm;
   }
-  for (double t : step.exposuresUs) s += t * 1e-6 + timing.readoutS;
+  for (double t : step.exposuresUs) s += brrdf::timing::frameS(t, timing.readoutS);
   return s;
 }
 
@@ -565,8 +578,8 @@ PlanEstimate estimatePlan(const PlanSpec& plan, const RigLimits& rig, const Timi
       std::vector<ExecStep> more = stepsForAngle(deg, firstK, plan.bracket, steps.size());
       steps.insert(steps.end(), std::make_move_iterator(more.begin()), std::make_move_iterator(more.end()));
     }
-    if (plan.strategy == Strategy::kPcaSteered)
-      est.warnings.push_back("PCA_STEERED: the " + std::to_string(k) +
+    if (paperStrategy(plan.strategy))
+      est.warnings.push_back(std::string(strategyName(plan.strategy)) + ": the " + std::to_string(k) +
                              " pairs per non-basis angle are chosen at run time; estimated with the first " +
                              std::to_string(k) + " pairs of the set");
     else if (plan.pairsPerAngle == 0)
@@ -611,4 +624,4 @@ PlanEstimate estimatePlan(const PlanSpec& plan, const RigLimits& rig, const Timi
   return est;
 }
 
-}  // namespace brrdf::daemon
+}  // namespace brrdf::acquisition

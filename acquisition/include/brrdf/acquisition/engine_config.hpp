@@ -1,0 +1,34 @@
+// engine_config.hpp — what the run engine needs to know about the rig it drives: the rig config
+// (devices, geometry, timeouts), the camera's noise model, the rig-time model, the retry policy,
+// the table's default resolution and the free-disk floor. brrdfd's config extends it with what
+// only a daemon has (listen addresses, auth, storage directory); a study fills it in itself.
+#pragma once
+
+#include <chrono>
+#include <cstdint>
+
+#include "brrdf/acquisition/plan.hpp"
+#include "brrdf/core/hdr.hpp"
+#include "brrdf/hal/rig_config.hpp"
+
+namespace brrdf::acquisition {
+
+struct EngineConfig {
+  hal::RigConfig rig;
+  unsigned tableResolution = 32;             ///< N of the N³ table when a plan leaves it 0
+  int retries = 2;                           ///< retries of a failed device call per step
+  std::uint64_t minFreeBytes = 1ull << 30;   ///< pause a run when the session's disk has less
+  SensorNoiseModel noise;                    ///< the camera's photon-transfer values
+  TimingModel timing;                        ///< the rig-time model of estimates and ETAs
+};
+
+/// A timeout of the config (seconds) as the HAL takes it.
+[[nodiscard]] inline std::chrono::milliseconds millisecondsOf(double seconds) {
+  return std::chrono::milliseconds(static_cast<long>(seconds * 1000));
+}
+/// How long one frame of `exposureUs` may take to arrive: the exposure plus camera.frame_timeout_s.
+[[nodiscard]] inline std::chrono::milliseconds frameTimeout(const hal::RigConfig& rig, double exposureUs) {
+  return std::chrono::milliseconds(static_cast<long>(exposureUs / 1000.0 + rig.camera.frameTimeoutS * 1000));
+}
+
+}  // namespace brrdf::acquisition

@@ -1,0 +1,84 @@
+// strategy.hpp — what decides which steps a run takes: the strategy interface
+// (AcquisitionStrategy; the enum Strategy names a plan's kind) and its
+// implementations (FULL, PCA_STEERED, PCA_STEERED_METERED, OURS; CUSTOM runs its steps as given).
+//
+// The run engine owns the devices, the file and the step list; a strategy owns the science. The
+// engine asks it for the steps known at the start, for each step's exposures (and, closed loop,
+// for more while a step misses its target), and tells it every finished step; the strategy
+// answers with its decisions and what to measure next. Everything a strategy decides follows
+// from the merged images it was shown, in order: on a resume the engine shows it the steps in the
+// file again and it decides the same (decisions already journalled are not written twice).
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "brrdf/acquisition/engine_config.hpp"
+#include "brrdf/acquisition/pipeline.hpp"
+#include "brrdf/acquisition/plan.hpp"
+#include "brrdf/store/session_file.hpp"
+
+namespace brrdf::acquisition {
+
+/// A finished step as a strategy sees it.
+struct MeasuredStep {
+  const ExecStep& step;
+  const HdrImage& hdr;          ///< merged rates (DN/s), flags
+  const PairImage& image;       ///< calibrated, geometry-corrected f and its variance per pixel
+  const AngleGeometry& geometry;
+  std::size_t frames = 0;       ///< frames the step took
+  bool lastAtAngle = false;     ///< no further step is planned at this angle right now
+};
+
+/// Values of pairs not measured at an angle, reconstructed per pixel (the table stores them as
+/// samples of their bins, marked reconstructed).
+struct AngleReconstruction {
+  std::vector<std::uint32_t> pixels;  ///< into the image
+  Eigen::MatrixXf values;             ///< pixels × pairs (NaN where not reconstructed)
+  std::vector<bool> measured;         ///< per pair: measured at this angle (not stored again)
+};
+
+/// What a strategy asks for after a step.
+struct FollowUp {
+  std::vector<std::string> decisions;     ///< journalled with the step, in order
+  std::vector<ExecStep> measureNext;      ///< inserted right after this step (indices renumbered)
+  std::vector<ExecStep> measureLater;     ///< appended at the end of the plan
+  std::optional<store::PcaRecord> pca;    ///< the model, written once when it is built
+  std::optional<AngleReconstruction> reconstruction;
+};
+
+class AcquisitionStrategy {
+public:
+  virtual ~AcquisitionStrategy() = default;
+
+  /// The measure steps known before anything is measured (the engine adds the dark series).
+  [[nodiscard]] virtual std::vector<ExecStep> initialSteps() = 0;
+  /// The exposures a step starts with. `darkRateDnPerS`: the sensor's dark current.
+  [[nodiscard]] virtual std::vector<double> firstExposures(const ExecStep& step, double darkRateDnPerS) {
+    (void)darkRateDnPerS;
+    return step.exposuresUs;
+  }
+  /// Closed loop: more exposures for a step whose merge so far (`hdr`, of `taken`) misses its
+  /// target; empty when it is done (or the target is out of reach: best effort).
+  [[nodiscard]] virtual std::vector<double> moreExposures(const ExecStep& step, const std::vector<double>& taken,
+                                                          const HdrImage& hdr, const AngleGeometry& geometry) {
+    (void)step, (void)taken, (void)hdr, (void)geometry;
+    return {};
+  }
+  /// The exposures a planned step is expected to take: what ETAs and re-estimates charge.
+  [[nodiscard]] virtual std::vector<double> predictedExposures(const ExecStep& step) const { return step.exposuresUs; }
+  /// A finished step: learn from it, say what follows.
+  virtual FollowUp stepDone(const MeasuredStep& measured) = 0;
+  /// After the last step: the run's summary decisions.
+  [[nodiscard]] virtual std::vector<std::string> finish() { return {}; }
+};
+
+/// The strategy of a valid plan. `pairs` must be pairSetOf(plan.grid) and outlive it.
+[[nodiscard]] std::unique_ptr<AcquisitionStrategy> makeStrategy(const PlanSpec& plan, const PairSet& pairs, const EngineConfig& config);
+
+}  // namespace brrdf::acquisition

@@ -1,0 +1,461 @@
+// engine.cpp — the run engine: steps on the HAL, merge, bin, journal.
+#include "brrdf/acquisition/engine.hpp"
+
+#include <sys/statvfs.h>
+
+#include <chrono>
+#include <cmath>
+#include <limits>
+#include <map>
+#include <optional>
+#include <memory>
+#include <set>
+#include <utility>
+
+#include <spdlog/spdlog.h>
+
+#include "brrdf/core/geometry.hpp"
+#include "brrdf/core/hdr.hpp"
+#include "brrdf/core/metering.hpp"
+#include "brrdf/core/rusinkiewicz.hpp"
+#include "brrdf/core/table.hpp"
+#include "brrdf/acquisition/pipeline.hpp"
+#include "brrdf/acquisition/sequencer.hpp"
+#include "brrdf/acquisition/strategy.hpp"
+
+namespace brrdf::acquisition {
+
+const char* toString(SessionState state) {
+  switch (state) {
+    case SessionState::kCreated: return "created";
+    case SessionState::kRunning: return "running";
+    case SessionState::kPaused: return "paused";
+    case SessionState::kDone: return "done";
+    case SessionState::kFailed: return "failed";
+    case SessionState::kCancelled: return "cancelled";
+  }
+  return "unknown";
+}
+
+const char* toString(Severity severity) {
+  switch (severity) {
+    case Severity::kInfo: return "info";
+    case Severity::kWarning: return "warning";
+    case Severity::kError: return "error";
+  }
+  return "unknown";
+}
+
+bool isTerminal(SessionState state) {
+  return state == SessionState::kDone || state == SessionState::kFailed || state == SessionState::kCancelled;
+}
+
+RigClock::RigClock(hal::Rig& rig) : rig_(rig) {}
+
+double RigClock::nowS() {
+  double t = 0.0;
+  if (hal::Turntable* turntable = rig_.turntable()) {
+    hal::Result<hal::TurntableState> s = turntable->state();
+    if (s.ok() && s->rigTimeMs > 0) t = s->rigTimeMs * 1e-3;
+  }
+  if (t <= 0.0) {
+    const double host = std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
+    if (hostOffsetS_ < 0.0) hostOffsetS_ = host - lastS_;
+    t = host - hostOffsetS_;
+  }
+  lastS_ = std::max(lastS_, t);
+  return lastS_;
+}
+
+RigLimits rigLimitsOf(hal::Rig& rig, const EngineConfig& config) {
+  RigLimits limits;
+  limits.minDeg = config.rig.turntable.minDeg;
+  limits.maxDeg = config.rig.turntable.maxDeg;
+  // Before a device has answered, the limits are the simulator's / a VariSpec's: the plan is
+  // checked again when the session starts, against what the devices report.
+  limits.illuminationMinNm = 400, limits.illuminationMaxNm = 720;
+  limits.detectionMinNm = 400, limits.detectionMaxNm = 720;
+  if (hal::TunableFilter* f = rig.illuminationFilter(); f && f->range().maxNm > 0)
+    limits.illuminationMinNm = f->range().minNm, limits.illuminationMaxNm = f->range().maxNm;
+  if (hal::TunableFilter* f = rig.detectionFilter(); f && f->range().maxNm > 0)
+    limits.detectionMinNm = f->range().minNm, limits.detectionMaxNm = f->range().maxNm;
+  limits.minExposureUs = 10, limits.maxExposureUs = 60e6;
+  if (hal::Camera* camera = rig.camera()) {
+    hal::Result<hal::SensorInfo> info = camera->sensorInfo();
+    if (info.ok()) limits.minExposureUs = info->minExposureUs, limits.maxExposureUs = info->maxExposureUs;
+  }
+  limits.leds = config.rig.ledWheel.leds;
+  limits.openSlot = config.rig.ledWheel.openSlot;
+  limits.darkSlot = config.rig.ledWheel.darkSlot;
+  if (hal::LedWheel* wheel = rig.ledWheel()) limits.slotCount = wheel->slotCount();
+  limits.maxTableResolution = 128;
+  return limits;
+}
+
+RunEngine::RunEngine(hal::Rig& rig, const EngineConfig& config) : rig_(rig), config_(config) {}
+
+namespace {
+
+/// The model's rig time of every step, walked in order from the default start, each with the
+/// exposures its strategy expects it to take.
+std::vector<double> stepTimesS(const std::vector<ExecStep>& steps, const AcquisitionStrategy& strategy, const PairSet& pairs,
+                               const RigLimits& limits, const TimingModel& timing) {
+  std::vector<double> out;
+  out.reserve(steps.size());
+  RigState state = defaultStart(limits);
+  for (const ExecStep& step : steps) {
+    if (step.kind == StepKind::kMeasure) {
+      ExecStep predicted = step;
+      predicted.exposuresUs = strategy.predictedExposures(step);
+      out.push_back(stepTimeS(predicted, state, pairs, limits, timing));
+    } else {
+      out.push_back(stepTimeS(step, state, pairs, limits, timing));
+    }
+  }
+  return out;
+}
+
+}  // namespace
+
+/// One stretch of a session on the run thread: the steps (dark series, then what the strategy
+/// plans and decides), each through the sequencer and the pipeline into the file and the table.
+struct RunEngine::Run {
+  Run(hal::Rig& r, const EngineConfig& c, store::SessionWriter& w, const PlanSpec& p, RunControl& rc,
+      const EngineListener& l)
+      : rig(r), config(c), writer(w), plan(p), control(rc), listener(l) {}
+  hal::Rig& rig;
+  const EngineConfig& config;
+  store::SessionWriter& writer;
+  const PlanSpec& plan;
+  RunControl& control;
+  const EngineListener& listener;
+
+  PairSet pairs = pairSetOf(plan.grid);
+  std::unique_ptr<AcquisitionStrategy> strategy = makeStrategy(plan, pairs, config);
+  std::vector<ExecStep> steps;
+  RigClock clock{rig};
+  DeviceSequencer devices{rig, config, [this](const std::string& d, const std::string& m) { notice(Severity::kWarning, d, m); },
+                          [this] { checkStop(); }};
+  AngularBinning binning{static_cast<int>(plan.tableResolution != 0 ? plan.tableResolution : config.tableResolution)};
+  BinnedTable table{pairs.size(), binning.resolution()};
+  std::unique_ptr<StepPipeline> pipeline;
+  std::map<double, std::vector<std::uint16_t>> darks;  // exposure (µs) → dark frame
+  int widthPx = 0, heightPx = 0;
+  std::vector<std::vector<std::uint32_t>> reconstructedCount = std::vector<std::vector<std::uint32_t>>(pairs.size());
+  bool replaying = false;  // rebuilding from the file: no decisions or slabs written again
+
+  // Rig time spent on done steps (from the file) and the estimate's view of them, for the ETA.
+  double spentS = 0.0, estimatedDoneS = 0.0;
+  std::vector<double> estimatedStepS;
+
+  void notice(Severity severity, const std::string& device, const std::string& message) {
+    if (severity == Severity::kWarning) spdlog::warn("{}: {}", device.empty() ? "engine" : device, message);
+    else if (severity == Severity::kError) spdlog::error("{}: {}", device.empty() ? "engine" : device, message);
+    else spdlog::info("{}: {}", device.empty() ? "engine" : device, message);
+    if (listener.notice) listener.notice({severity, device, message, clock.nowS()});
+    try {
+      writer.appendNotice(std::string(toString(severity)) + " " + (device.empty() ? "engine" : device) + ": " + message);
+    } catch (const store::StoreError& e) {
+      spdlog::error("store: {}", e.what());
+    }
+  }
+
+  void checkStop() const {
+    if (control.cancel.load() || control.pause.load()) throw Interrupted{};
+  }
+
+  void decide(const std::string& text) {
+    spdlog::info("decision: {}", text);
+    if (replaying) return;  // already in the file and announced before the restart
+    writer.appendDecision(text);
+    if (listener.decision) listener.decision(text);
+  }
+
+  void reestimate() { estimatedStepS = stepTimesS(steps, *strategy, pairs, rigLimitsOf(rig, config), config.timing); }
+
+  /// What the strategy said after step i: decisions, steps to measure next or later, the model,
+  /// an angle's reconstruction.
+  void apply(std::size_t i, FollowUp&& follow) {
+    for (const std::string& d : follow.decisions) decide(d);
+    if (follow.pca && !replaying) writer.writePca(*follow.pca);
+    bool changed = false;
+    if (!follow.measureNext.empty()) {
+      steps.insert(steps.begin() + static_cast<std::ptrdiff_t>(i + 1), follow.measureNext.begin(), follow.measureNext.end());
+      changed = true;
+    }
+    if (!follow.measureLater.empty()) {
+      steps.insert(steps.end(), follow.measureLater.begin(), follow.measureLater.end());
+      changed = true;
+    }
+    if (changed) {
+      for (std::size_t j = 0; j < steps.size(); ++j) steps[j].index = j;  // indices stay positions
+      reestimate();
+    }
+    if (follow.reconstruction) store(*follow.reconstruction);
+  }
+
+  /// Reconstructed pairs go into the table as samples of their bins, marked as such.
+  void store(const AngleReconstruction& r) {
+    std::set<std::size_t> touched;
+    for (Eigen::Index row = 0; row < static_cast<Eigen::Index>(r.pixels.size()); ++row) {
+      const std::int32_t bin = currentBins->bin[r.pixels[static_cast<std::size_t>(row)]];
+      for (std::size_t p = 0; p < pairs.size(); ++p) {
+        if (r.measured[p]) continue;
+        const float v = r.values(row, static_cast<Eigen::Index>(p));
+        if (!std::isfinite(v)) continue;
+        table.addSample(p, static_cast<std::size_t>(bin), v);
+        if (reconstructedCount[p].empty()) reconstructedCount[p].assign(table.binCount(), 0);
+        ++reconstructedCount[p][static_cast<std::size_t>(bin)];
+        touched.insert(p);
+      }
+    }
+    if (!replaying)
+      for (std::size_t p : touched) writer.writeTableSlab(p, slabOf(p));
+  }
+  const BinIndexImage* currentBins = nullptr;
+
+  store::TableSlab slabOf(std::size_t pair) const {
+    store::TableSlab slab;
+    const std::size_t n = table.binCount();
+    slab.mean.resize(n), slab.variance.resize(n), slab.count.resize(n), slab.state.resize(n);
+    for (std::size_t b = 0; b < n; ++b) {
+      const BinStats s = table.stats(pair, b);
+      slab.mean[b] = s.mean, slab.variance[b] = s.variance(), slab.count[b] = s.count;
+      slab.state[b] = static_cast<std::uint8_t>(table.state(pair, b));
+      // 3: every sample of the bin came from the PCA reconstruction, none was measured.
+      if (!reconstructedCount[pair].empty() && s.count > 0 && reconstructedCount[pair][b] == s.count) slab.state[b] = 3;
+    }
+    return slab;
+  }
+
+  /// No further step is planned at this step's angle right now.
+  bool lastAtAngle(std::size_t i) const {
+    return i + 1 == steps.size() || steps[i + 1].turntableDeg != steps[i].turntableDeg ||
+           steps[i + 1].basis != steps[i].basis;
+  }
+
+  /// A merged measure step through the pipeline into the table (the angle's bins become the
+  /// current ones). Returns the image and the samples binned.
+  std::pair<PairImage, std::uint64_t> binStep(std::size_t i, const HdrImage& hdr) {
+    const ExecStep& step = steps[i];
+    const auto pair = static_cast<std::size_t>(step.pairIndex);
+    const AngleGeometry& geometry = pipeline->at(step.turntableDeg);
+    currentBins = &geometry.bins;
+    PairImage image = pipeline->image(step.turntableDeg, pair, hdr);
+    const std::uint64_t samples = table.accumulate(pair, geometry.bins.bin, image.f, hdr.flags);
+    if (!replaying) writer.writeTableSlab(pair, slabOf(pair));
+    return {std::move(image), samples};
+  }
+
+  /// The strategy's turn after a step is in the file: what it learns, decides and asks for.
+  /// (After the step's record: a crash in between replays the step and decides again, quietly.)
+  void consult(std::size_t i, const HdrImage& hdr, const PairImage& image, std::size_t frames) {
+    const ExecStep step = steps[i];
+    const MeasuredStep measured{step, hdr, image, pipeline->at(step.turntableDeg), frames, lastAtAngle(i)};
+    apply(i, strategy->stepDone(measured));
+  }
+
+  // --- steps -----------------------------------------------------------------------------------
+
+  void checkDisk() {
+    struct statvfs fs{};
+    if (statvfs(writer.path().parent_path().c_str(), &fs) != 0) return;
+    const std::uint64_t freeBytes = static_cast<std::uint64_t>(fs.f_bavail) * fs.f_frsize;
+    if (freeBytes < config.minFreeBytes)
+      throw Fault{"store", "the disk holding " + writer.path().parent_path().string() + " has " +
+                               std::to_string(freeBytes >> 20) + " MiB free, below storage.min_free_mb = " +
+                               std::to_string(config.minFreeBytes >> 20)};
+  }
+
+  /// The sensor's dark current from the longest dark frame (mean above black / exposure).
+  double darkRateDnPerS() const {
+    if (darks.empty()) return 0.0;
+    const auto& [us, frame] = *darks.rbegin();
+    double sum = 0;
+    for (std::uint16_t v : frame) sum += v;
+    const double mean = sum / static_cast<double>(frame.size()) - config.noise.blackLevelDn;
+    return std::max(0.0, mean / (us * 1e-6));
+  }
+
+  void runDarkStep(const ExecStep& step) {
+    if (config.rig.ledWheel.darkSlot == 0)
+      throw Fault{"led_wheel", "the rig config names no dark slot (led_wheel.dark_slot): no dark frames"};
+    const double startS = clock.nowS();
+    const std::uint64_t first = writer.summary().frameCount;
+    devices.moveTo(step.turntableDeg);  // as the estimate has it: the series is taken at the first angle
+    devices.selectSlot(config.rig.ledWheel.darkSlot);
+    std::map<double, std::vector<std::uint16_t>> taken;
+    for (double us : step.exposuresUs) {
+      checkStop();
+      hal::Frame frame = devices.snap(us, widthPx, heightPx);
+      store::FrameRecord rec{.step = step.index, .pairIndex = -1, .turntableDeg = devices.atDeg(), .exposureUs = us,
+                             .dark = true, .cameraFrameId = frame.frameId, .rigTimeS = clock.nowS()};
+      writer.appendFrame(rec, frame.pixels);
+      taken[us] = std::move(frame.pixels);
+    }
+    writer.appendStep({.step = step.index, .pairIndex = -1, .turntableDeg = devices.atDeg(), .firstFrame = first,
+                       .frameCount = static_cast<std::uint32_t>(step.exposuresUs.size()),
+                       .rigTimeStartS = startS, .rigTimeEndS = clock.nowS(), .samples = 0});
+    darks = std::move(taken);
+  }
+
+  /// Exposes a bracket of `exposures` into `merger`, each frame journalled as it arrives.
+  void expose(const ExecStep& step, const std::vector<double>& exposures, HdrMerger& merger) {
+    for (double us : exposures) {
+      checkStop();
+      auto dark = darks.find(us);
+      if (dark == darks.end()) throw Fault{"", "no dark frame of " + std::to_string(us) + " µs was taken"};
+      hal::Frame frame = devices.snap(us, widthPx, heightPx);
+      store::FrameRecord rec{.step = step.index, .pairIndex = step.pairIndex, .turntableDeg = step.turntableDeg,
+                             .exposureUs = us, .dark = false, .cameraFrameId = frame.frameId, .rigTimeS = clock.nowS()};
+      writer.appendFrame(rec, frame.pixels);
+      merger.add(frame.pixels, dark->second, us);
+    }
+  }
+
+  void runMeasureStep(std::size_t i) {
+    const ExecStep step = steps[i];  // a copy: the strategy may insert steps
+    const double startS = clock.nowS();
+    const std::uint64_t first = writer.summary().frameCount;
+    devices.moveTo(step.turntableDeg);
+    devices.selectPair(pairs[static_cast<std::size_t>(step.pairIndex)]);
+    std::vector<double> taken = strategy->firstExposures(step, darkRateDnPerS());
+    HdrMerger merger(widthPx, heightPx, config.noise);
+    expose(step, taken, merger);
+    HdrImage hdr = merger.result();
+    // Closed loop: what the merge still misses, measured within the step.
+    for (;;) {
+      const std::vector<double> more = strategy->moreExposures(step, taken, hdr, pipeline->at(step.turntableDeg));
+      if (more.empty()) break;
+      expose(step, more, merger);
+      taken.insert(taken.end(), more.begin(), more.end());
+      hdr = merger.result();
+    }
+    const auto [image, samples] = binStep(i, hdr);
+    writer.appendStep({.step = step.index, .pairIndex = step.pairIndex, .turntableDeg = step.turntableDeg,
+                       .firstFrame = first, .frameCount = static_cast<std::uint32_t>(taken.size()),
+                       .rigTimeStartS = startS, .rigTimeEndS = clock.nowS(), .samples = samples});
+    consult(i, hdr, image, taken.size());
+  }
+
+  /// Rebuilds the in-memory state (darks, table, the strategy's decisions and steps) from the
+  /// steps the file says are done, checking each against the plan as it unfolds.
+  void replay(const std::vector<store::StepRecord>& done) {
+    replaying = true;
+    for (std::size_t i = 0; i < done.size(); ++i) {
+      const store::StepRecord& s = done[i];
+      // A dark step's angle is where the table was: NaN (after the homing) in files written before
+      // the series moved to the first angle; the pair and the index identify it.
+      if (i >= steps.size() || s.step != steps[i].index || s.pairIndex != steps[i].pairIndex ||
+          (s.pairIndex >= 0 && s.turntableDeg != steps[i].turntableDeg))
+        throw Fault{"store", "step " + std::to_string(i) + " in the file does not match the plan"};
+      spentS += s.rigTimeEndS - s.rigTimeStartS;
+      if (s.pairIndex < 0) {
+        for (std::uint32_t j = 0; j < s.frameCount; ++j) {
+          const std::uint64_t index = s.firstFrame + j;
+          darks[writer.frameRecord(index).exposureUs] = writer.framePixels(index);
+        }
+        continue;
+      }
+      HdrMerger merger(widthPx, heightPx, config.noise);
+      for (std::uint32_t j = 0; j < s.frameCount; ++j) {
+        const std::uint64_t index = s.firstFrame + j;
+        const store::FrameRecord rec = writer.frameRecord(index);
+        auto dark = darks.find(rec.exposureUs);
+        if (dark == darks.end())
+          throw Fault{"store", "frame " + std::to_string(index) + " has no dark frame of its exposure in the file"};
+        merger.add(writer.framePixels(index), dark->second, rec.exposureUs);
+      }
+      const HdrImage hdr = merger.result();
+      const auto [image, samples] = binStep(i, hdr);
+      (void)samples;
+      consult(i, hdr, image, s.frameCount);
+    }
+    replaying = false;
+  }
+
+  void report(std::uint64_t done) {
+    if (!listener.progress) return;
+    ProgressEvent p;
+    p.stepsDone = done;
+    p.stepsTotal = steps.size();
+    p.rigTimeSpentS = spentS;
+    double remaining = 0.0;
+    for (std::size_t i = done; i < steps.size() && i < estimatedStepS.size(); ++i) remaining += estimatedStepS[i];
+    // The measured rate corrects the model once a few steps are done (faults, slow devices).
+    const double rate = estimatedDoneS > 0 && spentS > 0 ? spentS / estimatedDoneS : 1.0;
+    p.etaS = remaining * std::clamp(rate, 0.2, 5.0);
+    listener.progress(p);
+  }
+
+  RunResult run() {
+    try {
+      const hal::SensorInfo info = devices.sensorInfo();
+      widthPx = info.widthPx, heightPx = info.heightPx;
+      const store::SessionMetadata& meta = writer.summary().metadata;
+      if (meta.frameWidthPx != widthPx || meta.frameHeightPx != heightPx)
+        throw Fault{"camera", "is " + std::to_string(widthPx) + "×" + std::to_string(heightPx) + " but the session was created at " +
+                                  std::to_string(meta.frameWidthPx) + "×" + std::to_string(meta.frameHeightPx)};
+      pipeline = std::make_unique<StepPipeline>(config.rig.geometry, widthPx, heightPx, binning, config.noise);
+      steps = expandPlan(plan, pairs);
+      steps.resize(1);  // the dark series; the strategy plans the rest
+      for (ExecStep& e : strategy->initialSteps()) steps.push_back(std::move(e));
+      for (std::size_t j = 0; j < steps.size(); ++j) steps[j].index = j;
+      reestimate();
+
+      if (const std::uint64_t dropped = writer.discardIncompleteStep())
+        notice(Severity::kInfo, "store", "dropped " + std::to_string(dropped) + " frames of an interrupted step; it is measured again");
+      const std::vector<store::StepRecord> done = writer.summary().steps;
+      replay(done);
+      for (std::size_t i = 0; i < done.size() && i < estimatedStepS.size(); ++i) estimatedDoneS += estimatedStepS[i];
+      if (!done.empty()) notice(Severity::kInfo, "", "resuming at step " + std::to_string(done.size()) + " of " + std::to_string(steps.size()));
+
+      // Re-home and push every setting: after a restart nothing about the devices is known.
+      devices.home();
+      report(done.size());
+      for (std::size_t i = done.size(); i < steps.size(); ++i) {
+        checkStop();
+        checkDisk();
+        const double before = clock.nowS();
+        if (steps[i].kind == StepKind::kDarkSeries) runDarkStep(steps[i]);
+        else runMeasureStep(i);
+        spentS += clock.nowS() - before;
+        if (i < estimatedStepS.size()) estimatedDoneS += estimatedStepS[i];
+        report(i + 1);
+      }
+      // Bins no sample reached are filled from their neighbours and stay marked as filled.
+      for (std::size_t p = 0; p < pairs.size(); ++p) {
+        if (!table.hasData(p)) continue;
+        table.fillEmpty(p);
+        writer.writeTableSlab(p, slabOf(p));
+      }
+      for (const std::string& d : strategy->finish()) decide(d);
+      return {RunOutcome::kDone, "all " + std::to_string(steps.size()) + " steps measured"};
+    } catch (const Interrupted&) {
+      if (control.cancel.load()) return {RunOutcome::kCancelled, ""};
+      return {RunOutcome::kPaused, "paused on request", true};
+    } catch (const Fault& f) {
+      const std::string reason = (f.device.empty() ? std::string("engine") : f.device) + ": " + f.message;
+      notice(Severity::kError, f.device, f.message);
+      return {RunOutcome::kPaused, reason};
+    } catch (const store::StoreError& e) {
+      notice(Severity::kError, "store", e.what());
+      return {RunOutcome::kPaused, std::string("store: ") + e.what()};
+    } catch (const std::exception& e) {
+      notice(Severity::kError, "", e.what());
+      return {RunOutcome::kFailed, std::string("engine: ") + e.what()};
+    }
+  }
+};
+
+RunResult RunEngine::run(store::SessionWriter& writer, const PlanSpec& plan, RunControl& control,
+                         const EngineListener& listener) {
+  try {
+    Run r(rig_, config_, writer, plan, control, listener);
+    return r.run();
+  } catch (const std::exception& e) {
+    return {RunOutcome::kFailed, std::string("engine: ") + e.what()};
+  }
+}
+
+}  // namespace brrdf::acquisition
