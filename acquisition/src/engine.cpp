@@ -179,6 +179,11 @@ struct RunEngine::Run {
     for (const std::string& d : follow.decisions) decide(d);
     if (follow.pca && !replaying) writer.writePca(*follow.pca);
     bool changed = false;
+    if (follow.planFromHere) {
+      steps.erase(steps.begin() + static_cast<std::ptrdiff_t>(i + 1), steps.end());
+      steps.insert(steps.end(), follow.planFromHere->begin(), follow.planFromHere->end());
+      changed = true;
+    }
     if (!follow.measureNext.empty()) {
       steps.insert(steps.begin() + static_cast<std::ptrdiff_t>(i + 1), follow.measureNext.begin(), follow.measureNext.end());
       changed = true;
@@ -249,9 +254,9 @@ struct RunEngine::Run {
 
   /// The strategy's turn after a step is in the file: what it learns, decides and asks for.
   /// (After the step's record: a crash in between replays the step and decides again, quietly.)
-  void consult(std::size_t i, const HdrImage& hdr, const PairImage& image, std::size_t frames) {
+  void consult(std::size_t i, const HdrImage& hdr, const PairImage& image, const std::vector<double>& exposuresUs) {
     const ExecStep step = steps[i];
-    const MeasuredStep measured{step, hdr, image, pipeline->at(step.turntableDeg), frames, lastAtAngle(i)};
+    const MeasuredStep measured{step, hdr, image, pipeline->at(step.turntableDeg), exposuresUs, lastAtAngle(i)};
     apply(i, strategy->stepDone(measured));
   }
 
@@ -335,7 +340,7 @@ struct RunEngine::Run {
     writer.appendStep({.step = step.index, .pairIndex = step.pairIndex, .turntableDeg = step.turntableDeg,
                        .firstFrame = first, .frameCount = static_cast<std::uint32_t>(taken.size()),
                        .rigTimeStartS = startS, .rigTimeEndS = clock.nowS(), .samples = samples});
-    consult(i, hdr, image, taken.size());
+    consult(i, hdr, image, taken);
   }
 
   /// Rebuilds the in-memory state (darks, table, the strategy's decisions and steps) from the
@@ -358,9 +363,11 @@ struct RunEngine::Run {
         continue;
       }
       HdrMerger merger(widthPx, heightPx, config.noise);
+      std::vector<double> exposures;
       for (std::uint32_t j = 0; j < s.frameCount; ++j) {
         const std::uint64_t index = s.firstFrame + j;
         const store::FrameRecord rec = writer.frameRecord(index);
+        exposures.push_back(rec.exposureUs);
         auto dark = darks.find(rec.exposureUs);
         if (dark == darks.end())
           throw Fault{"store", "frame " + std::to_string(index) + " has no dark frame of its exposure in the file"};
@@ -369,7 +376,7 @@ struct RunEngine::Run {
       const HdrImage hdr = merger.result();
       const auto [image, samples] = binStep(i, hdr);
       (void)samples;
-      consult(i, hdr, image, s.frameCount);
+      consult(i, hdr, image, exposures);
     }
     replaying = false;
   }

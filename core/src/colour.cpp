@@ -282,4 +282,20 @@ double ciede2000(const Eigen::Vector3d& lab1, const Eigen::Vector3d& lab2, doubl
   return std::sqrt(l * l + c * c + h * h + rT * c * h);
 }
 
+Eigen::MatrixXd renderWeightsD65(const PairSet& pairs) {
+  const CieObserver& cmf = cie1931Observer();
+  const SampledSpectrum& d65 = cieD65();
+  double whiteY = 0;
+  for (double lo : pairs.emissionGrid().wavelengthsNm()) whiteY += d65(lo) * cmf.y(lo) * 20.0;
+  Eigen::MatrixXd w(static_cast<Eigen::Index>(pairs.size()), 3);
+  for (std::size_t p = 0; p < pairs.size(); ++p) {
+    const double lo = pairs[p].emissionNm;
+    // L(λo) = Σ f(λo, λi) E(λi) cosθi; a white diffuser (f = 1/π on the diagonal) gives Y = 1.
+    const double e = d65(pairs[p].excitationNm) * std::numbers::pi * 20.0 / whiteY;
+    const Eigen::Vector3d rgb = xyzToLinearSrgb(Eigen::Vector3d{e * cmf.x(lo), e * cmf.y(lo), e * cmf.z(lo)});
+    w.row(static_cast<Eigen::Index>(p)) = rgb.transpose();
+  }
+  return w;
+}
+
 }  // namespace brrdf

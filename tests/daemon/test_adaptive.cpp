@@ -4,6 +4,10 @@
 #include <catch2/catch.hpp>
 
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <map>
+#include <string>
 
 #include "brrdf/store/session_file.hpp"
 #include "daemon_fixture.hpp"
@@ -106,5 +110,61 @@ TEST_CASE("a PCA-steered plan: basis, decisions, k pairs elsewhere, reconstructi
     // Within 10 % of the pair's value, or 1 % of the strongest pair for the dim ones.
     CHECK(std::abs(means[p].second - means[p].first) <= std::max(0.10 * std::abs(means[p].first), 0.01 * peak));
     if (std::getenv("BRRDF_TEST_VERBOSE")) std::printf("pair %zu: full %.4g steered %.4g\n", p, means[p].first, means[p].second);
+  }
+}
+
+TEST_CASE("OURS: metered basis, model order from the held-out angle, every steered angle reconstructed or measured fully, close to FULL",
+          "[daemon][adaptive][ours][gige]") {
+  DaemonFixture f("ours", "", 200, "fluorescent-yellow");
+  Clients& c = *f.clients;
+  auto metered = [](v1::Plan p) {
+    p.mutable_bracket()->clear_exposures_us();
+    for (double us : {1000.0, 4000.0, 16000.0, 64000.0, 256000.0, 1024000.0}) p.mutable_bracket()->add_exposures_us(us);
+    p.mutable_bracket()->set_kind(v1::Bracket::METERED);
+    p.mutable_bracket()->set_snr(50);
+    p.mutable_bracket()->set_floor_fraction(0.05);
+    return p;
+  };
+  const v1::Session ours = runToEnd(c, metered(adaptivePlan(v1::Plan::OURS, 0)));
+  INFO(ours.state_reason());
+  REQUIRE(ours.state() == v1::DONE);
+  bool modelOrder = false;
+  std::map<double, std::string> outcome;  // per steered angle: how it ended
+  for (const std::string& d : ours.decisions()) {
+    UNSCOPED_INFO("decision: " << d);
+    if (std::getenv("BRRDF_TEST_VERBOSE")) std::printf("decision: %s\n", d.c_str());
+    modelOrder = modelOrder || d.find("model order from held-out basis angle(s) 70°") != std::string::npos;
+    for (double deg : {45.0, 95.0})
+      if (d.rfind("β " + std::to_string(static_cast<int>(deg)) + "°:", 0) == 0) outcome[deg] = d;
+    CHECK(d.find(" 0 pixels reconstructed") == std::string::npos);  // never "stable" with nothing
+  }
+  CHECK(modelOrder);
+  for (double deg : {45.0, 95.0}) {
+    INFO("β " << deg << "°: " << outcome[deg]);
+    const bool reconstructed = outcome[deg].find("pixels reconstructed") != std::string::npos;
+    const bool joined = outcome[deg].find("added to the basis") != std::string::npos;
+    CHECK((reconstructed || joined));
+  }
+
+  // FULL with the same ladder as a fixed bracket (the paper's way of taking it).
+  const v1::Session full = runToEnd(c, [&] {
+    v1::Plan p = metered(adaptivePlan(v1::Plan::FULL, 0));
+    p.clear_basis_deg();
+    p.mutable_bracket()->set_kind(v1::Bracket::FIXED);
+    p.mutable_bracket()->clear_snr();
+    p.mutable_bracket()->clear_floor_fraction();
+    return p;
+  }());
+  REQUIRE(full.state() == v1::DONE);
+  CHECK(ours.progress().rig_time_spent_s() < full.progress().rig_time_spent_s());
+  store::SessionReader reader = store::SessionReader::open(ours.file_path());
+  store::SessionReader fullReader = store::SessionReader::open(full.file_path());
+  CHECK(reader.summary().frameCount < fullReader.summary().frameCount);
+  const auto means = pairMeans(fullReader, reader, 15);
+  double peak = 0;
+  for (const auto& [a, b] : means) peak = std::max(peak, a);
+  for (std::size_t p = 0; p < means.size(); ++p) {
+    INFO("pair " << p << ": full " << means[p].first << ", ours " << means[p].second);
+    CHECK(std::abs(means[p].second - means[p].first) <= std::max(0.10 * std::abs(means[p].first), 0.01 * peak));
   }
 }

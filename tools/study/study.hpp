@@ -134,9 +134,6 @@ private:
   std::uint64_t frameIndex_ = 0;
 };
 
-/// The D65 rendering weights: linear-sRGB contribution of f_pair for a white-normalised D65
-/// (a white diffuser renders at Y = 1). 170 × 3.
-[[nodiscard]] Eigen::MatrixXd renderWeightsD65(const PairSet& pairs);
 /// Scores an estimate (pixels × pairs) against the truth at one angle.
 [[nodiscard]] Score scoreAngle(const AngleView& view, const Eigen::MatrixXf& truth,
                                const Eigen::MatrixXf& estimate, const Eigen::MatrixXd& renderWeights);

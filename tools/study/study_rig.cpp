@@ -15,7 +15,6 @@
 namespace brrdf::study {
 
 namespace {
-constexpr double kPi = 3.14159265358979323846;
 constexpr float kInfF = std::numeric_limits<float>::infinity();
 }  // namespace
 
@@ -189,22 +188,6 @@ std::vector<double> StudyRig::captureMetered(double betaDeg, std::size_t pair, c
 }
 
 // --- scoring ---------------------------------------------------------------------------------
-
-Eigen::MatrixXd renderWeightsD65(const PairSet& pairs) {
-  const CieObserver& cmf = cie1931Observer();
-  const SampledSpectrum& d65 = cieD65();
-  double whiteY = 0;
-  for (double lo : pairs.emissionGrid().wavelengthsNm()) whiteY += d65(lo) * cmf.y(lo) * 20.0;
-  Eigen::MatrixXd w(static_cast<Eigen::Index>(pairs.size()), 3);
-  for (std::size_t p = 0; p < pairs.size(); ++p) {
-    const double lo = pairs[p].emissionNm;
-    // L(λo) = Σ f(λo, λi) E(λi) cosθi; a white diffuser (f = 1/π on the diagonal) gives Y = 1.
-    const double e = d65(pairs[p].excitationNm) * kPi * 20.0 / whiteY;
-    const Eigen::Vector3d rgb = xyzToLinearSrgb(Eigen::Vector3d{e * cmf.x(lo), e * cmf.y(lo), e * cmf.z(lo)});
-    w.row(static_cast<Eigen::Index>(p)) = rgb.transpose();
-  }
-  return w;
-}
 
 Score scoreAngle(const AngleView& view, const Eigen::MatrixXf& truth, const Eigen::MatrixXf& estimate,
                  const Eigen::MatrixXd& renderWeights) {

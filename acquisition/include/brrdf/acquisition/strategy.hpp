@@ -31,7 +31,7 @@ struct MeasuredStep {
   const HdrImage& hdr;          ///< merged rates (DN/s), flags
   const PairImage& image;       ///< calibrated, geometry-corrected f and its variance per pixel
   const AngleGeometry& geometry;
-  std::size_t frames = 0;       ///< frames the step took
+  const std::vector<double>& exposuresUs;  ///< the frames the step took, in order
   bool lastAtAngle = false;     ///< no further step is planned at this angle right now
 };
 
@@ -48,6 +48,9 @@ struct FollowUp {
   std::vector<std::string> decisions;     ///< journalled with the step, in order
   std::vector<ExecStep> measureNext;      ///< inserted right after this step (indices renumbered)
   std::vector<ExecStep> measureLater;     ///< appended at the end of the plan
+  /// Replaces every step planned after this one (a model that changed changes the pairs of the
+  /// angles still to come). Applied before measureNext and measureLater.
+  std::optional<std::vector<ExecStep>> planFromHere;
   std::optional<store::PcaRecord> pca;    ///< the model, written once when it is built
   std::optional<AngleReconstruction> reconstruction;
 };

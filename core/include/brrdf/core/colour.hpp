@@ -129,6 +129,11 @@ inline constexpr double kSrgbWhiteX = 0.3127, kSrgbWhiteY = 0.3290;
                                double kL = 1.0, double kC = 1.0, double kH = 1.0);
 
 // ---------------------------------------------------------------------------------------------
+/// The D65 rendering weights: the linear-sRGB contribution of f at each pair (pairs × 3) for a
+/// white-normalised D65 lighting a surface at cosθi = 1, L(λo) = Σ f(λo, λi) E(λi) — a white
+/// diffuser (f = 1/π on the diagonal) renders at Y = 1. 20 nm bands (the paper's grids).
+[[nodiscard]] Eigen::MatrixXd renderWeightsD65(const PairSet& pairs);
+
 namespace detail {
 // The published tables, verbatim, defined in cie_tables.cpp. Use cie1931Observer() and cieD65().
 inline constexpr std::size_t kCie1931Samples = 471;  // 360…830 nm, 1 nm
