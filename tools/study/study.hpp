@@ -17,6 +17,7 @@
 
 #include <Eigen/Core>
 
+#include "brrdf/core/colour.hpp"
 #include "brrdf/core/hdr.hpp"
 #include "brrdf/core/metering.hpp"
 #include "brrdf/core/pair_selection.hpp"
