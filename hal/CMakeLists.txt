@@ -9,12 +9,19 @@ find_package(spdlog REQUIRED)
 find_package(tomlplusplus REQUIRED)
 find_package(Threads REQUIRED)
 
+# brrdf::hal_interfaces — the device interfaces without any driver: devices.hpp, result.hpp and
+# the RigConfig value types of rig_config.hpp, usable header-only (the config's TOML reader, the
+# drivers and Rig are brrdf::hal's compiled code). What a device implementation outside the HAL
+# (the simulator's in-process rig) builds against, without libmodbus, Aravis or libusb.
+add_library(brrdf_hal_interfaces INTERFACE)
+add_library(brrdf::hal_interfaces ALIAS brrdf_hal_interfaces)
+target_include_directories(brrdf_hal_interfaces INTERFACE ${CMAKE_CURRENT_SOURCE_DIR}/include)
+
 file(GLOB hal_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
 add_library(brrdf_hal STATIC ${hal_sources})
 add_library(brrdf::hal ALIAS brrdf_hal)
-target_include_directories(brrdf_hal PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(brrdf_hal
-  PUBLIC Threads::Threads
+  PUBLIC brrdf::hal_interfaces Threads::Threads
   PRIVATE PkgConfig::HAL_MODBUS PkgConfig::HAL_ARAVIS PkgConfig::HAL_FTDI PkgConfig::HAL_USB
           spdlog::spdlog tomlplusplus::tomlplusplus brrdf::options)
 

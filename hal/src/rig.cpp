@@ -2,6 +2,7 @@
 #include "brrdf/hal/rig.hpp"
 
 #include <cstdio>
+#include <functional>
 #include <sstream>
 
 #include "brrdf/hal/aravis_camera.hpp"
@@ -136,6 +137,54 @@ Rig Rig::open(const RigConfig& config) {
                                                            [s = c.ledWheel] { return openLedWheel(s); });
   rig.camera_ = openInstance<CameraInstance, Camera>(rig.reports_, "camera", c.camera.uri,
                                                      [s = c.camera] { return openCamera(s); });
+  return rig;
+}
+
+namespace {
+
+/// A factory that hands out one given device, once: there is nothing to re-open it from.
+template <typename Interface>
+std::function<Result<std::unique_ptr<Interface>>()> givenOnce(std::unique_ptr<Interface> device, std::string role) {
+  auto held = std::make_shared<std::unique_ptr<Interface>>(std::move(device));
+  return [held, role = std::move(role)]() -> Result<std::unique_ptr<Interface>> {
+    if (!*held)
+      return Error{ErrorCode::kDisconnected, role,
+                   "a device given to Rig::fromDevices cannot be re-opened after a disconnect"};
+    return std::move(*held);
+  };
+}
+
+/// Wraps a given device in its framework instance; the report says who it is.
+template <typename Instance, typename Interface>
+std::unique_ptr<Interface> adopt(std::vector<DeviceReport>& reports, const std::string& role,
+                                 std::unique_ptr<Interface> device) {
+  if (!device) {
+    reports.push_back({role, "", false, "no device given"});
+    return nullptr;
+  }
+  auto instance = std::make_unique<Instance>(role, givenOnce<Interface>(std::move(device), role));
+  if (const Status opened = instance->initialise(); !opened) {
+    reports.push_back({role, "", false, opened.error().what()});
+    return nullptr;
+  }
+  const Result<DeviceIdentity> id = instance->identity();
+  reports.push_back({role, id ? id->uri : std::string(), id.ok(), describe(id)});
+  return instance;
+}
+
+}  // namespace
+
+Rig Rig::fromDevices(RigConfig config, std::unique_ptr<Turntable> turntable,
+                     std::unique_ptr<TunableFilter> illuminationFilter, std::unique_ptr<TunableFilter> detectionFilter,
+                     std::unique_ptr<LedWheel> ledWheel, std::unique_ptr<Camera> camera) {
+  Rig rig;
+  rig.config_ = std::move(config);
+  rig.turntable_ = adopt<TurntableInstance>(rig.reports_, "turntable", std::move(turntable));
+  rig.illuminationFilter_ =
+      adopt<TunableFilterInstance>(rig.reports_, "illumination filter", std::move(illuminationFilter));
+  rig.detectionFilter_ = adopt<TunableFilterInstance>(rig.reports_, "detection filter", std::move(detectionFilter));
+  rig.ledWheel_ = adopt<LedWheelInstance>(rig.reports_, "LED wheel", std::move(ledWheel));
+  rig.camera_ = adopt<CameraInstance>(rig.reports_, "camera", std::move(camera));
   return rig;
 }
 

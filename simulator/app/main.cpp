@@ -29,6 +29,7 @@ int main(int argc, char** argv) try {
   std::string rigFile;
   std::filesystem::path materialsDir = brrdf::sim::defaultMaterialsDir();
   double timeScale = 1.0;
+  std::string clockMode = "scaled";
   std::uint64_t seed = 1;
   std::string faults;
   bool noCamera = false, noPty = false, listMaterials = false, anyPorts = false;
@@ -40,6 +41,11 @@ int main(int argc, char** argv) try {
   app.add_option("--rig", rigFile, "rig config (TOML; see docs/simulator.md)")->check(CLI::ExistingFile);
   app.add_option("--time-scale", timeScale, "run device actions this many times faster than real time (≥ 1)")
       ->check(CLI::Range(1.0, 1e9))->capture_default_str();
+  app.add_option("--clock", clockMode,
+                 "rig clock: 'scaled' (off the wall, busy time at --time-scale×, idle time at 1×) or "
+                 "'stepped' (only declared device activity counts, each finished when a client looks: "
+                 "no wall time, the same rig time every run)")
+      ->check(CLI::IsMember({"scaled", "stepped"}))->capture_default_str();
   app.add_option("--seed", seed, "noise seed: the same seed gives the same frames")->capture_default_str();
   app.add_option("--faults", faults, "control commands to apply at start, ';'-separated, e.g. "
                                      "'fault camera drop 2; fault wheel stall on'");
@@ -57,8 +63,14 @@ int main(int argc, char** argv) try {
     return 0;
   }
 
+  const bool stepped = clockMode == "stepped";
+  if (stepped && app.count("--time-scale") > 0) {
+    std::cerr << "brrdf-sim: --time-scale has no meaning with --clock stepped (no wall time passes on it)\n";
+    return 2;
+  }
   brrdf::sim::SimRigOptions options;
   if (!rigFile.empty()) options.config = brrdf::sim::loadSimRigConfig(rigFile);
+  options.clockMode = stepped ? brrdf::sim::ClockMode::kStepped : brrdf::sim::ClockMode::kScaled;
   options.timeScale = timeScale;
   options.seed = seed;
   options.serveCamera = !noCamera;
@@ -79,8 +91,12 @@ int main(int argc, char** argv) try {
     }
   }
 
-  std::cout << "brrdf-sim: material " << name << ", time scale " << timeScale << ", seed " << seed << "\n"
-            << rig.endpoints() << std::flush;
+  std::cout << "brrdf-sim: material " << name << ", ";
+  if (stepped)
+    std::cout << "stepped clock";
+  else
+    std::cout << "time scale " << timeScale;
+  std::cout << ", seed " << seed << "\n" << rig.endpoints() << std::flush;
   std::signal(SIGINT, onSignal);
   std::signal(SIGTERM, onSignal);
   while (!stopRequested) std::this_thread::sleep_for(std::chrono::milliseconds(100));

@@ -96,8 +96,15 @@ std::uint16_t TurntableRegisterMap::readOneLocked(std::uint16_t a, const Snapsho
   return 0;  // upper words of 16-bit quantities
 }
 
+void TurntableRegisterMap::observeLocked() const {
+  // On a stepped clock a request finds the drive done with its motion, as if the client had
+  // waited for it: the move a client polls ends at the first poll, at its planned end.
+  table_.clock().observe(table_.moveEndS());
+}
+
 std::uint8_t TurntableRegisterMap::read(std::uint16_t address, std::span<std::uint16_t> out) const {
   std::lock_guard lock(mutex_);
+  observeLocked();
   for (std::size_t i = 0; i < out.size(); ++i) {
     const auto a = static_cast<std::uint16_t>(address + i);
     if (address + i > 0xFFFF || accessOf(a) == Access::kNone) return kIllegalAddress;
@@ -130,6 +137,7 @@ void TurntableRegisterMap::startDirectLocked() {
 std::uint8_t TurntableRegisterMap::write(std::uint16_t address,
                                          std::span<const std::uint16_t> values) {
   std::lock_guard lock(mutex_);
+  observeLocked();
   for (std::size_t i = 0; i < values.size(); ++i) {
     const auto a = static_cast<std::uint16_t>(address + i);
     if (address + i > 0xFFFF || accessOf(a) != Access::kReadWrite) return kIllegalAddress;

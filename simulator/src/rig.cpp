@@ -16,23 +16,14 @@
 namespace brrdf::sim {
 namespace {
 
-VariSpecConfig variSpecConfig(const TunableFilterConfig& optics, std::string serial) {
-  VariSpecConfig c;
-  c.minNm = optics.minNm;
-  c.maxNm = optics.maxNm;
-  c.settleMinS = optics.settleMinS;
-  c.settleMaxS = optics.settleMaxS;
-  c.serialNumber = std::move(serial);
-  return c;
-}
-
-Fw102cConfig wheelConfig(const WheelConfig& w) {
-  Fw102cConfig c;
-  c.positionCount = w.slotCount;
-  c.initialPosition = w.openSlot;
-  c.slotTimeFastS = w.slotMoveSFast;
-  c.slotTimeSlowS = w.slotMoveSSlow;
-  return c;
+/// A filter's protocol engine behind its server: on a stepped clock every chunk of bytes finds
+/// the filter done with what it was doing (its settle or initialisation), as if the client had
+/// waited for it — so its '!' poll answers '>' at once, at the settle's end.
+AsciiEngine observedEngine(VirtualClock& clock, VariSpec& filter) {
+  return [&clock, &filter](std::string_view bytes) {
+    clock.observe(filter.busyUntilS());
+    return AsciiReply{filter.feed(bytes), {}, 0.0};
+  };
 }
 
 std::vector<std::string> words(std::string_view line) {
@@ -78,12 +69,8 @@ constexpr const char* kControlHelp =
 
 SimRig::SimRig(Material material, SimRigOptions options)
     : options_(std::move(options)),
-      clock_(options_.timeScale),
-      turntable_(clock_, options_.config.turntable),
-      illuminationFilter_(clock_, variSpecConfig(options_.config.illuminationFilter, "50001")),
-      detectionFilter_(clock_, variSpecConfig(options_.config.detectionFilter, "50002")),
-      wheel_(clock_, wheelConfig(options_.config.wheel)),
-      renderer_(options_.config, std::move(material), options_.seed) {
+      model_(std::move(material), options_.config, options_.seed, options_.clockMode, options_.timeScale) {
+  VirtualClock& rigClock = model_.clock();
   const PortsConfig& ports = options_.config.ports;
   const auto port = [&](int configured) {
     return static_cast<std::uint16_t>(options_.anyPorts ? 0 : configured);
@@ -97,7 +84,7 @@ SimRig::SimRig(Material material, SimRigOptions options)
     m.tcpPort = port(ports.modbusTcp);
     m.rtu = options_.servePtys;
     m.rtuLinkPath = link("turntable");
-    modbus_ = std::make_unique<ModbusServer>(turntable_, m);
+    modbus_ = std::make_unique<ModbusServer>(model_.turntable(), m);
     const auto ascii = [&](const char* name, int tcpPort) {
       AsciiServerOptions a;
       a.name = name;
@@ -108,16 +95,20 @@ SimRig::SimRig(Material material, SimRigOptions options)
       return a;
     };
     illuminationServer_ = std::make_unique<AsciiServer>(
-        clock_, illuminationFilter_.engine(), ascii("illumination-filter", ports.illuminationFilterTcp));
+        rigClock, observedEngine(rigClock, model_.illuminationFilter()),
+        ascii("illumination-filter", ports.illuminationFilterTcp));
     detectionServer_ = std::make_unique<AsciiServer>(
-        clock_, detectionFilter_.engine(), ascii("detection-filter", ports.detectionFilterTcp));
-    wheelServer_ = std::make_unique<AsciiServer>(clock_, wheel_.engine(), ascii("led-wheel", ports.wheelTcp));
+        rigClock, observedEngine(rigClock, model_.detectionFilter()),
+        ascii("detection-filter", ports.detectionFilterTcp));
+    // The wheel needs no observing: it defers its prompt to the move's end, and the server's wait
+    // for it (wallDurationUntil) is what completes the move on a stepped clock.
+    wheelServer_ = std::make_unique<AsciiServer>(rigClock, model_.wheel().engine(), ascii("led-wheel", ports.wheelTcp));
   }
   if (options_.serveTcp) {
     AsciiServerOptions c;
     c.name = "control";
     c.tcpPort = options_.anyPorts ? 0 : options_.controlPort;
-    controlServer_ = std::make_unique<AsciiServer>(clock_, controlEngine(*this), c);
+    controlServer_ = std::make_unique<AsciiServer>(rigClock, controlEngine(*this), c);
   }
   if (options_.serveCamera) {
     GigeCameraOptions g;
@@ -142,40 +133,11 @@ SimRig::~SimRig() {
 }
 
 FrameState SimRig::frameState(double exposureUs, std::uint64_t frameIndex) const {
-  FrameState s;
-  s.betaDeg = turntable_.positionDeg();
-  s.wheelSlot = wheel_.position();
-  // While a filter settles its liquid crystals pass neither band cleanly; the model takes the
-  // new band (clients wait for '>' before exposing, as the drivers must).
-  s.illuminationNm = std::clamp(illuminationFilter_.wavelengthNm(), options_.config.illuminationFilter.minNm,
-                                options_.config.illuminationFilter.maxNm);
-  s.detectionNm = std::clamp(detectionFilter_.wavelengthNm(), options_.config.detectionFilter.minNm,
-                             options_.config.detectionFilter.maxNm);
-  s.exposureUs = exposureUs;
-  s.frameIndex = frameIndex;
-  return s;
+  return model_.frameState(exposureUs, frameIndex);
 }
 
 void SimRig::exposeAndRender(double exposureUs, std::uint64_t frameIndex, std::span<std::uint16_t> out) {
-  const FrameState state = frameState(exposureUs, frameIndex);
-  double readyS;
-  {
-    // One sensor: an exposure starts when the previous readout has ended.
-    std::lock_guard lock(cameraMutex_);
-    const double startS = std::max(clock_.nowS(), cameraBusyUntilS_);
-    readyS = startS + exposureUs * 1e-6 + options_.config.sensor.readoutS;
-    cameraBusyUntilS_ = readyS;
-  }
-  clock_.busyUntil(readyS);
-  {
-    VirtualClock::Freeze freeze(clock_);  // rendering is the simulator's time, not the rig's
-    renderer_.render(state, out);
-  }
-  // Deliver when the rig would: after exposure and readout. This runs on the thread that also
-  // answers GVCP, so waits beyond a second (long exposures at low time scales) are cut short —
-  // the frame comes early on the wall, but rig time still accounts the whole exposure.
-  const auto wait = clock_.wallDurationUntil(readyS);
-  std::this_thread::sleep_for(std::min<VirtualClock::WallClock::duration>(wait, std::chrono::seconds(1)));
+  model_.exposeAndRender(exposureUs, frameIndex, out);
 }
 
 SimRigEndpoints SimRig::endpointInfo() const {
@@ -217,14 +179,16 @@ std::string SimRig::endpoints() const {
 }
 
 std::string SimRig::statusLine() const {
+  const RigModel& m = model_;
   char line[512];
   std::snprintf(line, sizeof line,
                 "rig_time_s=%.3f beta_deg=%.3f moving=%d alarm=0x%02x illumination_nm=%.3f "
-                "detection_nm=%.3f wheel_slot=%d frames_sent=%llu time_scale=%g",
-                clock_.nowS(), turntable_.positionDeg(), turntable_.moving() ? 1 : 0,
-                static_cast<unsigned>(turntable_.alarmCode()), illuminationFilter_.wavelengthNm(),
-                detectionFilter_.wavelengthNm(), wheel_.position(),
-                static_cast<unsigned long long>(camera_ ? camera_->framesSent() : 0), clock_.timeScale());
+                "detection_nm=%.3f wheel_slot=%d frames_sent=%llu time_scale=%g clock=%s",
+                m.clock().nowS(), m.turntable().positionDeg(), m.turntable().moving() ? 1 : 0,
+                static_cast<unsigned>(m.turntable().alarmCode()), m.illuminationFilter().wavelengthNm(),
+                m.detectionFilter().wavelengthNm(), m.wheel().position(),
+                static_cast<unsigned long long>(camera_ ? camera_->framesSent() : 0), m.clock().timeScale(),
+                toString(m.clock().mode()));
   return line;
 }
 
@@ -240,9 +204,9 @@ std::string SimRig::control(std::string_view command) {
   spdlog::info("control: {}", command);
   if (w[1] == "clear" && w.size() == 2) {
     if (modbus_) modbus_->clearFaults();
-    illuminationFilter_.clearFaults();
-    detectionFilter_.clearFaults();
-    wheel_.clearFaults();
+    model_.illuminationFilter().clearFaults();
+    model_.detectionFilter().clearFaults();
+    model_.wheel().clearFaults();
     if (camera_) {
       camera_->clearFaults();
       camera_->reconnect();
@@ -269,16 +233,16 @@ std::string SimRig::control(std::string_view command) {
     const auto [end, ec] = std::from_chars(w[3].data(), w[3].data() + w[3].size(), code, 0x10);
     if (ec != std::errc() || end != w[3].data() + w[3].size() || code == 0 || code > 0xff)
       return "error: alarm code must be a hex byte 01…ff, got '" + w[3] + "'";
-    turntable_.raiseAlarm(static_cast<std::uint16_t>(code));
+    model_.turntable().raiseAlarm(static_cast<std::uint16_t>(code));
     return "ok";
   }
   if (w[1] == "filter" && w.size() == 5 && (w[2] == "illumination" || w[2] == "detection")) {
-    VariSpec& filter = w[2] == "illumination" ? illuminationFilter_ : detectionFilter_;
+    VariSpec& filter = w[2] == "illumination" ? model_.illuminationFilter() : model_.detectionFilter();
     if (w[3] == "fail" && number(4) && n >= 0) { filter.failNextTunes(static_cast<int>(n)); return "ok"; }
     if (w[3] == "slow" && number(4) && n >= 1) { filter.setSettleFactor(n); return "ok"; }
   }
   if (w[1] == "wheel" && w.size() == 4 && w[2] == "stall" && (w[3] == "on" || w[3] == "off")) {
-    wheel_.setStalled(w[3] == "on");
+    model_.wheel().setStalled(w[3] == "on");
     return "ok";
   }
   return "error: cannot parse '" + std::string(command) + "'; " + kControlHelp;

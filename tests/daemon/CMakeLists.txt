@@ -3,7 +3,7 @@
 find_package(OpenSSL REQUIRED)
 file(GLOB daemon_test_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp)
 add_executable(test_daemon ${daemon_test_sources})
-target_link_libraries(test_daemon PRIVATE brrdf::daemon brrdf::sim brrdf_catch_main brrdf::options OpenSSL::Crypto)
+target_link_libraries(test_daemon PRIVATE brrdf::daemon brrdf::sim brrdf_study brrdf_catch_main brrdf::options OpenSSL::Crypto)
 target_compile_definitions(test_daemon PRIVATE
   BRRDF_MATERIALS_DIR="${PROJECT_SOURCE_DIR}/simulator/materials"
   BRRDF_BRRDFD="$<TARGET_FILE:brrdfd>"

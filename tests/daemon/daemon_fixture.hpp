@@ -149,7 +149,11 @@ struct Clients {
 struct DaemonFixture {
   explicit DaemonFixture(const std::string& name, const std::string& extraToml = "", double timeScale = 200,
                          const std::string& material = "spectralon")
-      : sim(sim::loadMaterial(material, BRRDF_MATERIALS_DIR), smallSimOptions(timeScale)), dir(freshDir(name)) {
+      : DaemonFixture(name, smallSimOptions(timeScale), material, extraToml) {}
+  /// A simulator with these options (e.g. a stepped clock) and a daemon on it.
+  DaemonFixture(const std::string& name, const sim::SimRigOptions& options, const std::string& material,
+                const std::string& extraToml = "")
+      : sim(sim::loadMaterial(material, BRRDF_MATERIALS_DIR), options), dir(freshDir(name)) {
     writeText(dir / "rig.toml", rigTomlFor(sim.endpointInfo()));
     writeText(dir / "brrdfd.toml", daemonToml(extraToml));
     startDaemon();

@@ -4,7 +4,8 @@ add_executable(brrdf_sim_tests ${sim_test_sources})
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(MODBUS REQUIRED IMPORTED_TARGET libmodbus)
 pkg_check_modules(ARAVIS REQUIRED IMPORTED_TARGET aravis-0.8)
-target_link_libraries(brrdf_sim_tests PRIVATE brrdf::sim brrdf_catch_main brrdf::options
+# brrdf::hal: test_inprocess_rig.cpp runs the same steps through the real drivers and in-process.
+target_link_libraries(brrdf_sim_tests PRIVATE brrdf::sim brrdf::hal brrdf_catch_main brrdf::options
                       PkgConfig::MODBUS PkgConfig::ARAVIS)
 target_compile_definitions(brrdf_sim_tests PRIVATE
   BRRDF_MATERIALS_DIR="${PROJECT_SOURCE_DIR}/simulator/materials")

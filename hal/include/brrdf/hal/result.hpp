@@ -21,7 +21,21 @@ enum class ErrorCode {
   kConfig,          ///< a device URI or rig config that cannot be used
 };
 
-[[nodiscard]] const char* toString(ErrorCode code);
+/// Inline, so the interfaces are usable without linking brrdf::hal (brrdf::hal_interfaces).
+[[nodiscard]] inline const char* toString(ErrorCode code) {
+  switch (code) {
+    case ErrorCode::kTimeout: return "timeout";
+    case ErrorCode::kProtocol: return "protocol error";
+    case ErrorCode::kDeviceError: return "device error";
+    case ErrorCode::kAlarm: return "alarm";
+    case ErrorCode::kOutOfRange: return "out of range";
+    case ErrorCode::kNotInitialised: return "not initialised";
+    case ErrorCode::kDisconnected: return "disconnected";
+    case ErrorCode::kIo: return "I/O error";
+    case ErrorCode::kConfig: return "configuration error";
+  }
+  return "error";
+}
 
 /// A named error: which device, what category, and a sentence a lab engineer can act on.
 struct Error {

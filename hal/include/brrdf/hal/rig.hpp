@@ -27,6 +27,16 @@ class Rig {
 public:
   /// Opens everything; never fails as a whole — read reports().
   static Rig open(const RigConfig& config);
+  /// A rig of devices opened elsewhere (the simulator's in-process rig, a test double), each
+  /// held in its framework instance as open() holds a driver — the same state checks, lock,
+  /// logging and retries, so an engine cannot tell the two apart. `config` describes them (the
+  /// engine reads geometry, LED slots, timeouts from it; its URIs are not opened). reports()
+  /// come from each device's identity; a null device is reported as missing and stays null. A
+  /// given device cannot be re-opened: after a kDisconnected its calls fail with kDisconnected.
+  static Rig fromDevices(RigConfig config, std::unique_ptr<Turntable> turntable,
+                         std::unique_ptr<TunableFilter> illuminationFilter,
+                         std::unique_ptr<TunableFilter> detectionFilter, std::unique_ptr<LedWheel> ledWheel,
+                         std::unique_ptr<Camera> camera);
 
   [[nodiscard]] bool allOpen() const;
   [[nodiscard]] const std::vector<DeviceReport>& reports() const { return reports_; }

@@ -49,7 +49,9 @@ inline constexpr std::uint16_t kInPos = 1u << 14;    ///< output: positioning co
 }  // namespace az_bit
 
 /// The register map in front of a Turntable, independent of framing: the Modbus server and tests
-/// call it. Returns Modbus exception codes (0 = success). Thread-safe.
+/// call it. Returns Modbus exception codes (0 = success). Every request first observes the
+/// turntable on its clock (VirtualClock::observe: on a stepped clock the motion in progress is
+/// taken as waited for). Thread-safe.
 class TurntableRegisterMap {
 public:
   explicit TurntableRegisterMap(Turntable& table);
@@ -72,6 +74,7 @@ private:
     std::int32_t positionCenti = 0;
     std::uint32_t rigMs = 0;
   };
+  void observeLocked() const;
   [[nodiscard]] Snapshot snapshotLocked() const;
   [[nodiscard]] std::uint16_t readOneLocked(std::uint16_t address, const Snapshot& s) const;
   [[nodiscard]] std::int32_t directLocked(std::uint16_t address) const;

@@ -11,6 +11,7 @@
 #include "brrdf/sim/material.hpp"
 #include "brrdf/sim/render.hpp"
 #include "brrdf/sim/rig_config.hpp"
+#include "brrdf/sim/rig_model.hpp"
 #include "brrdf/sim/turntable.hpp"
 #include "brrdf/sim/varispec.hpp"
 
@@ -22,7 +23,10 @@ class ModbusServer;
 
 struct SimRigOptions {
   SimRigConfig config = SimRigConfig::defaults();
-  double timeScale = 1.0;
+  /// Scaled: rig time off the wall at timeScale× while busy; stepped: only by declared device
+  /// activity, reproducible to the bit (clock.hpp; brrdf-sim --clock).
+  ClockMode clockMode = ClockMode::kScaled;
+  double timeScale = 1.0;      ///< ClockMode::kScaled only
   std::uint64_t seed = 1;
   bool serveTcp = true;        ///< Modbus TCP, the three ASCII devices, the control socket
   bool servePtys = true;       ///< Modbus RTU and the ASCII devices on ptys as well
@@ -40,9 +44,11 @@ struct SimRigEndpoints {
   std::string cameraId, cameraAddress;
 };
 
-/// The virtual rig. Devices share one rig clock and one state; the camera renders the material
-/// from the state at trigger time: β from the turntable's feedback position, the wheel slot,
-/// both filters' wavelengths. Construction starts every server; destruction stops them.
+/// The virtual rig: a RigModel (devices on one rig clock and one state; the camera renders the
+/// material from the state at trigger time: β from the turntable's feedback position, the wheel
+/// slot, both filters' wavelengths) served over the real protocols. Construction starts every
+/// server; destruction stops them. On a stepped clock every server observes its device before it
+/// serves a request (VirtualClock::observe), so a client that polls sees each activity done.
 class SimRig {
 public:
   SimRig(Material material, SimRigOptions options);
@@ -50,12 +56,13 @@ public:
   SimRig(const SimRig&) = delete;
   SimRig& operator=(const SimRig&) = delete;
 
-  [[nodiscard]] VirtualClock& clock() { return clock_; }
-  [[nodiscard]] Turntable& turntable() { return turntable_; }
-  [[nodiscard]] VariSpec& illuminationFilter() { return illuminationFilter_; }
-  [[nodiscard]] VariSpec& detectionFilter() { return detectionFilter_; }
-  [[nodiscard]] Fw102c& wheel() { return wheel_; }
-  [[nodiscard]] const Renderer& renderer() const { return renderer_; }
+  [[nodiscard]] VirtualClock& clock() { return model_.clock(); }
+  [[nodiscard]] Turntable& turntable() { return model_.turntable(); }
+  [[nodiscard]] VariSpec& illuminationFilter() { return model_.illuminationFilter(); }
+  [[nodiscard]] VariSpec& detectionFilter() { return model_.detectionFilter(); }
+  [[nodiscard]] Fw102c& wheel() { return model_.wheel(); }
+  [[nodiscard]] const Renderer& renderer() const { return model_.renderer(); }
+  [[nodiscard]] RigModel& model() { return model_; }
   [[nodiscard]] ModbusServer* modbus() { return modbus_.get(); }
   [[nodiscard]] GigeCamera* camera() { return camera_.get(); }
 
@@ -75,14 +82,7 @@ public:
 
 private:
   SimRigOptions options_;
-  VirtualClock clock_;
-  Turntable turntable_;
-  VariSpec illuminationFilter_;
-  VariSpec detectionFilter_;
-  Fw102c wheel_;
-  Renderer renderer_;
-  std::mutex cameraMutex_;
-  double cameraBusyUntilS_ = 0.0;
+  RigModel model_;
   std::unique_ptr<ModbusServer> modbus_;
   std::unique_ptr<AsciiServer> illuminationServer_;
   std::unique_ptr<AsciiServer> detectionServer_;
