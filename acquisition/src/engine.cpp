@@ -196,7 +196,10 @@ struct RunEngine::Run {
       for (std::size_t j = 0; j < steps.size(); ++j) steps[j].index = j;  // indices stay positions
       reestimate();
     }
-    if (follow.reconstruction) store(*follow.reconstruction);
+    if (follow.reconstruction) {
+      store(*follow.reconstruction);
+      if (!replaying && listener.reconstructed) listener.reconstructed(steps[i].turntableDeg, *follow.reconstruction);
+    }
   }
 
   /// Reconstructed pairs go into the table as samples of their bins, marked as such.
@@ -337,6 +340,7 @@ struct RunEngine::Run {
       hdr = merger.result();
     }
     const auto [image, samples] = binStep(i, hdr);
+    if (listener.measured) listener.measured(step, image);
     writer.appendStep({.step = step.index, .pairIndex = step.pairIndex, .turntableDeg = step.turntableDeg,
                        .firstFrame = first, .frameCount = static_cast<std::uint32_t>(taken.size()),
                        .rigTimeStartS = startS, .rigTimeEndS = clock.nowS(), .samples = samples});
@@ -404,6 +408,7 @@ struct RunEngine::Run {
         throw Fault{"camera", "is " + std::to_string(widthPx) + "×" + std::to_string(heightPx) + " but the session was created at " +
                                   std::to_string(meta.frameWidthPx) + "×" + std::to_string(meta.frameHeightPx)};
       pipeline = std::make_unique<StepPipeline>(config.rig.geometry, widthPx, heightPx, binning, config.noise);
+      if (config.calibration) pipeline->setCalibration(config.calibration);
       steps = expandPlan(plan, pairs);
       steps.resize(1);  // the dark series; the strategy plans the rest
       for (ExecStep& e : strategy->initialSteps()) steps.push_back(std::move(e));

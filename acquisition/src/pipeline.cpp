@@ -54,7 +54,9 @@ PairImage StepPipeline::image(double deg, std::size_t pair, const HdrImage& hdr)
     if (!(g.geometric[i] > 0)) continue;
     const double denom = scale * g.geometric[i];
     image.f[i] = static_cast<float>(hdr.radianceDnPerS[i] / denom);
-    if (hdr.flags[i] == kHdrValid) image.variance[i] = static_cast<float>(hdr.varianceDn2PerS2[i] / (denom * denom));
+    // A clipped pixel's value is only a lower bound: unusable. A pixel below the noise floor is
+    // a dim measurement with a large variance — the weights say how little it counts.
+    if (!(hdr.flags[i] & kHdrClipped)) image.variance[i] = static_cast<float>(hdr.varianceDn2PerS2[i] / (denom * denom));
   }
   return image;
 }

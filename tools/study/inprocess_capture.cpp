@@ -24,9 +24,13 @@ acquisition::EngineConfig engineConfigFor(const sim::SimRigConfig& simConfig, co
   return e;
 }
 
+hal::RigConfig halRigConfigFor(const sim::Material& material, const sim::SimRigConfig& simConfig) {
+  return sim::InProcessRig(material, simConfig, 1).halRigConfig();
+}
+
 InProcessCapture captureInProcess(const sim::Material& material, const sim::SimRigConfig& simConfig, std::uint64_t seed,
                                   const acquisition::EngineConfig& engine, const acquisition::PlanSpec& plan,
-                                  const std::filesystem::path& file) {
+                                  const std::filesystem::path& file, const acquisition::EngineListener& outer) {
   const auto wallStart = std::chrono::steady_clock::now();
   sim::InProcessRigOptions options;
   options.motion.speedDegS = engine.rig.turntable.speedDegPerS;
@@ -62,8 +66,11 @@ InProcessCapture captureInProcess(const sim::Material& material, const sim::SimR
   InProcessCapture out;
   out.file = file;
   acquisition::RunControl control;
-  acquisition::EngineListener listener;
-  listener.decision = [&](const std::string& d) { out.decisions.push_back(d); };
+  acquisition::EngineListener listener = outer;
+  listener.decision = [&](const std::string& d) {
+    out.decisions.push_back(d);
+    if (outer.decision) outer.decision(d);
+  };
   acquisition::RunEngine runner(rig, engine);
   out.result = runner.run(writer, plan, control, listener);
   const store::SessionSummary summary = writer.summary();

@@ -226,6 +226,19 @@ MaterialSummary studyMaterial(const Settings& settings, const std::string& name,
   const Score oursScore = scorePlan(rig, ours);
   emit(ours, oursScore);
   for (const std::string& d : ours.decisions) decisions << "ours: " << d << "\n";
+  // The same strategies as brrdfd runs them: the acquisition engine on the simulator's model
+  // in-process (docs/acquisition.md), scored the same way.
+  for (const auto& [strategy, k] : std::vector<std::pair<int, std::size_t>>{{2, 5}, {5, 5}, {3, 0}}) {
+    const auto engineStarted = std::chrono::steady_clock::now();
+    const PlanResult r = runOnEngine(rig, plan, strategy, k);
+    const Score s = scorePlan(rig, r);
+    emit(r, s);
+    for (const std::string& d : r.decisions) decisions << r.strategy << ": " << d << "\n";
+    std::printf("%-20s %-22s %-14s %6.2f h  rest %.1f dB  highlight %.1f dB  ΔE %.3f  [%.0f s wall]\n", name.c_str(),
+                r.strategy.c_str(), r.label.c_str(), hours(r.rigTime), s.psnrRestDb, s.psnrHighlightDb, s.deltaE,
+                std::chrono::duration<double>(std::chrono::steady_clock::now() - engineStarted).count());
+    std::fflush(stdout);
+  }
   for (const ModelOrderCandidate& c : order)
     orderCsv.row(name, c.saturated ? "saturated" : "standard", c.heldOutDeg, c.rank, c.pairs, c.score.psnrHighlightDb, c.score.psnrRestDb, c.score.residual,
                  c.estimatedRigHours, c.meetsTarget ? 1 : 0, c.chosen ? 1 : 0);

@@ -11,7 +11,13 @@
 #include <stdexcept>
 #include <unordered_map>
 
+#include "brrdf/acquisition/plan.hpp"
+#include "inprocess_capture.hpp"
 #include "study.hpp"
+
+#include <atomic>
+#include <filesystem>
+#include <unistd.h>
 
 namespace brrdf::study {
 
@@ -764,6 +770,65 @@ PlanResult runOurs(StudyRig& rig, const StudyPlan& plan, const OursOptions& opti
                    std::vector<ModelOrderCandidate>* modelOrder) {
   OursRun run(rig, plan, options);
   return run.run(modelOrder);
+}
+
+PlanResult runOnEngine(StudyRig& rig, const StudyPlan& plan, int strategyValue, std::size_t k) {
+  namespace acq = brrdf::acquisition;
+  if (rig.conditions().angleErrorDeg != 0.0)
+    throw std::invalid_argument("runOnEngine: the in-process rig stands where it is told (no angle error)");
+  const auto strategy = static_cast<acq::Strategy>(strategyValue);
+  acq::PlanSpec spec;
+  spec.strategy = strategy;
+  spec.turntableDeg = plan.anglesDeg;
+  spec.basisDeg = plan.basisAnglesDeg;
+  spec.pairsPerAngle = static_cast<unsigned>(k);
+  spec.bracket = strategy == acq::Strategy::kPcaSteered ? acq::paperFixedBracket() : acq::defaultMeteredBracket();
+  acq::EngineConfig engine = engineConfigFor(rig.config(), halRigConfigFor(rig.material(), rig.config()));
+  engine.calibration = [&rig](std::size_t pair) { return rig.calibration(pair); };
+
+  PlanResult r;
+  r.strategy = strategy == acq::Strategy::kOurs ? "engine-ours"
+               : strategy == acq::Strategy::kPcaSteered ? "engine-paper" : "engine-paper-metered";
+  r.label = k > 0 ? "k=" + std::to_string(k) : "from the data";
+  std::map<double, std::unordered_map<std::uint32_t, Eigen::Index>> rowOf;
+  for (double beta : plan.evalAnglesDeg) {
+    const AngleView& v = rig.view(beta);
+    r.estimates[beta] = Eigen::MatrixXf::Zero(static_cast<Eigen::Index>(v.pixels.size()), static_cast<Eigen::Index>(rig.pairs().size()));
+    for (std::size_t i = 0; i < v.pixels.size(); ++i) rowOf[beta][v.pixels[i]] = static_cast<Eigen::Index>(i);
+  }
+  acq::EngineListener listener;
+  listener.measured = [&](const acq::ExecStep& step, const acq::PairImage& image) {
+    auto est = r.estimates.find(step.turntableDeg);
+    if (est == r.estimates.end()) return;
+    for (const auto& [px, row] : rowOf[step.turntableDeg]) est->second(row, step.pairIndex) = image.f[px];
+  };
+  listener.reconstructed = [&](double deg, const acq::AngleReconstruction& rec) {
+    auto est = r.estimates.find(deg);
+    if (est == r.estimates.end()) return;
+    for (std::size_t s = 0; s < rec.pixels.size(); ++s) {
+      auto row = rowOf[deg].find(rec.pixels[s]);
+      if (row == rowOf[deg].end()) continue;
+      for (std::size_t p = 0; p < rec.measured.size(); ++p)
+        if (!rec.measured[p]) est->second(row->second, static_cast<Eigen::Index>(p)) = rec.values(static_cast<Eigen::Index>(s), static_cast<Eigen::Index>(p));
+    }
+  };
+  static std::atomic<int> counter{0};
+  const std::filesystem::path file = std::filesystem::temp_directory_path() /
+                                     ("brrdf-study-" + std::to_string(::getpid()) + "-" + std::to_string(counter++) + ".h5");
+  const InProcessCapture c = captureInProcess(rig.material(), rig.config(), rig.conditions().seed, engine, spec, file, listener);
+  std::error_code ec;
+  std::filesystem::remove(file, ec);
+  if (c.result.outcome != acq::RunOutcome::kDone) throw std::runtime_error("runOnEngine: " + c.result.reason);
+  r.decisions = c.decisions;
+  // The engine's rig clock gives one total; exposure, readout and darks from its frames.
+  r.rigTime.motionS = c.rigTimeS;
+  r.status = "stable";
+  for (const std::string& d : c.decisions) {
+    if (d.find("measured fully") != std::string::npos || d.find("→") != std::string::npos) r.flagged = true;
+    if (d.find("added to the basis") != std::string::npos || d.find("pixels reconstructed") != std::string::npos) r.recovered = r.flagged;
+  }
+  r.pairsPerAngle = k;
+  return r;
 }
 
 Score scorePlan(StudyRig& rig, const PlanResult& result) {

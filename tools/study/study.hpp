@@ -251,6 +251,14 @@ struct ModelOrderCandidate {
 [[nodiscard]] PlanResult runOurs(StudyRig& rig, const StudyPlan& plan, const OursOptions& options,
                                  std::vector<ModelOrderCandidate>* modelOrder = nullptr);
 
+/// A strategy run by the acquisition engine — the code brrdfd runs — on the simulator's model
+/// in-process (captureInProcess: the same material, conditions and seed; the exact band
+/// calibration as the calibration hook), its estimates at the evaluation angles assembled from
+/// the steps' calibrated images and the angles' reconstructions. FULL is not run (its rig time
+/// is the estimate's); k: PCA_STEERED(_METERED)'s pairs per angle, 0 for OURS. The angle error
+/// of the conditions is not modelled by the in-process rig (throws std::invalid_argument).
+[[nodiscard]] PlanResult runOnEngine(StudyRig& rig, const StudyPlan& plan, int strategy, std::size_t k);
+
 /// Scores a plan at the evaluation angles against the truth (mean over the angles).
 [[nodiscard]] Score scorePlan(StudyRig& rig, const PlanResult& result);
 

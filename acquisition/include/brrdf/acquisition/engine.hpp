@@ -17,6 +17,7 @@
 
 #include "brrdf/acquisition/engine_config.hpp"
 #include "brrdf/acquisition/plan.hpp"
+#include "brrdf/acquisition/strategy.hpp"
 #include "brrdf/hal/rig.hpp"
 #include "brrdf/store/session_file.hpp"
 
@@ -49,6 +50,10 @@ struct EngineListener {
   std::function<void(const ProgressEvent&)> progress;
   std::function<void(const NoticeEvent&)> notice;
   std::function<void(const std::string&)> decision;
+  /// Every step measured in this run (not those replayed from the file): its calibrated image.
+  std::function<void(const ExecStep&, const PairImage&)> measured;
+  /// Every angle's reconstruction stored in this run: `deg` and the values per pixel.
+  std::function<void(double, const AngleReconstruction&)> reconstructed;
 };
 
 /// Asked of a running engine from other threads; checked between frames and steps.

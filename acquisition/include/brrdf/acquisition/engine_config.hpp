@@ -7,6 +7,7 @@
 #include <chrono>
 #include <cstdint>
 
+#include "brrdf/acquisition/pipeline.hpp"
 #include "brrdf/acquisition/plan.hpp"
 #include "brrdf/core/hdr.hpp"
 #include "brrdf/hal/rig_config.hpp"
@@ -20,6 +21,9 @@ struct EngineConfig {
   std::uint64_t minFreeBytes = 1ull << 30;   ///< pause a run when the session's disk has less
   SensorNoiseModel noise;                    ///< the camera's photon-transfer values
   TimingModel timing;                        ///< the rig-time model of estimates and ETAs
+  /// The per-pair scale the pipeline divides by (empty: uncalibrated, 1). A study with a
+  /// simulator's exactly known band normalisation sets it; a calibration session will.
+  CalibrationHook calibration;
 };
 
 /// A timeout of the config (seconds) as the HAL takes it.

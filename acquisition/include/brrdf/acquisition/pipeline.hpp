@@ -19,7 +19,8 @@
 namespace brrdf::acquisition {
 
 /// One angle's merged, calibrated, geometry-corrected image of one pair: f per pixel (0 where
-/// not a sample), its variance (+inf where unusable: clipped, below the floor, or no sample).
+/// not a sample), its variance (+inf where unusable: clipped, or no sample; a pixel below the
+/// noise floor keeps its large variance).
 struct PairImage {
   std::vector<float> f;
   std::vector<float> variance;
