@@ -115,6 +115,19 @@ TEST_CASE("every validation rule names its field and the bad value", "[acquisiti
          p.pairsPerAngle = 200;
        }, pcaPlan),
        noRig, "plan.pairs_per_angle", "200"},
+      {"PCA_STEERED_METERED k > pairs",
+       with([](PlanSpec& p) {
+         p.strategy = Strategy::kPcaSteeredMetered;
+         p.pairsPerAngle = 171;
+       }, pcaPlan),
+       noRig, "plan.pairs_per_angle", "171"},
+      {"PCA_STEERED_METERED k = 0",
+       with([](PlanSpec& p) {
+         p.strategy = Strategy::kPcaSteeredMetered;
+         p.pairsPerAngle = 0;
+       }, pcaPlan),
+       noRig, "plan.pairs_per_angle", "0"},
+      {"unknown strategy", with([](PlanSpec& p) { p.strategy = static_cast<Strategy>(9); }), noRig, "plan.strategy", "9"},
       {"FULL k != 0", with([](PlanSpec& p) { p.pairsPerAngle = 3; }), noRig, "plan.pairs_per_angle", "3"},
       {"bracket kind unset", with([](PlanSpec& p) { p.bracket.kind = BracketKind::kUnspecified; }), noRig,
        "plan.bracket.kind", "0"},

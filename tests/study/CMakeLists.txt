@@ -3,7 +3,13 @@
 file(GLOB study_test_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
 add_executable(brrdf_study_tests ${study_test_sources})
 target_link_libraries(brrdf_study_tests PRIVATE brrdf_study brrdf_catch_main brrdf::options)
-catch_discover_tests(brrdf_study_tests TEST_PREFIX "study: " PROPERTIES TIMEOUT 600)
+# The in-process engine runs whole plans ([engine]): too long for a Debug + ASan build, where the
+# daemon suite's in-process identity case covers the same code.
+if(BRRDF_SANITIZE)
+  catch_discover_tests(brrdf_study_tests TEST_SPEC "~[engine]" TEST_PREFIX "study: " PROPERTIES TIMEOUT 600)
+else()
+  catch_discover_tests(brrdf_study_tests TEST_PREFIX "study: " PROPERTIES TIMEOUT 600)
+endif()
 
 # The default study run, as CI runs it (the --full run makes docs/study.md's figures). Not
 # under the sanitizers: it is a long numerical run, and the suite above covers its code there.

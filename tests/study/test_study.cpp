@@ -226,3 +226,37 @@ TEST_CASE("The paper's plans on the simulator's clock: ~45 h of exposure in full
   CHECK(ratio > 7.0);
   CHECK(ratio < 9.0);
 }
+
+TEST_CASE("the engine in-process: PCA_STEERED_METERED is the paper's model with metered brackets; OURS is cheaper than both",
+          "[study][engine]") {
+  const sim::Material material = sim::loadMaterial("fluorescent-orange");
+  StudyRig rig(material, small());
+  StudyPlan plan;
+  for (double b = 5; b <= 150; b += 25) plan.anglesDeg.push_back(b);  // 5, 30, …, 130
+  plan.basisAnglesDeg = {5, 80, 130};
+  plan.evalAnglesDeg = {30, 105};
+  const PlanResult paper = runOnEngine(rig, plan, 2, 5);
+  const PlanResult metered = runOnEngine(rig, plan, 5, 5);
+  const PlanResult ours = runOnEngine(rig, plan, 3, 0);
+  auto has = [](const PlanResult& r, const std::string& text) {
+    return std::any_of(r.decisions.begin(), r.decisions.end(), [&](const std::string& d) { return d.find(text) != std::string::npos; });
+  };
+  // The same kind of model: the paper's rank-k saturated PCA and greedy pairs, in both.
+  CHECK(has(paper, "paper: rank 5"));
+  CHECK(has(metered, "paper: rank 5"));
+  CHECK(has(metered, "metered brackets:"));
+  CHECK_FALSE(has(paper, "metered brackets:"));
+  CHECK(has(ours, "model order from held-out basis angle(s) 80°"));
+  // Metering is where the paper's plan loses most of its time; OURS' model saves more.
+  INFO("rig time: paper " << paper.rigTime.totalS() << " s, metered " << metered.rigTime.totalS() << " s, ours "
+                          << ours.rigTime.totalS() << " s");
+  CHECK(metered.rigTime.totalS() < 0.5 * paper.rigTime.totalS());
+  CHECK(ours.rigTime.totalS() < paper.rigTime.totalS());
+  // Every strategy's estimate is a rendering close to the truth at the evaluation angles.
+  for (const PlanResult* r : {&paper, &metered, &ours}) {
+    const Score s = scorePlan(rig, *r);
+    INFO(r->strategy << ": rest " << s.psnrRestDb << " dB, highlight " << s.psnrHighlightDb << " dB, ΔE " << s.deltaE);
+    CHECK(s.psnrRestDb > 40.0);
+    CHECK(s.deltaE < 5.0);
+  }
+}
