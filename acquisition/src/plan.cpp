@@ -274,6 +274,12 @@ std::optional<FieldError> validatePlan(const PlanSpec& plan, const RigLimits& ri
   // bracket (CUSTOM: each step has its own; the plan's is checked only if set)
   if (!custom || bracketSet(plan.bracket))
     if (auto e = checkBracket(plan.bracket, "plan.bracket", rig)) return e;
+  // The metered variant of the paper's plan is defined by its brackets (a FIXED one would make
+  // it PCA_STEERED under another name).
+  if (plan.strategy == Strategy::kPcaSteeredMetered && plan.bracket.kind != BracketKind::kMetered)
+    return fieldError("plan.bracket.kind", "PCA_STEERED_METERED needs a METERED bracket, got " +
+                                               std::string(plan.bracket.kind == BracketKind::kFixed ? "FIXED" : "none") +
+                                               " (PCA_STEERED is the paper's plan with a fixed bracket)");
 
   // steps
   if (custom) {

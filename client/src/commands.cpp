@@ -299,7 +299,11 @@ v1::BuildPlanRequest buildPlanRequest(const PlanFlags& f) {
   for (double b : f.basisDeg) r.add_basis_deg(b);
   r.set_pairs_per_angle(f.pairsPerAngle);
   if (!f.exposuresUs.empty()) {
-    r.mutable_bracket()->set_kind(v1::Bracket::FIXED);
+    // pca-metered is defined by its metered brackets: the exposures are the ladder it meters
+    // from (at the daemon's default targets, SNR 50 and a floor of 5 % of the diffuse level).
+    const bool metered = r.strategy() == v1::Plan::PCA_STEERED_METERED;
+    r.mutable_bracket()->set_kind(metered ? v1::Bracket::METERED : v1::Bracket::FIXED);
+    if (metered) r.mutable_bracket()->set_snr(50), r.mutable_bracket()->set_floor_fraction(0.05);
     for (double e : f.exposuresUs) r.mutable_bracket()->add_exposures_us(e);
   }
   if (!f.grid.empty()) {

@@ -118,15 +118,20 @@ TEST_CASE("every validation rule names its field and the bad value", "[acquisiti
       {"PCA_STEERED_METERED k > pairs",
        with([](PlanSpec& p) {
          p.strategy = Strategy::kPcaSteeredMetered;
+         p.bracket = defaultMeteredBracket();
          p.pairsPerAngle = 171;
        }, pcaPlan),
        noRig, "plan.pairs_per_angle", "171"},
       {"PCA_STEERED_METERED k = 0",
        with([](PlanSpec& p) {
          p.strategy = Strategy::kPcaSteeredMetered;
+         p.bracket = defaultMeteredBracket();
          p.pairsPerAngle = 0;
        }, pcaPlan),
        noRig, "plan.pairs_per_angle", "0"},
+      {"PCA_STEERED_METERED with a FIXED bracket",
+       with([](PlanSpec& p) { p.strategy = Strategy::kPcaSteeredMetered; }, pcaPlan), noRig, "plan.bracket.kind",
+       "FIXED"},
       {"unknown strategy", with([](PlanSpec& p) { p.strategy = static_cast<Strategy>(9); }), noRig, "plan.strategy", "9"},
       {"FULL k != 0", with([](PlanSpec& p) { p.pairsPerAngle = 3; }), noRig, "plan.pairs_per_angle", "3"},
       {"bracket kind unset", with([](PlanSpec& p) { p.bracket.kind = BracketKind::kUnspecified; }), noRig,
