@@ -183,12 +183,14 @@ std::string SimRig::statusLine() const {
   char line[512];
   std::snprintf(line, sizeof line,
                 "rig_time_s=%.3f beta_deg=%.3f moving=%d alarm=0x%02x illumination_nm=%.3f "
-                "detection_nm=%.3f wheel_slot=%d frames_sent=%llu time_scale=%g clock=%s",
+                "detection_nm=%.3f wheel_slot=%d frames_sent=%llu time_scale=%g clock=%s "
+                "frames_rendered=%llu render_wall_s=%.6f delivery_wait_wall_s=%.6f",
                 m.clock().nowS(), m.turntable().positionDeg(), m.turntable().moving() ? 1 : 0,
                 static_cast<unsigned>(m.turntable().alarmCode()), m.illuminationFilter().wavelengthNm(),
                 m.detectionFilter().wavelengthNm(), m.wheel().position(),
                 static_cast<unsigned long long>(camera_ ? camera_->framesSent() : 0), m.clock().timeScale(),
-                toString(m.clock().mode()));
+                toString(m.clock().mode()), static_cast<unsigned long long>(m.framesRendered()),
+                m.renderWallS(), m.deliveryWaitWallS());
   return line;
 }
 

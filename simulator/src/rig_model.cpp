@@ -66,14 +66,26 @@ void RigModel::exposeAndRender(double exposureUs, std::uint64_t frameIndex, std:
   clock_.busyUntil(readyS);
   {
     VirtualClock::Freeze freeze(clock_);  // rendering is the simulator's time, not the rig's
+    const auto renderStart = std::chrono::steady_clock::now();
     renderer_.render(state, out);
+    renderWallNs_.fetch_add(std::chrono::duration_cast<std::chrono::nanoseconds>(
+                                std::chrono::steady_clock::now() - renderStart)
+                                .count());
+    framesRendered_.fetch_add(1);
   }
   // Deliver when the rig would: after exposure and readout. On the GigE camera this runs on the
   // thread that also answers GVCP, so waits beyond a second (long exposures at low time scales)
   // are cut short — the frame comes early on the wall, but rig time still accounts the whole
   // exposure. A stepped clock waits no wall time and moves to readyS.
   const auto wait = clock_.wallDurationUntil(readyS);
-  std::this_thread::sleep_for(std::min<VirtualClock::WallClock::duration>(wait, std::chrono::seconds(1)));
+  const auto held = std::min<VirtualClock::WallClock::duration>(wait, std::chrono::seconds(1));
+  if (held > VirtualClock::WallClock::duration::zero()) {
+    const auto waitStart = std::chrono::steady_clock::now();
+    std::this_thread::sleep_for(held);
+    waitWallNs_.fetch_add(std::chrono::duration_cast<std::chrono::nanoseconds>(
+                              std::chrono::steady_clock::now() - waitStart)
+                              .count());
+  }
 }
 
 }  // namespace brrdf::sim

@@ -141,7 +141,7 @@ struct MaterialSummary {
 
 MaterialSummary studyMaterial(const Settings& settings, const std::string& name, const StudyConditions& conditions,
                               const StudyPlan& plan, Csv& residualCsv, Csv& componentsCsv, Csv& fig10Csv,
-                              Csv& speedCsv, Csv& orderCsv, std::ofstream& decisions) {
+                              Csv& speedCsv, std::ofstream& decisions) {
   const auto started = std::chrono::steady_clock::now();
   const sim::Material material = sim::loadMaterial(name);
   StudyRig rig(material, conditions);
@@ -221,14 +221,16 @@ MaterialSummary studyMaterial(const Settings& settings, const std::string& name,
     r.label = "paper k=5 seed " + std::to_string(seed);
     emit(r, scorePlan(rig, r));
   }
-  std::vector<ModelOrderCandidate> order;
-  const PlanResult ours = runOurs(rig, plan, settings.ours, &order);
+  // Ours is the acquisition engine's OURS, the code brrdfd runs (docs/acquisition.md): the model
+  // order it chose and its held-out evidence are in its decisions.
+  const PlanResult ours = runOurs(rig, plan, settings.ours);
   const Score oursScore = scorePlan(rig, ours);
   emit(ours, oursScore);
   for (const std::string& d : ours.decisions) decisions << "ours: " << d << "\n";
-  // The same strategies as brrdfd runs them: the acquisition engine on the simulator's model
-  // in-process (docs/acquisition.md), scored the same way.
-  for (const auto& [strategy, k] : std::vector<std::pair<int, std::size_t>>{{2, 5}, {5, 5}, {3, 0}}) {
+  // The paper's plan as brrdfd runs it (the engine's PCA_STEERED, and PCA_STEERED_METERED: the
+  // same model with ours' metering), beside the paper's estimator on the shared fixed-bracket
+  // data above — so the report can tell how much of ours' saving is metering.
+  for (const auto& [strategy, k] : std::vector<std::pair<int, std::size_t>>{{2, 5}, {5, 5}}) {
     const auto engineStarted = std::chrono::steady_clock::now();
     const PlanResult r = runOnEngine(rig, plan, strategy, k);
     const Score s = scorePlan(rig, r);
@@ -239,24 +241,8 @@ MaterialSummary studyMaterial(const Settings& settings, const std::string& name,
                 std::chrono::duration<double>(std::chrono::steady_clock::now() - engineStarted).count());
     std::fflush(stdout);
   }
-  for (const ModelOrderCandidate& c : order)
-    orderCsv.row(name, c.saturated ? "saturated" : "standard", c.heldOutDeg, c.rank, c.pairs, c.score.psnrHighlightDb, c.score.psnrRestDb, c.score.residual,
-                 c.estimatedRigHours, c.meetsTarget ? 1 : 0, c.chosen ? 1 : 0);
-  {
-    OursOptions ro = settings.ours;
-    ro.randomPairs = true;
-    ro.fixedRank = ours.rank;
-    ro.fixedPairs = ours.pairsPerAngle;
-    ro.saturated = ours.saturated;
-    ro.computeOracle = false;
-    PlanResult r = runOurs(rig, plan, ro);
-    r.label = "ours' model; random pairs";
-    emit(r, scorePlan(rig, r));
-  }
   const double nan = std::nan("");
-  const double oracleH = ours.oracleRigTime ? hours(*ours.oracleRigTime) : nan;
-  speedCsv.row(name, "oracle", "ours' plan with oracle brackets", oracleH,
-               ours.oracleRigTime ? exposureHours(*ours.oracleRigTime) : nan, nan, nan, nan, nan, "-");
+  const double oracleH = nan;  // the oracle bracket needs the truth's rates, which the engine never sees
   speedCsv.row(name, "paper-published", "45 h", 45.0, 45.0, fullScore.psnrHighlightDb, fullScore.psnrRestDb,
                fullScore.deltaE, fullScore.residual, "-");
   speedCsv.row(name, "paper-published", "5.5 h", 5.5, 5.5, paper5Score.psnrHighlightDb, paper5Score.psnrRestDb,
@@ -299,9 +285,7 @@ void sweep(const Settings& settings, const std::string& sweepName, const std::st
     csv.row(sweepName, value, saturated ? "saturated-pca" : "standard-pca", s.psnrHighlightDb, s.psnrRestDb, s.deltaE,
             r.conditionNumber, 0, 0, hours(r.rigTime));
   }
-  OursOptions o = settings.ours;
-  o.computeOracle = false;
-  const PlanResult ours = runOurs(rig, plan, o);
+  const PlanResult ours = runOurs(rig, plan, settings.ours);
   const Score s = scorePlan(rig, ours);
   csv.row(sweepName, value, "ours", s.psnrHighlightDb, s.psnrRestDb, s.deltaE, ours.conditionNumber, ours.flagged ? 1 : 0,
           ours.recovered ? 1 : 0, hours(ours.rigTime));
@@ -367,13 +351,6 @@ int main(int argc, char** argv) try {
   app.add_option("--target-highlight-db", settings.ours.targetHighlightDb, "ours: held-out PSNR target, highlight")
       ->capture_default_str();
   app.add_option("--snr", settings.ours.metering.snr, "ours: metering SNR at the basis angles")->capture_default_str();
-  app.add_option("--steered-snr", settings.ours.metering.steeredSnr, "ours: metering SNR of the k pairs elsewhere")
-      ->capture_default_str();
-  app.add_flag("--ours-saturated", settings.ours.saturated, "ours: saturated PCA instead of the standard one");
-  app.add_flag("--ours-search-domain", settings.ours.searchDomain,
-               "ours: let the held-out evidence choose the PCA's domain");
-  app.add_option("--steered-floor", settings.ours.metering.steeredFloorFraction,
-                 "ours: noise floor of the k pairs, as a fraction of the diffuse level")->capture_default_str();
   app.add_option("--floor", settings.ours.metering.floorFraction,
                  "ours: noise floor as a fraction of the diffuse level")->capture_default_str();
   CLI11_PARSE(app, argc, argv);
@@ -395,8 +372,6 @@ int main(int argc, char** argv) try {
   Csv fig10Csv(settings.out / "fig10.csv", "material,method,k,n,psnr_highlight_db,psnr_rest_db,delta_e,residual");
   Csv speedCsv(settings.out / "speed_accuracy.csv",
                "material,strategy,label,rig_hours,exposure_hours,psnr_highlight_db,psnr_rest_db,delta_e,residual,status");
-  Csv orderCsv(settings.out / "model_order.csv",
-               "material,domain,heldout_deg,n,k,psnr_highlight_db,psnr_rest_db,residual,rig_hours_est,meets_target,chosen");
   Csv summaryCsv(settings.out / "summary.csv",
                  "material,full_hours,paper_hours,ours_hours,oracle_hours,full_over_ours,paper_over_ours,ours_over_oracle,"
                  "full_rest_db,full_highlight_db,paper_rest_db,paper_highlight_db,ours_rest_db,ours_highlight_db,"
@@ -408,7 +383,7 @@ int main(int argc, char** argv) try {
   const auto started = std::chrono::steady_clock::now();
   for (const std::string& m : settings.materials) {
     const MaterialSummary s = studyMaterial(settings, m, conditions, plan, residualCsv, componentsCsv, fig10Csv, speedCsv,
-                                            orderCsv, decisions);
+                                            decisions);
     summaryCsv.row(s.material, s.fullH, s.paperH, s.oursH, s.oracleH, s.fullH / s.oursH, s.paperH / s.oursH,
                    s.oursH / s.oracleH, s.full.psnrRestDb, s.full.psnrHighlightDb, s.paper.psnrRestDb,
                    s.paper.psnrHighlightDb, s.ours.psnrRestDb, s.ours.psnrHighlightDb, s.paper.deltaE, s.ours.deltaE,

@@ -72,13 +72,9 @@ struct Score {
 
 /// What to require of every metered (β, pair) measurement.
 struct MeteringPolicy {
-  double snr = 50.0;            ///< merged r/σ on pixels above the floor, at the basis angles …
-  double steeredSnr = 400.0;    ///< … and for the k pairs at every other angle, which carry the
-                                ///< whole reconstruction there (their noise is its noise)
-  double steeredFloorFraction = 1.0;  ///< their floor: PSNR weighs absolute error, so pixels
-                                      ///< well below the diffuse level need no more than this
+  double snr = 50.0;            ///< merged r/σ on pixels above the floor, at the basis angles
+                                ///< (the steered pairs take the engine's SNR 400, floor 1.0)
   double floorFraction = 0.05;  ///< the floor, as a fraction of the material's diffuse level
-  double headroom = 0.7;
 };
 
 /// One material on the virtual rig.
@@ -157,7 +153,6 @@ struct PlanResult {
   std::size_t pairsPerAngle = 0;
   std::size_t rank = 0;
   bool saturated = false;                       ///< the PCA's domain
-  std::optional<sim::RigTimeBreakdown> oracleRigTime;  ///< ours: the same plan with oracle brackets
 };
 
 /// The plan's turntable angles and the data the fixed-bracket strategies share: every pair
@@ -215,48 +210,22 @@ struct PaperOptions {
 [[nodiscard]] PlanResult runPaper(StudyRig& rig, FixedBracketData& data, const StudyPlan& plan,
                                   const PaperOptions& options);
 
-/// Ours: metered brackets everywhere, saturated PCA with a per-material scale, n and k chosen
-/// from held-out basis angles to meet the target, cost-aware QR pairs, weighted MAP
-/// reconstruction, and on an unstable or mismatched angle more pairs (then a full measurement
-/// that joins the basis).
+/// Ours: the acquisition engine's OURS (docs/acquisition.md) — the code brrdfd runs — in-process
+/// on this rig's material, conditions and seed; what a study may set of it.
 struct OursOptions {
-  MeteringPolicy metering;
+  MeteringPolicy metering;          ///< snr and floorFraction: the plan's METERED bracket
   double targetRestDb = 65.0;       ///< held-out D65 PSNR (rest of sphere) to reach …
   double targetHighlightDb = 52.0;  ///< … and in the highlight
-  /// The PCA's domain. Standard by default: the held-out evidence of a metered basis cannot
-  /// tell the domains apart reliably (docs/study.md), and the saturation is a non-linearity a
-  /// linear low-rank scene does not need. searchDomain lets the held-out evidence choose.
-  bool saturated = false;
-  bool searchDomain = false;
-  std::size_t maxRank = 10;
-  std::size_t maxPairs = 12;
-  /// 0: choose n and k from the data; else use these.
-  std::size_t fixedRank = 0;
-  std::size_t fixedPairs = 0;
-  bool randomPairs = false;         ///< the random baseline with ours' machinery
-  std::uint64_t randomSeed = 1;
-  bool computeOracle = true;
+  std::size_t fixedPairs = 0;       ///< 0: n and k from the data; else k (n = k − 1)
 };
-/// One (n, k) candidate of the model-order search, scored on a held-out basis angle.
-struct ModelOrderCandidate {
-  bool saturated = false;          ///< the PCA's domain
-  double heldOutDeg = 0.0;
-  std::size_t rank = 0;
-  std::size_t pairs = 0;
-  Score score;
-  double estimatedRigHours = 0.0;  ///< of the plan with this k
-  bool meetsTarget = false;
-  bool chosen = false;
-};
-[[nodiscard]] PlanResult runOurs(StudyRig& rig, const StudyPlan& plan, const OursOptions& options,
-                                 std::vector<ModelOrderCandidate>* modelOrder = nullptr);
+[[nodiscard]] PlanResult runOurs(StudyRig& rig, const StudyPlan& plan, const OursOptions& options);
 
 /// A strategy run by the acquisition engine — the code brrdfd runs — on the simulator's model
 /// in-process (captureInProcess: the same material, conditions and seed; the exact band
 /// calibration as the calibration hook), its estimates at the evaluation angles assembled from
 /// the steps' calibrated images and the angles' reconstructions. FULL is not run (its rig time
 /// is the estimate's); k: PCA_STEERED(_METERED)'s pairs per angle, 0 for OURS. The angle error
-/// of the conditions is not modelled by the in-process rig (throws std::invalid_argument).
+/// of the conditions is the in-process stage's (sim::InProcessRigOptions::angleErrorDeg).
 [[nodiscard]] PlanResult runOnEngine(StudyRig& rig, const StudyPlan& plan, int strategy, std::size_t k);
 
 /// Scores a plan at the evaluation angles against the truth (mean over the angles).

@@ -23,6 +23,10 @@ struct InProcessRigOptions {
   /// halRigConfig() reports, so RigTimeLedger(config, motion) charges the same moves.
   MotionProfile motion;
   std::string cameraSerial = "BRRDF-SIM-0001";  ///< as SimRigOptions::cameraSerial
+  /// A miscalibrated stage: it stands this far beyond every angle it is sent, and its feedback
+  /// reports the angle it was sent (the zero is off). What a study's angle-error sweep models;
+  /// 0 for a calibrated rig.
+  double angleErrorDeg = 0.0;
 };
 
 /// The simulator camera's ExposureTime bounds (simulator/data/brrdf-sim-camera.xml), µs.

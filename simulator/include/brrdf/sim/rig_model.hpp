@@ -4,6 +4,7 @@
 // operations give the same pixels and the same rig time either way.
 #pragma once
 
+#include <atomic>
 #include <cstdint>
 #include <mutex>
 #include <span>
@@ -61,6 +62,13 @@ public:
   /// stepped clock at once, the clock then at the readout's end.
   void exposeAndRender(double exposureUs, std::uint64_t frameIndex, std::span<std::uint16_t> out);
 
+  /// Frames exposeAndRender rendered, and the wall seconds spent rendering them (the renderer
+  /// alone) and waiting for their delivery time (the rig clock; 0 on a stepped clock) — the
+  /// simulator's share of a capture's wall time (control socket `status`; deploy/run-campaign.sh).
+  [[nodiscard]] std::uint64_t framesRendered() const { return framesRendered_.load(); }
+  [[nodiscard]] double renderWallS() const { return static_cast<double>(renderWallNs_.load()) * 1e-9; }
+  [[nodiscard]] double deliveryWaitWallS() const { return static_cast<double>(waitWallNs_.load()) * 1e-9; }
+
 private:
   SimRigConfig config_;
   VirtualClock clock_;
@@ -71,6 +79,9 @@ private:
   Renderer renderer_;
   std::mutex cameraMutex_;
   double cameraBusyUntilS_ = 0.0;
+  std::atomic<std::uint64_t> framesRendered_{0};
+  std::atomic<std::int64_t> renderWallNs_{0};
+  std::atomic<std::int64_t> waitWallNs_{0};
 };
 
 }  // namespace brrdf::sim
