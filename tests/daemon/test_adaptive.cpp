@@ -114,8 +114,12 @@ TEST_CASE("a PCA-steered plan: basis, decisions, k pairs elsewhere, reconstructi
 }
 
 TEST_CASE("OURS: metered basis, model order from the held-out angle, every steered angle reconstructed or measured fully, close to FULL",
-          "[daemon][adaptive][ours][gige]") {
-  DaemonFixture f("ours", "", 200, "fluorescent-yellow");
+          "[daemon][adaptive][ours][gige][whole-plan]") {
+  // A stepped rig clock: rig time is the devices' alone, as on hardware, however long the
+  // engine thinks (a Debug + ASan build thinks for minutes).
+  sim::SimRigOptions options = smallSimOptions();
+  options.clockMode = sim::ClockMode::kStepped;
+  DaemonFixture f("ours", options, "fluorescent-yellow");
   Clients& c = *f.clients;
   auto metered = [](v1::Plan p) {
     p.mutable_bracket()->clear_exposures_us();

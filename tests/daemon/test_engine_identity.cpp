@@ -51,7 +51,7 @@ bool terminal(const v1::Session& s) { return s.state() == v1::DONE || s.state() 
 }  // namespace
 
 TEST_CASE("one engine: OURS in-process and through brrdfd over the protocols decide, measure and charge the same",
-          "[daemon][identity][gige]") {
+          "[daemon][identity][gige][whole-plan]") {
   const std::string material = "fluorescent-yellow";
   sim::SimRigOptions options = smallSimOptions();
   options.clockMode = sim::ClockMode::kStepped;
