@@ -43,3 +43,9 @@ id=$("$ctl" sessions --json | /usr/bin/python3 -c 'import json,sys; print(json.l
 "$ctl" fetch "$id" -o "$out/session.h5"
 "$ctl" report "$out/session.h5" -o "$out/report" | tee "$out/report.txt"
 echo "report: $out/report/index.html (open it in a browser); session file: $out/session.h5 (docs/file-format.md)"
+
+# The paper's plan through the product, every strategy once (docs/campaign.md): the quick
+# variant here — FULL's rig time against OURS', measured, and the accuracy of each.
+cleanup
+pids=()
+./deploy/run-campaign.sh --quick --material fluorescent-orange --out "$out/campaign" | tee "$out/campaign.txt" | tail -n 6
