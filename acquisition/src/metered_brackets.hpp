@@ -12,6 +12,7 @@
 #include "brrdf/acquisition/engine_config.hpp"
 #include "brrdf/acquisition/pipeline.hpp"
 #include "brrdf/acquisition/plan.hpp"
+#include "brrdf/acquisition/strategy.hpp"
 #include "brrdf/core/metering.hpp"
 
 namespace brrdf::acquisition {
@@ -127,6 +128,43 @@ private:
   double darkRateDnPerS_ = 0.0;
   int rounds_ = 0;
   std::uint64_t steps_ = 0, frames_ = 0;
+};
+
+/// What every strategy of this library shares: the plan's steps as expanded (the dark series is
+/// the engine's), and brackets taken through Metering — steered() says which steps take the
+/// steered target.
+class PlannedMeteredStrategy : public AcquisitionStrategy {
+public:
+  PlannedMeteredStrategy(const PlanSpec& plan, const PairSet& pairs, const EngineConfig& config)
+      : plan_(plan), pairs_(pairs), metering_(plan, pairs, config) {}
+
+  std::vector<ExecStep> initialSteps() override {
+    std::vector<ExecStep> steps = expandPlan(plan_, pairs_);
+    steps.erase(steps.begin());
+    plannedSteps_ = steps.size();
+    return steps;
+  }
+  std::vector<double> firstExposures(const ExecStep& step, double darkRateDnPerS) override {
+    return metering_.first(step, darkRateDnPerS, steered(step));
+  }
+  std::vector<double> moreExposures(const ExecStep& step, const std::vector<double>& taken, const HdrImage& hdr,
+                                    const AngleGeometry& geometry) override {
+    return metering_.more(step, taken, hdr, geometry, steered(step));
+  }
+  std::vector<double> predictedExposures(const ExecStep& step) const override {
+    return metering_.predicted(step, steered(step));
+  }
+
+protected:
+  [[nodiscard]] virtual bool steered(const ExecStep& step) const {
+    (void)step;
+    return false;
+  }
+
+  const PlanSpec& plan_;
+  const PairSet& pairs_;
+  Metering metering_;
+  std::size_t plannedSteps_ = 0;  ///< what initialSteps() planned (the basis, for the PCA family)
 };
 
 }  // namespace brrdf::acquisition

@@ -244,31 +244,13 @@ std::string describe(ReconstructionStatus status, double coverage) {
   return toString(status);
 }
 
-class Ours : public AcquisitionStrategy {
+class Ours : public PlannedMeteredStrategy {
 public:
   Ours(const PlanSpec& plan, const PairSet& pairs, const EngineConfig& config)
-      : plan_(plan), pairs_(pairs), config_(config), metering_(plan, pairs, config),
-        weights_(renderWeightsD65(pairs)),
+      : PlannedMeteredStrategy(plan, pairs, config), config_(config), weights_(renderWeightsD65(pairs)),
         pairCostS_(Eigen::VectorXd::Zero(static_cast<Eigen::Index>(pairs.size()))),
         targetRestDb_(plan.targetRestDb > 0 ? plan.targetRestDb : kDefaultTargetRestDb),
         targetHighlightDb_(plan.targetHighlightDb > 0 ? plan.targetHighlightDb : kDefaultTargetHighlightDb) {}
-
-  std::vector<ExecStep> initialSteps() override {
-    std::vector<ExecStep> steps = expandPlan(plan_, pairs_);
-    steps.erase(steps.begin());  // the dark series is the engine's
-    basisLeft_ = steps.size();
-    return steps;
-  }
-  std::vector<double> firstExposures(const ExecStep& step, double darkRateDnPerS) override {
-    return metering_.first(step, darkRateDnPerS, steered(step));
-  }
-  std::vector<double> moreExposures(const ExecStep& step, const std::vector<double>& taken, const HdrImage& hdr,
-                                    const AngleGeometry& geometry) override {
-    return metering_.more(step, taken, hdr, geometry, steered(step));
-  }
-  std::vector<double> predictedExposures(const ExecStep& step) const override {
-    return metering_.predicted(step, steered(step));
-  }
 
   FollowUp stepDone(const MeasuredStep& m) override {
     metering_.remember(m.step, m.hdr, m.geometry, m.exposuresUs.size());
@@ -282,7 +264,7 @@ public:
       addImage(it->second, pair, m.image);
       basisCostS_ += cost;
       pairCostS_[static_cast<Eigen::Index>(pair)] += cost / static_cast<double>(plan_.basisDeg.size());
-      if (--basisLeft_ == 0) return buildModel();
+      if (--plannedSteps_ == 0) return buildModel();
       return {};
     }
     if (!current_ || current_->deg != deg) {
@@ -310,7 +292,7 @@ public:
 private:
   enum class Stage { kSteered, kMorePairs, kFull };
 
-  bool steered(const ExecStep& step) const {
+  bool steered(const ExecStep& step) const override {
     if (step.basis) return false;
     return !(current_ && current_->deg == step.turntableDeg && stage_ == Stage::kFull);
   }
@@ -631,14 +613,10 @@ private:
     return out;
   }
 
-  const PlanSpec& plan_;
-  const PairSet& pairs_;
   const EngineConfig& config_;
-  Metering metering_;
   Eigen::MatrixXd weights_;
   Eigen::VectorXd pairCostS_;
   double targetRestDb_, targetHighlightDb_;
-  std::size_t basisLeft_ = 0;
   double basisCostS_ = 0.0;
   double diffuseLevelF_ = 0.0;
   std::map<double, AngleSamples> basis_;

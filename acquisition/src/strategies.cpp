@@ -18,61 +18,24 @@ namespace brrdf::acquisition {
 namespace {
 
 /// FULL and CUSTOM: the planned steps, nothing decided.
-class PlannedSteps : public AcquisitionStrategy {
+class PlannedSteps : public PlannedMeteredStrategy {
 public:
-  PlannedSteps(const PlanSpec& plan, const PairSet& pairs, const EngineConfig& config)
-      : plan_(plan), pairs_(pairs), metering_(plan, pairs, config) {}
-
-  std::vector<ExecStep> initialSteps() override {
-    std::vector<ExecStep> steps = expandPlan(plan_, pairs_);
-    steps.erase(steps.begin());  // the dark series is the engine's
-    return steps;
-  }
-  std::vector<double> firstExposures(const ExecStep& step, double darkRateDnPerS) override {
-    return metering_.first(step, darkRateDnPerS, false);
-  }
-  std::vector<double> moreExposures(const ExecStep& step, const std::vector<double>& taken, const HdrImage& hdr,
-                                    const AngleGeometry& geometry) override {
-    return metering_.more(step, taken, hdr, geometry, false);
-  }
-  std::vector<double> predictedExposures(const ExecStep& step) const override { return metering_.predicted(step, false); }
+  using PlannedMeteredStrategy::PlannedMeteredStrategy;
   FollowUp stepDone(const MeasuredStep& m) override {
     metering_.remember(m.step, m.hdr, m.geometry, m.exposuresUs.size());
     return {};
   }
   std::vector<std::string> finish() override { return metering_.summary(); }
-
-private:
-  const PlanSpec& plan_;
-  const PairSet& pairs_;
-  Metering metering_;
 };
 
 /// The PCA-steered family: every pair at the basis angles; the model and its pairs built after
 /// the last of them (AdaptivePlanner); the chosen pairs at every other angle, reconstructed when
 /// the angle's last step is done; an angle the model does not describe is measured fully.
-class PcaSteered : public AcquisitionStrategy {
+class PcaSteered : public PlannedMeteredStrategy {
 public:
   PcaSteered(const PlanSpec& plan, const PairSet& pairs, const EngineConfig& config)
-      : plan_(plan), pairs_(pairs), metering_(plan, pairs, config), planner_(plan, pairs),
+      : PlannedMeteredStrategy(plan, pairs, config), planner_(plan, pairs),
         steeredMetering_(plan.strategy != Strategy::kPcaSteered) {}
-
-  std::vector<ExecStep> initialSteps() override {
-    std::vector<ExecStep> steps = expandPlan(plan_, pairs_);
-    steps.erase(steps.begin());
-    basisLeft_ = steps.size();
-    return steps;
-  }
-  std::vector<double> firstExposures(const ExecStep& step, double darkRateDnPerS) override {
-    return metering_.first(step, darkRateDnPerS, steered(step));
-  }
-  std::vector<double> moreExposures(const ExecStep& step, const std::vector<double>& taken, const HdrImage& hdr,
-                                    const AngleGeometry& geometry) override {
-    return metering_.more(step, taken, hdr, geometry, steered(step));
-  }
-  std::vector<double> predictedExposures(const ExecStep& step) const override {
-    return metering_.predicted(step, steered(step));
-  }
 
   FollowUp stepDone(const MeasuredStep& m) override {
     FollowUp out;
@@ -80,7 +43,7 @@ public:
     const auto pair = static_cast<std::size_t>(m.step.pairIndex);
     if (m.step.basis) {
       planner_.addBasisImage(m.step.turntableDeg, pair, m.image, m.geometry.bins.bin);
-      if (--basisLeft_ == 0) buildModel(out);
+      if (--plannedSteps_ == 0) buildModel(out);
       return out;
     }
     if (!planner_.built()) return out;
@@ -115,7 +78,7 @@ public:
 private:
   /// Measured to the steered target: a chosen pair at a non-basis angle (OURS and
   /// PCA_STEERED_METERED), not an angle being measured fully.
-  bool steered(const ExecStep& step) const {
+  bool steered(const ExecStep& step) const override {
     return steeredMetering_ && !step.basis && !fullyMeasured_.count(step.turntableDeg);
   }
 
@@ -140,12 +103,8 @@ private:
     }
   }
 
-  const PlanSpec& plan_;
-  const PairSet& pairs_;
-  Metering metering_;
   AdaptivePlanner planner_;
   bool steeredMetering_;
-  std::size_t basisLeft_ = 0;
   std::map<std::size_t, PairImage> angleImages_;
   std::set<double> fullyMeasured_;
 };
