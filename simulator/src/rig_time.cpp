@@ -4,6 +4,8 @@
 // books it.
 #include "brrdf/sim/rig_time.hpp"
 
+#include "brrdf/sim/rig_model.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <sstream>
@@ -23,26 +25,6 @@ std::string num(double v) {
   std::ostringstream s;
   s << v;
   return s.str();
-}
-
-// The same mapping as rig.cpp's variSpecConfig() / wheelConfig() (SimRig's constructor): keep
-// the two in step.
-VariSpecConfig variSpecConfigFor(const TunableFilterConfig& optics) {
-  VariSpecConfig c;
-  c.minNm = optics.minNm;
-  c.maxNm = optics.maxNm;
-  c.settleMinS = optics.settleMinS;
-  c.settleMaxS = optics.settleMaxS;
-  return c;
-}
-
-Fw102cConfig wheelConfigFor(const WheelConfig& w) {
-  Fw102cConfig c;
-  c.positionCount = w.slotCount;
-  c.initialPosition = w.openSlot;
-  c.slotTimeFastS = w.slotMoveSFast;
-  c.slotTimeSlowS = w.slotMoveSSlow;
-  return c;
 }
 
 /// Degrees (or °/s, °/s²) as the drive receives them: 0.01° units (hal modbus_turntable.cpp
@@ -68,9 +50,10 @@ void checkFilterTarget(const TunableFilterConfig& f, const char* which, double n
 /// Device models on a private clock, only for their (const, state-free) timing functions.
 struct RigTimeLedger::Devices {
   explicit Devices(const SimRigConfig& config)
-      : illumination(clock, variSpecConfigFor(config.illuminationFilter)),
-        detection(clock, variSpecConfigFor(config.detectionFilter)),
-        wheel(clock, wheelConfigFor(config.wheel)) {}
+      // The devices exactly as the rig configures them (rig_model.hpp): only their timing is used.
+      : illumination(clock, variSpecConfigFor(config.illuminationFilter, "")),
+        detection(clock, variSpecConfigFor(config.detectionFilter, "")),
+        wheel(clock, fw102cConfigFor(config.wheel)) {}
 
   VirtualClock clock;
   VariSpec illumination;
