@@ -1,4 +1,4 @@
-# brrdf::proto — the brrdf.v1 gRPC API: generated C++ only (DESIGN §3: only daemon/ and client/
+# brrdf::proto — the brrdf.v1 gRPC API: generated C++ only (docs/architecture.md §3: only daemon/ and client/
 # include the *.pb.h; they convert at the edge).
 find_package(Protobuf REQUIRED)
 find_package(gRPC CONFIG REQUIRED)

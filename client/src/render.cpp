@@ -2,7 +2,7 @@
 //
 // The camera looks along its optical axis (+z, orthographic: every ωo = −z) at a unit sphere
 // that fills the image; the light sits at the turntable angle β from the camera in the
-// turntable plane, ωi = (sin β, 0, −cos β) — the rig's frame (core/geometry.hpp, DESIGN.md).
+// turntable plane, ωi = (sin β, 0, −cos β) — the rig's frame (core/geometry.hpp, docs/architecture.md).
 // Each pixel: normal → (ωi, ωo) → Rusinkiewicz bin → for every pair the table mean →
 //     L(λo) = Σ_λi f(λi, λo) · E(λi) · Δλi · cosθi
 // → XYZ = Σ_λo L(λo) · cmf(λo) · Δλo → linear sRGB → one global exposure (the 99th percentile

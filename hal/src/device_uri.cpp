@@ -1,4 +1,4 @@
-// device_uri.cpp — one parser for every device URI in a rig config (DESIGN §4).
+// device_uri.cpp — one parser for every device URI in a rig config (docs/architecture.md §4).
 #include "brrdf/hal/device_uri.hpp"
 
 #include <algorithm>

@@ -1,6 +1,6 @@
 # core_includes.cmake — fails when core/ includes anything but the C++ standard library, Eigen
 cmake_minimum_required(VERSION 3.25)
-# or its own headers (DESIGN §3: core knows no I/O, no devices, no gRPC).
+# or its own headers (docs/architecture.md §3: core knows no I/O, no devices, no gRPC).
 # Run as: cmake -DCORE_DIR=<core/> -P core_includes.cmake
 file(GLOB_RECURSE sources "${CORE_DIR}/*.hpp" "${CORE_DIR}/*.cpp")
 set(io_headers fstream iostream cstdio filesystem thread mutex chrono)

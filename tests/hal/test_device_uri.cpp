@@ -1,4 +1,4 @@
-// test_device_uri.cpp — every URI form of DESIGN §4, and errors that name the URI and the part.
+// test_device_uri.cpp — every URI form of docs/architecture.md §4, and errors that name the URI and the part.
 #include <catch2/catch.hpp>
 
 #include "brrdf/hal/device_uri.hpp"
@@ -16,7 +16,7 @@ Error parseError(const char* text) {
 }
 }  // namespace
 
-TEST_CASE("the URI forms of DESIGN §4 parse into typed fields", "[hal][uri]") {
+TEST_CASE("the URI forms of docs/architecture.md §4 parse into typed fields", "[hal][uri]") {
   {
     const DeviceUri u = parseDeviceUri("modbus-tcp://127.0.0.1:1502?unit=1").value();
     CHECK(u.scheme == UriScheme::kModbusTcp);

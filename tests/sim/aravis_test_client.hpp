@@ -69,7 +69,7 @@ public:
     return takeError(error).empty();
   }
 
-  /// Creates the stream with DESIGN's fixed 4 MB socket buffer (the packet socket needs
+  /// Creates the stream with the fixed 4 MB socket buffer of docs/architecture.md §4 (the packet socket needs
   /// CAP_NET_RAW; without it a default-sized buffer drops packets of large frames) and no
   /// packet resend (the fake camera does not implement PACKETRESEND), then starts acquiring.
   void start(int nBuffers = 4) {

@@ -163,7 +163,7 @@ int main(int argc, char** argv) try {
   const int w = rig.camera.widthPx, h = rig.camera.heightPx;
   const auto npx = static_cast<std::size_t>(w) * static_cast<std::size_t>(h);
 
-  // Dark frames once per exposure time (DESIGN §6), shared by every pair.
+  // Dark frames once per exposure time (docs/architecture.md §6), shared by every pair.
   std::vector<std::vector<std::uint16_t>> darks;
   for (double tUs : bracketUs) {
     std::vector<std::uint16_t> d(npx);

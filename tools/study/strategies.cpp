@@ -43,7 +43,7 @@ std::string pairList(const PairSet& pairs, const std::vector<std::size_t>& chose
   return s.str();
 }
 
-// Dark frames are taken once per exposure time per session (DESIGN §6).
+// Dark frames are taken once per exposure time per session (docs/architecture.md §6).
 struct Charger {
   sim::RigTimeLedger ledger;
   std::set<double> darks;

@@ -46,7 +46,7 @@ struct HalfDiff {
 /// The fold this project uses: isotropic mirror symmetry φd ~ 2π − φd (reflection of both
 /// directions through the plane containing n and h). Any finite angle in, [0, π] out.
 /// Unlike the reciprocity fold it keeps (wi, wo) and (wo, wi) apart, which fluorescence needs:
-/// a BRRDF off the diagonal is not reciprocal (paper §4.2; DESIGN.md §2).
+/// a BRRDF off the diagonal is not reciprocal (paper §4.2; docs/architecture.md §2).
 [[nodiscard]] double foldPhiDMirror(double phiDRad);
 
 /// The MERL fold, for documentation and tests only: Helmholtz reciprocity φd ~ φd + π (swapping

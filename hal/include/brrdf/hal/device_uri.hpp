@@ -1,4 +1,4 @@
-// device_uri.hpp — the device URIs of DESIGN §4, parsed in one place with errors that name the
+// device_uri.hpp — the device URIs of docs/architecture.md §4, parsed in one place with errors that name the
 // URI and the part that is wrong (ErrorCode::kConfig). Everything a driver or transport needs
 // is validated here, so the typed accessors below cannot fail.
 #pragma once

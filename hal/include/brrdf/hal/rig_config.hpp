@@ -56,7 +56,7 @@ struct GeometrySection {
   double lightElevationDeg = 0.0;    ///< above the turntable plane
 };
 
-/// The rig config: devices by URI (DESIGN §4), the timeouts the drivers use, the wavelength ↔
+/// The rig config: devices by URI (docs/architecture.md §4), the timeouts the drivers use, the wavelength ↔
 /// LED slot table and the geometry. Every key is optional: the defaults are the simulator's.
 struct RigConfig {
   GeometrySection geometry;

@@ -14,7 +14,7 @@
 
 namespace brrdf::sim {
 
-/// Holding-register addresses (Oriental Motor AZ "direct data operation" layout, DESIGN §4).
+/// Holding-register addresses (Oriental Motor AZ "direct data operation" layout, docs/architecture.md §4).
 /// Every value is 32 bits in two registers, upper word at the even address. Units: 0.01°,
 /// 0.01°/s, 0.01°/s². The full table with access rights is in docs/sim-protocols.md.
 namespace az_reg {

@@ -18,7 +18,7 @@ inline constexpr std::uint16_t kSoftwareOvertravel = 0x67;
 inline constexpr std::uint16_t kOperationDataError = 0x70;
 }  // namespace turntable_alarm
 
-/// Rig parameters of the stage (rig config, DESIGN §1: β about 5°–170°).
+/// Rig parameters of the stage (rig config, docs/architecture.md §1: β about 5°–170°).
 struct TurntableConfig {
   double minDeg = 5.0;               ///< software limit, lower; absolute targets below it alarm
   double maxDeg = 170.0;             ///< software limit, upper

@@ -38,7 +38,7 @@ struct VariSpecConfig {
   std::string serialNumber = "50001";   ///< sssss of the V? reply
   double powerUpNm = 550.0;
   /// Settle per change: settleMinS for a tiny step up to settleMaxS across the whole range
-  /// (VariSpec: ~50–200 ms, DESIGN §1), linear in |Δλ|.
+  /// (VariSpec: ~50–200 ms, docs/architecture.md §1), linear in |Δλ|.
   double settleMinS = 0.050;
   double settleMaxS = 0.200;
   double initialiseS = 1.0;             ///< I1 keeps the filter busy this long
