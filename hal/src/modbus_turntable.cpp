@@ -1,4 +1,5 @@
 // modbus_turntable.cpp — AZ direct-data moves, status polling, alarm handling and error mapping on libmodbus.
+#include "brrdf/hal/drive_units.hpp"
 #include "brrdf/hal/modbus_turntable.hpp"
 
 #include <modbus.h>
@@ -80,15 +81,7 @@ bool isDisconnect(int err) {
   }
 }
 
-/// Degrees → the drive's 0.01° units; nullopt when not finite or beyond 32 bits.
-std::optional<std::int32_t> toCenti(double deg) {
-  if (!std::isfinite(deg)) return std::nullopt;
-  const double c = std::round(deg * 100.0);
-  if (c < static_cast<double>(std::numeric_limits<std::int32_t>::min()) ||
-      c > static_cast<double>(std::numeric_limits<std::int32_t>::max()))
-    return std::nullopt;
-  return static_cast<std::int32_t>(c);
-}
+using hal::toCenti;
 
 struct RawStatus {
   std::uint16_t bits = 0;

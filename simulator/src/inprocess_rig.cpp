@@ -1,6 +1,7 @@
 // inprocess_rig.cpp — the HAL's device interfaces on the simulator's models, called directly,
 // with what each protocol server and HAL driver between them would do: the same units, the same
 // bytes to the ASCII engines, the same observation points on the stepped clock.
+#include "brrdf/hal/drive_units.hpp"
 #include "brrdf/sim/inprocess_rig.hpp"
 
 #include <charconv>
@@ -41,16 +42,7 @@ double asPrinted(double v, int decimals) {
   return parsed;
 }
 
-/// Degrees → the drive's 0.01° units, as the Modbus driver converts them; nullopt when not
-/// finite or beyond 32 bits.
-std::optional<std::int32_t> toCenti(double deg) {
-  if (!std::isfinite(deg)) return std::nullopt;
-  const double c = std::round(deg * 100.0);
-  if (c < static_cast<double>(std::numeric_limits<std::int32_t>::min()) ||
-      c > static_cast<double>(std::numeric_limits<std::int32_t>::max()))
-    return std::nullopt;
-  return static_cast<std::int32_t>(c);
-}
+using hal::toCenti;  // the drive's 0.01° units, converted exactly as the Modbus driver does
 
 std::optional<int> parseInt(std::string_view s) {
   int v = 0;
