@@ -27,10 +27,6 @@ std::string pairList(const PairSet& pairs, const std::vector<std::size_t>& chose
 
 AdaptivePlanner::AdaptivePlanner(const PlanSpec& plan, const PairSet& pairs) : plan_(plan), pairs_(pairs) {}
 
-bool AdaptivePlanner::adaptive() const {
-  return adaptiveStrategy(plan_.strategy);
-}
-
 void AdaptivePlanner::addBasisImage(double deg, std::size_t pair, const PairImage& image, std::span<const std::int32_t> bins) {
   BasisAngle& a = basis_[deg];
   if (a.pixels.empty()) {
@@ -72,7 +68,6 @@ std::vector<std::string> AdaptivePlanner::buildModel() {
     throw std::runtime_error("the basis angles gave " + std::to_string(diagonalMeans.size()) + " sphere samples for " +
                              std::to_string(P) + " pairs: too few for a PCA");
   }
-  const bool paper = plan_.strategy == Strategy::kPcaSteered || plan_.strategy == Strategy::kPcaSteeredMetered;
   const double scale = saturationScaleFor(diagonalMeans);
   saturation_ = scale > 0 ? Saturation(scale) : Saturation::identity();
   CovarianceAccumulator acc(P);
@@ -87,26 +82,19 @@ std::vector<std::string> AdaptivePlanner::buildModel() {
     decisions.push_back(d.str());
   }
 
+  // The paper: rank n = k, the unweighted P⁺.
   ReconstructionOptions options;
-  std::size_t k = 0;
-  if (paper) {
-    k = std::max<std::size_t>(1, plan_.pairsPerAngle);
-    rank_ = std::min(k, P);
-    options.regularized = false;
-  } else {
-    rank_ = std::max<std::size_t>(1, std::min(P, model_.componentsFor(1e-3)));
-    k = plan_.pairsPerAngle != 0 ? plan_.pairsPerAngle : std::min(P, rank_ + 2);
-    k = std::max(k, rank_);
-    options.regularized = true;
-  }
+  std::size_t k = std::max<std::size_t>(1, plan_.pairsPerAngle);
+  rank_ = std::min(k, P);
+  options.regularized = false;
   options.rank = rank_;
   const Eigen::MatrixXd b = model_.basis(rank_);
   for (;; ++k) {
-    const PairSelection selection = paper ? selectGreedyCondition(b, std::min(k, P)) : selectQrPivot(b, std::min(k, P));
+    const PairSelection selection = selectGreedyCondition(b, std::min(k, P));
     auto candidate = std::make_unique<Reconstructor>(model_, saturation_, selection.pairs, options);
     const ReconstructionDiagnostics& diag = candidate->diagnostics();
     std::ostringstream d;
-    d << (paper ? "paper" : "ours") << ": rank " << rank_ << ", " << toString(selection.method) << " pairs "
+    d << "paper: rank " << rank_ << ", " << toString(selection.method) << " pairs "
       << pairList(pairs_, selection.pairs) << ", cond(P) " << selection.conditionNumber << ", noise gain "
       << selection.noiseGain << " → " << toString(diag.status) << (diag.reason.empty() ? "" : " (" + diag.reason + ")");
     decisions.push_back(d.str());

@@ -1,15 +1,12 @@
-// adaptive.hpp — the decisions of the adaptive strategies (PCA_STEERED: the paper; OURS), made
-// from the data of the basis angles while the session runs, each recorded with its evidence.
+// adaptive.hpp — the model of the PCA-steered family (PCA_STEERED, PCA_STEERED_METERED: the
+// paper's), built from the data of the basis angles while the session runs, every decision
+// recorded with its evidence. OURS has its own (acquisition/src/ours.cpp).
 //
 // PCA_STEERED (Hullin et al. 2010, §5): every pair at the basis angles; the samples (sphere
 // pixels) through the saturation x = sign(x̃)(x̃² + |x̃|) at the material's diffuse level;
 // PCA; rank n = k; the greedy rule driving cond(P) toward 1 picks k pairs; the other angles
 // measure those k only and f ≈ B P⁺ (f′ − f̄) + f̄ fills in the rest. If the design is unstable
 // (cond > 50) more pairs are added until it is not — never garbage stored as data.
-// OURS: rank from the residual energy (the smallest n leaving < 0.1 % of the variance about the
-// mean), QR column pivoting (Q-DEIM) for k = n + 2 pairs (or pairs_per_angle), the noise-weighted
-// regularized reconstruction, and a χ² test per angle: an angle the basis does not describe is
-// measured fully instead.
 #pragma once
 
 #include <cstdint>
@@ -32,7 +29,6 @@ class AdaptivePlanner {
 public:
   AdaptivePlanner(const PlanSpec& plan, const PairSet& pairs);
 
-  [[nodiscard]] bool adaptive() const;
 
   /// A basis angle's image of one pair (pixels with bins[i] < 0 are not samples).
   void addBasisImage(double deg, std::size_t pair, const PairImage& image, std::span<const std::int32_t> bins);
@@ -46,8 +42,8 @@ public:
   [[nodiscard]] std::size_t rank() const { return rank_; }
 
   /// The full sample of every pixel at a non-basis angle from the images of the selected pairs.
-  /// `measuredFully` is set (OURS) when the χ² test says the basis does not describe this angle:
-  /// then nothing is returned and the caller measures the remaining pairs.
+  /// `measureFully` is set when the angle cannot be reconstructed (too little of the sphere
+  /// covered, or a model mismatch): then nothing is returned and the caller measures the rest.
   struct AngleResult {
     std::vector<std::string> decisions;
     bool measureFully = false;
