@@ -171,7 +171,10 @@ struct RunEngine::Run {
     if (listener.decision) listener.decision(text);
   }
 
-  void reestimate() { estimatedStepS = stepTimesS(steps, *strategy, pairs, rigLimitsOf(rig, config), config.timing); }
+  // What the rig can do, read from the devices once per run (the ETA re-walks the plan with it
+  // whenever the strategy changes the plan, mid-run: no device call there).
+  RigLimits limits;
+  void reestimate() { estimatedStepS = stepTimesS(steps, *strategy, pairs, limits, config.timing); }
 
   /// What the strategy said after step i: decisions, steps to measure next or later, the model,
   /// an angle's reconstruction.
@@ -409,6 +412,7 @@ struct RunEngine::Run {
                                   std::to_string(meta.frameWidthPx) + "×" + std::to_string(meta.frameHeightPx)};
       pipeline = std::make_unique<StepPipeline>(config.rig.geometry, widthPx, heightPx, binning, config.noise);
       if (config.calibration) pipeline->setCalibration(config.calibration);
+      limits = rigLimitsOf(rig, config);
       steps = expandPlan(plan, pairs);
       steps.resize(1);  // the dark series; the strategy plans the rest
       for (ExecStep& e : strategy->initialSteps()) steps.push_back(std::move(e));
