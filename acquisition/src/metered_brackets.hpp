@@ -24,7 +24,7 @@ constexpr int kClosedLoopRounds = 4;
 /// The steered pairs of OURS and PCA_STEERED_METERED carry the whole reconstruction at their
 /// angles (their noise is its noise): a higher SNR, and a floor at the diffuse level (PSNR
 /// weighs absolute error, so pixels well below it need no more).
-constexpr double kSteeredSnr = 400.0;
+constexpr double kSteeredSnr = 300.0;
 constexpr double kSteeredFloorFraction = 1.0;
 
 /// METERED brackets: each step takes the cheapest ladder subset that meets snr / floor on the
@@ -43,24 +43,27 @@ public:
     rounds_ = 0;
     if (!enabled()) return step.exposuresUs;
     auto known = lastRates_.find(static_cast<std::size_t>(step.pairIndex));
-    if (known == lastRates_.end() || known->second.empty()) return {probeUs(step)};
-    return meterBracket(known->second, ExposureLadder{step.exposuresUs}, config_.noise, target(step, steered)).exposuresUs;
+    if (known == lastRates_.end() || known->second.rates.empty()) return {probeUs(step)};
+    return meterBracket(known->second.rates, ExposureLadder{step.exposuresUs}, config_.noise,
+                        target(step, steered, known->second.floorScale))
+        .exposuresUs;
   }
 
   std::vector<double> more(const ExecStep& step, const std::vector<double>& taken, const HdrImage& hdr,
                            const AngleGeometry& geometry, bool steered) {
     if (!enabled() || ++rounds_ > kClosedLoopRounds) return {};
-    std::vector<float> rates, variances;
-    sample(hdr, geometry, rates, &variances);
-    return closedLoopExposures(rates, variances, taken, ExposureLadder{step.exposuresUs}, config_.noise,
-                               target(step, steered));
+    Samples now = sample(hdr, geometry, true);
+    return closedLoopExposures(now.rates, now.variances, taken, ExposureLadder{step.exposuresUs}, config_.noise,
+                               target(step, steered, now.floorScale));
   }
 
   [[nodiscard]] std::vector<double> predicted(const ExecStep& step, bool steered) const {
     if (!enabled()) return step.exposuresUs;
     auto known = lastRates_.find(static_cast<std::size_t>(step.pairIndex));
-    if (known == lastRates_.end() || known->second.empty()) return step.exposuresUs;  // unknown: the whole ladder
-    return meterBracket(known->second, ExposureLadder{step.exposuresUs}, config_.noise, target(step, steered)).exposuresUs;
+    if (known == lastRates_.end() || known->second.rates.empty()) return step.exposuresUs;  // unknown: the whole ladder
+    return meterBracket(known->second.rates, ExposureLadder{step.exposuresUs}, config_.noise,
+                        target(step, steered, known->second.floorScale))
+        .exposuresUs;
   }
 
   /// What the next angle of this pair is metered on; the diagonal pairs set the diffuse level.
@@ -68,15 +71,14 @@ public:
     if (!enabled()) return;
     ++steps_;
     frames_ += frames;
-    std::vector<float> rates;
-    sample(hdr, geometry, rates, nullptr);
+    Samples now = sample(hdr, geometry, false);
     const auto pair = static_cast<std::size_t>(step.pairIndex);
-    if (pairs_[pair].isDiagonal() && !rates.empty()) {
-      std::vector<float> sorted = rates;
+    if (pairs_[pair].isDiagonal() && !now.rates.empty()) {
+      std::vector<float> sorted = now.rates;
       std::nth_element(sorted.begin(), sorted.begin() + static_cast<std::ptrdiff_t>(sorted.size() / 2), sorted.end());
       diffuseLevelDnPerS_ = std::max(diffuseLevelDnPerS_, double{sorted[sorted.size() / 2]});
     }
-    lastRates_[pair] = std::move(rates);
+    lastRates_[pair] = std::move(now);
   }
 
   [[nodiscard]] std::vector<std::string> summary() const {
@@ -94,8 +96,9 @@ private:
     });
   }
 
-  MeteringTarget target(const ExecStep& step, bool steered) const {
+  MeteringTarget target(const ExecStep& step, bool steered, const std::vector<float>& floorScale) const {
     MeteringTarget t;
+    t.floorScale = floorScale;
     t.snr = steered ? kSteeredSnr : plan_.bracket.snr;
     t.floorRateDnPerS = (steered ? kSteeredFloorFraction : plan_.bracket.floorFraction) * diffuseLevelDnPerS_;
     t.maxExposureUs = step.exposuresUs.back();
@@ -104,26 +107,42 @@ private:
     return t;
   }
 
-  /// The sphere's pixels (≤ kMaxMeteredSamples of them, evenly strided): rates, and variances
-  /// (+inf where clipped). A clipped pixel's rate is a lower bound; it still tells "bright".
-  static void sample(const HdrImage& hdr, const AngleGeometry& geometry, std::vector<float>& rates,
-                     std::vector<float>* variances) {
+  /// What metering sees of one merged image.
+  struct Samples {
+    std::vector<float> rates, variances;
+    /// g / median g: the floor of each pixel (MeteringTarget::floorScale). The bins hold r / g,
+    /// so the same rate noise is 1/g times larger in them at the rim: the floor is one of r / g.
+    std::vector<float> floorScale;
+  };
+
+  /// The sphere's pixels (≤ kMaxMeteredSamples of them, evenly strided): rates, variances (+inf
+  /// where clipped; when asked) and floor scales. A clipped pixel's rate is a lower bound; it still
+  /// tells "bright".
+  static Samples sample(const HdrImage& hdr, const AngleGeometry& geometry, bool withVariances) {
+    Samples s;
     const std::size_t stride = std::max<std::size_t>(1, geometry.samples / kMaxMeteredSamples);
     std::size_t seen = 0;
     for (std::size_t i = 0; i < geometry.bins.bin.size(); ++i) {
       if (geometry.bins.bin[i] < 0 || seen++ % stride != 0) continue;
       const bool clipped = (hdr.flags[i] & kHdrClipped) != 0;
-      rates.push_back(std::isfinite(hdr.radianceDnPerS[i]) ? hdr.radianceDnPerS[i] : 0.0f);
-      if (variances)
-        variances->push_back(clipped ? std::numeric_limits<float>::infinity() : hdr.varianceDn2PerS2[i]);
+      s.rates.push_back(std::isfinite(hdr.radianceDnPerS[i]) ? hdr.radianceDnPerS[i] : 0.0f);
+      if (withVariances) s.variances.push_back(clipped ? std::numeric_limits<float>::infinity() : hdr.varianceDn2PerS2[i]);
+      s.floorScale.push_back(geometry.geometric[i]);
     }
+    if (!s.floorScale.empty()) {
+      std::vector<float> sorted = s.floorScale;
+      std::nth_element(sorted.begin(), sorted.begin() + static_cast<std::ptrdiff_t>(sorted.size() / 2), sorted.end());
+      const float reference = sorted[sorted.size() / 2];
+      for (float& g : s.floorScale) g = reference > 0 ? g / reference : 1.0f;
+    }
+    return s;
   }
 
   const PlanSpec& plan_;
   const PairSet& pairs_;
   const EngineConfig& config_;
   ExposureLadder ladder_;
-  std::map<std::size_t, std::vector<float>> lastRates_;
+  std::map<std::size_t, Samples> lastRates_;
   double diffuseLevelDnPerS_ = 0.0;  // the brightest diagonal pair's median rate so far
   double darkRateDnPerS_ = 0.0;
   int rounds_ = 0;

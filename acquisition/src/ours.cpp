@@ -32,8 +32,8 @@ constexpr std::size_t kMaxRank = 10;
 constexpr std::size_t kMaxPairs = 12;
 /// The held-out reference is denoised on this many components of the basis of all angles.
 constexpr std::size_t kDenoiseRank = 12;
-constexpr double kDefaultTargetRestDb = 65.0;
-constexpr double kDefaultTargetHighlightDb = 52.0;
+constexpr double kDefaultTargetRestDb = 70.0;
+constexpr double kDefaultTargetHighlightDb = 65.0;
 /// The fraction of an angle's sphere samples a reconstruction must cover to be stored.
 constexpr double kMinCoverage = 0.5;
 constexpr float kInfF = std::numeric_limits<float>::infinity();
@@ -364,6 +364,10 @@ private:
     const ExposureLadder ladder{plan_.bracket.exposuresUs.empty() ? ExposureLadder::paper().exposuresUs
                                                                    : plan_.bracket.exposuresUs};
     for (const auto& [deg, a] : basis_) {
+      std::vector<float> floorScale(static_cast<std::size_t>(a.f.rows()));  // as Metering meters: g / median g
+      for (Eigen::Index i = 0; i < a.f.rows(); ++i)
+        floorScale[static_cast<std::size_t>(i)] =
+            a.medianGeometric > 0 ? static_cast<float>(a.geometric[i] / a.medianGeometric) : 1.0f;
       for (std::size_t p = 0; p < pairs_.size(); ++p) {
         std::vector<float> rates(static_cast<std::size_t>(a.f.rows()));
         for (Eigen::Index i = 0; i < a.f.rows(); ++i)
@@ -375,6 +379,7 @@ private:
         t.maxExposureUs = ladder.exposuresUs.back();
         t.readoutS = config_.timing.readoutS;
         t.darkRateDnPerS = 0.0;
+        t.floorScale = floorScale;
         const double cost = plan_.bracket.kind == BracketKind::kMetered ? meterBracket(rates, ladder, config_.noise, t).costS
                                                                          : fixedBracket(ladder, t).costS;
         pairCostS_[static_cast<Eigen::Index>(p)] += cost / static_cast<double>(basis_.size());

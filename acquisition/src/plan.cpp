@@ -198,7 +198,7 @@ BracketSpec paperFixedBracket() {
 }
 
 BracketSpec defaultMeteredBracket() {
-  return BracketSpec{BracketKind::kMetered, ExposureLadder::paper().exposuresUs, 50.0, 0.05};
+  return BracketSpec{BracketKind::kMetered, ExposureLadder::paper().exposuresUs, 300.0, 0.5};
 }
 
 std::optional<int> slotForExcitation(double excitationNm, const RigLimits& rig) {

@@ -79,6 +79,18 @@ void validateTarget(const MeteringTarget& target) {
 
 double cleanRate(double r) { return std::isfinite(r) && r > 0.0 ? r : 0.0; }
 
+/// The floor of pixel i: floorRateDnPerS, times its floorScale entry when there are any.
+double floorOf(const MeteringTarget& target, std::size_t i) {
+  return target.floorScale.empty() ? target.floorRateDnPerS
+                                   : target.floorRateDnPerS * cleanRate(double{target.floorScale[i]});
+}
+
+void checkFloorScale(const MeteringTarget& target, std::size_t rates) {
+  if (!target.floorScale.empty() && target.floorScale.size() != rates)
+    throw InvalidInput("metering: target.floorScale has " + std::to_string(target.floorScale.size()) +
+                       " entries for " + std::to_string(rates) + " pixels");
+}
+
 /// Exact stabbing DP on minB[a] = smallest right end of the intervals starting at a (kNone:
 /// none). Returns ascending point indices.
 std::vector<std::size_t> stab(std::span<const double> costs, std::span<const std::size_t> minB) {
@@ -194,6 +206,7 @@ Bracket meterBracket(std::span<const float> predictedRatesDnPerS, const Exposure
                      const SensorNoiseModel& noise, const MeteringTarget& target) {
   validateNoise(noise);
   validateTarget(target);
+  checkFloorScale(target, predictedRatesDnPerS.size());
   const std::size_t m = validate(ladder, target);
 
   std::vector<double> tS(m);
@@ -219,9 +232,9 @@ Bracket meterBracket(std::span<const float> predictedRatesDnPerS, const Exposure
 
   std::vector<std::size_t> minB(m, kNone);
   std::size_t unmet = 0;
-  for (const float rateF : predictedRatesDnPerS) {
-    const double r = cleanRate(static_cast<double>(rateF));
-    const double sigma = std::max(r, target.floorRateDnPerS);
+  for (std::size_t pixel = 0; pixel < predictedRatesDnPerS.size(); ++pixel) {
+    const double r = cleanRate(static_cast<double>(predictedRatesDnPerS[pixel]));
+    const double sigma = std::max(r, floorOf(target, pixel));
     if (!(sigma > 0.0)) continue;  // zero rate, zero floor: nothing required
     const double required = sigma * sigma / snr2;
 
@@ -302,25 +315,31 @@ std::vector<double> closedLoopExposures(std::span<const float> ratesDnPerS, std:
                                         const SensorNoiseModel& noise, const MeteringTarget& target) {
   if (taken.empty() || ratesDnPerS.size() != variancesDn2PerS2.size())
     throw InvalidInput("closedLoopExposures: need the exposures taken and one variance per rate");
+  checkFloorScale(target, ratesDnPerS.size());
   const double shortestUs = *std::min_element(taken.begin(), taken.end());
   const double saturatingRate = (noise.saturationDn - noise.blackLevelDn) / (shortestUs * 1e-6);
   std::vector<float> shortRates;
   std::vector<double> shortVarianceRatio;  // merged variance / required, for unclipped short pixels
+  std::vector<float> shortScale;           // their floor scales (clipped pixels' too: same order as shortRates)
   for (std::size_t i = 0; i < ratesDnPerS.size(); ++i) {
     const double var = variancesDn2PerS2[i];
     if (!std::isfinite(var)) {
       shortRates.push_back(static_cast<float>(4.0 * saturatingRate));
+      if (!target.floorScale.empty()) shortScale.push_back(target.floorScale[i]);
       continue;
     }
     const double r = std::max(0.0, double{ratesDnPerS[i]});
-    const double need = std::max(r, target.floorRateDnPerS) / target.snr;
+    const double need = std::max(r, floorOf(target, i)) / target.snr;
     if (std::sqrt(var) > need * 1.05) {
       shortRates.push_back(static_cast<float>(r));
       shortVarianceRatio.push_back(var / (need * need));
+      if (!target.floorScale.empty()) shortScale.push_back(target.floorScale[i]);
     }
   }
   if (shortRates.empty()) return {};
-  const Bracket more = meterBracket(shortRates, ladder, noise, target);
+  MeteringTarget shortTarget = target;
+  if (!target.floorScale.empty()) shortTarget.floorScale = shortScale;
+  const Bracket more = meterBracket(shortRates, ladder, noise, shortTarget);
   std::vector<double> added;
   for (double t : more.exposuresUs)
     if (std::find(taken.begin(), taken.end(), t) == taken.end()) added.push_back(t);

@@ -6,6 +6,7 @@
 
 #include "brrdf/core/diffusion.hpp"
 #include "brrdf/core/error.hpp"
+#include "brrdf/core/hdr.hpp"
 
 namespace brrdf {
 
@@ -74,7 +75,10 @@ std::size_t BinnedTable::accumulate(std::size_t pair, std::span<const std::int32
   std::size_t taken = 0;
   for (std::size_t i = 0; i < values.size(); ++i) {
     const std::int32_t b = binIndex[i];
-    if (b < 0 || (!flags.empty() && flags[i] != 0) || !std::isfinite(values[i])) continue;
+    // Only a clipped pixel is left out: its value is a lower bound. A pixel below the noise floor
+    // is an unbiased (if noisy) estimate; dropping it would keep only the dim bins' upward noise
+    // and bias them high by about their noise (what a metered bracket's floor allows).
+    if (b < 0 || (!flags.empty() && (flags[i] & kHdrClipped) != 0) || !std::isfinite(values[i])) continue;
     const auto bin = static_cast<std::size_t>(b);
     if (s.state[bin] == BinState::kFilled) s.stats[bin] = {};  // a measurement replaces a guess
     welford(s.stats[bin], values[i]);

@@ -348,8 +348,8 @@ TEST_CASE("buildPlan: angles and defaults", "[acquisition][plan]") {
     r.strategy = Strategy::kOurs;
     const PlanSpec p = std::get<PlanSpec>(buildPlan(r, rig));
     CHECK(p.bracket.kind == BracketKind::kMetered);
-    CHECK(p.bracket.snr == 50.0);
-    CHECK(p.bracket.floorFraction == 0.05);
+    CHECK(p.bracket.snr == 300.0);
+    CHECK(p.bracket.floorFraction == 0.5);
     CHECK(p.bracket.exposuresUs == paperFixedBracket().exposuresUs);
     CHECK(p.pairsPerAngle == 0);
     CHECK_FALSE(p.basisDeg.empty());

@@ -316,6 +316,37 @@ TEST_CASE("pixels out of reach are counted unmet and get a best-effort exposure"
   CHECK(bracket.exposuresUs[0] == Approx(1000.0));
 }
 
+TEST_CASE("a per-pixel floor scale: a pixel whose bin value is r / g needs its floor times g", "[metering]") {
+  const Camera camera;
+  const SensorNoiseModel noise = camera.model();
+  const ExposureLadder ladder = ExposureLadder::paper();
+  MeteringTarget target;
+  target.darkRateDnPerS = camera.darkRateDnPerS();
+  target.snr = 100.0;
+  target.floorRateDnPerS = 5000.0;
+  // Two dark pixels (rate 10 DN/s): at scale 1 σ ≤ 50 DN/s, at scale 0.1 (the rim) σ ≤ 5 DN/s.
+  const std::vector<float> rates{10.0f, 10.0f};
+  const Bracket plain = meterBracket(rates, ladder, noise, target);
+  const std::vector<float> scale{1.0f, 0.1f};
+  target.floorScale = scale;
+  const Bracket scaled = meterBracket(rates, ladder, noise, target);
+  CHECK(plain.exposuresUs.size() == 1);
+  CHECK(scaled.exposuresUs.back() > plain.exposuresUs.back() * 4.0);  // read-noise limited: σ ∝ 1/t
+  CHECK(std::sqrt(predictedMergedVariance(10.0, scaled.exposuresUs, noise, target.darkRateDnPerS)) <= 5.0);
+  CHECK_FALSE(std::sqrt(predictedMergedVariance(10.0, plain.exposuresUs, noise, target.darkRateDnPerS)) <= 5.0);
+  // The closed loop asks the same of the pixel it merged: short at scale 0.1, met at scale 1.
+  const std::vector<float> variance{30.0f * 30.0f, 30.0f * 30.0f};
+  CHECK_FALSE(closedLoopExposures(rates, variance, plain.exposuresUs, ladder, noise, target).empty());
+  const std::vector<float> ones{1.0f, 1.0f};
+  target.floorScale = ones;
+  CHECK(closedLoopExposures(rates, variance, plain.exposuresUs, ladder, noise, target).empty());
+  // One scale per pixel, or none.
+  const std::vector<float> three{1.0f, 1.0f, 1.0f};
+  target.floorScale = three;
+  CHECK_THROWS_WITH(meterBracket(rates, ladder, noise, target), Contains("target.floorScale has 3 entries for 2 pixels"));
+  CHECK_THROWS_AS(closedLoopExposures(rates, variance, plain.exposuresUs, ladder, noise, target), InvalidInput);
+}
+
 TEST_CASE("metering rejects bad input, naming the field", "[metering]") {
   const SensorNoiseModel noise = Camera{}.model();
   const std::vector<float> rates{1000.0f};

@@ -6,6 +6,7 @@
 
 #include "brrdf/core/diffusion.hpp"
 #include "brrdf/core/error.hpp"
+#include "brrdf/core/hdr.hpp"
 #include "brrdf/core/table.hpp"
 
 using namespace brrdf;
@@ -27,10 +28,30 @@ TEST_CASE("bins keep count, mean and sample variance of what they received", "[t
   CHECK(table.state(1, 5) == BinState::kMeasured);
   CHECK(table.state(1, 6) == BinState::kEmpty);
   CHECK_FALSE(table.hasData(0));  // untouched pairs cost nothing
-  // HDR flags exclude pixels.
-  const std::vector<std::uint8_t> flags{0, 1, 0, 0, 0, 0};
+  // A clipped pixel (a lower bound) is left out; one below the noise floor is kept.
+  const std::vector<std::uint8_t> flags{0, kHdrClipped, 0, 0, 0, 0};
   table.accumulate(2, bins, values, flags);
   CHECK(table.stats(2, 5).count == 2);
+  const std::vector<std::uint8_t> dim{0, kHdrBelowNoiseFloor, 0, 0, 0, 0};
+  table.accumulate(0, bins, values, dim);
+  CHECK(table.stats(0, 5).count == 3);
+}
+
+TEST_CASE("a dim bin's mean stays unbiased: pixels below the noise floor are kept", "[table]") {
+  // A pair whose truth is 0.2 σ: most pixels read below 3 σ and are flagged below the floor.
+  // Dropping them would leave the mean of the > 3 σ tail (≈ 3.3 σ); keeping them gives 0.2 σ.
+  std::mt19937 rng(11);
+  std::normal_distribution<float> pixel(0.2f, 1.0f);
+  std::vector<float> values(20000);
+  std::vector<std::uint8_t> flags(values.size());
+  std::vector<std::int32_t> bins(values.size(), 7);
+  for (std::size_t i = 0; i < values.size(); ++i) {
+    values[i] = pixel(rng);
+    flags[i] = values[i] * values[i] < 9.0f ? kHdrBelowNoiseFloor : kHdrValid;
+  }
+  BinnedTable table(1, 4);
+  CHECK(table.accumulate(0, bins, values, flags) == values.size());
+  CHECK(table.stats(0, 7).mean == Approx(0.2).margin(0.03));  // 4 standard errors
 }
 
 TEST_CASE("merging tables equals accumulating everything into one", "[table]") {

@@ -12,9 +12,14 @@
 //     ways: `bin_centre_truth` at the centre of every bin of the session's N³ table (what
 //     `brrdfctl report` compares with), and `sampled_truth` averaged over the directions the rig
 //     samples each bin with (every pixel the pipeline bins at every angle of the plan);
-//   * the table is uncalibrated (f up to a per-pair scale s): s is fitted per pair by least
-//     squares over the pair's measured bins (state 1), s = Σ f·t / Σ t², as `brrdfctl report`
-//     does; a pair without a positive fit is left out of both renderings (pairs_scaled says);
+//   * the table is uncalibrated (f up to a per-pair scale s, the rig's response). The headline
+//     figures divide by the simulated rig's exact response — s = electrons_per_s_per_unit ·
+//     conversion gain · the truth's band normalisation, what a perfect calibration would give
+//     (`sampled_truth`, `bin_centre_truth`); `scale_fit` also fits s per pair by least squares
+//     over the pair's measured bins (state 1), s = Σ f·t / Σ t², as `brrdfctl report` does (a pair
+//     without a positive fit is left out: pairs_scaled) — on a pair whose truth is ≈ 0 that fit
+//     is a fit to noise, which is why it is not the headline; `response_check` is the median over
+//     the bright pairs of fitted / exact s (≈ 1 says the exact response is the table's);
 //   * the bins scored: the truth is defined there and at least one scaled pair has data (state 1
 //     measured or 3 reconstructed, finite); in a bin, the entries without data (state 0 / 2) are
 //     left out of both renderings — entry_coverage and missing_truth_energy say how much that is;
@@ -30,6 +35,7 @@
 #include <cstdint>
 #include <cstdio>
 #include <filesystem>
+#include <functional>
 #include <iostream>
 #include <limits>
 #include <map>
@@ -156,7 +162,8 @@ struct SessionScore {
   std::uint64_t frames = 0, steps = 0;
   double estimatedRigTimeS = kNaN, fullPlanRigTimeS = kNaN, fileRigTimeS = kNaN;
   std::size_t pairs = 0;
-  Figures centre, sampled;
+  Figures centre, sampled, sampledFit;
+  double responseCheck = kNaN;  // median over the bright pairs of fitted / exact scale
   std::vector<std::string> decisions;
 };
 
@@ -182,6 +189,7 @@ std::string toJson(const SessionScore& s) {
     << ", \"file_estimated_rig_time_s\": " << jsonNumber(s.estimatedRigTimeS)
     << ", \"file_full_plan_rig_time_s\": " << jsonNumber(s.fullPlanRigTimeS)
     << ",\n   \"bin_centre_truth\": " << toJson(s.centre) << ",\n   \"sampled_truth\": " << toJson(s.sampled)
+    << ",\n   \"scale_fit\": " << toJson(s.sampledFit) << ",\n   \"response_check\": " << jsonNumber(s.responseCheck)
     << ",\n   \"file_decisions\": [";
   for (std::size_t i = 0; i < s.decisions.size(); ++i) j << (i ? ", " : "") << jsonString(s.decisions[i]);
   j << "]}";
@@ -193,15 +201,10 @@ bool hasData(const store::TableSlab& slab, std::size_t b) {
   return (st == kStateMeasured || st == kStateReconstructed) && std::isfinite(slab.mean[b]);
 }
 
-/// The figures of one session's table against one truth (see the file's head).
-Figures score(const std::vector<store::TableSlab>& slabs, const TruthValues& truth, const Eigen::MatrixXd& weights,
-              std::size_t bins) {
-  Figures out;
-  const std::size_t pairs = slabs.size();
-  std::vector<double> scale(pairs, kNaN);
-  double sumSqRec = 0, sumTruthRec = 0, sumSqMeas = 0, sumTruthMeas = 0;
-  std::vector<std::size_t> scaled;
-  for (std::size_t p = 0; p < pairs; ++p) {
+/// Per file pair, s = Σ f·t / Σ t² over its measured bins (NaN: no positive fit).
+std::vector<double> fittedScales(const std::vector<store::TableSlab>& slabs, const TruthValues& truth, std::size_t bins) {
+  std::vector<double> scale(slabs.size(), kNaN);
+  for (std::size_t p = 0; p < slabs.size(); ++p) {
     if (truth.q[p] == SIZE_MAX) continue;
     const std::vector<float>& t = truth.value[p];
     double ft = 0, tt = 0;
@@ -211,8 +214,24 @@ Figures score(const std::vector<store::TableSlab>& slabs, const TruthValues& tru
       tt += double{t[b]} * double{t[b]};
     }
     const double s = tt > 0 ? ft / tt : kNaN;
-    if (!(s > 0 && std::isfinite(s))) continue;  // no positive fit: left out of both renderings
-    scale[p] = s;
+    if (s > 0 && std::isfinite(s)) scale[p] = s;
+  }
+  return scale;
+}
+
+/// The figures of one session's table against one truth, the table divided per pair by `scale`
+/// (NaN: the pair is left out of both renderings). See the file's head.
+Figures score(const std::vector<store::TableSlab>& slabs, const TruthValues& truth, const Eigen::MatrixXd& weights,
+              std::size_t bins, const std::vector<double>& scale) {
+  Figures out;
+  const std::size_t pairs = slabs.size();
+  double sumSqRec = 0, sumTruthRec = 0, sumSqMeas = 0, sumTruthMeas = 0;
+  std::vector<std::size_t> scaled;
+  for (std::size_t p = 0; p < pairs; ++p) {
+    if (truth.q[p] == SIZE_MAX) continue;
+    const std::vector<float>& t = truth.value[p];
+    const double s = scale[p];
+    if (!(s > 0 && std::isfinite(s))) continue;  // no scale: left out of both renderings
     scaled.push_back(p);
     for (std::size_t b = 0; b < bins; ++b) {
       if (!truth.valid[b] || !hasData(slabs[p], b)) continue;
@@ -418,8 +437,36 @@ SessionScore scoreSession(const std::string& label, const fs::path& file, const 
   if (!centre) centre = std::make_shared<const TruthValues>(binCentreTruth(gt, m, bins));
   auto& sampled = cache.entries["sampled|" + anglesKey];
   if (!sampled) sampled = std::make_shared<const TruthValues>(sampledTruth(gt, rig, m, bins));
-  out.centre = score(slabs, *centre, weights, bins);
-  out.sampled = score(slabs, *sampled, weights, bins);
+  // The simulated rig's exact response per pair: DN/s per unit f (render.cpp: electrons/s =
+  // electrons_per_s_per_unit · band-integrated response; the truth is that response over the
+  // pair's normalisation; DN = K · electrons).
+  std::vector<double> exact(out.pairs, kNaN);
+  for (std::size_t p = 0; p < out.pairs; ++p)
+    if (sampled->q[p] != SIZE_MAX)
+      exact[p] = rig.electronsPerSPerUnit * rig.sensor.conversionGainDnPerElectron *
+                 gt.normalisation()(static_cast<Eigen::Index>(sampled->q[p]));
+  const std::vector<double> fitted = fittedScales(slabs, *sampled, bins);
+  out.centre = score(slabs, *centre, weights, bins, exact);
+  out.sampled = score(slabs, *sampled, weights, bins, exact);
+  out.sampledFit = score(slabs, *sampled, weights, bins, fitted);
+  {  // the check that the exact response is the table's: fitted / exact over the bright pairs
+    std::vector<std::pair<double, double>> energyRatio;  // (truth energy, ratio)
+    for (std::size_t p = 0; p < out.pairs; ++p) {
+      if (!(fitted[p] > 0) || !(exact[p] > 0)) continue;
+      double e = 0;
+      for (std::size_t b = 0; b < bins; ++b)
+        if (sampled->valid[b] && slabs[p].state[b] == kStateMeasured) e += double{sampled->value[p][b]} * sampled->value[p][b];
+      energyRatio.emplace_back(e, fitted[p] / exact[p]);
+    }
+    std::sort(energyRatio.begin(), energyRatio.end(), std::greater<>());
+    energyRatio.resize(std::min<std::size_t>(energyRatio.size(), 10));  // the ten brightest pairs
+    std::vector<double> ratios;
+    for (const auto& er : energyRatio) ratios.push_back(er.second);
+    if (!ratios.empty()) {
+      std::nth_element(ratios.begin(), ratios.begin() + static_cast<std::ptrdiff_t>(ratios.size() / 2), ratios.end());
+      out.responseCheck = ratios[ratios.size() / 2];
+    }
+  }
   return out;
 }
 

@@ -29,6 +29,11 @@ struct MeteringTarget {
   /// noise floor (dim pixels matter relative to the scene's signal, not to their own).
   /// With 0, a pixel of rate 0 (or an ignored ≤ 0 / non-finite rate) imposes nothing.
   double floorRateDnPerS = 0.0;
+  /// Per pixel, a factor on floorRateDnPerS (in the order of the rates metered; empty: 1). The
+  /// floor is an absolute noise level of what the pixels measure: a pipeline that divides the
+  /// rate by a per-pixel factor g (the geometric factor) needs σ_r ≤ g·floor_f/snr for a floor
+  /// floor_f on r/g, i.e. a floor scaled by g/g_ref — stricter where g is small (the rim).
+  std::span<const float> floorScale;
   /// No exposure longer than this is used.
   double maxExposureUs = 16.384e6;
   /// Predicted rates may be wrong: a frame counts as unsaturated for metering only if the

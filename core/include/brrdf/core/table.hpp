@@ -50,8 +50,10 @@ public:
   [[nodiscard]] bool hasData(std::size_t pair) const;
 
   /// Adds one radiance image of `pair` through a bin-index image (−1 = not a sample).
-  /// Pixels whose `flags` entry is non-zero (HdrFlag) or whose value is not finite are skipped;
-  /// `flags` may be empty. Throws InvalidInput on mismatched sizes, a pair or bin out of range.
+  /// Pixels flagged kHdrClipped in `flags` (HdrFlag; their value is only a lower bound) or whose
+  /// value is not finite are skipped; a pixel below the noise floor is kept — the bin's mean of
+  /// unbiased estimates stays unbiased, where dropping the dim ones biases dim bins high. `flags`
+  /// may be empty. Throws InvalidInput on mismatched sizes, a pair or bin out of range.
   /// Returns the number of samples taken.
   std::size_t accumulate(std::size_t pair, std::span<const std::int32_t> binIndex,
                          std::span<const float> values, std::span<const std::uint8_t> flags = {});
