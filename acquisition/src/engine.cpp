@@ -1,5 +1,6 @@
 // engine.cpp — the run engine: steps on the HAL, merge, bin, journal.
 #include "brrdf/acquisition/engine.hpp"
+#include "brrdf/core/rig_timing.hpp"
 
 #include <sys/statvfs.h>
 
@@ -96,21 +97,29 @@ RunEngine::RunEngine(hal::Rig& rig, const EngineConfig& config) : rig_(rig), con
 
 namespace {
 
+double framesTimeS(const std::vector<double>& exposuresUs, const TimingModel& timing) {
+  double s = 0.0;
+  for (double t : exposuresUs) s += brrdf::timing::frameS(t, timing.readoutS);
+  return s;
+}
+
 /// The model's rig time of every step, walked in order from the default start, each with the
 /// exposures its strategy expects it to take.
-std::vector<double> stepTimesS(const std::vector<ExecStep>& steps, const AcquisitionStrategy& strategy, const PairSet& pairs,
-                               const RigLimits& limits, const TimingModel& timing) {
+/// The strategy's predicted later steps follow the planned ones. `framesS`: of each step's time,
+/// what its frames take (exposure and readout).
+std::vector<double> stepTimesS(const std::vector<ExecStep>& planned, const AcquisitionStrategy& strategy, const PairSet& pairs,
+                               const RigLimits& limits, const TimingModel& timing, std::vector<double>& framesS) {
+  std::vector<ExecStep> steps = planned;
+  for (ExecStep& e : strategy.predictedLaterSteps()) steps.push_back(std::move(e));
   std::vector<double> out;
   out.reserve(steps.size());
+  framesS.clear();
   RigState state = defaultStart(limits);
   for (const ExecStep& step : steps) {
-    if (step.kind == StepKind::kMeasure) {
-      ExecStep predicted = step;
-      predicted.exposuresUs = strategy.predictedExposures(step);
-      out.push_back(stepTimeS(predicted, state, pairs, limits, timing));
-    } else {
-      out.push_back(stepTimeS(step, state, pairs, limits, timing));
-    }
+    ExecStep predicted = step;
+    if (step.kind == StepKind::kMeasure) predicted.exposuresUs = strategy.predictedExposures(step);
+    out.push_back(stepTimeS(predicted, state, pairs, limits, timing));
+    framesS.push_back(framesTimeS(predicted.exposuresUs, timing));
   }
   return out;
 }
@@ -174,7 +183,17 @@ struct RunEngine::Run {
   // What the rig can do, read from the devices once per run (the ETA re-walks the plan with it
   // whenever the strategy changes the plan, mid-run: no device call there).
   RigLimits limits;
-  void reestimate() { estimatedStepS = stepTimesS(steps, *strategy, pairs, limits, config.timing); }
+  void reestimate() { estimatedStepS = stepTimesS(steps, *strategy, pairs, limits, config.timing, estimatedFramesS); }
+  /// The model's time of a finished step with the frames it really took: what the ETA's rate
+  /// compares the clock with (devices slower than the model, faults) — a prediction of the
+  /// exposures that was off is not a slow rig, and must not scale every later step.
+  double modelTimeDoneS(std::size_t i) const {
+    if (i >= estimatedStepS.size()) return 0.0;
+    if (steps[i].kind != StepKind::kMeasure) return estimatedStepS[i];
+    return estimatedStepS[i] - estimatedFramesS[i] + framesTimeS(lastTaken, config.timing);
+  }
+  std::vector<double> estimatedFramesS;
+  std::vector<double> lastTaken;  // the exposures of the last measure step
 
   /// What the strategy said after step i: decisions, steps to measure next or later, the model,
   /// an angle's reconstruction.
@@ -347,6 +366,7 @@ struct RunEngine::Run {
     writer.appendStep({.step = step.index, .pairIndex = step.pairIndex, .turntableDeg = step.turntableDeg,
                        .firstFrame = first, .frameCount = static_cast<std::uint32_t>(taken.size()),
                        .rigTimeStartS = startS, .rigTimeEndS = clock.nowS(), .samples = samples});
+    lastTaken = taken;
     consult(i, hdr, image, taken);
   }
 
@@ -395,7 +415,7 @@ struct RunEngine::Run {
     p.stepsTotal = steps.size();
     p.rigTimeSpentS = spentS;
     double remaining = 0.0;
-    for (std::size_t i = done; i < steps.size() && i < estimatedStepS.size(); ++i) remaining += estimatedStepS[i];
+    for (std::size_t i = done; i < estimatedStepS.size(); ++i) remaining += estimatedStepS[i];  // later steps too
     // The measured rate corrects the model once a few steps are done (faults, slow devices).
     const double rate = estimatedDoneS > 0 && spentS > 0 ? spentS / estimatedDoneS : 1.0;
     p.etaS = remaining * std::clamp(rate, 0.2, 5.0);
@@ -436,7 +456,8 @@ struct RunEngine::Run {
         if (steps[i].kind == StepKind::kDarkSeries) runDarkStep(steps[i]);
         else runMeasureStep(i);
         spentS += clock.nowS() - before;
-        if (i < estimatedStepS.size()) estimatedDoneS += estimatedStepS[i];
+        estimatedDoneS += modelTimeDoneS(i);
+        if (strategy->predictionsLearn()) reestimate();
         report(i + 1);
       }
       // Bins no sample reached are filled from their neighbours and stay marked as filled.

@@ -6,6 +6,7 @@
 #include <cmath>
 #include <limits>
 #include <map>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -53,32 +54,75 @@ public:
                            const AngleGeometry& geometry, bool steered) {
     if (!enabled() || ++rounds_ > kClosedLoopRounds) return {};
     Samples now = sample(hdr, geometry, true);
-    return closedLoopExposures(now.rates, now.variances, taken, ExposureLadder{step.exposuresUs}, config_.noise,
-                               target(step, steered, now.floorScale));
+    MeteringTarget t = target(step, steered, now.floorScale);
+    // A diagonal pair measured before any other sets the diffuse level itself: its own median so
+    // far (the probe shows it), not a floor of 0 that would ask every dark pixel for the full SNR.
+    if (pairs_[static_cast<std::size_t>(step.pairIndex)].isDiagonal() && !now.rates.empty()) {
+      const double level = medianOf(now.rates);
+      if (level > diffuseLevelDnPerS_)
+        t.floorRateDnPerS = (steered ? kSteeredFloorFraction : plan_.bracket.floorFraction) * level;
+    }
+    return closedLoopExposures(now.rates, now.variances, taken, ExposureLadder{step.exposuresUs}, config_.noise, t);
   }
 
+  /// What a step is expected to take (ETAs). A pair measured before: the exposures it took at
+  /// its last step of the same kind (basis / steered; the closed loop's additions and repeats
+  /// included), else the bracket metered on its last rates. A pair not measured yet: what the
+  /// first measurement (probe and closed loop) of the nearest pair of its kind (diagonal or not,
+  /// nearest in wavelength) took; none of its kind measured yet: the whole ladder.
   [[nodiscard]] std::vector<double> predicted(const ExecStep& step, bool steered) const {
     if (!enabled()) return step.exposuresUs;
-    auto known = lastRates_.find(static_cast<std::size_t>(step.pairIndex));
-    if (known == lastRates_.end() || known->second.rates.empty()) return step.exposuresUs;  // unknown: the whole ladder
-    return meterBracket(known->second.rates, ExposureLadder{step.exposuresUs}, config_.noise,
-                        target(step, steered, known->second.floorScale))
-        .exposuresUs;
+    const auto pair = static_cast<std::size_t>(step.pairIndex);
+    if (lastRates_.count(pair)) return predictedFor(pair, step, steered);
+    // Its first measurement is at the first angle (every plan measures every pair there); a later
+    // step of a pair not measured yet costs what the nearest measured pair's next step will.
+    const bool first = !firstDeg_ || step.turntableDeg == *firstDeg_;
+    const std::vector<double>* nearest = nullptr;
+    std::size_t nearestPair = 0;
+    double best = std::numeric_limits<double>::infinity();
+    for (const auto& [p, exposures] : firstTaken_) {
+      if (pairs_[p].isDiagonal() != pairs_[pair].isDiagonal()) continue;  // a diagonal pair says little of a dim one
+      const double d = std::hypot(pairs_[p].excitationNm - pairs_[pair].excitationNm,
+                                                pairs_[p].emissionNm - pairs_[pair].emissionNm);
+      if (d < best) best = d, nearest = &exposures, nearestPair = p;
+    }
+    if (nearest) return first ? *nearest : predictedFor(nearestPair, step, steered);
+    if (lastRates_.empty() || diffuseLevelDnPerS_ <= 0) return step.exposuresUs;  // nothing known: the whole ladder
+    // None of its kind measured yet (a dim off-diagonal pair while the diagonal ones set the
+    // diffuse level): dark until shown otherwise — what the floor alone asks of a dark image
+    // with the sphere's geometry, after the probe when it is the pair's first measurement.
+    const Samples& geometry = lastRates_.begin()->second;
+    const std::vector<float> dark(geometry.rates.size(), 0.0f);
+    std::vector<double> bracket =
+        meterBracket(dark, ExposureLadder{step.exposuresUs}, config_.noise, target(step, steered, geometry.floorScale))
+            .exposuresUs;
+    if (first) bracket.insert(bracket.begin(), probeUs(step));
+    return bracket;
   }
 
   /// What the next angle of this pair is metered on; the diagonal pairs set the diffuse level.
-  void remember(const ExecStep& step, const HdrImage& hdr, const AngleGeometry& geometry, std::size_t frames) {
+  void remember(const ExecStep& step, bool steered, const HdrImage& hdr, const AngleGeometry& geometry,
+                const std::vector<double>& exposuresUs) {
     if (!enabled()) return;
     ++steps_;
-    frames_ += frames;
+    frames_ += exposuresUs.size();
     Samples now = sample(hdr, geometry, false);
     const auto pair = static_cast<std::size_t>(step.pairIndex);
     if (pairs_[pair].isDiagonal() && !now.rates.empty()) {
-      std::vector<float> sorted = now.rates;
-      std::nth_element(sorted.begin(), sorted.begin() + static_cast<std::ptrdiff_t>(sorted.size() / 2), sorted.end());
-      diffuseLevelDnPerS_ = std::max(diffuseLevelDnPerS_, double{sorted[sorted.size() / 2]});
+      const double level = medianOf(now.rates);
+      if (level > diffuseLevelDnPerS_) {
+        diffuseLevelDnPerS_ = level;
+        meteredCache_.clear();  // every floor moved
+      }
     }
+    // What a step metered on known rates took predicts the pair's next step of its kind; a first
+    // measurement (the probe and the closed loop from it) does not: it costs more than any later one.
+    if (!firstDeg_) firstDeg_ = step.turntableDeg;
+    if (lastRates_.count(pair)) taken_[{pair, steered}] = exposuresUs;
+    else firstTaken_[pair] = exposuresUs;
     lastRates_[pair] = std::move(now);
+    meteredCache_.erase({pair, false});
+    meteredCache_.erase({pair, true});
   }
 
   [[nodiscard]] std::vector<std::string> summary() const {
@@ -89,6 +133,25 @@ public:
   }
 
 private:
+  std::vector<double> predictedFor(std::size_t pair, const ExecStep& step, bool steered) const {
+    if (auto t = taken_.find({pair, steered}); t != taken_.end()) return t->second;
+    auto cached = meteredCache_.find({pair, steered});
+    if (cached != meteredCache_.end()) return cached->second;
+    const Samples& known = lastRates_.at(pair);
+    std::vector<double> bracket =
+        known.rates.empty() ? step.exposuresUs
+                            : meterBracket(known.rates, ExposureLadder{step.exposuresUs}, config_.noise,
+                                           target(step, steered, known.floorScale))
+                                  .exposuresUs;
+    meteredCache_.emplace(std::make_pair(pair, steered), bracket);
+    return bracket;
+  }
+
+  static double medianOf(std::vector<float> v) {
+    std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2), v.end());
+    return double{v[v.size() / 2]};
+  }
+
   double probeUs(const ExecStep& step) const {
     // The ladder's exposure nearest 16 ms (in log): a probe that clips only the highlight.
     return *std::min_element(step.exposuresUs.begin(), step.exposuresUs.end(), [](double a, double b) {
@@ -143,6 +206,10 @@ private:
   const EngineConfig& config_;
   ExposureLadder ladder_;
   std::map<std::size_t, Samples> lastRates_;
+  std::map<std::pair<std::size_t, bool>, std::vector<double>> taken_;  // (pair, steered) → its last step's frames
+  std::map<std::size_t, std::vector<double>> firstTaken_;               // pair → its first measurement's frames
+  std::optional<double> firstDeg_;                                       // the angle of the first step measured
+  mutable std::map<std::pair<std::size_t, bool>, std::vector<double>> meteredCache_;  // predictions metered on lastRates_
   double diffuseLevelDnPerS_ = 0.0;  // the brightest diagonal pair's median rate so far
   double darkRateDnPerS_ = 0.0;
   int rounds_ = 0;
@@ -173,8 +240,32 @@ public:
   std::vector<double> predictedExposures(const ExecStep& step) const override {
     return metering_.predicted(step, steered(step));
   }
+  bool predictionsLearn() const override { return metering_.enabled(); }
 
 protected:
+  /// Remembers a finished step for metering (and for the predictions).
+  void remember(const MeasuredStep& m) { metering_.remember(m.step, steered(m.step), m.hdr, m.geometry, m.exposuresUs); }
+
+  /// The steered angles a PCA-family plan will measure once its model is built, as the ETA
+  /// charges them before it is: `k` pairs at every angle that is not a basis angle — the k
+  /// diagonal pairs spread over the grid (bright, cheap: what a cost-aware choice mostly takes;
+  /// every pair costs the same with a fixed bracket), metered to the steered target.
+  std::vector<ExecStep> steeredAnglesGuess(std::size_t k) const {
+    const std::vector<std::size_t> diagonal = pairs_.diagonalIndices();
+    std::vector<std::int32_t> chosen;
+    const std::size_t n = std::min(k, diagonal.size());
+    for (std::size_t j = 0; j < n; ++j) chosen.push_back(static_cast<std::int32_t>(diagonal[j * diagonal.size() / n]));
+    for (std::size_t j = chosen.size(); j < k && j < pairs_.size(); ++j) chosen.push_back(static_cast<std::int32_t>(j));
+    std::sort(chosen.begin(), chosen.end());
+    chosen.erase(std::unique(chosen.begin(), chosen.end()), chosen.end());
+    std::vector<ExecStep> out;
+    for (double deg : plan_.turntableDeg) {
+      if (std::find(plan_.basisDeg.begin(), plan_.basisDeg.end(), deg) != plan_.basisDeg.end()) continue;
+      for (ExecStep& e : stepsForAngle(deg, chosen, plan_.bracket, 0)) out.push_back(std::move(e));
+    }
+    return out;
+  }
+
   [[nodiscard]] virtual bool steered(const ExecStep& step) const {
     (void)step;
     return false;

@@ -33,6 +33,9 @@ constexpr std::size_t kMaxPairs = 12;
 /// The held-out reference is denoised on this many components of the basis of all angles.
 constexpr std::size_t kDenoiseRank = 12;
 constexpr double kDefaultTargetRestDb = 70.0;
+/// What the ETA assumes of the model order before it is chosen (the campaign's four materials
+/// chose k = 5…12).
+constexpr std::size_t kGuessPairsPerAngle = 10;
 constexpr double kDefaultTargetHighlightDb = 65.0;
 /// The fraction of an angle's sphere samples a reconstruction must cover to be stored.
 constexpr double kMinCoverage = 0.5;
@@ -253,7 +256,7 @@ public:
         targetHighlightDb_(plan.targetHighlightDb > 0 ? plan.targetHighlightDb : kDefaultTargetHighlightDb) {}
 
   FollowUp stepDone(const MeasuredStep& m) override {
-    metering_.remember(m.step, m.hdr, m.geometry, m.exposuresUs.size());
+    remember(m);
     const auto pair = static_cast<std::size_t>(m.step.pairIndex);
     double cost = 0;
     for (double t : m.exposuresUs) cost += t * 1e-6 + config_.timing.readoutS;
@@ -288,6 +291,12 @@ public:
     out.push_back(s.str());
     return out;
   }
+
+  std::vector<ExecStep> predictedLaterSteps() const override {
+    if (plannedSteps_ == 0) return {};  // the model is built: every step is planned
+    return steeredAnglesGuess(plan_.pairsPerAngle > 0 ? static_cast<std::size_t>(plan_.pairsPerAngle) : kGuessPairsPerAngle);
+  }
+  bool predictionsLearn() const override { return true; }
 
 private:
   enum class Stage { kSteered, kMorePairs, kFull };

@@ -22,7 +22,7 @@ class PlannedSteps : public PlannedMeteredStrategy {
 public:
   using PlannedMeteredStrategy::PlannedMeteredStrategy;
   FollowUp stepDone(const MeasuredStep& m) override {
-    metering_.remember(m.step, m.hdr, m.geometry, m.exposuresUs.size());
+    remember(m);
     return {};
   }
   std::vector<std::string> finish() override { return metering_.summary(); }
@@ -39,7 +39,7 @@ public:
 
   FollowUp stepDone(const MeasuredStep& m) override {
     FollowUp out;
-    metering_.remember(m.step, m.hdr, m.geometry, m.exposuresUs.size());
+    remember(m);
     const auto pair = static_cast<std::size_t>(m.step.pairIndex);
     if (m.step.basis) {
       planner_.addBasisImage(m.step.turntableDeg, pair, m.image, m.geometry.bins.bin);
@@ -74,6 +74,12 @@ public:
   }
 
   std::vector<std::string> finish() override { return metering_.summary(); }
+
+  std::vector<ExecStep> predictedLaterSteps() const override {
+    if (planner_.built()) return {};
+    return steeredAnglesGuess(static_cast<std::size_t>(std::max(1u, plan_.pairsPerAngle)));
+  }
+  bool predictionsLearn() const override { return true; }
 
 private:
   /// Measured to the steered target: a chosen pair at a non-basis angle (OURS and

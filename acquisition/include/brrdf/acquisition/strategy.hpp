@@ -75,6 +75,12 @@ public:
   }
   /// The exposures a planned step is expected to take: what ETAs and re-estimates charge.
   [[nodiscard]] virtual std::vector<double> predictedExposures(const ExecStep& step) const { return step.exposuresUs; }
+  /// The steps the strategy has not planned yet but expects to (a prediction, charged by the
+  /// ETA after the planned steps): the PCA family's steered angles before its model is built.
+  [[nodiscard]] virtual std::vector<ExecStep> predictedLaterSteps() const { return {}; }
+  /// Whether predictedExposures / predictedLaterSteps may change with each finished step (the
+  /// engine re-estimates after every step then; otherwise only when the steps change).
+  [[nodiscard]] virtual bool predictionsLearn() const { return false; }
   /// A finished step: learn from it, say what follows.
   virtual FollowUp stepDone(const MeasuredStep& measured) = 0;
   /// After the last step: the run's summary decisions.
