@@ -5,12 +5,17 @@
 #include <sys/statvfs.h>
 
 #include <chrono>
+#include <algorithm>
+#include <atomic>
 #include <cmath>
+#include <exception>
 #include <limits>
 #include <map>
+#include <mutex>
 #include <optional>
 #include <memory>
 #include <set>
+#include <thread>
 #include <utility>
 
 #include <spdlog/spdlog.h>
@@ -461,11 +466,11 @@ struct RunEngine::Run {
         report(i + 1);
       }
       // Bins no sample reached are filled from their neighbours and stay marked as filled.
-      for (std::size_t p = 0; p < pairs.size(); ++p) {
-        if (!table.hasData(p)) continue;
-        table.fillEmpty(p);
-        writer.writeTableSlab(p, slabOf(p));
-      }
+      std::vector<std::size_t> withData;
+      for (std::size_t p = 0; p < pairs.size(); ++p)
+        if (table.hasData(p)) withData.push_back(p);
+      fillInParallel(withData);
+      for (std::size_t p : withData) writer.writeTableSlab(p, slabOf(p));
       for (const std::string& d : strategy->finish()) decide(d);
       return {RunOutcome::kDone, "all " + std::to_string(steps.size()) + " steps measured"};
     } catch (const Interrupted&) {
@@ -482,6 +487,32 @@ struct RunEngine::Run {
       notice(Severity::kError, "", e.what());
       return {RunOutcome::kFailed, std::string("engine: ") + e.what()};
     }
+  }
+
+  /// The fill of the table's empty bins, one pair per task on every core: the pairs are
+  /// independent (each touches only its own slab), and their diffusion solves are the costliest
+  /// thing a session does after its last frame (≈ 25 ms a pair at 32³, 170 pairs).
+  void fillInParallel(const std::vector<std::size_t>& pairsToFill) {
+    const std::size_t workers =
+        std::min<std::size_t>(pairsToFill.size(), std::max(1u, std::min(8u, std::thread::hardware_concurrency())));
+    std::atomic<std::size_t> next{0};
+    std::exception_ptr failure;
+    std::mutex failureMutex;
+    const auto work = [&] {
+      for (std::size_t i; (i = next.fetch_add(1)) < pairsToFill.size();) {
+        try {
+          table.fillEmpty(pairsToFill[i]);
+        } catch (...) {
+          std::lock_guard lock(failureMutex);
+          if (!failure) failure = std::current_exception();
+        }
+      }
+    };
+    std::vector<std::thread> threads;
+    for (std::size_t w = 1; w < workers; ++w) threads.emplace_back(work);
+    work();
+    for (std::thread& t : threads) t.join();
+    if (failure) std::rethrow_exception(failure);
   }
 };
 

@@ -28,6 +28,18 @@ constexpr int kClosedLoopRounds = 4;
 constexpr double kSteeredSnr = 300.0;
 constexpr double kSteeredFloorFraction = 1.0;
 
+/// The highlight: pixels brighter than kHighlightOverDiffuse × the diffuse level or than
+/// kHighlightOfPeak × the brightest level seen (its 99.9th percentile, so one hot pixel does not
+/// set it) — the values the PSNR's highlight counts. They take kHighlightSnrFactor × the step's
+/// SNR (4× its photons: SNR 600 at the default 300; when at least kMinHighlightPixels of them
+/// fall short, so one hot pixel does not cost repeats).
+constexpr double kHighlightOverDiffuse = 2.0;
+constexpr double kHighlightOfPeak = 0.5;
+constexpr double kPeakQuantile = 0.999;
+constexpr double kHighlightSnrFactor = 2.0;
+constexpr double kHighlightBudget = 0.5;
+constexpr std::size_t kMinHighlightPixels = 4;
+
 /// METERED brackets: each step takes the cheapest ladder subset that meets snr / floor on the
 /// rates its pair had at its previous angle (core meterBracket); a pair's first measurement is a
 /// probe frame; every step closes the loop — re-metered from its own merge while pixels miss the
@@ -62,7 +74,29 @@ public:
       if (level > diffuseLevelDnPerS_)
         t.floorRateDnPerS = (steered ? kSteeredFloorFraction : plan_.bracket.floorFraction) * level;
     }
-    return closedLoopExposures(now.rates, now.variances, taken, ExposureLadder{step.exposuresUs}, config_.noise, t);
+    std::vector<double> add =
+        closedLoopExposures(now.rates, now.variances, taken, ExposureLadder{step.exposuresUs}, config_.noise, t);
+    if (!add.empty() || diffuseLevelDnPerS_ <= 0) return add;
+    // The target met: the highlight takes kHighlightSnrFactor × the SNR, by repeats of a short frame — a highlight
+    // bin's error is the PSNR's, and a short frame costs little more than its readout.
+    const double threshold = std::min(kHighlightOverDiffuse * diffuseLevelDnPerS_,
+                                      kHighlightOfPeak * std::max(peakLevelDnPerS_, quantileOf(now.rates, kPeakQuantile)));
+    MeteringTarget highlight = t;
+    highlight.snr = kHighlightSnrFactor * t.snr;
+    std::vector<double> repeats =
+        highlightExposures(now.rates, now.variances, taken, threshold, highlight, config_.noise, kMinHighlightPixels);
+    // A bounded extra: at most kHighlightBudget × the step's rig time so far, and never more
+    // frames than the whole ladder (a metered step's file stays within the fixed bracket's). A
+    // highlight in a dim pair's long step gets its repeats; a bright diffuse body, whose step is
+    // short frames already, gets few. What the budget leaves short is best effort.
+    if (repeats.empty()) return repeats;
+    double stepS = 0.0;
+    for (double us : taken) stepS += us * 1e-6 + config_.timing.readoutS;
+    const double repeatS = repeats.front() * 1e-6 + config_.timing.readoutS;
+    const auto affordable = static_cast<std::size_t>(std::floor(kHighlightBudget * stepS / repeatS));
+    const std::size_t room = step.exposuresUs.size() > taken.size() ? step.exposuresUs.size() - taken.size() : 0;
+    repeats.resize(std::min({repeats.size(), affordable, room}));
+    return repeats;
   }
 
   /// What a step is expected to take (ETAs). A pair measured before: the exposures it took at
@@ -115,6 +149,7 @@ public:
         meteredCache_.clear();  // every floor moved
       }
     }
+    if (!now.rates.empty()) peakLevelDnPerS_ = std::max(peakLevelDnPerS_, quantileOf(now.rates, kPeakQuantile));
     // What a step metered on known rates took predicts the pair's next step of its kind; a first
     // measurement (the probe and the closed loop from it) does not: it costs more than any later one.
     if (!firstDeg_) firstDeg_ = step.turntableDeg;
@@ -147,9 +182,13 @@ private:
     return bracket;
   }
 
-  static double medianOf(std::vector<float> v) {
-    std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2), v.end());
-    return double{v[v.size() / 2]};
+  static double medianOf(std::vector<float> v) { return quantileOf(std::move(v), 0.5); }
+
+  static double quantileOf(std::vector<float> v, double q) {
+    if (v.empty()) return 0.0;
+    const auto at = static_cast<std::size_t>(q * static_cast<double>(v.size() - 1) + 0.5);
+    std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(at), v.end());
+    return double{v[at]};
   }
 
   double probeUs(const ExecStep& step) const {
@@ -211,6 +250,7 @@ private:
   std::optional<double> firstDeg_;                                       // the angle of the first step measured
   mutable std::map<std::pair<std::size_t, bool>, std::vector<double>> meteredCache_;  // predictions metered on lastRates_
   double diffuseLevelDnPerS_ = 0.0;  // the brightest diagonal pair's median rate so far
+  double peakLevelDnPerS_ = 0.0;     // the brightest step's kPeakQuantile rate so far
   double darkRateDnPerS_ = 0.0;
   int rounds_ = 0;
   std::uint64_t steps_ = 0, frames_ = 0;

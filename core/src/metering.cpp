@@ -347,4 +347,27 @@ std::vector<double> closedLoopExposures(std::span<const float> ratesDnPerS, std:
   return added;
 }
 
+std::vector<double> highlightExposures(std::span<const float> ratesDnPerS, std::span<const float> variancesDn2PerS2,
+                                       const std::vector<double>& taken, double thresholdDnPerS,
+                                       const MeteringTarget& target, const SensorNoiseModel& noise,
+                                       std::size_t minPixels) {
+  if (taken.empty() || ratesDnPerS.size() != variancesDn2PerS2.size())
+    throw InvalidInput("highlightExposures: need the exposures taken and one variance per rate");
+  std::vector<float> bright;
+  std::vector<double> excess;  // merged variance / required
+  for (std::size_t i = 0; i < ratesDnPerS.size(); ++i) {
+    const double r = ratesDnPerS[i], var = variancesDn2PerS2[i];
+    if (!(r > thresholdDnPerS) || !std::isfinite(var)) continue;
+    const double need = r / target.snr;
+    if (std::sqrt(var) > 1.05 * need) {
+      bright.push_back(static_cast<float>(r));
+      excess.push_back(var / (need * need));
+    }
+  }
+  if (bright.empty() || bright.size() < minPixels) return {};
+  MeteringTarget highlight = target;
+  highlight.floorScale = {};  // the floor is not this pass'
+  return repeatFrames(bright, std::move(excess), taken, highlight, noise);
+}
+
 }  // namespace brrdf

@@ -68,7 +68,7 @@ constexpr std::array<guint32, 14> kSettingsRegisters = {
 // How often the fake camera looks at the TriggerSoftware latch in trigger mode. Aravis'
 // default is 25 Hz, i.e. up to 40 ms between TriggerSoftware and the exposure; 200 Hz keeps
 // that under 5 ms for the cost of an idle wake-up every 5 ms while acquiring.
-constexpr double kTriggerPollHz = 200.0;
+constexpr double kTriggerPollHz = 500.0;
 
 constexpr double kDefaultTemperatureC = -10.0;
 

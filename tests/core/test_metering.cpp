@@ -385,3 +385,47 @@ TEST_CASE("metering rejects bad input, naming the field", "[metering]") {
   CHECK_THROWS_WITH(ExposureLadder::geometric(1000.0, 10.0, 2.0), Contains("maxUs"));
   CHECK_THROWS_AS(ExposureLadder::geometric(1000.0, 1e6, std::nan("")), InvalidInput);
 }
+
+TEST_CASE("the highlight pass: repeats bring the pixels above the threshold to the highlight's SNR", "[metering]") {
+  const Camera camera;
+  const SensorNoiseModel noise = camera.model();
+  const ExposureLadder ladder = ExposureLadder::paper();
+  MeteringTarget target;
+  target.darkRateDnPerS = camera.darkRateDnPerS();
+  target.snr = 300.0;
+  target.floorRateDnPerS = 1e4;
+  // A diffuse body at 2·10⁴ DN/s and a highlight of 20 pixels at 4·10⁶ DN/s, metered for SNR 300.
+  std::vector<float> rates(1000, 2e4f);
+  rates.insert(rates.end(), 20, 4e6f);
+  const Bracket taken = meterBracket(rates, ladder, noise, target);
+  std::vector<float> variances;
+  for (float r : rates) variances.push_back(static_cast<float>(predictedMergedVariance(r, taken.exposuresUs, noise, target.darkRateDnPerS)));
+  REQUIRE(closedLoopExposures(rates, variances, taken.exposuresUs, ladder, noise, target).empty());  // the step's target is met
+
+  MeteringTarget highlight = target;
+  highlight.snr = 600.0;
+  const double threshold = 4e4;
+  const double before = std::sqrt(variances.back()) / rates.back();
+  REQUIRE(before > 1.05 / highlight.snr);  // SNR 300 territory: short of 600
+  const std::vector<double> added = highlightExposures(rates, variances, taken.exposuresUs, threshold, highlight, noise, 4);
+  REQUIRE_FALSE(added.empty());
+  std::vector<double> all = taken.exposuresUs;
+  all.insert(all.end(), added.begin(), added.end());
+  const double after = std::sqrt(predictedMergedVariance(rates.back(), all, noise, target.darkRateDnPerS)) / rates.back();
+  CHECK(after <= 1.05 / highlight.snr);
+  // The diffuse body is not the pass': its repeats are short frames of the highlight's length.
+  CHECK(*std::max_element(added.begin(), added.end()) <= *std::min_element(taken.exposuresUs.begin(), taken.exposuresUs.end()) * 8.0 + 1.0);
+
+  // Nothing above the threshold, too few pixels short, or the highlight's SNR already met: no repeats.
+  CHECK(highlightExposures(rates, variances, taken.exposuresUs, 5e6, highlight, noise, 4).empty());
+  CHECK(highlightExposures(rates, variances, taken.exposuresUs, threshold, highlight, noise, 21).empty());
+  std::vector<float> met = variances;
+  for (std::size_t i = 1000; i < met.size(); ++i) met[i] = static_cast<float>(std::pow(rates[i] / 700.0, 2));
+  CHECK(highlightExposures(rates, met, taken.exposuresUs, threshold, highlight, noise, 4).empty());
+  // A clipped highlight pixel (+inf) is the closed loop's.
+  std::vector<float> clipped = variances;
+  for (std::size_t i = 1000; i < clipped.size(); ++i) clipped[i] = std::numeric_limits<float>::infinity();
+  CHECK(highlightExposures(rates, clipped, taken.exposuresUs, threshold, highlight, noise, 4).empty());
+  const std::vector<float> short1(3, 1.0f);
+  CHECK_THROWS_AS(highlightExposures(rates, short1, taken.exposuresUs, threshold, highlight, noise, 4), InvalidInput);
+}

@@ -163,7 +163,10 @@ TEST_CASE("OURS: metered basis, model order from the held-out angle, every steer
   CHECK(ours.progress().rig_time_spent_s() < full.progress().rig_time_spent_s());
   store::SessionReader reader = store::SessionReader::open(ours.file_path());
   store::SessionReader fullReader = store::SessionReader::open(full.file_path());
-  CHECK(reader.summary().frameCount < fullReader.summary().frameCount);
+  // Fewer (angle, pair) steps than FULL: the model's saving. Not fewer frames: a metered step
+  // repeats short frames where one frame's well cannot reach its SNR (here 446 frames for 55
+  // steps, where the ladder takes 330), for less rig time than the ladder's long frames.
+  CHECK(reader.summary().steps.size() < fullReader.summary().steps.size());
   const auto means = pairMeans(fullReader, reader, 15);
   double peak = 0;
   for (const auto& [a, b] : means) peak = std::max(peak, a);

@@ -112,6 +112,18 @@ struct Bracket {
                                                       const std::vector<double>& taken, const ExposureLadder& ladder,
                                                       const SensorNoiseModel& noise, const MeteringTarget& target);
 
+/// The highlight pass of a metered measurement whose target is met: the pixels brighter than
+/// `thresholdDnPerS` whose σ is more than 5 % above r / target.snr (target.snr being the
+/// highlight's, stricter than the step's) get repeats of one frame (repeatFrames) — a highlight
+/// bin's error is what a PSNR against the peak counts. Empty when fewer than `minPixels` fall
+/// short (one hot pixel costs no repeats) or nothing more helps. Clipped pixels (+inf variance)
+/// are the closed loop's, not this pass'. Throws InvalidInput for mismatched sizes.
+[[nodiscard]] std::vector<double> highlightExposures(std::span<const float> ratesDnPerS,
+                                                     std::span<const float> variancesDn2PerS2,
+                                                     const std::vector<double>& taken, double thresholdDnPerS,
+                                                     const MeteringTarget& target, const SensorNoiseModel& noise,
+                                                     std::size_t minPixels);
+
 /// The paper's fixed bracket: every ladder exposure ≤ the cap, with its cost (pixelsUnmet 0:
 /// not evaluated). Throws InvalidInput as meterBracket does for the ladder and cap.
 [[nodiscard]] Bracket fixedBracket(const ExposureLadder& ladder, const MeteringTarget& target);
