@@ -3,7 +3,7 @@
 # against the simulator's ground truth (docs/campaign.md).
 #
 #   deploy/run-campaign.sh [--material NAME|FILE.toml] [--quick] [--out DIR] [--measure-full]
-#                          [--seed N] [--camera-address 127.0.0.X]
+#                          [--seed N] [--camera-address 127.0.0.X] [--angle-step DEG]
 #
 # brrdf-sim (stepped clock: rig time only by device busy time) and brrdfd on private loopback
 # ports, driven by brrdfctl: FULL estimated (or measured with --measure-full), PCA_STEERED k = 5,
@@ -27,6 +27,9 @@ Options:
   --measure-full        also capture FULL (full run: ~76 500 frames) instead of only estimating
                         it; also BRRDF_CAMPAIGN_MEASURE_FULL=1
   --seed N              brrdf-sim's noise seed (default 1)
+  --angle-step DEG      the full plan's angles 5…150° by DEG instead of 5 (e.g. 15: 10 angles
+                        5…140°, basis 5/65/140° — the grid angle nearest 70° as the middle one);
+                        how the daemon's memory grows with the angles (docs/campaign.md)
   --camera-address A    where brrdf-sim serves its GigE camera (default 127.0.0.2; see
                         docs/campaign.md "Where the rig is served")
 Environment: BRRDF_BUILD_JOBS (build parallelism, default: all cores),
@@ -42,6 +45,7 @@ out_root=out/campaign
 measure_full=${BRRDF_CAMPAIGN_MEASURE_FULL:-0}
 seed=1
 camera_address=127.0.0.2
+angle_step=
 orig_args=("$@")
 while [ $# -gt 0 ]; do
   case "$1" in
@@ -53,19 +57,31 @@ while [ $# -gt 0 ]; do
     --measure-full) measure_full=1; shift ;;
     --seed) [ $# -ge 2 ] || die "--seed needs a value"; seed=$2; shift 2 ;;
     --camera-address) [ $# -ge 2 ] || die "--camera-address needs a value"; camera_address=$2; shift 2 ;;
+    --angle-step) [ $# -ge 2 ] || die "--angle-step needs a value"; angle_step=$2; shift 2 ;;
     -h|--help) usage; exit 0 ;;
     *) usage >&2; die "unknown argument '$1'" ;;
   esac
 done
 [[ $seed =~ ^[0-9]+$ ]] || die "--seed must be a whole number, got '$seed'"
+if [ -n "$angle_step" ]; then
+  [[ $angle_step =~ ^[0-9]+$ ]] && [ "$angle_step" -ge 1 ] && [ "$angle_step" -le 72 ] ||
+    die "--angle-step must be a whole number of degrees 1…72 (at least 3 angles in 5…150°), got '$angle_step'"
+  [ "$quick" = 0 ] || die "--angle-step is for the full plan; --quick has its own 7 angles"
+fi
 [[ $camera_address =~ ^127\.[0-9]+\.[0-9]+\.[0-9]+$ ]] ||
   die "--camera-address must be a loopback address 127.x.y.z, got '$camera_address'"
 [ "$measure_full" = 1 ] || measure_full=0
 
 # --- 1. build (skipped inside the private network namespace: already done outside) -----------
 if [ -z "${BRRDF_CAMPAIGN_NETNS:-}" ]; then
-  [ -f build/build.ninja ] || cmake -S . -B build -G Ninja
-  cmake --build build -j "${BRRDF_BUILD_JOBS:-$(nproc)}" --target brrdf-sim brrdfd brrdfctl brrdf-campaign
+  # One build at a time: two campaigns started together would otherwise relink a binary the
+  # other is starting ("Text file busy").
+  mkdir -p build
+  (
+    flock 9
+    [ -f build/build.ninja ] || cmake -S . -B build -G Ninja
+    cmake --build build -j "${BRRDF_BUILD_JOBS:-$(nproc)}" --target brrdf-sim brrdfd brrdfctl brrdf-campaign
+  ) 9>build/.campaign-build.lock
   # What was built: the commit, and the tracked files that differ from it (summary.json "source").
   export BRRDF_CAMPAIGN_COMMIT=$(git rev-parse HEAD 2>/dev/null || echo unknown)
   export BRRDF_CAMPAIGN_MODIFIED=$(git status --porcelain --untracked-files=no 2>/dev/null | awk '{print $NF}' | tr '\n' ' ')
@@ -124,6 +140,12 @@ if [ "$quick" = 1 ]; then
   width=170 height=128 first=5 last=155 step=25 basis=5,80,155 capture_timeout=600
 else
   width=255 height=192 first=5 last=150 step=5 basis=5,70,150 capture_timeout=3600
+  if [ -n "$angle_step" ]; then
+    step=$angle_step
+    last=$((first + step * ((150 - first) / step)))
+    middle=$((first + step * ((70 - first + step / 2) / step)))
+    basis=$first,$middle,$last
+  fi
 fi
 capture_timeout=${BRRDF_CAMPAIGN_CAPTURE_TIMEOUT_S:-$capture_timeout}
 [ "$measure_full" = 1 ] && [ "$quick" = 0 ] && full_timeout=$((capture_timeout * 4)) || full_timeout=$capture_timeout

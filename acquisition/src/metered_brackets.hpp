@@ -19,6 +19,17 @@
 namespace brrdf::acquisition {
 
 constexpr std::size_t kMaxMeteredSamples = 20000;  // bounds the memory kept per pair
+
+/// The strictest a pixel's floor gets for its geometric factor (g / median g, floorScale): a
+/// rim pixel at g / median g = 0.07 (cosθi = 0.05, the rim cut) would otherwise ask σ 14× below
+/// the centre's — 16 s frames and repeats on a white diffuser, for pixels a bin averages with
+/// many others.
+constexpr float kMinFloorScale = 0.25f;
+
+/// A pixel's floor scale: its geometric factor over the median one, no stricter than kMinFloorScale.
+inline float floorScaleOf(double geometric, double medianGeometric) {
+  return medianGeometric > 0 ? std::max(kMinFloorScale, static_cast<float>(geometric / medianGeometric)) : 1.0f;
+}
 constexpr double kProbeUs = 16000.0;                // 16 ms shows the highlight of any material here
 constexpr int kClosedLoopRounds = 4;
 
@@ -235,7 +246,7 @@ private:
       std::vector<float> sorted = s.floorScale;
       std::nth_element(sorted.begin(), sorted.begin() + static_cast<std::ptrdiff_t>(sorted.size() / 2), sorted.end());
       const float reference = sorted[sorted.size() / 2];
-      for (float& g : s.floorScale) g = reference > 0 ? g / reference : 1.0f;
+      for (float& g : s.floorScale) g = floorScaleOf(g, reference);
     }
     return s;
   }

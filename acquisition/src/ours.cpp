@@ -375,8 +375,7 @@ private:
     for (const auto& [deg, a] : basis_) {
       std::vector<float> floorScale(static_cast<std::size_t>(a.f.rows()));  // as Metering meters: g / median g
       for (Eigen::Index i = 0; i < a.f.rows(); ++i)
-        floorScale[static_cast<std::size_t>(i)] =
-            a.medianGeometric > 0 ? static_cast<float>(a.geometric[i] / a.medianGeometric) : 1.0f;
+        floorScale[static_cast<std::size_t>(i)] = floorScaleOf(a.geometric[i], a.medianGeometric);
       for (std::size_t p = 0; p < pairs_.size(); ++p) {
         std::vector<float> rates(static_cast<std::size_t>(a.f.rows()));
         for (Eigen::Index i = 0; i < a.f.rows(); ++i)
