@@ -102,12 +102,6 @@ RunEngine::RunEngine(hal::Rig& rig, const EngineConfig& config) : rig_(rig), con
 
 namespace {
 
-double framesTimeS(const std::vector<double>& exposuresUs, const TimingModel& timing) {
-  double s = 0.0;
-  for (double t : exposuresUs) s += brrdf::timing::frameS(t, timing.readoutS);
-  return s;
-}
-
 /// The model's rig time of every step, walked in order from the default start, each with the
 /// exposures its strategy expects it to take.
 /// The strategy's predicted later steps follow the planned ones. `framesS`: of each step's time,
@@ -124,7 +118,7 @@ std::vector<double> stepTimesS(const std::vector<ExecStep>& planned, const Acqui
     ExecStep predicted = step;
     if (step.kind == StepKind::kMeasure) predicted.exposuresUs = strategy.predictedExposures(step);
     out.push_back(stepTimeS(predicted, state, pairs, limits, timing));
-    framesS.push_back(framesTimeS(predicted.exposuresUs, timing));
+    framesS.push_back(brrdf::timing::framesS(predicted.exposuresUs, timing.readoutS));
   }
   return out;
 }
@@ -195,7 +189,7 @@ struct RunEngine::Run {
   double modelTimeDoneS(std::size_t i) const {
     if (i >= estimatedStepS.size()) return 0.0;
     if (steps[i].kind != StepKind::kMeasure) return estimatedStepS[i];
-    return estimatedStepS[i] - estimatedFramesS[i] + framesTimeS(lastTaken, config.timing);
+    return estimatedStepS[i] - estimatedFramesS[i] + brrdf::timing::framesS(lastTaken, config.timing.readoutS);
   }
   std::vector<double> estimatedFramesS;
   std::vector<double> lastTaken;  // the exposures of the last measure step

@@ -7,6 +7,7 @@
 #include <limits>
 #include <map>
 #include <optional>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -15,6 +16,7 @@
 #include "brrdf/acquisition/plan.hpp"
 #include "brrdf/acquisition/strategy.hpp"
 #include "brrdf/core/metering.hpp"
+#include "brrdf/core/rig_timing.hpp"
 
 namespace brrdf::acquisition {
 
@@ -101,9 +103,8 @@ public:
     // highlight in a dim pair's long step gets its repeats; a bright diffuse body, whose step is
     // short frames already, gets few. What the budget leaves short is best effort.
     if (repeats.empty()) return repeats;
-    double stepS = 0.0;
-    for (double us : taken) stepS += us * 1e-6 + config_.timing.readoutS;
-    const double repeatS = repeats.front() * 1e-6 + config_.timing.readoutS;
+    const double stepS = timing::framesS(taken, config_.timing.readoutS);
+    const double repeatS = timing::frameS(repeats.front(), config_.timing.readoutS);
     const auto affordable = static_cast<std::size_t>(std::floor(kHighlightBudget * stepS / repeatS));
     const std::size_t room = step.exposuresUs.size() > taken.size() ? step.exposuresUs.size() - taken.size() : 0;
     repeats.resize(std::min({repeats.size(), affordable, room}));
@@ -243,9 +244,7 @@ private:
       s.floorScale.push_back(geometry.geometric[i]);
     }
     if (!s.floorScale.empty()) {
-      std::vector<float> sorted = s.floorScale;
-      std::nth_element(sorted.begin(), sorted.begin() + static_cast<std::ptrdiff_t>(sorted.size() / 2), sorted.end());
-      const float reference = sorted[sorted.size() / 2];
+      const double reference = medianOf(s.floorScale);
       for (float& g : s.floorScale) g = floorScaleOf(g, reference);
     }
     return s;
@@ -309,10 +308,16 @@ protected:
     for (std::size_t j = chosen.size(); j < k && j < pairs_.size(); ++j) chosen.push_back(static_cast<std::int32_t>(j));
     std::sort(chosen.begin(), chosen.end());
     chosen.erase(std::unique(chosen.begin(), chosen.end()), chosen.end());
+    return steeredSteps(chosen);
+  }
+
+  /// `pairs` (in the order given) at every non-basis angle of the plan after `afterDeg`.
+  std::vector<ExecStep> steeredSteps(std::span<const std::int32_t> pairs,
+                                     double afterDeg = -std::numeric_limits<double>::infinity()) const {
     std::vector<ExecStep> out;
     for (double deg : plan_.turntableDeg) {
-      if (std::find(plan_.basisDeg.begin(), plan_.basisDeg.end(), deg) != plan_.basisDeg.end()) continue;
-      for (ExecStep& e : stepsForAngle(deg, chosen, plan_.bracket, 0)) out.push_back(std::move(e));
+      if (deg <= afterDeg || std::find(plan_.basisDeg.begin(), plan_.basisDeg.end(), deg) != plan_.basisDeg.end()) continue;
+      for (ExecStep& e : stepsForAngle(deg, pairs, plan_.bracket, 0)) out.push_back(std::move(e));
     }
     return out;
   }

@@ -258,8 +258,7 @@ public:
   FollowUp stepDone(const MeasuredStep& m) override {
     remember(m);
     const auto pair = static_cast<std::size_t>(m.step.pairIndex);
-    double cost = 0;
-    for (double t : m.exposuresUs) cost += t * 1e-6 + config_.timing.readoutS;
+    const double cost = timing::framesS(m.exposuresUs, config_.timing.readoutS);
     const double deg = m.step.turntableDeg;
     if (m.step.basis) {
       auto it = basis_.find(deg);
@@ -324,12 +323,9 @@ private:
   }
   /// The chosen pairs at every non-basis angle after `afterDeg`.
   std::vector<ExecStep> steeredAngles(double afterDeg) const {
-    std::vector<ExecStep> out;
-    for (double deg : plan_.turntableDeg) {
-      if (deg <= afterDeg || std::find(plan_.basisDeg.begin(), plan_.basisDeg.end(), deg) != plan_.basisDeg.end()) continue;
-      for (ExecStep& e : stepsFor(deg, selection_.pairs)) out.push_back(std::move(e));
-    }
-    return out;
+    std::vector<std::int32_t> chosen(selection_.pairs.begin(), selection_.pairs.end());
+    std::sort(chosen.begin(), chosen.end());  // excitation-major: the illumination filter moves least
+    return steeredSteps(chosen, afterDeg);
   }
 
   PcaModel mergedModel() const {

@@ -103,10 +103,7 @@ private:
     std::vector<std::int32_t> chosen;
     for (std::size_t p : planner_.selectedPairs()) chosen.push_back(static_cast<std::int32_t>(p));
     std::sort(chosen.begin(), chosen.end());  // excitation-major: the illumination filter moves least
-    for (double deg : plan_.turntableDeg) {
-      if (std::find(plan_.basisDeg.begin(), plan_.basisDeg.end(), deg) != plan_.basisDeg.end()) continue;
-      for (ExecStep& e : stepsForAngle(deg, chosen, plan_.bracket, 0)) out.measureLater.push_back(std::move(e));
-    }
+    out.measureLater = steeredSteps(chosen);
   }
 
   AdaptivePlanner planner_;

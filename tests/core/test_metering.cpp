@@ -47,6 +47,14 @@ struct Camera {
     return m;
   }
   [[nodiscard]] double darkRateDnPerS() const { return darkCurrentEPerS * gainDnPerElectron; }
+  /// A metering target for this camera's dark current.
+  [[nodiscard]] MeteringTarget target(double snr, double floorRateDnPerS) const {
+    MeteringTarget t;
+    t.darkRateDnPerS = darkRateDnPerS();
+    t.snr = snr;
+    t.floorRateDnPerS = floorRateDnPerS;
+    return t;
+  }
 };
 
 double requiredVariance(double rate, const MeteringTarget& target) {
@@ -320,10 +328,7 @@ TEST_CASE("a per-pixel floor scale: a pixel whose bin value is r / g needs its f
   const Camera camera;
   const SensorNoiseModel noise = camera.model();
   const ExposureLadder ladder = ExposureLadder::paper();
-  MeteringTarget target;
-  target.darkRateDnPerS = camera.darkRateDnPerS();
-  target.snr = 100.0;
-  target.floorRateDnPerS = 5000.0;
+  MeteringTarget target = camera.target(100.0, 5000.0);
   // Two dark pixels (rate 10 DN/s): at scale 1 σ ≤ 50 DN/s, at scale 0.1 (the rim) σ ≤ 5 DN/s.
   const std::vector<float> rates{10.0f, 10.0f};
   const Bracket plain = meterBracket(rates, ladder, noise, target);
@@ -390,10 +395,7 @@ TEST_CASE("the highlight pass: repeats bring the pixels above the threshold to t
   const Camera camera;
   const SensorNoiseModel noise = camera.model();
   const ExposureLadder ladder = ExposureLadder::paper();
-  MeteringTarget target;
-  target.darkRateDnPerS = camera.darkRateDnPerS();
-  target.snr = 300.0;
-  target.floorRateDnPerS = 1e4;
+  MeteringTarget target = camera.target(300.0, 1e4);
   // A diffuse body at 2·10⁴ DN/s and a highlight of 20 pixels at 4·10⁶ DN/s, metered for SNR 300.
   std::vector<float> rates(1000, 2e4f);
   rates.insert(rates.end(), 20, 4e6f);

@@ -4,6 +4,8 @@
 // only differ in what is configured, never in how it is computed.
 #pragma once
 
+#include <vector>
+
 namespace brrdf::timing {
 
 /// A symmetric-or-not trapezoidal move of |distanceDeg|: accelerate at accelDegS2 to speedDegS,
@@ -20,5 +22,12 @@ namespace brrdf::timing {
 
 /// One camera frame: its exposure, then its readout (frames expose one after another).
 [[nodiscard]] inline double frameS(double exposureUs, double readoutS) { return exposureUs * 1e-6 + readoutS; }
+
+/// A series of frames taken one after another: Σ frameS.
+[[nodiscard]] inline double framesS(const std::vector<double>& exposuresUs, double readoutS) {
+  double s = 0.0;
+  for (double us : exposuresUs) s += frameS(us, readoutS);
+  return s;
+}
 
 }  // namespace brrdf::timing
