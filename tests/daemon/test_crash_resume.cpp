@@ -75,7 +75,9 @@ TEST_CASE("kill -9 of brrdfd at random moments: the session resumes, no frame lo
   auto daemon = std::make_unique<DaemonProcess>(dir / "brrdfd.toml", log);
   auto clients = std::make_unique<Clients>(fastReconnectChannel(address));
   REQUIRE(waitReady(*clients, 20));
-  const v1::Plan plan = smallFullPlan({20, 35, 50, 65, 80, 95, 110, 125});
+  // 15 angles: enough steps that five kill rounds fit before the session ends, however fast
+  // the resumed daemon works while its client reconnects (8 angles ended after 2 kills once).
+  const v1::Plan plan = smallFullPlan({20, 27, 35, 42, 50, 57, 65, 72, 80, 87, 95, 102, 110, 117, 125});
   grpc::Status status;
   const v1::Session created = clients->create(plan, "crash", &status);
   INFO(status.error_message());
