@@ -5,6 +5,7 @@ find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 add_library(brrdf_core STATIC
   src/spectral.cpp
   src/band.cpp
+  src/calibration.cpp
   src/colour.cpp
   src/cie_tables.cpp
   src/hdr.cpp

@@ -15,11 +15,13 @@
 #include <optional>
 #include <memory>
 #include <set>
+#include <sstream>
 #include <thread>
 #include <utility>
 
 #include <spdlog/spdlog.h>
 
+#include "brrdf/core/error.hpp"
 #include "brrdf/core/geometry.hpp"
 #include "brrdf/core/hdr.hpp"
 #include "brrdf/core/metering.hpp"
@@ -431,6 +433,7 @@ struct RunEngine::Run {
                                   std::to_string(meta.frameWidthPx) + "×" + std::to_string(meta.frameHeightPx)};
       pipeline = std::make_unique<StepPipeline>(config.rig.geometry, widthPx, heightPx, binning, config.noise);
       if (config.calibration) pipeline->setCalibration(config.calibration);
+      if (config.radiometric) useRadiometricCalibration(*config.radiometric);
       limits = rigLimitsOf(rig, config);
       steps = expandPlan(plan, pairs);
       steps.resize(1);  // the dark series; the strategy plans the rest
@@ -464,7 +467,7 @@ struct RunEngine::Run {
       for (std::size_t p = 0; p < pairs.size(); ++p)
         if (table.hasData(p)) withData.push_back(p);
       fillInParallel(withData);
-      for (std::size_t p : withData) writer.writeTableSlab(p, slabOf(p));
+      writeFinishedTable(withData);
       for (const std::string& d : strategy->finish()) decide(d);
       return {RunOutcome::kDone, "all " + std::to_string(steps.size()) + " steps measured"};
     } catch (const Interrupted&) {
@@ -481,6 +484,64 @@ struct RunEngine::Run {
       notice(Severity::kError, "", e.what());
       return {RunOutcome::kFailed, std::string("engine: ") + e.what()};
     }
+  }
+
+  /// The calibration's scale for the plan's pairs (by wavelength), and whether its crosstalk
+  /// correction applies: only when the plan measures exactly the calibration's pairs.
+  void useRadiometricCalibration(const RadiometricCalibration& cal) {
+    std::vector<double> scale(pairs.size());
+    for (std::size_t p = 0; p < pairs.size(); ++p) {
+      std::optional<std::size_t> c;
+      for (std::size_t q = 0; q < cal.excitationNm.size() && !c; ++q)
+        if (std::abs(cal.excitationNm[q] - pairs[p].excitationNm) < 1e-6 && std::abs(cal.emissionNm[q] - pairs[p].emissionNm) < 1e-6) c = q;
+      if (!c)
+        throw brrdf::InvalidInput("calibration: no scale for pair (" + std::to_string(pairs[p].excitationNm) + ", " +
+                           std::to_string(pairs[p].emissionNm) + ") nm — the calibration measured other pairs; calibrate with this plan's grid");
+      scale[p] = cal.scale(static_cast<Eigen::Index>(*c));
+    }
+    crosstalkApplies = cal.excitationNm.size() == pairs.size();
+    for (std::size_t p = 0; p < pairs.size() && crosstalkApplies; ++p)
+      crosstalkApplies = std::abs(cal.excitationNm[p] - pairs[p].excitationNm) < 1e-6 && std::abs(cal.emissionNm[p] - pairs[p].emissionNm) < 1e-6;
+    pipeline->setCalibration([scale = std::move(scale)](std::size_t p) { return scale[p]; });
+    if (!crosstalkApplies)
+      notice(Severity::kWarning, "", "calibration: the plan measures " + std::to_string(pairs.size()) + " of the calibration's " +
+                                         std::to_string(cal.excitationNm.size()) +
+                                         " pairs, so the table is scaled but not corrected for crosstalk (that needs every diagonal pair)");
+  }
+  bool crosstalkApplies = false;
+
+  /// The finished table into the file: with a calibration, every bin's off-diagonal entries less
+  /// the crosstalk of its own diagonal (core correctCrosstalk), the diagonal's noise carried into
+  /// the variance. The in-memory table stays as measured (uncorrected), so a resume replays the
+  /// same data.
+  void writeFinishedTable(const std::vector<std::size_t>& withData) {
+    std::vector<store::TableSlab> slabs(pairs.size());
+    for (std::size_t p : withData) slabs[p] = slabOf(p);
+    if (config.radiometric && crosstalkApplies) {
+      const std::size_t n = table.binCount();
+      std::vector<float> values(pairs.size()), variances(pairs.size());
+      std::size_t binsCorrected = 0, binsLeft = 0;
+      for (std::size_t b = 0; b < n; ++b) {
+        bool anyOff = false;
+        for (std::size_t p = 0; p < pairs.size(); ++p) {
+          const bool known = !slabs[p].mean.empty() && slabs[p].state[b] != static_cast<std::uint8_t>(BinState::kEmpty);
+          values[p] = known ? slabs[p].mean[b] : std::numeric_limits<float>::quiet_NaN();
+          variances[p] = known ? slabs[p].variance[b] : std::numeric_limits<float>::quiet_NaN();
+          anyOff = anyOff || (known && pairs[p].excitationNm != pairs[p].emissionNm);
+        }
+        if (!anyOff) continue;
+        if (correctCrosstalk(*config.radiometric, values, variances) > 0) ++binsLeft;
+        else ++binsCorrected;
+        for (std::size_t p = 0; p < pairs.size(); ++p)
+          if (!slabs[p].mean.empty() && std::isfinite(values[p])) slabs[p].mean[b] = values[p], slabs[p].variance[b] = variances[p];
+      }
+      std::ostringstream d;
+      d << "crosstalk: the table's off-diagonal entries less the reflected light the filters leak into them (leakage "
+        << config.radiometric->leakage << " fitted by the calibration), " << binsCorrected << " bins corrected";
+      if (binsLeft > 0) d << ", " << binsLeft << " left as measured (a diagonal pair had no value there)";
+      decide(d.str());
+    }
+    for (std::size_t p : withData) writer.writeTableSlab(p, slabs[p]);
   }
 
   /// The fill of the table's empty bins, one pair per task on every core: the pairs are

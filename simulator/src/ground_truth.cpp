@@ -90,7 +90,7 @@ double truthEntry(const Material& material, const Dirs& dirs, const SampledSpect
   return sum / n;
 }
 
-GroundTruth::GroundTruth(Material material, PairSet pairs, const BandSet& bands)
+GroundTruth::GroundTruth(Material material, PairSet pairs, const BandSet& bands, TruthCrosstalk crosstalk)
     : material_(std::move(material)), pairs_(std::move(pairs)) {
   if (bands.illumination.size() != pairs_.excitationGrid().size() ||
       bands.detection.size() != pairs_.emissionGrid().size())
@@ -115,7 +115,11 @@ GroundTruth::GroundTruth(Material material, PairSet pairs, const BandSet& bands)
     const std::vector<double> c = material_.lobeResponses(bands.illumination[i], bands.detection[o]);
     const auto row = static_cast<Eigen::Index>(p);
     normalisation_(row) = n;
-    for (std::size_t k = 0; k < lobes; ++k) responses_(row, static_cast<Eigen::Index>(k)) = c[k] / n;
+    const bool offDiagonal = pair.emissionNm != pair.excitationNm;
+    for (std::size_t k = 0; k < lobes; ++k) {
+      const bool leaked = offDiagonal && crosstalk == TruthCrosstalk::kCrosstalkRemoved && material_.lobes()[k].hasDiagonal();
+      responses_(row, static_cast<Eigen::Index>(k)) = leaked ? 0.0 : c[k] / n;
+    }
   }
 }
 
@@ -159,6 +163,37 @@ Eigen::VectorXd truthSample(const Material& material, const Dirs& dirs, const Pa
 BinnedTable truthTable(const Material& material, const PairSet& pairs,
                        const AngularBinning& binning, const BandSet& bands) {
   return GroundTruth(material, pairs, bands).table(binning);
+}
+
+SampledTruth sampledTruth(const GroundTruth& truth, const RigGeometry& geometry, std::span<const double> anglesDeg,
+                          const AngularBinning& binning) {
+  const std::size_t bins = binning.binCount();
+  const std::size_t P = truth.pairs().size();
+  std::vector<double> sum(P * bins, 0.0);
+  SampledTruth out;
+  out.count.assign(bins, 0);
+  for (const double beta : anglesDeg) {
+    RigGeometry g = geometry;
+    g.betaDeg = beta;
+    const SphereView view = computeSphereView(g);
+    const std::vector<float> factor = computeGeometricFactor(g, view);
+    const BinIndexImage index = computeBinIndexImage(g, binning);
+    for (std::size_t i = 0; i < index.bin.size(); ++i) {
+      if (index.bin[i] < 0 || !(factor[i] > 0)) continue;
+      const Eigen::Vector3d n = view.normal[i].cast<double>(), wi = view.wi[i].cast<double>(), wo = view.wo[i].cast<double>();
+      const Eigen::Vector3d h = (wi + wo).normalized();
+      const Dirs d{n.dot(wi), n.dot(wo), n.dot(h), wi.dot(h)};
+      const Eigen::VectorXd s = truth.sample(d);
+      const auto b = static_cast<std::size_t>(index.bin[i]);
+      for (std::size_t q = 0; q < P; ++q) sum[q * bins + b] += s(static_cast<Eigen::Index>(q));
+      ++out.count[b];
+    }
+  }
+  out.value.assign(P, std::vector<float>(bins, 0.0f));
+  for (std::size_t q = 0; q < P; ++q)
+    for (std::size_t b = 0; b < bins; ++b)
+      if (out.count[b] > 0) out.value[q][b] = static_cast<float>(sum[q * bins + b] / out.count[b]);
+  return out;
 }
 
 }  // namespace brrdf::sim

@@ -196,3 +196,49 @@ TEST_CASE("speckled truth turns redder towards grazing view", "[sim][truth]") {
   };
   CHECK(ratio(1.3) > 1.3 * ratio(0.0));
 }
+
+TEST_CASE("crosstalk-removed truth: a non-fluorescent material is 0 off the diagonal, fluorescence keeps its band integral",
+          "[sim][truth]") {
+  const PairSet pairs;
+  const Dirs d = Dirs::fromLocal(direction(0.3, 0.0), direction(0.5, 2.0));
+  const brrdf::BandSet bands = makeBandSet(pairs, modelWith(1e-2));
+  for (const std::string name : {"spectralon", "glossy-paint", "fluorescent-orange"}) {
+    INFO(name);
+    const Material m = loadMaterial(name, kLibrary);
+    const GroundTruth asMeasured(m, pairs, bands), removed(m, pairs, bands, TruthCrosstalk::kCrosstalkRemoved);
+    const Eigen::VectorXd a = asMeasured.sample(d), r = removed.sample(d);
+    for (const std::size_t p : pairs.diagonalIndices()) CHECK(r(static_cast<Eigen::Index>(p)) == a(static_cast<Eigen::Index>(p)));
+    double reradiated = 0.0;
+    for (const std::size_t p : pairs.offDiagonalIndices()) {
+      const auto row = static_cast<Eigen::Index>(p);
+      CHECK(r(row) >= 0.0);
+      CHECK(r(row) < a(row) + 1e-15);  // only the leaked reflection is gone
+      reradiated = std::max(reradiated, r(row));
+    }
+    if (m.isFluorescent()) CHECK(reradiated > 0.01);
+    else CHECK(reradiated == 0.0);
+  }
+}
+
+TEST_CASE("sampledTruth averages the truth over the pixels the pipeline bins", "[sim][truth]") {
+  const Material spectralon = loadMaterial("spectralon", kLibrary);
+  const PairSet pairs;
+  const GroundTruth gt(spectralon, pairs, makeBandSet(pairs, modelWith(1e-3)));
+  brrdf::RigGeometry rig = brrdf::RigGeometry::defaultRig(0.0);
+  rig.camera = rig.camera.resizedTo(85, 64);
+  const std::vector<double> angles{30, 90};
+  const SampledTruth t = sampledTruth(gt, rig, angles, AngularBinning(16));
+  std::size_t bins = 0, pixels = 0;
+  for (std::size_t b = 0; b < t.count.size(); ++b) {
+    if (t.count[b] == 0) {
+      CHECK(t.value[*pairs.indexOf(560, 560)][b] == 0.0f);
+      continue;
+    }
+    ++bins, pixels += t.count[b];
+    CHECK(t.value[*pairs.indexOf(560, 560)][b] == Approx(0.99 / kPi).epsilon(1e-6));  // Lambertian: ρ/π at every bin
+  }
+  CHECK(bins > 50);
+  // The pixels binned at both angles (the lit, seen sphere inside the rim cut): a few thousand at 85×64.
+  CHECK(pixels > 1000);
+  CHECK(pixels < 2 * 85 * 64);
+}

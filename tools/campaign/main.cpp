@@ -314,50 +314,18 @@ TruthValues binCentreTruth(const sim::GroundTruth& gt, const store::SessionMetad
   return t;
 }
 
-/// The truth averaged over the directions the rig samples each bin with: every pixel of the
-/// sphere the pipeline bins (lit, seen, inside the rim cut) at every angle of the plan, through
-/// the same bin-index image the engine computes.
+/// The truth averaged over the directions the rig samples each bin with (sim::sampledTruth), in
+/// the file's pair order.
 TruthValues sampledTruth(const sim::GroundTruth& gt, const sim::SimRigConfig& rig, const store::SessionMetadata& m,
                          std::size_t bins) {
-  const AngularBinning binning(m.tableResolution);
-  const std::size_t P = gt.pairs().size();
-  std::vector<double> sum(P * bins, 0.0);
-  std::vector<std::uint32_t> count(bins, 0);
-  for (const double beta : m.anglesDeg) {
-    RigGeometry g = rig.geometry;
-    g.betaDeg = beta;
-    const SphereView view = computeSphereView(g);
-    const std::vector<float> factor = computeGeometricFactor(g, view);
-    const BinIndexImage index = computeBinIndexImage(g, binning);
-    for (std::size_t i = 0; i < index.bin.size(); ++i) {
-      if (index.bin[i] < 0 || !(factor[i] > 0)) continue;
-      const Eigen::Vector3d n = view.normal[i].cast<double>(), wi = view.wi[i].cast<double>(),
-                            wo = view.wo[i].cast<double>();
-      sim::Dirs d;
-      d.cosThetaI = n.dot(wi);
-      d.cosThetaO = n.dot(wo);
-      const Eigen::Vector3d h = (wi + wo).normalized();
-      d.cosThetaH = n.dot(h);
-      d.cosThetaD = wi.dot(h);
-      const Eigen::VectorXd s = gt.sample(d);
-      const auto b = static_cast<std::size_t>(index.bin[i]);
-      for (std::size_t q = 0; q < P; ++q) sum[q * bins + b] += s(static_cast<Eigen::Index>(q));
-      ++count[b];
-    }
-  }
+  const sim::SampledTruth sampled = sim::sampledTruth(gt, rig.geometry, m.anglesDeg, AngularBinning(m.tableResolution));
   TruthValues t;
   t.valid.assign(bins, 0);
-  for (std::size_t b = 0; b < bins; ++b) t.valid[b] = count[b] > 0 ? 1 : 0;
+  for (std::size_t b = 0; b < bins; ++b) t.valid[b] = sampled.count[b] > 0 ? 1 : 0;
   for (std::size_t p = 0; p < m.excitationNm.size(); ++p) {
     const auto q = gt.pairs().indexOf(m.excitationNm[p], m.emissionNm[p]);
     t.q.push_back(q ? *q : SIZE_MAX);
-    std::vector<float> v;
-    if (q) {
-      v.assign(bins, 0.0f);
-      for (std::size_t b = 0; b < bins; ++b)
-        if (count[b] > 0) v[b] = static_cast<float>(sum[*q * bins + b] / count[b]);
-    }
-    t.value.push_back(std::move(v));
+    t.value.push_back(q ? sampled.value[*q] : std::vector<float>{});
   }
   return t;
 }

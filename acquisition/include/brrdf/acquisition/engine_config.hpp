@@ -6,9 +6,11 @@
 
 #include <chrono>
 #include <cstdint>
+#include <memory>
 
 #include "brrdf/acquisition/pipeline.hpp"
 #include "brrdf/acquisition/plan.hpp"
+#include "brrdf/core/calibration.hpp"
 #include "brrdf/core/hdr.hpp"
 #include "brrdf/hal/rig_config.hpp"
 
@@ -24,6 +26,11 @@ struct EngineConfig {
   /// The per-pair scale the pipeline divides by (empty: uncalibrated, 1). A study with a
   /// simulator's exactly known band normalisation sets it; a calibration session will.
   CalibrationHook calibration;
+  /// A radiometric calibration (a calibration session's result, core/calibration.hpp): its
+  /// per-pair scale replaces `calibration` (pairs matched by wavelength; a plan pair it lacks is
+  /// an error), and when the plan measures the calibration's pair set the finished table's
+  /// off-diagonal entries are corrected for the filters' crosstalk.
+  std::shared_ptr<const RadiometricCalibration> radiometric;
 };
 
 /// A timeout of the config (seconds) as the HAL takes it.

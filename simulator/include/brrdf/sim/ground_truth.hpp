@@ -2,11 +2,15 @@
 #pragma once
 
 #include <cstddef>
+#include <cstdint>
+#include <span>
 #include <vector>
 
 #include <Eigen/Core>
 
 #include "brrdf/core/band.hpp"
+#include "brrdf/core/calibration.hpp"
+#include "brrdf/core/geometry.hpp"
 #include "brrdf/core/rusinkiewicz.hpp"
 #include "brrdf/core/spectral.hpp"
 #include "brrdf/core/table.hpp"
@@ -14,14 +18,10 @@
 
 namespace brrdf::sim {
 
-/// The spectra a pair is measured with. illumination[i] is the spectral irradiance reaching the
-/// sample for excitation-grid wavelength i (source × illumination band, or an LED); detection[o]
-/// is the detection band × camera QE for emission-grid wavelength o. Relative units: the truth
-/// divides them out (see pairNormalisation).
-struct BandSet {
-  std::vector<SampledSpectrum> illumination;
-  std::vector<SampledSpectrum> detection;
-};
+/// The spectra a pair is measured with (core's, calibration.hpp): illumination[i] per excitation-
+/// grid wavelength, detection[o] per emission-grid wavelength. Relative units: the truth divides
+/// them out (see pairNormalisation).
+using brrdf::BandSet;
 
 /// How makeBandSet builds a BandSet: the rig's filters, source, QE and LEDs.
 struct BandModel {
@@ -55,13 +55,21 @@ struct BandModel {
                                 const SampledSpectrum& illumination,
                                 const SampledSpectrum& detection, double shiftNm);
 
+/// What the truth of an off-diagonal pair holds of the wavelength-preserving lobes (body
+/// reflection, coat): kAsMeasured keeps the light the bands' crosstalk leaks into the pair (what
+/// an uncorrected capture sees); kCrosstalkRemoved drops it — the truth a crosstalk-corrected,
+/// calibrated table is scored against (a non-fluorescent material is 0 off the diagonal there;
+/// fluorescence keeps its band integral, leakage included).
+enum class TruthCrosstalk : std::uint8_t { kAsMeasured, kCrosstalkRemoved };
+
 /// A material's truth over a pair set: the band integrals are done once here (pairs × lobes),
 /// so each direction pair costs one small matrix–vector product.
 class GroundTruth {
 public:
   /// Throws InvalidInput when `bands` does not match the grids of `pairs` or a pair's bands do
   /// not overlap at all (N = 0).
-  GroundTruth(Material material, PairSet pairs, const BandSet& bands);
+  GroundTruth(Material material, PairSet pairs, const BandSet& bands,
+              TruthCrosstalk crosstalk = TruthCrosstalk::kAsMeasured);
 
   [[nodiscard]] const Material& material() const { return material_; }
   [[nodiscard]] const PairSet& pairs() const { return pairs_; }
@@ -85,6 +93,17 @@ private:
   Eigen::MatrixXd responses_;
   Eigen::VectorXd normalisation_;
 };
+
+/// The truth averaged over the directions a rig samples each bin with: every pixel of the sphere
+/// the pipeline bins (lit, seen, inside the rim cut: core's computeBinIndexImage and
+/// computeGeometricFactor) at every angle, as the engine bins them. value[pair][bin] in the
+/// GroundTruth's pair order (0 where count is 0).
+struct SampledTruth {
+  std::vector<std::vector<float>> value;
+  std::vector<std::uint32_t> count;  ///< pixels per bin over all angles
+};
+[[nodiscard]] SampledTruth sampledTruth(const GroundTruth& truth, const RigGeometry& geometry,
+                                        std::span<const double> anglesDeg, const AngularBinning& binning);
 
 /// GroundTruth(material, pairs, bands).sample(dirs): the 170-vector for one direction pair.
 [[nodiscard]] Eigen::VectorXd truthSample(const Material& material, const Dirs& dirs,

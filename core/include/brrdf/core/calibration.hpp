@@ -1,0 +1,128 @@
+// calibration.hpp — radiometric calibration maths: per-pair scale s(λi, λo) from a measurement
+// of a wavelength-preserving reference (Spectralon), the filters' crosstalk as a matrix, and the
+// correction of a measured table for the reflected light that crosstalk puts off the diagonal.
+//
+// The model. A pair (λi, λo) sees, per pixel and per unit of the geometric factor,
+//     rate = A · ∫∫ I_i(λ) K(λ, λ') D_o(λ') dλ dλ'
+// with I_i the light reaching the sample through the illumination band, D_o the detection band ×
+// the camera's QE and A the rig's unknown photometric constant. The table's entry is rate / s_p
+// with s_p = A · N_p, N_p = ∫ I_i(λ) D_o(λ + λo − λi) dλ: the response to an ideal white that
+// moves every photon by the pair's nominal shift (the diagonal: the response to a perfect white).
+// A Spectralon of certified reflectance ρ gives A · N_p on the diagonal (its entry is the
+// band-averaged ρ/π there); the off-diagonal s_p follow from the diagonal's and the ratio
+// N_p / N_diag of the rig's nominal transmission curves — the paper's (§4.2) "along with the
+// transmission curves for the illumination and detection branch".
+//
+// Crosstalk. A wavelength-preserving material of reflectance ρ(λ) puts
+//     R_p = ∫ I_i(λ) D_o(λ) ρ(λ)/π dλ / N_p
+// into an off-diagonal pair: the bands' main lobes overlap (20 nm apart, ~15 nm wide) and their
+// out-of-band floor (the "leakage", a fraction of the peak) passes every other wavelength.
+// With ρ/π written as hat-function interpolation between knots at the diagonal wavelengths,
+// R_p = Σ_j W_pj (ρ/π)_j (W: pairs × diagonal wavelengths). A table's diagonal holds band
+// averages, f_diag = B (ρ/π)_knots with B the diagonal pairs' rows of W, so the leak is
+// R = X f_diag with X = W B⁻¹: the crosstalk matrix the calibration stores. The leakage is the
+// least known part of a filter; the calibration fits it to the Spectralon's off-diagonal
+// entries (which are R_p of a flat ρ) and takes W at the fitted leakage.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <functional>
+#include <span>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "brrdf/core/spectral.hpp"
+
+namespace brrdf {
+
+/// The spectra a pair set is measured with: illumination[i] reaches the sample for excitation-grid
+/// wavelength i (source × illumination band, or an LED); detection[o] is detection band × camera
+/// QE for emission-grid wavelength o. Relative units: everything here uses their ratios.
+struct BandSet {
+  std::vector<SampledSpectrum> illumination;
+  std::vector<SampledSpectrum> detection;
+};
+
+/// What a pair set's bands imply for calibration (one evaluation of the nominal curves).
+struct PairResponseModel {
+  Eigen::VectorXd normalisation;           ///< N_p per pair (PairSet order), relative units
+  std::vector<std::size_t> diagonalPairs;  ///< the pair index of each diagonal wavelength j
+  std::vector<double> diagonalNm;          ///< λ_j, ascending
+  /// W (pairs × diagonal wavelengths): the entry a wavelength-preserving material puts into
+  /// pair p, per unit of its diagonal entry at λ_j. A diagonal pair's row holds the weights of
+  /// its own band average (sums to 1); an off-diagonal pair's row is the crosstalk.
+  Eigen::MatrixXd reflected;
+};
+
+/// Evaluates N and W on the knots of each illumination spectrum (trapezoid rule; the detection
+/// spectrum and the hat functions are read at those knots, the detection shifted for N). ρ is
+/// interpolated linearly between the diagonal wavelengths and held constant beyond them.
+/// Throws InvalidInput when the band set does not match the pair set's grids, the pair set has
+/// no diagonal pair or a pair's normalisation is not positive.
+[[nodiscard]] PairResponseModel pairResponseModel(const PairSet& pairs, const BandSet& bands);
+
+/// The band-averaged value of `spectrum` in each diagonal pair: ∫ I_j D_j s / ∫ I_j D_j.
+[[nodiscard]] Eigen::VectorXd bandAveraged(const PairSet& pairs, const BandSet& bands, const SampledSpectrum& spectrum);
+
+/// A reference measurement, per pair: the mean of rate / geometric factor (DN/s, uncalibrated
+/// table entry) over the well-sampled bins and the variance of that mean.
+struct ReferenceMeasurement {
+  Eigen::VectorXd mean;
+  Eigen::VectorXd varianceOfMean;
+};
+
+/// One pair's reference figure from its table bins (a Lambertian target has one value at every
+/// bin): the count-weighted mean over the bins marked measured (state 1) with ≥ minCount samples,
+/// and the variance of that mean from the pooled spread of the samples.
+struct PooledMean {
+  double mean = 0.0;
+  double varianceOfMean = 0.0;
+  std::uint64_t samples = 0;
+  std::size_t bins = 0;
+};
+/// Throws InvalidInput on spans of different lengths.
+[[nodiscard]] PooledMean pooledMean(std::span<const float> mean, std::span<const float> variance,
+                                    std::span<const std::uint32_t> count, std::span<const std::uint8_t> state,
+                                    std::uint32_t minCount);
+
+struct RadiometricCalibration {
+  std::vector<double> excitationNm, emissionNm;  ///< the pairs, PairSet order
+  Eigen::VectorXd scale;          ///< s_p: table entry (DN/s per geometric unit) per sr⁻¹
+  Eigen::VectorXd scaleVariance;  ///< variance of s_p from the reference's noise
+  std::vector<std::size_t> diagonalPairs;
+  std::vector<double> diagonalNm;
+  /// X (pairs × diagonal wavelengths), calibrated units: f_p −= Σ_j X_pj f_j. Diagonal rows 0.
+  Eigen::MatrixXd crosstalk;
+  double leakage = 0.0;           ///< the filters' out-of-band floor the crosstalk was fitted with
+  double nominalLeakage = 0.0;    ///< the rig config's
+  /// The reference's off-diagonal entries against the fitted crosstalk: RMS of the residual in
+  /// units of its noise (≈ 1 when the model explains the reference), over the pairs used.
+  double crosstalkResidualSigma = 0.0;
+  std::size_t crosstalkPairsUsed = 0;
+};
+
+/// The nominal band set at a given leakage (both filters' out-of-band floor, fraction of peak):
+/// what the rig config's transmission curves give.
+using NominalBands = std::function<BandSet(double leakage)>;
+
+/// Fits the calibration from a reference of certified reflectance `targetReflectance` (ρ,
+/// dimensionless) measured through every pair: s on the diagonal from ρ's band average, the
+/// off-diagonal s from N's nominal ratios (the diagonal at λi, or at λo where λi has none), the
+/// leakage by least squares of the reference's off-diagonal entries against W(leakage)·ρ/π
+/// (log-spaced scan over [1e-7, 0.2], then golden section), and X = W at the fitted leakage.
+/// Throws InvalidInput for a measurement that does not match the pairs, a non-positive diagonal
+/// or a reflectance outside (0, 1.2].
+[[nodiscard]] RadiometricCalibration fitRadiometricCalibration(const PairSet& pairs, const ReferenceMeasurement& reference,
+                                                               const SampledSpectrum& targetReflectance,
+                                                               const NominalBands& nominalBands, double nominalLeakage);
+
+/// One bin's calibrated values over every pair, corrected in place: off-diagonal f_p −= Σ_j X_pj
+/// f_j, variance_p += Σ_j X_pj² variance_j (the diagonal's noise carried into the correction).
+/// Entries whose diagonal inputs are not finite (no data) are left as they are and reported in
+/// the return value (the number of pairs that could not be corrected).
+std::size_t correctCrosstalk(const RadiometricCalibration& calibration, std::span<float> values, std::span<float> variances);
+
+}  // namespace brrdf

@@ -1,0 +1,330 @@
+// calibration.cpp — N and W from band spectra, the calibration fit, the crosstalk correction.
+#include "brrdf/core/calibration.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+#include <optional>
+
+#include <Eigen/LU>
+
+#include "brrdf/core/error.hpp"
+
+namespace brrdf {
+namespace {
+
+/// Hat function j of the diagonal wavelengths at λ (constant beyond the two ends).
+double hat(std::span<const double> knotsNm, std::size_t j, double lambdaNm) {
+  const std::size_t n = knotsNm.size();
+  if (n == 1) return 1.0;
+  if (lambdaNm <= knotsNm.front()) return j == 0 ? 1.0 : 0.0;
+  if (lambdaNm >= knotsNm.back()) return j + 1 == n ? 1.0 : 0.0;
+  if (j > 0 && lambdaNm >= knotsNm[j - 1] && lambdaNm <= knotsNm[j])
+    return (lambdaNm - knotsNm[j - 1]) / (knotsNm[j] - knotsNm[j - 1]);
+  if (j + 1 < n && lambdaNm >= knotsNm[j] && lambdaNm <= knotsNm[j + 1])
+    return (knotsNm[j + 1] - lambdaNm) / (knotsNm[j + 1] - knotsNm[j]);
+  return 0.0;
+}
+
+/// Trapezoid weights of a spectrum's own knots.
+std::vector<double> trapezoidWeights(std::span<const double> x) {
+  std::vector<double> w(x.size(), 0.0);
+  for (std::size_t k = 0; k + 1 < x.size(); ++k) {
+    const double h = 0.5 * (x[k + 1] - x[k]);
+    w[k] += h;
+    w[k + 1] += h;
+  }
+  return w;
+}
+
+struct PairIndices {
+  std::size_t excitation, emission;
+};
+
+std::vector<PairIndices> gridIndices(const PairSet& pairs, const BandSet& bands) {
+  if (bands.illumination.size() != pairs.excitationGrid().size() || bands.detection.size() != pairs.emissionGrid().size())
+    throw InvalidInput("calibration: the band set has " + std::to_string(bands.illumination.size()) + " illumination and " +
+                       std::to_string(bands.detection.size()) + " detection spectra; the pair set needs " +
+                       std::to_string(pairs.excitationGrid().size()) + " and " + std::to_string(pairs.emissionGrid().size()));
+  std::vector<PairIndices> out;
+  out.reserve(pairs.size());
+  for (const WavelengthPair& p : pairs.pairs())
+    out.push_back({*pairs.excitationGrid().indexOf(p.excitationNm), *pairs.emissionGrid().indexOf(p.emissionNm)});
+  return out;
+}
+
+double pi() { return std::numbers::pi; }
+
+}  // namespace
+
+PairResponseModel pairResponseModel(const PairSet& pairs, const BandSet& bands) {
+  const std::vector<PairIndices> idx = gridIndices(pairs, bands);
+  PairResponseModel m;
+  m.diagonalPairs = pairs.diagonalIndices();
+  if (m.diagonalPairs.empty()) throw InvalidInput("calibration: the pair set has no diagonal pair (λi = λo)");
+  std::sort(m.diagonalPairs.begin(), m.diagonalPairs.end(),
+            [&](std::size_t a, std::size_t b) { return pairs[a].excitationNm < pairs[b].excitationNm; });
+  for (const std::size_t d : m.diagonalPairs) m.diagonalNm.push_back(pairs[d].excitationNm);
+  const auto P = static_cast<Eigen::Index>(pairs.size());
+  const auto J = static_cast<Eigen::Index>(m.diagonalNm.size());
+  m.normalisation.resize(P);
+  m.reflected.setZero(P, J);
+  for (std::size_t p = 0; p < pairs.size(); ++p) {
+    const SampledSpectrum& in = bands.illumination[idx[p].excitation];
+    const SampledSpectrum& out = bands.detection[idx[p].emission];
+    if (in.empty() || out.empty())
+      throw InvalidInput("calibration: pair (" + std::to_string(pairs[p].excitationNm) + ", " +
+                         std::to_string(pairs[p].emissionNm) + ") nm has an empty band spectrum");
+    const double shift = pairs[p].emissionNm - pairs[p].excitationNm;
+    const std::span<const double> x = in.wavelengthsNm();
+    const std::span<const double> iv = in.values();
+    const std::vector<double> w = trapezoidWeights(x);
+    double n = 0.0;
+    Eigen::VectorXd r = Eigen::VectorXd::Zero(J);
+    for (std::size_t k = 0; k < x.size(); ++k) {
+      const double weight = w[k] * iv[k];
+      if (weight == 0.0) continue;
+      n += weight * out(x[k] + shift);
+      const double direct = weight * out(x[k]);
+      if (direct == 0.0) continue;
+      for (Eigen::Index j = 0; j < J; ++j) r(j) += direct * hat(m.diagonalNm, static_cast<std::size_t>(j), x[k]);
+    }
+    if (!(n > 0.0))
+      throw InvalidInput("calibration: pair (" + std::to_string(pairs[p].excitationNm) + ", " +
+                         std::to_string(pairs[p].emissionNm) + ") nm: the bands do not overlap even when shifted (N = 0)");
+    m.normalisation(static_cast<Eigen::Index>(p)) = n;
+    m.reflected.row(static_cast<Eigen::Index>(p)) = r.transpose() / n;
+  }
+  return m;
+}
+
+Eigen::VectorXd bandAveraged(const PairSet& pairs, const BandSet& bands, const SampledSpectrum& spectrum) {
+  const std::vector<PairIndices> idx = gridIndices(pairs, bands);
+  std::vector<std::size_t> diagonal = pairs.diagonalIndices();
+  std::sort(diagonal.begin(), diagonal.end(),
+            [&](std::size_t a, std::size_t b) { return pairs[a].excitationNm < pairs[b].excitationNm; });
+  Eigen::VectorXd avg(static_cast<Eigen::Index>(diagonal.size()));
+  for (std::size_t j = 0; j < diagonal.size(); ++j) {
+    const std::size_t p = diagonal[j];
+    const SampledSpectrum& in = bands.illumination[idx[p].excitation];
+    const SampledSpectrum& out = bands.detection[idx[p].emission];
+    const std::span<const double> x = in.wavelengthsNm();
+    const std::vector<double> w = trapezoidWeights(x);
+    double num = 0.0, den = 0.0;
+    for (std::size_t k = 0; k < x.size(); ++k) {
+      const double weight = w[k] * in.values()[k] * out(x[k]);
+      num += weight * spectrum(x[k]);
+      den += weight;
+    }
+    if (!(den > 0.0)) throw InvalidInput("calibration: the diagonal band at " + std::to_string(pairs[p].excitationNm) + " nm passes nothing");
+    avg(static_cast<Eigen::Index>(j)) = num / den;
+  }
+  return avg;
+}
+
+PooledMean pooledMean(std::span<const float> mean, std::span<const float> variance, std::span<const std::uint32_t> count,
+                      std::span<const std::uint8_t> state, std::uint32_t minCount) {
+  if (variance.size() != mean.size() || count.size() != mean.size() || state.size() != mean.size())
+    throw InvalidInput("pooledMean: " + std::to_string(mean.size()) + " means, " + std::to_string(variance.size()) + " variances, " +
+                       std::to_string(count.size()) + " counts and " + std::to_string(state.size()) + " states");
+  PooledMean out;
+  double sum = 0.0;
+  for (std::size_t b = 0; b < mean.size(); ++b) {
+    if (state[b] != 1 || count[b] < std::max<std::uint32_t>(minCount, 1) || !std::isfinite(mean[b])) continue;
+    sum += static_cast<double>(count[b]) * double{mean[b]};
+    out.samples += count[b];
+    ++out.bins;
+  }
+  if (out.samples < 2) return {std::nan(""), std::nan(""), out.samples, out.bins};
+  out.mean = sum / static_cast<double>(out.samples);
+  double ss = 0.0;  // within-bin plus between-bin squares about the pooled mean
+  for (std::size_t b = 0; b < mean.size(); ++b) {
+    if (state[b] != 1 || count[b] < std::max<std::uint32_t>(minCount, 1) || !std::isfinite(mean[b])) continue;
+    const double d = double{mean[b]} - out.mean;
+    const auto n = static_cast<double>(count[b]);
+    ss += (count[b] > 1 ? double{variance[b]} * (n - 1.0) : 0.0) + n * d * d;
+  }
+  const auto total = static_cast<double>(out.samples);
+  out.varianceOfMean = ss / (total - 1.0) / total;
+  return out;
+}
+
+namespace {
+
+/// X = W B⁻¹ with the diagonal rows zeroed: B (the diagonal pairs' rows of W) maps ρ/π at the
+/// knots to the band averages a table's diagonal holds, so B⁻¹ recovers the knots from them
+/// before W leaks them into the off-diagonal pairs.
+Eigen::MatrixXd crosstalkMatrix(const PairResponseModel& m) {
+  const auto J = static_cast<Eigen::Index>(m.diagonalPairs.size());
+  Eigen::MatrixXd B(J, J);
+  for (Eigen::Index j = 0; j < J; ++j) B.row(j) = m.reflected.row(static_cast<Eigen::Index>(m.diagonalPairs[static_cast<std::size_t>(j)]));
+  Eigen::MatrixXd X = m.reflected * B.inverse();
+  for (const std::size_t dp : m.diagonalPairs) X.row(static_cast<Eigen::Index>(dp)).setZero();
+  return X;
+}
+
+/// Everything the calibration derives at one leakage.
+struct Evaluation {
+  double leakage = 0.0;
+  PairResponseModel model;
+  Eigen::VectorXd scale, scaleVariance;
+  double chi2 = 0.0;
+  std::size_t used = 0;
+};
+
+Evaluation evaluate(const PairSet& pairs, const ReferenceMeasurement& ref, const SampledSpectrum& rho,
+                    const NominalBands& nominal, double leakage) {
+  Evaluation e;
+  e.leakage = leakage;
+  const BandSet bands = nominal(leakage);
+  e.model = pairResponseModel(pairs, bands);
+  const Eigen::VectorXd rhoBar = bandAveraged(pairs, bands, rho);
+  const auto P = static_cast<Eigen::Index>(pairs.size());
+  e.scale.resize(P);
+  e.scaleVariance.resize(P);
+  // The diagonal's s from the reference.
+  auto diagonalIndexAt = [&](double nm) -> std::optional<std::size_t> {
+    for (std::size_t j = 0; j < e.model.diagonalNm.size(); ++j)
+      if (std::abs(e.model.diagonalNm[j] - nm) < 1e-6) return j;
+    return std::nullopt;
+  };
+  for (std::size_t j = 0; j < e.model.diagonalPairs.size(); ++j) {
+    const auto p = static_cast<Eigen::Index>(e.model.diagonalPairs[j]);
+    const double f = rhoBar(static_cast<Eigen::Index>(j)) / pi();
+    e.scale(p) = ref.mean(p) / f;
+    e.scaleVariance(p) = ref.varianceOfMean(p) / (f * f);
+  }
+  for (std::size_t p = 0; p < pairs.size(); ++p) {
+    if (pairs[p].excitationNm == pairs[p].emissionNm) continue;
+    std::optional<std::size_t> j = diagonalIndexAt(pairs[p].excitationNm);
+    if (!j) j = diagonalIndexAt(pairs[p].emissionNm);
+    if (!j) throw InvalidInput("calibration: pair (" + std::to_string(pairs[p].excitationNm) + ", " + std::to_string(pairs[p].emissionNm) +
+                               ") nm has no diagonal pair at either wavelength to take its scale from");
+    const auto dp = static_cast<Eigen::Index>(e.model.diagonalPairs[*j]);
+    const auto row = static_cast<Eigen::Index>(p);
+    const double ratio = e.model.normalisation(row) / e.model.normalisation(dp);
+    e.scale(row) = e.scale(dp) * ratio;
+    e.scaleVariance(row) = e.scaleVariance(dp) * ratio * ratio;
+  }
+  // The reference's off-diagonal entries against the crosstalk its own diagonal predicts.
+  const Eigen::MatrixXd X = crosstalkMatrix(e.model);
+  const Eigen::VectorXd diagonalF = rhoBar / pi();
+  for (std::size_t p = 0; p < pairs.size(); ++p) {
+    if (pairs[p].excitationNm == pairs[p].emissionNm) continue;
+    const auto row = static_cast<Eigen::Index>(p);
+    const double s = e.scale(row);
+    const double c = ref.mean(row) / s;
+    const double y = X.row(row).dot(diagonalF);
+    const double var = ref.varianceOfMean(row) / (s * s) + 1e-4 * y * y;  // + a 1 % model floor
+    if (!std::isfinite(c) || !(var > 0.0)) continue;
+    e.chi2 += (c - y) * (c - y) / var;
+    ++e.used;
+  }
+  return e;
+}
+
+}  // namespace
+
+RadiometricCalibration fitRadiometricCalibration(const PairSet& pairs, const ReferenceMeasurement& reference,
+                                                 const SampledSpectrum& targetReflectance, const NominalBands& nominalBands,
+                                                 double nominalLeakage) {
+  const auto P = static_cast<Eigen::Index>(pairs.size());
+  if (reference.mean.size() != P || reference.varianceOfMean.size() != P)
+    throw InvalidInput("calibration: the reference has " + std::to_string(reference.mean.size()) + " means and " +
+                       std::to_string(reference.varianceOfMean.size()) + " variances for " + std::to_string(pairs.size()) + " pairs");
+  if (targetReflectance.empty()) throw InvalidInput("calibration: the target's reflectance spectrum is empty");
+  for (const double v : targetReflectance.values())
+    if (!(v > 0.0 && v <= 1.2))
+      throw InvalidInput("calibration: the target's reflectance must lie in (0, 1.2], got " + std::to_string(v));
+  for (const std::size_t d : pairs.diagonalIndices()) {
+    const double m = reference.mean(static_cast<Eigen::Index>(d));
+    if (!(m > 0.0) || !std::isfinite(m))
+      throw InvalidInput("calibration: the reference's diagonal pair at " + std::to_string(pairs[d].excitationNm) +
+                         " nm measured " + std::to_string(m) + " (must be > 0): no light, or the target is not in view");
+  }
+  // The leakage: log-spaced scan, then golden section around the best point.
+  const double lo = std::log(1e-7), hi = std::log(0.2);
+  constexpr int kScan = 41;
+  std::vector<double> logs(kScan), chi(kScan);
+  std::size_t best = 0;
+  for (int k = 0; k < kScan; ++k) {
+    logs[static_cast<std::size_t>(k)] = lo + (hi - lo) * k / (kScan - 1);
+    chi[static_cast<std::size_t>(k)] =
+        evaluate(pairs, reference, targetReflectance, nominalBands, std::exp(logs[static_cast<std::size_t>(k)])).chi2;
+    if (chi[static_cast<std::size_t>(k)] < chi[best]) best = static_cast<std::size_t>(k);
+  }
+  double a = logs[best == 0 ? 0 : best - 1], b = logs[std::min<std::size_t>(best + 1, kScan - 1)];
+  const double g = (std::sqrt(5.0) - 1.0) / 2.0;
+  double c = b - g * (b - a), d = a + g * (b - a);
+  double fc = evaluate(pairs, reference, targetReflectance, nominalBands, std::exp(c)).chi2;
+  double fd = evaluate(pairs, reference, targetReflectance, nominalBands, std::exp(d)).chi2;
+  for (int it = 0; it < 30; ++it) {
+    if (fc < fd) {
+      b = d, d = c, fd = fc;
+      c = b - g * (b - a);
+      fc = evaluate(pairs, reference, targetReflectance, nominalBands, std::exp(c)).chi2;
+    } else {
+      a = c, c = d, fc = fd;
+      d = a + g * (b - a);
+      fd = evaluate(pairs, reference, targetReflectance, nominalBands, std::exp(d)).chi2;
+    }
+  }
+  double leakage = std::exp(0.5 * (a + b));
+  if (chi[best] < std::min(fc, fd)) leakage = std::exp(logs[best]);
+  const Evaluation e = evaluate(pairs, reference, targetReflectance, nominalBands, leakage);
+
+  RadiometricCalibration cal;
+  for (const WavelengthPair& p : pairs.pairs()) cal.excitationNm.push_back(p.excitationNm), cal.emissionNm.push_back(p.emissionNm);
+  cal.scale = e.scale;
+  cal.scaleVariance = e.scaleVariance;
+  cal.diagonalPairs = e.model.diagonalPairs;
+  cal.diagonalNm = e.model.diagonalNm;
+  cal.crosstalk = crosstalkMatrix(e.model);
+  cal.leakage = leakage;
+  cal.nominalLeakage = nominalLeakage;
+  cal.crosstalkPairsUsed = e.used;
+  cal.crosstalkResidualSigma = e.used > 0 ? std::sqrt(e.chi2 / static_cast<double>(e.used)) : 0.0;
+  return cal;
+}
+
+std::size_t correctCrosstalk(const RadiometricCalibration& calibration, std::span<float> values, std::span<float> variances) {
+  const auto P = static_cast<std::size_t>(calibration.crosstalk.rows());
+  if (values.size() != P || variances.size() != P)
+    throw InvalidInput("correctCrosstalk: " + std::to_string(values.size()) + " values and " + std::to_string(variances.size()) +
+                       " variances for a calibration of " + std::to_string(P) + " pairs");
+  const std::size_t J = calibration.diagonalPairs.size();
+  std::vector<double> f(J), v(J);
+  std::vector<bool> known(J);
+  for (std::size_t j = 0; j < J; ++j) {
+    f[j] = values[calibration.diagonalPairs[j]];
+    v[j] = variances[calibration.diagonalPairs[j]];
+    known[j] = std::isfinite(f[j]);
+  }
+  std::size_t uncorrected = 0;
+  for (std::size_t p = 0; p < P; ++p) {
+    const auto row = static_cast<Eigen::Index>(p);
+    double r = 0.0, rv = 0.0;
+    bool ok = true, any = false;
+    for (std::size_t j = 0; j < J; ++j) {
+      const double x = calibration.crosstalk(row, static_cast<Eigen::Index>(j));
+      if (x == 0.0) continue;
+      any = true;
+      if (!known[j]) {
+        ok = false;
+        break;
+      }
+      r += x * f[j];
+      if (std::isfinite(v[j])) rv += x * x * v[j];
+    }
+    if (!any) continue;
+    if (!ok || !std::isfinite(values[p])) {
+      ++uncorrected;
+      continue;
+    }
+    values[p] = static_cast<float>(double{values[p]} - r);
+    variances[p] = static_cast<float>(double{variances[p]} + rv);
+  }
+  return uncorrected;
+}
+
+}  // namespace brrdf

@@ -1,0 +1,151 @@
+// test_calibration.cpp — radiometric calibration maths: N and the crosstalk matrix from band
+// spectra, the fit from a reference, the correction of a coloured non-fluorescent material.
+#include <catch2/catch.hpp>
+
+#include <cmath>
+#include <numbers>
+
+#include "brrdf/core/band.hpp"
+#include "brrdf/core/calibration.hpp"
+#include "brrdf/core/error.hpp"
+
+using namespace brrdf;
+using Catch::Matchers::Contains;
+
+namespace {
+
+/// Gaussian filter bands with a floor on both branches, a blue-weak source and a red-weak QE:
+/// N differs from pair to pair, as on a rig.
+BandSet gaussianBands(const PairSet& pairs, double leakage, double fwhmNm = 15.0) {
+  BandSet b;
+  auto source = [](double nm) { return 0.3 + 0.7 * (nm - 360.0) / 470.0; };
+  auto qe = [](double nm) { return 0.9 - 0.6 * (nm - 360.0) / 470.0; };
+  auto sampled = [](const FilterBand& band, auto&& weight) {
+    std::vector<double> x, v;
+    for (double nm = 360.0; nm <= 830.0; nm += 1.0) x.push_back(nm), v.push_back(band.transmission(nm) * weight(nm));
+    return SampledSpectrum(std::move(x), std::move(v));
+  };
+  for (const double li : pairs.excitationGrid().wavelengthsNm())
+    b.illumination.push_back(sampled(FilterBand{.centreNm = li, .fwhmNm = fwhmNm, .peakTransmission = 0.35, .leakage = leakage}, source));
+  for (const double lo : pairs.emissionGrid().wavelengthsNm())
+    b.detection.push_back(sampled(FilterBand{.centreNm = lo, .fwhmNm = fwhmNm, .peakTransmission = 0.35, .leakage = leakage}, qe));
+  return b;
+}
+
+SampledSpectrum flat(double v) { return SampledSpectrum({360.0, 830.0}, {v, v}); }
+
+/// What a wavelength-preserving material of reflectance ρ gives in every pair, calibrated
+/// (rate / (A N_p)): ∫ I_i D_o ρ/π / N_p, integrated directly (not through W).
+Eigen::VectorXd reflectedEntries(const PairSet& pairs, const BandSet& bands, const SampledSpectrum& rho) {
+  const PairResponseModel m = pairResponseModel(pairs, bands);
+  Eigen::VectorXd f(static_cast<Eigen::Index>(pairs.size()));
+  for (std::size_t p = 0; p < pairs.size(); ++p) {
+    const auto i = *pairs.excitationGrid().indexOf(pairs[p].excitationNm);
+    const auto o = *pairs.emissionGrid().indexOf(pairs[p].emissionNm);
+    double sum = 0.0;  // trapezoid on the bands' 1 nm knots, as the simulator integrates
+    for (double nm = 360.0; nm <= 830.0; nm += 1.0)
+      sum += (nm == 360.0 || nm == 830.0 ? 0.5 : 1.0) * bands.illumination[i](nm) * bands.detection[o](nm) * rho(nm) / std::numbers::pi;
+    f(static_cast<Eigen::Index>(p)) = sum / m.normalisation(static_cast<Eigen::Index>(p));
+  }
+  return f;
+}
+
+}  // namespace
+
+TEST_CASE("pairResponseModel: a diagonal row averages its own band; leak-free distant pairs see nothing", "[calibration]") {
+  const PairSet pairs;
+  const PairResponseModel m = pairResponseModel(pairs, gaussianBands(pairs, 0.0));
+  REQUIRE(m.diagonalNm.size() == 17);
+  CHECK(m.diagonalNm.front() == 400.0);
+  CHECK(m.diagonalNm.back() == 720.0);
+  for (const std::size_t d : m.diagonalPairs) CHECK(m.reflected.row(static_cast<Eigen::Index>(d)).sum() == Approx(1.0).epsilon(1e-9));
+  // Neighbours 20 nm apart, 15 nm FWHM: ∫G_i G_o / ∫G_i G_i(shifted) = exp(−2 ln2 (20/15)²) ≈ 0.085,
+  // shaded by the source and QE slopes.
+  const auto near = static_cast<Eigen::Index>(*pairs.indexOf(500, 520));
+  CHECK(m.reflected.row(near).sum() == Approx(std::exp(-2 * std::log(2.0) * (20.0 / 15) * (20.0 / 15))).epsilon(0.05));
+  const auto far = static_cast<Eigen::Index>(*pairs.indexOf(420, 600));
+  CHECK(m.reflected.row(far).sum() < 1e-20);
+  // The floor puts every wavelength into every pair: about leakage × (range / band width).
+  const PairResponseModel leaky = pairResponseModel(pairs, gaussianBands(pairs, 1e-2));
+  CHECK(leaky.reflected.row(far).sum() > 1e-2);
+  CHECK(leaky.reflected.row(far).sum() < 1.0);
+}
+
+TEST_CASE("fitRadiometricCalibration recovers the scale, the leakage and a crosstalk that removes a coloured material's leak", "[calibration]") {
+  const PairSet pairs;
+  const double trueLeakage = 0.02, A = 1234.5;
+  const BandSet rig = gaussianBands(pairs, trueLeakage);
+  const PairResponseModel truth = pairResponseModel(pairs, rig);
+  // A 99 % Spectralon through the rig: rate = A · N_p · its entry.
+  const Eigen::VectorXd spectralon = reflectedEntries(pairs, rig, flat(0.99));
+  ReferenceMeasurement ref;
+  ref.mean = (A * truth.normalisation.array() * spectralon.array()).matrix();
+  ref.varianceOfMean = (1e-6 * ref.mean.array().square()).matrix();  // 0.1 % of each mean
+  const RadiometricCalibration cal =
+      fitRadiometricCalibration(pairs, ref, flat(0.99), [&](double l) { return gaussianBands(pairs, l); }, 1e-4);
+  CHECK(cal.leakage == Approx(trueLeakage).epsilon(0.01));
+  CHECK(cal.nominalLeakage == 1e-4);
+  for (std::size_t p = 0; p < pairs.size(); ++p)
+    CHECK(cal.scale(static_cast<Eigen::Index>(p)) == Approx(A * truth.normalisation(static_cast<Eigen::Index>(p))).epsilon(1e-3));
+  CHECK(cal.crosstalkResidualSigma < 1.0);
+  CHECK(cal.crosstalkPairsUsed == pairs.size() - 17);
+  for (const std::size_t d : cal.diagonalPairs) CHECK(cal.crosstalk.row(static_cast<Eigen::Index>(d)).isZero());
+
+  // A green paint, reflectance smooth in λ (a 100 nm wide bump on 0.1): its off-diagonal
+  // entries are all leak.
+  std::vector<double> nm, rho;
+  for (double l = 360; l <= 830; l += 5) nm.push_back(l), rho.push_back(0.1 + 0.5 * std::exp(-std::pow((l - 530) / 50, 2)));
+  const SampledSpectrum green(nm, rho);
+  Eigen::VectorXd f = reflectedEntries(pairs, rig, green);
+  std::vector<float> values(f.data(), f.data() + f.size());
+  std::vector<float> variances(values.size(), 1e-8f);
+  double before = 0, after = 0, diagonal = 0;
+  for (const std::size_t p : pairs.offDiagonalIndices()) before = std::max(before, double{values[p]});
+  const std::size_t uncorrected = correctCrosstalk(cal, values, variances);
+  CHECK(uncorrected == 0);
+  for (const std::size_t p : pairs.offDiagonalIndices()) after = std::max(after, std::abs(double{values[p]}));
+  for (const std::size_t d : pairs.diagonalIndices()) {
+    diagonal = std::max(diagonal, double{values[d]});
+    CHECK(values[d] == Approx(f(static_cast<Eigen::Index>(d))));  // the diagonal is left alone
+    CHECK(variances[d] == 1e-8f);
+  }
+  INFO("largest off-diagonal entry before " << before << ", after " << after << ", diagonal " << diagonal);
+  CHECK(before > 0.05 * diagonal);  // the neighbours' overlap: ~8 % of the diagonal
+  CHECK(after < 0.01 * before);     // what is left: ρ's curvature between the diagonal knots
+  // The correction's noise: the diagonal's variance through X².
+  const auto p = *pairs.indexOf(500, 520);
+  CHECK(variances[p] > 1e-8f);
+  CHECK(variances[p] == Approx(1e-8 * (1.0 + cal.crosstalk.row(static_cast<Eigen::Index>(p)).squaredNorm())).epsilon(1e-5));
+}
+
+TEST_CASE("correctCrosstalk leaves a pair whose diagonal inputs are unknown and counts it", "[calibration]") {
+  const PairSet pairs;
+  const BandSet rig = gaussianBands(pairs, 1e-3);
+  const PairResponseModel m = pairResponseModel(pairs, rig);
+  ReferenceMeasurement ref;
+  ref.mean = (m.normalisation.array() * reflectedEntries(pairs, rig, flat(0.99)).array()).matrix();
+  ref.varianceOfMean = (1e-6 * ref.mean.array().square()).matrix();
+  const RadiometricCalibration cal =
+      fitRadiometricCalibration(pairs, ref, flat(0.99), [&](double l) { return gaussianBands(pairs, l); }, 1e-3);
+  std::vector<float> values(pairs.size(), 0.01f), variances(pairs.size(), 0.0f);
+  values[*pairs.indexOf(560, 560)] = std::nanf("");  // an empty bin of one diagonal pair
+  // Every off-diagonal pair leaks a little of 560 nm (the floor): none can be corrected.
+  CHECK(correctCrosstalk(cal, values, variances) == pairs.offDiagonalIndices().size());
+  CHECK(values[*pairs.indexOf(400, 600)] == 0.01f);
+  CHECK_THROWS_WITH(correctCrosstalk(cal, std::span(values).first(10), variances), Contains("10 values"));
+}
+
+TEST_CASE("fitRadiometricCalibration names what is wrong with its input", "[calibration]") {
+  const PairSet pairs;
+  const auto bands = [&](double l) { return gaussianBands(pairs, l); };
+  ReferenceMeasurement ref{Eigen::VectorXd::Ones(static_cast<Eigen::Index>(pairs.size())),
+                           Eigen::VectorXd::Ones(static_cast<Eigen::Index>(pairs.size()))};
+  CHECK_THROWS_WITH(fitRadiometricCalibration(pairs, ReferenceMeasurement{Eigen::VectorXd::Ones(3), Eigen::VectorXd::Ones(3)}, flat(0.99), bands, 1e-4),
+                    Contains("3 means"));
+  CHECK_THROWS_WITH(fitRadiometricCalibration(pairs, ref, flat(1.5), bands, 1e-4), Contains("(0, 1.2]"));
+  ref.mean(static_cast<Eigen::Index>(*pairs.indexOf(600, 600))) = 0.0;
+  CHECK_THROWS_WITH(fitRadiometricCalibration(pairs, ref, flat(0.99), bands, 1e-4), Contains("600.000000 nm measured 0"));
+  BandSet wrong = gaussianBands(pairs, 1e-4);
+  wrong.detection.pop_back();
+  CHECK_THROWS_WITH(pairResponseModel(pairs, wrong), Contains("16 detection spectra"));
+}
