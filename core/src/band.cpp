@@ -76,4 +76,74 @@ double bandOverlap(const FilterBand& a, const FilterBand& b) {
   return ab / aa;
 }
 
+FilterBand TunableFilterModel::bandAt(double centreNm) const {
+  if (!(centreNm >= minNm - 1e-9 && centreNm <= maxNm + 1e-9))
+    throw InvalidInput("tunable filter: " + std::to_string(centreNm) + " nm is outside its range " + std::to_string(minNm) + "–" +
+                       std::to_string(maxNm) + " nm");
+  const double t = maxNm > minNm ? (centreNm - minNm) / (maxNm - minNm) : 0.0;
+  FilterBand band;
+  band.centreNm = centreNm;
+  band.fwhmNm = fwhmAtMinNm + t * (fwhmAtMaxNm - fwhmAtMinNm);
+  band.peakTransmission = peakTransmission;
+  band.leakage = leakage;
+  return band;
+}
+
+int SpectralModel::slotForExcitation(double excitationNm) const {
+  if (excitationNm >= illuminationFilter.minNm - 1e-9 && excitationNm <= illuminationFilter.maxNm + 1e-9) return openSlot;
+  for (const LedModel& led : leds)
+    if (std::abs(led.peakNm - excitationNm) <= 0.5) return led.slot;
+  return -1;
+}
+
+const LedModel* SpectralModel::ledInSlot(int slot) const {
+  for (const LedModel& led : leds)
+    if (led.slot == slot) return &led;
+  return nullptr;
+}
+
+SampledSpectrum SpectralModel::illuminationSpectrum(int wheelSlot, double illuminationNm, const WavelengthGrid& grid) const {
+  std::vector<double> values(grid.size(), 0.0);
+  if (const LedModel* led = ledInSlot(wheelSlot)) {
+    const double k = kFourLn2 / (led->fwhmNm * led->fwhmNm);
+    for (std::size_t i = 0; i < grid.size(); ++i) {
+      const double d = grid.at(i) - led->peakNm;
+      values[i] = led->relativePower * std::exp(-k * d * d);
+    }
+  } else if (wheelSlot == openSlot) {
+    const FilterBand band = illuminationFilter.bandAt(illuminationNm);
+    for (std::size_t i = 0; i < grid.size(); ++i)
+      values[i] = (source.empty() ? 1.0 : source(grid.at(i))) * band.transmission(grid.at(i));
+  }  // an empty slot: dark
+  return SampledSpectrum::onGrid(grid, std::move(values));
+}
+
+SampledSpectrum SpectralModel::detectionSpectrum(double detectionNm, const WavelengthGrid& grid) const {
+  const FilterBand band = detectionFilter.bandAt(detectionNm);
+  std::vector<double> values(grid.size());
+  for (std::size_t i = 0; i < grid.size(); ++i)
+    values[i] = band.transmission(grid.at(i)) * (cameraQe.empty() ? 1.0 : cameraQe(grid.at(i)));
+  return SampledSpectrum::onGrid(grid, std::move(values));
+}
+
+BandSet SpectralModel::bandSet(const PairSet& pairs, const WavelengthGrid& grid) const {
+  BandSet bands;
+  for (const double li : pairs.excitationGrid().wavelengthsNm()) {
+    const int slot = slotForExcitation(li);
+    if (slot < 0)
+      throw InvalidInput("spectral model: no excitation at " + std::to_string(li) +
+                         " nm: outside the illumination filter's range and no LED peaks there");
+    bands.illumination.push_back(illuminationSpectrum(slot, slot == openSlot ? li : 0.0, grid));
+  }
+  for (const double lo : pairs.emissionGrid().wavelengthsNm()) bands.detection.push_back(detectionSpectrum(lo, grid));
+  return bands;
+}
+
+SpectralModel SpectralModel::withLeakage(double leakage) const {
+  SpectralModel m = *this;
+  m.illuminationFilter.leakage = leakage;
+  m.detectionFilter.leakage = leakage;
+  return m;
+}
+
 }  // namespace brrdf

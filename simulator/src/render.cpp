@@ -5,6 +5,7 @@
 #include <memory>
 #include <stdexcept>
 
+#include "brrdf/core/error.hpp"
 #include "brrdf/sim/sensor.hpp"
 
 namespace brrdf::sim {
@@ -12,45 +13,23 @@ namespace brrdf::sim {
 Renderer::Renderer(SimRigConfig config, Material material, std::uint64_t seed)
     : config_(std::move(config)), material_(std::move(material)), seed_(seed) {
   config_.validate();
+  spectral_ = config_.spectralModel();
 }
 
 SampledSpectrum Renderer::illuminationSpectrum(int wheelSlot, double illuminationNm) const {
-  const WavelengthGrid& grid = materialGrid();
-  std::vector<double> values(grid.size(), 0.0);
-  if (const LedConfig* led = config_.ledInSlot(wheelSlot)) {
-    const double k = 4.0 * std::log(2.0) / (led->fwhmNm * led->fwhmNm);
-    for (std::size_t i = 0; i < grid.size(); ++i) {
-      const double d = grid.at(i) - led->peakNm;
-      values[i] = led->relativePower * std::exp(-k * d * d);
-    }
-  } else if (wheelSlot == config_.wheel.openSlot) {
-    const FilterBand band = config_.illuminationFilter.bandAt(illuminationNm);
-    for (std::size_t i = 0; i < grid.size(); ++i)
-      values[i] = config_.xenonSpectrum(grid.at(i)) * band.transmission(grid.at(i));
-  }  // an empty LED slot: dark
-  return SampledSpectrum::onGrid(grid, std::move(values));
+  return spectral_.illuminationSpectrum(wheelSlot, illuminationNm, materialGrid());
 }
 
 SampledSpectrum Renderer::detectionSpectrum(double detectionNm) const {
-  const WavelengthGrid& grid = materialGrid();
-  const FilterBand band = config_.detectionFilter.bandAt(detectionNm);
-  std::vector<double> values(grid.size());
-  for (std::size_t i = 0; i < grid.size(); ++i)
-    values[i] = band.transmission(grid.at(i)) * config_.sensor.quantumEfficiency(grid.at(i));
-  return SampledSpectrum::onGrid(grid, std::move(values));
+  return spectral_.detectionSpectrum(detectionNm, materialGrid());
 }
 
 BandSet Renderer::bandSet(const PairSet& pairs) const {
-  BandSet bands;
-  for (const double li : pairs.excitationGrid().wavelengthsNm()) {
-    const int slot = config_.slotForExcitation(li);
-    if (slot < 0)
-      throw RigConfigError("rig config: no excitation at " + std::to_string(li) +
-                           " nm: outside the illumination filter's range and no LED peaks there");
-    bands.illumination.push_back(illuminationSpectrum(slot, slot == config_.wheel.openSlot ? li : 0.0));
+  try {
+    return spectral_.bandSet(pairs, materialGrid());
+  } catch (const InvalidInput& e) {
+    throw RigConfigError(std::string("rig config: ") + e.what());
   }
-  for (const double lo : pairs.emissionGrid().wavelengthsNm()) bands.detection.push_back(detectionSpectrum(lo));
-  return bands;
 }
 
 std::vector<double> Renderer::responses(const FrameState& state) const {

@@ -10,19 +10,6 @@
 
 namespace brrdf::sim {
 
-FilterBand TunableFilterConfig::bandAt(double centreNm) const {
-  if (!(centreNm >= minNm - 1e-9 && centreNm <= maxNm + 1e-9))
-    throw RigConfigError("tunable filter: " + std::to_string(centreNm) + " nm is outside its range " +
-                         std::to_string(minNm) + "–" + std::to_string(maxNm) + " nm");
-  const double t = maxNm > minNm ? (centreNm - minNm) / (maxNm - minNm) : 0.0;
-  FilterBand band;
-  band.centreNm = centreNm;
-  band.fwhmNm = fwhmAtMinNm + t * (fwhmAtMaxNm - fwhmAtMinNm);
-  band.peakTransmission = peakTransmission;
-  band.leakage = leakage;
-  return band;
-}
-
 SimRigConfig SimRigConfig::defaults() {
   SimRigConfig c;
   c.sensor.quantumEfficiency = SensorConfig::defaultQuantumEfficiency();
@@ -37,13 +24,7 @@ SimRigConfig SimRigConfig::defaults() {
   return c;
 }
 
-int SimRigConfig::slotForExcitation(double excitationNm) const {
-  if (excitationNm >= illuminationFilter.minNm - 1e-9 && excitationNm <= illuminationFilter.maxNm + 1e-9)
-    return wheel.openSlot;
-  for (const LedConfig& led : leds)
-    if (std::abs(led.peakNm - excitationNm) <= 0.5) return led.slot;
-  return -1;
-}
+int SimRigConfig::slotForExcitation(double excitationNm) const { return spectralModel().slotForExcitation(excitationNm); }
 
 SimRigConfig SimRigConfig::withResolution(int widthPx, int heightPx) const {
   SimRigConfig c = *this;
@@ -51,6 +32,17 @@ SimRigConfig SimRigConfig::withResolution(int widthPx, int heightPx) const {
   c.sensor.widthPx = widthPx;
   c.sensor.heightPx = heightPx;
   return c;
+}
+
+SpectralModel SimRigConfig::spectralModel() const {
+  SpectralModel m;
+  m.illuminationFilter = illuminationFilter;
+  m.detectionFilter = detectionFilter;
+  m.source = xenonSpectrum;
+  m.cameraQe = sensor.quantumEfficiency;
+  m.leds = leds;
+  m.openSlot = wheel.openSlot;
+  return m;
 }
 
 const LedConfig* SimRigConfig::ledInSlot(int slot) const {

@@ -1,6 +1,8 @@
 // band.hpp — tunable-filter pass bands: shape, peak transmission and out-of-band leakage.
 #pragma once
 
+#include <vector>
+
 #include "brrdf/core/spectral.hpp"
 
 namespace brrdf {
@@ -38,5 +40,64 @@ struct FilterBand {
 /// ∫ Ta(λ) Tb(λ) dλ / ∫ Ta(λ)² dλ: how strongly band b responds to what band a passes,
 /// relative to a itself (1 for identical bands, ≈ leakage for distant ones).
 [[nodiscard]] double bandOverlap(const FilterBand& a, const FilterBand& b);
+
+/// A tunable filter over its range: Lyot bands widen with wavelength (VariSpec VIS: ~10 nm FWHM
+/// at 400 nm, ~20 nm at 720 nm, paper §4.1), so the FWHM is interpolated linearly between the
+/// two ends; peak transmission and leakage floor are the same everywhere.
+struct TunableFilterModel {
+  double minNm = 400.0;
+  double maxNm = 720.0;
+  double fwhmAtMinNm = 10.0;
+  double fwhmAtMaxNm = 20.0;
+  double peakTransmission = 0.35;  ///< at band centre, polarizers included
+  double leakage = 1e-4;           ///< out-of-band floor, fraction of peak (crosstalk; OD 4)
+
+  /// The pass band when tuned to centreNm (throws InvalidInput outside the range).
+  [[nodiscard]] FilterBand bandAt(double centreNm) const;
+};
+
+/// A near-UV LED on the wheel: a Gaussian emission, bypassing the illumination filter.
+struct LedModel {
+  int slot = 2;
+  double peakNm = 380.0;
+  double fwhmNm = 12.0;
+  double relativePower = 1.0;  ///< spectral power at the peak relative to the source's maximum region
+};
+
+/// The spectra a pair set is measured with: illumination[i] reaches the sample for excitation-grid
+/// wavelength i (source × illumination band, or an LED); detection[o] is detection band × camera
+/// QE for emission-grid wavelength o. Relative units: everything uses their ratios.
+struct BandSet {
+  std::vector<SampledSpectrum> illumination;
+  std::vector<SampledSpectrum> detection;
+};
+
+/// What the rig's light passes through, as its transmission curves say (the simulator's rig, or
+/// a lab's manufacturer data): the source, the two filters, the LEDs and the camera's QE. The
+/// one place that turns them into per-pair spectra — the simulator renders with it, the
+/// calibration scales with it.
+struct SpectralModel {
+  TunableFilterModel illuminationFilter;
+  TunableFilterModel detectionFilter;
+  SampledSpectrum source;    ///< relative spectral power at the sample (xenon); empty = flat 1
+  SampledSpectrum cameraQe;  ///< quantum efficiency; empty = flat 1
+  std::vector<LedModel> leds;
+  int openSlot = 1;          ///< the wheel slot that lets the source through the illumination filter
+
+  /// The open slot inside the illumination filter's range, else the LED peaking at λi (±0.5 nm),
+  /// else −1.
+  [[nodiscard]] int slotForExcitation(double excitationNm) const;
+  [[nodiscard]] const LedModel* ledInSlot(int slot) const;
+  /// I(λ) on `grid`: the source through the filter tuned to illuminationNm (open slot), the LED
+  /// of the slot, or 0 everywhere (an empty slot).
+  [[nodiscard]] SampledSpectrum illuminationSpectrum(int wheelSlot, double illuminationNm, const WavelengthGrid& grid) const;
+  /// D(λ) on `grid`: the detection band × QE.
+  [[nodiscard]] SampledSpectrum detectionSpectrum(double detectionNm, const WavelengthGrid& grid) const;
+  /// One spectrum per excitation / emission wavelength of `pairs`. Throws InvalidInput naming
+  /// a λi that neither the filter nor an LED provides, or a λo outside the detection filter.
+  [[nodiscard]] BandSet bandSet(const PairSet& pairs, const WavelengthGrid& grid) const;
+  /// The same rig with both filters' leakage set to `leakage`.
+  [[nodiscard]] SpectralModel withLeakage(double leakage) const;
+};
 
 }  // namespace brrdf

@@ -34,17 +34,10 @@
 
 #include <Eigen/Core>
 
+#include "brrdf/core/band.hpp"
 #include "brrdf/core/spectral.hpp"
 
 namespace brrdf {
-
-/// The spectra a pair set is measured with: illumination[i] reaches the sample for excitation-grid
-/// wavelength i (source × illumination band, or an LED); detection[o] is detection band × camera
-/// QE for emission-grid wavelength o. Relative units: everything here uses their ratios.
-struct BandSet {
-  std::vector<SampledSpectrum> illumination;
-  std::vector<SampledSpectrum> detection;
-};
 
 /// What a pair set's bands imply for calibration (one evaluation of the nominal curves).
 struct PairResponseModel {

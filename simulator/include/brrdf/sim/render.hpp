@@ -65,6 +65,7 @@ private:
   [[nodiscard]] std::vector<double> responses(const FrameState& state) const;
 
   SimRigConfig config_;
+  SpectralModel spectral_;  // config_'s transmission curves
   Material material_;
   std::uint64_t seed_;
   mutable std::mutex mutex_;

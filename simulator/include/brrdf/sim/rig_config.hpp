@@ -21,30 +21,16 @@ public:
   using std::runtime_error::runtime_error;
 };
 
-/// A VariSpec-class liquid-crystal tunable filter: tuning range, band shape and settle time.
-/// Lyot bands widen with wavelength (VIS10: ~10 nm FWHM at 400 nm, ~20 nm at 720 nm, paper §4.1);
-/// the FWHM is interpolated linearly between the two ends of the range.
-struct TunableFilterConfig {
-  double minNm = 400.0;
-  double maxNm = 720.0;
-  double fwhmAtMinNm = 10.0;
-  double fwhmAtMaxNm = 20.0;
-  double peakTransmission = 0.35;  ///< at band centre, polarizers included
-  double leakage = 1e-4;           ///< out-of-band floor, fraction of peak (crosstalk; OD 4)
+/// A VariSpec-class liquid-crystal tunable filter: its band shape over its range (core's
+/// TunableFilterModel, bandAt) and its settle times.
+struct TunableFilterConfig : TunableFilterModel {
   double settleMinS = 0.05;        ///< settle after the smallest change (VariSpec: 50 ms) …
   double settleMaxS = 0.20;        ///< … and after a full-range jump (200 ms)
-
-  /// The pass band when tuned to centreNm (throws RigConfigError outside the range).
-  [[nodiscard]] FilterBand bandAt(double centreNm) const;
 };
 
-/// One LED on the wheel, for excitation below the filters' range (paper: 370–420 nm).
-struct LedConfig {
-  int slot = 2;            ///< 1-based wheel position
-  double peakNm = 380.0;
-  double fwhmNm = 12.0;
-  double relativePower = 1.0;  ///< spectral power at the peak relative to xenon's at 560 nm
-};
+/// One LED on the wheel, for excitation below the filters' range (paper: 370–420 nm): slot,
+/// peak, FWHM and spectral power at the peak relative to xenon's at 560 nm (core's LedModel).
+using LedConfig = LedModel;
 
 struct WheelConfig {
   int slotCount = 6;
@@ -89,6 +75,9 @@ struct SimRigConfig {
   [[nodiscard]] int slotForExcitation(double excitationNm) const;
   /// The LED in a wheel slot, or nullptr for the open slot / an empty one.
   [[nodiscard]] const LedConfig* ledInSlot(int slot) const;
+  /// The transmission curves of this rig (source, filters, LEDs, QE) as core models them: what
+  /// the renderer forms images with, and what a lab's rig config would state for calibration.
+  [[nodiscard]] SpectralModel spectralModel() const;
   /// Throws RigConfigError naming the field for anything non-physical.
   void validate() const;
 };
