@@ -27,6 +27,7 @@
 #include "brrdf/core/metering.hpp"
 #include "brrdf/core/rusinkiewicz.hpp"
 #include "brrdf/core/table.hpp"
+#include "brrdf/acquisition/calibration.hpp"
 #include "brrdf/acquisition/pipeline.hpp"
 #include "brrdf/acquisition/sequencer.hpp"
 #include "brrdf/acquisition/strategy.hpp"
@@ -434,6 +435,8 @@ struct RunEngine::Run {
       pipeline = std::make_unique<StepPipeline>(config.rig.geometry, widthPx, heightPx, binning, config.noise);
       if (config.calibration) pipeline->setCalibration(config.calibration);
       if (config.radiometric) useRadiometricCalibration(*config.radiometric);
+      // A calibration that cannot be fitted must not measure for hours first.
+      if (plan.strategy == Strategy::kCalibration) (void)spectralModelOf(config.rig).bandSet(pairs, calibrationGrid());
       limits = rigLimitsOf(rig, config);
       steps = expandPlan(plan, pairs);
       steps.resize(1);  // the dark series; the strategy plans the rest
@@ -469,7 +472,9 @@ struct RunEngine::Run {
       fillInParallel(withData);
       writeFinishedTable(withData);
       for (const std::string& d : strategy->finish()) decide(d);
-      return {RunOutcome::kDone, "all " + std::to_string(steps.size()) + " steps measured"};
+      RunResult finished{RunOutcome::kDone, "all " + std::to_string(steps.size()) + " steps measured"};
+      if (plan.strategy == Strategy::kCalibration) finished.calibration = fitCalibration();
+      return finished;
     } catch (const Interrupted&) {
       if (control.cancel.load()) return {RunOutcome::kCancelled, ""};
       return {RunOutcome::kPaused, "paused on request", true};
@@ -542,6 +547,20 @@ struct RunEngine::Run {
       decide(d.str());
     }
     for (std::size_t p : withData) writer.writeTableSlab(p, slabs[p]);
+  }
+
+  /// A CALIBRATION plan's table into the calibration, its figures as a decision.
+  std::shared_ptr<const RadiometricCalibration> fitCalibration() {
+    auto cal = std::make_shared<const RadiometricCalibration>(calibrationFromTable(table, pairs, config.rig));
+    double lo = cal->scale.minCoeff(), hi = cal->scale.maxCoeff();
+    std::ostringstream d;
+    d << "calibration: " << pairs.size() << " pairs on " << config.rig.calibrationTarget.name << " (ρ "
+      << config.rig.calibrationTarget.reflectance << (config.rig.calibrationTarget.reflectanceSpectrum.empty() ? "" : ", certified spectrum")
+      << "); scale " << lo << "…" << hi << " DN/s per sr⁻¹; leakage " << cal->leakage << " fitted (rig config: " << cal->nominalLeakage
+      << "), the reference's off-diagonal entries " << cal->crosstalkResidualSigma << " σ RMS from the crosstalk model over "
+      << cal->crosstalkPairsUsed << " pairs";
+    decide(d.str());
+    return cal;
   }
 
   /// The fill of the table's empty bins, one pair per task on every core: the pairs are

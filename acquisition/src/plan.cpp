@@ -40,6 +40,7 @@ const char* strategyName(Strategy s) {
     case Strategy::kPcaSteeredMetered: return "PCA_STEERED_METERED";
     case Strategy::kOurs: return "OURS";
     case Strategy::kCustom: return "CUSTOM";
+    case Strategy::kCalibration: return "CALIBRATION";
     case Strategy::kUnspecified: break;
   }
   return "STRATEGY_UNSPECIFIED";
@@ -47,12 +48,14 @@ const char* strategyName(Strategy s) {
 
 bool knownStrategy(Strategy s) {
   return s == Strategy::kFull || s == Strategy::kPcaSteered || s == Strategy::kPcaSteeredMetered ||
-         s == Strategy::kOurs || s == Strategy::kCustom;
+         s == Strategy::kOurs || s == Strategy::kCustom || s == Strategy::kCalibration;
 }
 
 bool paperStrategy(Strategy s) { return s == Strategy::kPcaSteered || s == Strategy::kPcaSteeredMetered; }
 
 }  // namespace
+
+bool everyPairEveryAngle(Strategy s) { return s == Strategy::kFull || s == Strategy::kCalibration; }
 
 bool adaptiveStrategy(Strategy s) {
   return s == Strategy::kPcaSteered || s == Strategy::kPcaSteeredMetered || s == Strategy::kOurs;
@@ -257,7 +260,7 @@ std::optional<FieldError> validatePlan(const PlanSpec& plan, const RigLimits& ri
 
   // pairs_per_angle
   const unsigned k = plan.pairsPerAngle;
-  if ((plan.strategy == Strategy::kFull || custom) && k != 0)
+  if ((everyPairEveryAngle(plan.strategy) || custom) && k != 0)
     return fieldError("plan.pairs_per_angle", "a " + sname + " plan takes no pairs_per_angle (must be 0), got " +
                                                   std::to_string(k));
   if (pairs) {
@@ -339,7 +342,7 @@ std::optional<FieldError> validatePlan(const PlanSpec& plan, const RigLimits& ri
     const double e = static_cast<double>(plan.bracket.exposuresUs.size());
     const double nb = static_cast<double>(basis.size());
     const double na = static_cast<double>(angles.size());
-    frames += plan.strategy == Strategy::kFull
+    frames += everyPairEveryAngle(plan.strategy)
                   ? na * p * e
                   : (nb * p + (na - nb) * static_cast<double>(adaptivePairs(plan, pairs->size()))) * e;
   }

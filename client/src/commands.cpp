@@ -168,7 +168,9 @@ v1::Plan::Strategy strategyOf(const std::string& name) {
   if (name == "pca") return v1::Plan::PCA_STEERED;
   if (name == "pca-metered") return v1::Plan::PCA_STEERED_METERED;
   if (name == "ours") return v1::Plan::OURS;
-  throw ClientError(kExitUsage, "USAGE", "unknown plan strategy \"" + name + "\"", "use full, pca, pca-metered or ours (or a plan JSON file)");
+  if (name == "calibration") return v1::Plan::CALIBRATION;
+  throw ClientError(kExitUsage, "USAGE", "unknown plan strategy \"" + name + "\"",
+                    "use full, pca, pca-metered, ours or calibration (or a plan JSON file)");
 }
 
 void parseRange(const std::string& text, double& first, double& last, double& step, const std::string& what) {

@@ -43,6 +43,24 @@ public:
     into = **node->as_string();
     if (into.empty()) fail(key, "must not be empty");
   }
+  /// An array of [nm, value] rows, nm strictly ascending, values in [min, max].
+  void spectrum(std::string_view key, SpectrumTable& into, double min, double max) {
+    const toml::node* node = take(key);
+    if (!node) return;
+    const toml::array* rows = node->as_array();
+    if (!rows || rows->size() < 2) fail(key, "must be an array of at least two [nm, value] rows");
+    into.clear();
+    for (const toml::node& row : *rows) {
+      const toml::array* pair = row.as_array();
+      if (!pair || pair->size() != 2 || !(*pair)[0].value<double>() || !(*pair)[1].value<double>())
+        fail(key, "must be an array of [nm, value] rows");
+      const double nm = *(*pair)[0].value<double>(), v = *(*pair)[1].value<double>();
+      if (!into.empty() && !(nm > into.back().first)) fail(key, "wavelengths must ascend (" + std::to_string(nm) + " nm after " + std::to_string(into.back().first) + ")");
+      if (!(v >= min && v <= max)) fail(key, "value " + std::to_string(v) + " at " + std::to_string(nm) + " nm must lie in [" + std::to_string(min) + ", " + std::to_string(max) + "]");
+      into.emplace_back(nm, v);
+    }
+  }
+  [[nodiscard]] bool has(std::string_view key) const { return table_ && table_->get(key); }
   [[nodiscard]] Table child(std::string_view key) {
     const toml::node* node = take(key);
     if (node && !node->is_table()) fail(key, "must be a table");
@@ -149,6 +167,8 @@ Result<RigConfig> parseRigConfig(std::string_view text, std::string_view sourceN
       LedSlot s;
       led.integer("slot", s.slot, 1, 12);
       led.number("nominal_nm", s.nominalNm, 200, 1100);
+      led.number("fwhm_nm", s.fwhmNm, 0.1, 200);
+      led.number("relative_power", s.relativePower, 1e-6, 1e6);
       led.refuseUnknownKeys();
       if (s.slot == 0) led.fail("slot", "is required");
       if (s.nominalNm == 0.0) led.fail("nominal_nm", "is required");
@@ -161,6 +181,30 @@ Result<RigConfig> parseRigConfig(std::string_view text, std::string_view sourceN
     cam.string("uri", c.camera.uri);
     cam.number("frame_timeout_s", c.camera.frameTimeoutS, 0.1, kNoLimit);
     cam.refuseUnknownKeys();
+
+    c.spectral.given = top.has("spectral");
+    Table sp = top.child("spectral");
+    for (auto [key, f] : {std::pair{"illumination_filter", &c.spectral.illuminationFilter},
+                          std::pair{"detection_filter", &c.spectral.detectionFilter}}) {
+      Table b = sp.child(key);
+      b.number("min_nm", f->minNm, 200, 1100);
+      b.number("max_nm", f->maxNm, 200, 1100);
+      b.number("fwhm_at_min_nm", f->fwhmAtMinNm, 0.1, 200);
+      b.number("fwhm_at_max_nm", f->fwhmAtMaxNm, 0.1, 200);
+      b.number("peak_transmission", f->peakTransmission, 1e-6, 1);
+      b.number("leakage", f->leakage, 0, 0.5);
+      b.refuseUnknownKeys();
+      if (!(f->maxNm >= f->minNm)) b.fail("max_nm", "must not be below min_nm");
+    }
+    sp.spectrum("source", c.spectral.source, 0, 1e9);
+    sp.spectrum("camera_qe", c.spectral.cameraQe, 0, 1);
+    sp.refuseUnknownKeys();
+
+    Table ct = top.child("calibration_target");
+    ct.string("name", c.calibrationTarget.name);
+    ct.number("reflectance", c.calibrationTarget.reflectance, 0.01, 1.2);
+    ct.spectrum("reflectance_spectrum", c.calibrationTarget.reflectanceSpectrum, 0.01, 1.2);
+    ct.refuseUnknownKeys();
     top.refuseUnknownKeys();
   } catch (const ConfigProblem& p) {
     return Error{ErrorCode::kConfig, source, p.message};

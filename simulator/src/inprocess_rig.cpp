@@ -535,8 +535,19 @@ hal::RigConfig InProcessRig::halRigConfig() const {
   r.ledWheel.darkSlot = 0;
   for (int slot = 1; slot <= c.wheel.slotCount && r.ledWheel.darkSlot == 0; ++slot)
     if (slot != c.wheel.openSlot && c.ledInSlot(slot) == nullptr) r.ledWheel.darkSlot = slot;  // renders dark
-  for (const LedConfig& led : c.leds) r.ledWheel.leds.push_back(hal::LedSlot{led.slot, led.peakNm});
+  for (const LedConfig& led : c.leds) r.ledWheel.leds.push_back(hal::LedSlot{led.slot, led.peakNm, led.fwhmNm, led.relativePower});
   r.camera.uri = kCameraUri;
+  // The transmission curves a lab's rig config would state: the simulator's own.
+  r.spectral.given = true;
+  for (auto [from, to] : {std::pair{&c.illuminationFilter, &r.spectral.illuminationFilter}, std::pair{&c.detectionFilter, &r.spectral.detectionFilter}})
+    *to = {from->minNm, from->maxNm, from->fwhmAtMinNm, from->fwhmAtMaxNm, from->peakTransmission, from->leakage};
+  const auto table = [](const SampledSpectrum& s) {
+    hal::SpectrumTable t;
+    for (std::size_t i = 0; i < s.wavelengthsNm().size(); ++i) t.emplace_back(s.wavelengthsNm()[i], s.values()[i]);
+    return t;
+  };
+  r.spectral.source = table(c.xenonSpectrum);
+  r.spectral.cameraQe = table(c.sensor.quantumEfficiency);
   return r;
 }
 

@@ -27,14 +27,19 @@ const std::vector<double> kAngles{20, 50, 80};
 struct Capture {
   std::vector<store::TableSlab> slabs;
   std::vector<std::string> decisions;
+  std::shared_ptr<const RadiometricCalibration> calibration;  ///< a CALIBRATION plan's fit
 };
 
-Capture fullCapture(const sim::Material& material, const sim::SimRigConfig& rig, std::uint64_t seed,
-                    std::shared_ptr<const RadiometricCalibration> calibration) {
+/// Every pair at every angle of kAngles on `material`, through the engine on the in-process rig.
+/// The rig config states the filters' leakage as `statedLeakage` (what the datasheet says).
+Capture capture(acq::Strategy strategy, const sim::Material& material, const sim::SimRigConfig& rig, std::uint64_t seed,
+                std::shared_ptr<const RadiometricCalibration> calibration, double statedLeakage = 1e-4) {
   acq::EngineConfig engine = study::engineConfigFor(rig, study::halRigConfigFor(material, rig));
+  engine.rig.spectral.illuminationFilter.leakage = statedLeakage;
+  engine.rig.spectral.detectionFilter.leakage = statedLeakage;
   engine.radiometric = std::move(calibration);
   acq::PlanSpec plan;
-  plan.strategy = acq::Strategy::kFull;
+  plan.strategy = strategy;
   plan.turntableDeg = kAngles;
   plan.bracket = acq::paperFixedBracket();
   plan.tableResolution = kTableResolution;
@@ -44,6 +49,7 @@ Capture fullCapture(const sim::Material& material, const sim::SimRigConfig& rig,
   REQUIRE(c.result.outcome == acq::RunOutcome::kDone);
   Capture out;
   out.decisions = c.decisions;
+  out.calibration = c.result.calibration;
   {
     store::SessionReader reader = store::SessionReader::open(file);
     for (std::size_t p = 0; p < reader.summary().metadata.excitationNm.size(); ++p) out.slabs.push_back(reader.tableSlab(p));
@@ -61,30 +67,8 @@ sim::SimRigConfig smallRig(double leakage) {
   return rig;
 }
 
-/// The bands a lab's rig config would describe: the simulator's filters, source, QE and LEDs,
-/// at a leakage the calibration is free to choose.
-NominalBands nominal(const sim::SimRigConfig& rig, const sim::Material& material, const PairSet& pairs) {
-  return [=](double leakage) {
-    sim::SimRigConfig c = rig;
-    c.illuminationFilter.leakage = leakage;
-    c.detectionFilter.leakage = leakage;
-    return sim::Renderer(c, material, 1).bandSet(pairs);
-  };
-}
-
-std::shared_ptr<const RadiometricCalibration> calibrate(const sim::SimRigConfig& rig, std::uint64_t seed, double nominalLeakage) {
-  const sim::Material spectralon = sim::loadMaterial("spectralon");
-  const Capture c = fullCapture(spectralon, rig, seed, nullptr);
-  const PairSet pairs;
-  ReferenceMeasurement ref{Eigen::VectorXd(static_cast<Eigen::Index>(pairs.size())), Eigen::VectorXd(static_cast<Eigen::Index>(pairs.size()))};
-  for (std::size_t p = 0; p < pairs.size(); ++p) {
-    const PooledMean m = pooledMean(c.slabs[p].mean, c.slabs[p].variance, c.slabs[p].count, c.slabs[p].state, 8);
-    ref.mean(static_cast<Eigen::Index>(p)) = m.mean;
-    ref.varianceOfMean(static_cast<Eigen::Index>(p)) = m.varianceOfMean;
-  }
-  const SampledSpectrum rho = spectralon.component(0).reflectance;
-  return std::make_shared<const RadiometricCalibration>(
-      fitRadiometricCalibration(pairs, ref, rho, nominal(rig, spectralon, pairs), nominalLeakage));
+bool decided(const Capture& c, const std::string& prefix) {
+  return std::any_of(c.decisions.begin(), c.decisions.end(), [&](const std::string& d) { return d.rfind(prefix, 0) == 0; });
 }
 
 struct Error {
@@ -109,11 +93,7 @@ Error compare(const Capture& c, const sim::Material& material, const sim::SimRig
       se += (f - t) * (f - t);
       st += t * t;
       ++e.entries;
-      if (diagonal && std::abs(f / t - 1.0) > e.worstDiagonal) {
-        e.worstDiagonal = std::abs(f / t - 1.0);
-        std::fprintf(stderr, "DBG pair %zu bin %zu count %u f %g t %g sd %g z %g\n", p, b, c.slabs[p].count[b], f, t,
-                     std::sqrt(c.slabs[p].variance[b]), (f - t) / std::sqrt(double{c.slabs[p].variance[b]} / static_cast<double>(c.slabs[p].count[b])));
-      }
+      if (diagonal) e.worstDiagonal = std::max(e.worstDiagonal, std::abs(f / t - 1.0));
       else {
         zz += (f - t) * (f - t) / (double{c.slabs[p].variance[b]} / c.slabs[p].count[b]);
         ++zn;
@@ -129,21 +109,44 @@ Error compare(const Capture& c, const sim::Material& material, const sim::SimRig
 
 TEST_CASE("a Spectralon calibration makes tables in sr⁻¹: the Spectralon itself, another seed, and a fluorescent paint",
           "[study][engine][calibration]") {
-  const sim::SimRigConfig rig = smallRig(1e-3);
-  const auto cal = calibrate(rig, 1, 1e-4);  // the config says 1e-4; the filters leak 1e-3
+  const sim::SimRigConfig rig = smallRig(1e-3);  // the filters leak 1e-3; the rig config says 1e-4
+  const sim::Material spectralon = sim::loadMaterial("spectralon");
+  const Capture calibration = capture(acq::Strategy::kCalibration, spectralon, rig, 1, nullptr);
+  REQUIRE(calibration.calibration);
+  const auto cal = calibration.calibration;
   INFO("fitted leakage " << cal->leakage << ", crosstalk residual " << cal->crosstalkResidualSigma << " σ");
   CHECK(cal->leakage == Approx(1e-3).epsilon(0.2));
+  CHECK(cal->nominalLeakage == 1e-4);
+  CHECK(decided(calibration, "calibration: 170 pairs on spectralon"));
 
-  const sim::Material spectralon = sim::loadMaterial("spectralon");
-  const Capture check = fullCapture(spectralon, rig, 2, cal);
+  const Capture check = capture(acq::Strategy::kFull, spectralon, rig, 2, cal);
   const Error s = compare(check, spectralon, rig);
   INFO("Spectralon, seed 2: diagonal worst " << s.worstDiagonal << ", off-diagonal z RMS " << s.offDiagonalZ << ", rel RMSE " << s.relRmse);
   CHECK(s.worstDiagonal < 0.01);  // every well-sampled bin within 1 % of ρ/π
   CHECK(s.offDiagonalZ < 3.0);    // off the diagonal: 0 within the noise
-  CHECK(std::any_of(check.decisions.begin(), check.decisions.end(), [](const std::string& d) { return d.rfind("crosstalk:", 0) == 0; }));
+  CHECK(decided(check, "crosstalk:"));
+  CHECK_FALSE(check.calibration);
 
   const sim::Material orange = sim::loadMaterial("fluorescent-orange");
-  const Error o = compare(fullCapture(orange, rig, 3, cal), orange, rig);
+  const Error o = compare(capture(acq::Strategy::kFull, orange, rig, 3, cal), orange, rig);
   INFO("fluorescent-orange: rel RMSE " << o.relRmse << " over " << o.entries << " entries, diagonal worst " << o.worstDiagonal);
   CHECK(o.relRmse < 0.03);
+}
+
+TEST_CASE("a calibration needs the rig config's transmission curves", "[study][engine][calibration]") {
+  const sim::SimRigConfig rig = smallRig(1e-4);
+  const sim::Material spectralon = sim::loadMaterial("spectralon");
+  acq::EngineConfig engine = study::engineConfigFor(rig, study::halRigConfigFor(spectralon, rig));
+  engine.rig.spectral.given = false;
+  acq::PlanSpec plan;
+  plan.strategy = acq::Strategy::kCalibration;
+  plan.turntableDeg = {50};
+  plan.bracket = acq::BracketSpec{acq::BracketKind::kFixed, {2000, 20000, 200000}, 0, 0};
+  plan.tableResolution = kTableResolution;
+  const std::filesystem::path file = std::filesystem::temp_directory_path() / ("brrdf-calibration-" + std::to_string(::getpid()) + "-nospectral.h5");
+  const study::InProcessCapture c = study::captureInProcess(spectralon, rig, 1, engine, plan, file);
+  std::filesystem::remove(file);
+  CHECK(c.result.outcome == acq::RunOutcome::kFailed);
+  CHECK_THAT(c.result.reason, Catch::Matchers::Contains("no [spectral] section"));
+  CHECK(c.frames == 0);  // refused before the first frame
 }

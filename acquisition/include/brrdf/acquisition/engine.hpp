@@ -67,6 +67,8 @@ struct RunResult {
   RunOutcome outcome = RunOutcome::kFailed;
   std::string reason;  ///< why it paused / failed, in words, naming the device
   bool requested = false;  ///< kPaused because RunControl::pause was set (not a fault)
+  /// A finished CALIBRATION plan: its fit (core/calibration.hpp), for the caller to keep.
+  std::shared_ptr<const RadiometricCalibration> calibration = nullptr;
 };
 
 /// The rig's clock: the simulator's rig time (Modbus registers 0x0200–0x0201) when the turntable

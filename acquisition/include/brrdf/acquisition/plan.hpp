@@ -20,7 +20,11 @@ namespace brrdf::acquisition {
 /// PCA_STEERED is the paper's method as published (fixed bracket, saturated PCA, greedy cond(P),
 /// P⁺); PCA_STEERED_METERED the same with OURS' metering, so that a comparison can say how much
 /// of a saving is metering and how much is the model.
-enum class Strategy { kUnspecified = 0, kFull = 1, kPcaSteered = 2, kOurs = 3, kCustom = 4, kPcaSteeredMetered = 5 };
+/// kCalibration: every pair at every angle, like kFull, on the rig's calibration target; the
+/// finished table is fitted into a radiometric calibration (core/calibration.hpp).
+enum class Strategy { kUnspecified = 0, kFull = 1, kPcaSteered = 2, kOurs = 3, kCustom = 4, kPcaSteeredMetered = 5, kCalibration = 6 };
+/// FULL and CALIBRATION: every pair at every angle of the plan.
+[[nodiscard]] bool everyPairEveryAngle(Strategy strategy);
 /// PCA_STEERED, PCA_STEERED_METERED and OURS: steps after the basis angles are decided at run time.
 [[nodiscard]] bool adaptiveStrategy(Strategy strategy);
 /// Bracket.Kind (0 = KIND_UNSPECIFIED, rejected by validation).

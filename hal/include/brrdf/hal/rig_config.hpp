@@ -4,6 +4,7 @@
 #include <filesystem>
 #include <string>
 #include <string_view>
+#include <utility>
 #include <vector>
 
 #include "brrdf/hal/result.hpp"
@@ -14,6 +15,8 @@ namespace brrdf::hal {
 struct LedSlot {
   int slot = 0;
   double nominalNm = 0.0;
+  double fwhmNm = 12.0;        ///< emission width (datasheet), for the calibration's band model
+  double relativePower = 1.0;  ///< spectral power at the peak relative to the source's
 };
 
 struct TurntableSection {
@@ -56,6 +59,39 @@ struct GeometrySection {
   double lightElevationDeg = 0.0;    ///< above the turntable plane
 };
 
+/// A spectrum as a table of [nm, value] rows (ascending nm).
+using SpectrumTable = std::vector<std::pair<double, double>>;
+
+/// A tunable filter's pass band as its datasheet gives it: the range, the FWHM at both ends
+/// (linear between), the peak transmission and the out-of-band floor (fraction of the peak).
+struct FilterBandSection {
+  double minNm = 400.0;
+  double maxNm = 720.0;
+  double fwhmAtMinNm = 10.0;
+  double fwhmAtMaxNm = 20.0;
+  double peakTransmission = 0.35;
+  double leakage = 1e-4;
+};
+
+/// The transmission curves of the illumination and detection branch (paper §4.2: the spectral
+/// scaling of the off-diagonal pairs comes from them and the Spectralon's diagonal). Optional:
+/// without it a rig can capture uncalibrated but cannot be calibrated.
+struct SpectralSection {
+  bool given = false;  ///< the file has a [spectral] table
+  FilterBandSection illuminationFilter;
+  FilterBandSection detectionFilter;
+  SpectrumTable source;    ///< relative spectral power at the sample; empty = flat
+  SpectrumTable cameraQe;  ///< quantum efficiency; empty = flat
+};
+
+/// The reference the calibration plan measures: a sphere of the same size as the samples (the
+/// only shape this rig's geometry images), its certified reflectance — one value, or a table.
+struct CalibrationTargetSection {
+  std::string name = "spectralon";
+  double reflectance = 0.99;         ///< used when reflectanceSpectrum is empty
+  SpectrumTable reflectanceSpectrum;  ///< [nm, ρ] rows from the target's certificate
+};
+
 /// The rig config: devices by URI (docs/architecture.md §4), the timeouts the drivers use, the wavelength ↔
 /// LED slot table and the geometry. Every key is optional: the defaults are the simulator's.
 struct RigConfig {
@@ -65,6 +101,8 @@ struct RigConfig {
   FilterSection detectionFilter{"tcp://127.0.0.1:7102", 2.0};
   WheelSection ledWheel;
   CameraSection camera;
+  SpectralSection spectral;
+  CalibrationTargetSection calibrationTarget;
 
   /// The wheel slot for excitation at λi: the open slot when the illumination filter can
   /// provide λi (`filterMinNm` ≤ λi), else the LED whose nominal wavelength is λi (±0.5 nm).

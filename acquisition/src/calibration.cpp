@@ -1,0 +1,72 @@
+// calibration.cpp — the rig config's curves as core's model, and a calibration table's fit.
+#include "brrdf/acquisition/calibration.hpp"
+
+#include <string>
+
+#include "brrdf/core/error.hpp"
+
+namespace brrdf::acquisition {
+namespace {
+
+SampledSpectrum spectrumOf(const hal::SpectrumTable& table) {
+  if (table.empty()) return {};
+  std::vector<double> nm, v;
+  for (const auto& [x, y] : table) nm.push_back(x), v.push_back(y);
+  return SampledSpectrum(std::move(nm), std::move(v));
+}
+
+TunableFilterModel filterOf(const hal::FilterBandSection& f) {
+  return {f.minNm, f.maxNm, f.fwhmAtMinNm, f.fwhmAtMaxNm, f.peakTransmission, f.leakage};
+}
+
+}  // namespace
+
+const WavelengthGrid& calibrationGrid() {
+  static const WavelengthGrid grid(300.0, 830.0, 1.0);
+  return grid;
+}
+
+SpectralModel spectralModelOf(const hal::RigConfig& rig) {
+  if (!rig.spectral.given)
+    throw InvalidInput("rig config: no [spectral] section — the calibration needs the illumination and detection branch's "
+                       "transmission curves (filters' FWHM, peak, leakage; source; camera QE), see docs/calibration.md");
+  SpectralModel m;
+  m.illuminationFilter = filterOf(rig.spectral.illuminationFilter);
+  m.detectionFilter = filterOf(rig.spectral.detectionFilter);
+  m.source = spectrumOf(rig.spectral.source);
+  m.cameraQe = spectrumOf(rig.spectral.cameraQe);
+  m.openSlot = rig.ledWheel.openSlot;
+  for (const hal::LedSlot& led : rig.ledWheel.leds) m.leds.push_back({led.slot, led.nominalNm, led.fwhmNm, led.relativePower});
+  return m;
+}
+
+SampledSpectrum targetReflectanceOf(const hal::CalibrationTargetSection& target) {
+  if (!target.reflectanceSpectrum.empty()) return spectrumOf(target.reflectanceSpectrum);
+  return SampledSpectrum({calibrationGrid().firstNm(), calibrationGrid().lastNm()}, {target.reflectance, target.reflectance});
+}
+
+RadiometricCalibration calibrationFromTable(const BinnedTable& table, const PairSet& pairs, const hal::RigConfig& rig) {
+  const SpectralModel model = spectralModelOf(rig);
+  ReferenceMeasurement ref{Eigen::VectorXd(static_cast<Eigen::Index>(pairs.size())), Eigen::VectorXd(static_cast<Eigen::Index>(pairs.size()))};
+  const std::size_t bins = table.binCount();
+  std::vector<float> mean(bins), variance(bins);
+  std::vector<std::uint32_t> count(bins);
+  std::vector<std::uint8_t> state(bins);
+  for (std::size_t p = 0; p < pairs.size(); ++p) {
+    for (std::size_t b = 0; b < bins; ++b) {
+      const BinStats s = table.stats(p, b);
+      mean[b] = s.mean, variance[b] = s.variance(), count[b] = s.count;
+      state[b] = static_cast<std::uint8_t>(table.state(p, b));
+    }
+    const PooledMean m = pooledMean(mean, variance, count, state, kCalibrationMinBinSamples);
+    if (m.bins == 0)
+      throw InvalidInput("calibration: pair (" + std::to_string(pairs[p].excitationNm) + ", " + std::to_string(pairs[p].emissionNm) +
+                         ") nm has no bin with " + std::to_string(kCalibrationMinBinSamples) + " or more samples: is the target in view?");
+    ref.mean(static_cast<Eigen::Index>(p)) = m.mean;
+    ref.varianceOfMean(static_cast<Eigen::Index>(p)) = m.varianceOfMean;
+  }
+  const auto bands = [&](double leakage) { return model.withLeakage(leakage).bandSet(pairs, calibrationGrid()); };
+  return fitRadiometricCalibration(pairs, ref, targetReflectanceOf(rig.calibrationTarget), bands, model.detectionFilter.leakage);
+}
+
+}  // namespace brrdf::acquisition
