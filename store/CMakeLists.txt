@@ -1,4 +1,5 @@
-# brrdf::store — one capture session as one HDF5 file (SWMR journal, resume after a crash).
+# brrdf::store — one capture session as one HDF5 file (SWMR journal, resume after a crash), and
+# the calibration file sessions reference.
 # FindHDF5 probes the HDF5 compiler wrapper with a C test program, so it needs C enabled.
 enable_language(C)
 find_package(HDF5 REQUIRED COMPONENTS C)
@@ -7,6 +8,7 @@ set_target_properties(HDF5::HDF5 PROPERTIES IMPORTED_GLOBAL TRUE)
 
 add_library(brrdf_store STATIC
   src/session_file.cpp
+  src/calibration_file.cpp
 )
 add_library(brrdf::store ALIAS brrdf_store)
 target_include_directories(brrdf_store PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)

@@ -1,6 +1,8 @@
 // calibration.cpp — the rig config's curves as core's model, and a calibration table's fit.
 #include "brrdf/acquisition/calibration.hpp"
 
+#include <cmath>
+#include <optional>
 #include <string>
 
 #include "brrdf/core/error.hpp"
@@ -67,6 +69,52 @@ RadiometricCalibration calibrationFromTable(const BinnedTable& table, const Pair
   }
   const auto bands = [&](double leakage) { return model.withLeakage(leakage).bandSet(pairs, calibrationGrid()); };
   return fitRadiometricCalibration(pairs, ref, targetReflectanceOf(rig.calibrationTarget), bands, model.detectionFilter.leakage);
+}
+
+store::CalibrationRecord recordOf(const RadiometricCalibration& c, const hal::CalibrationTargetSection& target) {
+  store::CalibrationRecord r;
+  r.targetName = target.name;
+  r.excitationNm = c.excitationNm;
+  r.emissionNm = c.emissionNm;
+  r.scale.assign(c.scale.data(), c.scale.data() + c.scale.size());
+  r.scaleVariance.assign(c.scaleVariance.data(), c.scaleVariance.data() + c.scaleVariance.size());
+  r.diagonalNm = c.diagonalNm;
+  for (Eigen::Index p = 0; p < c.crosstalk.rows(); ++p)
+    for (Eigen::Index j = 0; j < c.crosstalk.cols(); ++j) r.crosstalk.push_back(c.crosstalk(p, j));
+  const SampledSpectrum rho = targetReflectanceOf(target);
+  for (std::size_t k = 0; k < rho.wavelengthsNm().size(); ++k) r.targetReflectance.emplace_back(rho.wavelengthsNm()[k], rho.values()[k]);
+  r.leakage = c.leakage;
+  r.nominalLeakage = c.nominalLeakage;
+  r.crosstalkResidualSigma = c.crosstalkResidualSigma;
+  r.crosstalkPairsUsed = c.crosstalkPairsUsed;
+  return r;
+}
+
+RadiometricCalibration calibrationOf(const store::CalibrationRecord& r) {
+  const std::size_t P = r.excitationNm.size(), J = r.diagonalNm.size();
+  if (r.emissionNm.size() != P || r.scale.size() != P || r.scaleVariance.size() != P || r.crosstalk.size() != P * J)
+    throw InvalidInput("calibration file: " + std::to_string(P) + " pairs but " + std::to_string(r.scale.size()) + " scales and " +
+                       std::to_string(r.crosstalk.size()) + " crosstalk entries");
+  RadiometricCalibration c;
+  c.excitationNm = r.excitationNm;
+  c.emissionNm = r.emissionNm;
+  c.scale = Eigen::Map<const Eigen::VectorXd>(r.scale.data(), static_cast<Eigen::Index>(P));
+  c.scaleVariance = Eigen::Map<const Eigen::VectorXd>(r.scaleVariance.data(), static_cast<Eigen::Index>(P));
+  c.diagonalNm = r.diagonalNm;
+  for (const double nm : r.diagonalNm) {
+    std::optional<std::size_t> d;
+    for (std::size_t p = 0; p < P && !d; ++p)
+      if (std::abs(r.excitationNm[p] - nm) < 1e-6 && std::abs(r.emissionNm[p] - nm) < 1e-6) d = p;
+    if (!d) throw InvalidInput("calibration file: no diagonal pair at " + std::to_string(nm) + " nm");
+    c.diagonalPairs.push_back(*d);
+  }
+  c.crosstalk = Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(
+      r.crosstalk.data(), static_cast<Eigen::Index>(P), static_cast<Eigen::Index>(J));
+  c.leakage = r.leakage;
+  c.nominalLeakage = r.nominalLeakage;
+  c.crosstalkResidualSigma = r.crosstalkResidualSigma;
+  c.crosstalkPairsUsed = r.crosstalkPairsUsed;
+  return c;
 }
 
 }  // namespace brrdf::acquisition

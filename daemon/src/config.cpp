@@ -219,6 +219,7 @@ DaemonConfig parseDaemonConfig(std::string_view text, const std::filesystem::pat
   capture.integer("table_resolution", resolution, 2, 128);
   capture.integer("retries", retries, 0, 10);
   capture.boolean("auto_resume", c.autoResume);
+  capture.number("calibration_max_age_days", c.calibrationMaxAgeDays, 0.01, 3650);
   capture.refuseUnknownKeys();
   c.tableResolution = static_cast<unsigned>(resolution);
   c.retries = static_cast<int>(retries);

@@ -8,6 +8,9 @@
 
 #include <spdlog/spdlog.h>
 
+#include "brrdf/acquisition/calibration.hpp"
+#include "brrdf/daemon/calibrations.hpp"
+
 namespace brrdf::daemon {
 namespace {
 
@@ -73,6 +76,7 @@ struct SessionManager::Entry {
   std::string pauseReason;  ///< what the operator said when pausing (appended to the engine's reason)
   std::deque<SessionEvent> log;
   std::uint64_t nextSequence = 1;
+  std::shared_ptr<const RadiometricCalibration> calibration;  ///< what the table is calibrated with (none: uncalibrated)
 };
 
 SessionManager::SessionManager(RigHost& rig, const DaemonConfig& config, PlanDecoder decoder)
@@ -166,6 +170,8 @@ void SessionManager::loadExisting() {
       info.planJson = summary.metadata.planJson;
       info.file = file;
       info.decisions = reader.decisions();
+      if (!summary.metadata.calibrationFile.empty())
+        e->calibration = calibrationFromBytes(summary.metadata.calibrationFile, summary.metadata.calibrationPath).calibration;
       std::string error;
       std::optional<PlanSpec> plan = decoder_(info.planJson, error);
       if (!plan) {
@@ -262,7 +268,34 @@ ApiResult<SessionInfo> SessionManager::create(const std::string& name, const std
   meta.frameWidthPx = sensor->widthPx;
   meta.frameHeightPx = sensor->heightPx;
 
+  // The calibration the table will be in sr⁻¹ with: the newest of the daemon's (a CALIBRATION
+  // plan measures the target uncalibrated, by definition).
+  std::optional<LoadedCalibration> calibration;
+  std::vector<NoticeEvent> calibrationNotices;
+  if (plan.strategy != Strategy::kCalibration) {
+    try {
+      calibration = newestCalibration(calibrationDir(config_.storageDir));
+    } catch (const std::exception& ex) {
+      return ApiError{ApiCode::kFailedPrecondition, std::string("calibration: ") + ex.what()};
+    }
+    if (calibration) {
+      meta.calibrationPath = calibration->path.string();
+      meta.calibrationSha256 = calibration->sha256;
+      meta.calibrationFile = calibration->bytes;
+      calibrationNotices.push_back({Severity::kInfo, "", "calibration " + calibration->path.string() + " (SHA-256 " + calibration->sha256 +
+                                                             "), made " + calibration->record.createdUtc + " on " + calibration->record.targetName});
+      for (const std::string& w : calibrationWarnings(calibration->record, config_.rigConfigToml, meta.devices, config_.calibrationMaxAgeDays, meta.createdUtc))
+        calibrationNotices.push_back({Severity::kWarning, "", w});
+    } else {
+      calibrationNotices.push_back({Severity::kWarning, "",
+                                    "uncalibrated: no calibration in " + calibrationDir(config_.storageDir).string() +
+                                        " — the table is in DN/s per unit of the geometric factor; run a CALIBRATION plan on the "
+                                        "Spectralon first (brrdfctl capture --plan calibration)"});
+    }
+  }
+
   auto e = std::make_unique<Entry>();
+  if (calibration) e->calibration = calibration->calibration;
   SessionInfo& info = e->info;
   info.id = meta.sessionId;
   info.name = name;
@@ -294,6 +327,7 @@ ApiResult<SessionInfo> SessionManager::create(const std::string& name, const std
   ev.kind = SessionEvent::Kind::kSnapshot;
   ev.snapshot = std::make_shared<const SessionInfo>(raw->info);
   publish(*raw, ev);
+  for (const NoticeEvent& n : calibrationNotices) addNotice(*raw, n);
   return raw->info;
 }
 
@@ -313,7 +347,9 @@ void SessionManager::runThread(Entry* e, bool resuming) {
     hal::Rig* rig = nullptr;
     std::variant<hal::Rig*, ApiError> claimed = &rig_.rigUnsafe();  // claimed by the caller already
     rig = std::get<hal::Rig*>(claimed);
-    RunEngine engine(*rig, config_);
+    EngineConfig engineConfig = config_;
+    engineConfig.radiometric = e->calibration;
+    RunEngine engine(*rig, engineConfig);
     EngineListener listener;
     listener.progress = [this, e](const ProgressEvent& p) {
       std::lock_guard lock(mutex_);
@@ -355,7 +391,10 @@ void SessionManager::runThread(Entry* e, bool resuming) {
   }
   try {
     switch (result.outcome) {
-      case RunOutcome::kDone: transition(*e, SessionState::kDone, result.reason); break;
+      case RunOutcome::kDone:
+        if (result.calibration) keepCalibration(*e, *result.calibration);
+        transition(*e, SessionState::kDone, result.reason);
+        break;
       case RunOutcome::kPaused:
         transition(*e, SessionState::kPaused,
                    result.requested && !e->pauseReason.empty() ? result.reason + ": " + e->pauseReason : result.reason);
@@ -369,6 +408,21 @@ void SessionManager::runThread(Entry* e, bool resuming) {
     e->info.state = SessionState::kPaused;
     e->info.stateReason = std::string("store: ") + ex.what();
   }
+}
+
+void SessionManager::keepCalibration(Entry& e, const RadiometricCalibration& calibration) {
+  store::CalibrationRecord record = acquisition::recordOf(calibration, config_.rig.calibrationTarget);
+  record.createdUtc = utcNow();
+  record.sessionId = e.info.id;
+  record.softwareVersion = BRRDF_VERSION;
+  record.rigConfigSha256 = sha256Hex(config_.rigConfigToml);
+  if (e.writer) record.devices = e.writer->summary().metadata.devices;
+  const std::filesystem::path dir = calibrationDir(config_.storageDir);
+  std::filesystem::create_directories(dir);
+  const std::filesystem::path file = dir / (e.info.id + ".h5");
+  store::writeCalibrationFile(file, record);
+  addNotice(e, {Severity::kInfo, "", "calibration written to " + file.string() + "; sessions created from now on use it"});
+  spdlog::info("session {}: calibration written to {}", e.info.id, file.string());
 }
 
 ApiResult<SessionInfo> SessionManager::start(const std::string& id) {

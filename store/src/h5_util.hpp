@@ -6,6 +6,7 @@
 
 #include <cstddef>
 #include <cstring>
+#include <mutex>
 #include <string>
 #include <string_view>
 #include <utility>
@@ -119,5 +120,134 @@ inline std::string fromFixed(const char* data, std::size_t size) {
   while (n < size && data[n] != '\0') ++n;
   return std::string(data, n);
 }
+
+// ---- attributes and small datasets (shared by the session and the calibration file) -----------
+
+/// The one process-wide lock every HDF5 call of brrdf::store holds (session_file.cpp).
+std::mutex& hdf5Mutex();
+/// Turns HDF5's own error printing off (errors become StoreError); call under hdf5Mutex().
+void initHdf5Once();
+
+inline std::string op(std::string_view verb, std::string_view dataset) {
+  return std::string(verb) + " " + std::string(dataset);
+}
+
+
+inline void writeStringAttr(const Context& ctx, hid_t obj, const char* name, std::string_view value) {
+  Id type = fixedString(ctx, value.size());
+  Id space = dataspace(ctx, {});
+  Id attr = ctx.own(H5Acreate2(obj, name, type.get(), space.get(), H5P_DEFAULT, H5P_DEFAULT),
+                    H5Aclose, op("creating attribute", name));
+  std::string buf(value);
+  if (buf.empty()) buf.push_back('\0');
+  ctx.check(H5Awrite(attr.get(), type.get(), buf.data()), op("writing attribute", name));
+}
+
+inline void writeIntAttr(const Context& ctx, hid_t obj, const char* name, std::int64_t value) {
+  Id space = dataspace(ctx, {});
+  Id attr = ctx.own(H5Acreate2(obj, name, H5T_STD_I64LE, space.get(), H5P_DEFAULT, H5P_DEFAULT),
+                    H5Aclose, op("creating attribute", name));
+  ctx.check(H5Awrite(attr.get(), H5T_NATIVE_INT64, &value), op("writing attribute", name));
+}
+
+inline void writeDoubleAttr(const Context& ctx, hid_t obj, const char* name, double value) {
+  Id space = dataspace(ctx, {});
+  Id attr = ctx.own(H5Acreate2(obj, name, H5T_IEEE_F64LE, space.get(), H5P_DEFAULT, H5P_DEFAULT),
+                    H5Aclose, op("creating attribute", name));
+  ctx.check(H5Awrite(attr.get(), H5T_NATIVE_DOUBLE, &value), op("writing attribute", name));
+}
+
+/// An attribute added after format version 1 first shipped: files written before lack it.
+inline double readOptionalDoubleAttr(const Context& ctx, hid_t obj, const char* name, double absent) {
+  if (H5Aexists(obj, name) <= 0) return absent;
+  Id attr = ctx.own(H5Aopen(obj, name, H5P_DEFAULT), H5Aclose, op("opening attribute", name));
+  double value = absent;
+  ctx.check(H5Aread(attr.get(), H5T_NATIVE_DOUBLE, &value), op("reading attribute", name));
+  return value;
+}
+
+inline std::string readStringAttr(const Context& ctx, hid_t obj, const char* name) {
+  Id attr = ctx.own(H5Aopen(obj, name, H5P_DEFAULT), H5Aclose, op("opening attribute", name));
+  Id type = ctx.own(H5Aget_type(attr.get()), H5Tclose, op("reading attribute", name));
+  if (H5Tget_class(type.get()) != H5T_STRING || H5Tis_variable_str(type.get()) != 0)
+    ctx.reject(op("attribute is not a fixed-length string:", name));
+  const std::size_t size = H5Tget_size(type.get());
+  std::vector<char> buf(size + 1, '\0');
+  ctx.check(H5Aread(attr.get(), type.get(), buf.data()), op("reading attribute", name));
+  return fromFixed(buf.data(), size);
+}
+
+inline std::int64_t readIntAttr(const Context& ctx, hid_t obj, const char* name) {
+  Id attr = ctx.own(H5Aopen(obj, name, H5P_DEFAULT), H5Aclose, op("opening attribute", name));
+  std::int64_t value = 0;
+  ctx.check(H5Aread(attr.get(), H5T_NATIVE_INT64, &value), op("reading attribute", name));
+  return value;
+}
+
+inline void describe(const Context& ctx, hid_t dset, std::string_view description,
+              std::string_view units = {}) {
+  writeStringAttr(ctx, dset, "description", description);
+  if (!units.empty()) writeStringAttr(ctx, dset, "units", units);
+}
+
+inline Id makeGroup(const Context& ctx, hid_t file, const char* name) {
+  return ctx.own(H5Gcreate2(file, name, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), H5Gclose,
+                 op("creating group", name));
+}
+
+/// A fixed-shape contiguous dataset, written at once.
+inline Id makeFixed(const Context& ctx, hid_t file, const char* name, hid_t fileType, hid_t memType,
+             const std::vector<hsize_t>& dims, const void* data) {
+  Id space = dataspace(ctx, dims);
+  Id dset = ctx.own(H5Dcreate2(file, name, fileType, space.get(), H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT),
+                    H5Dclose, op("creating", name));
+  hsize_t total = 1;
+  for (hsize_t d : dims) total *= d;
+  if (total > 0) ctx.check(H5Dwrite(dset.get(), memType, H5S_ALL, H5S_ALL, H5P_DEFAULT, data), op("writing", name));
+  return dset;
+}
+
+inline Id makeScalarString(const Context& ctx, hid_t file, const char* name, std::string_view value) {
+  Id type = fixedString(ctx, value.size());
+  std::string buf(value);
+  if (buf.empty()) buf.push_back('\0');
+  return makeFixed(ctx, file, name, type.get(), type.get(), {}, buf.data());
+}
+
+inline std::string readScalarString(const Context& ctx, hid_t file, const char* name) {
+  Id dset = ctx.own(H5Dopen2(file, name, H5P_DEFAULT), H5Dclose, op("opening", name));
+  Id type = ctx.own(H5Dget_type(dset.get()), H5Tclose, op("reading", name));
+  const std::size_t size = H5Tget_size(type.get());
+  std::vector<char> buf(size + 1, '\0');
+  ctx.check(H5Dread(dset.get(), type.get(), H5S_ALL, H5S_ALL, H5P_DEFAULT, buf.data()), op("reading", name));
+  return fromFixed(buf.data(), size);
+}
+
+inline Id openDataset(const Context& ctx, hid_t file, const char* name) {
+  return ctx.own(H5Dopen2(file, name, H5P_DEFAULT), H5Dclose, op("opening", name));
+}
+
+inline std::vector<hsize_t> extent(const Context& ctx, hid_t dset, const char* name) {
+  Id space = ctx.own(H5Dget_space(dset), H5Sclose, op("reading the extent of", name));
+  const int rank = H5Sget_simple_extent_ndims(space.get());
+  if (rank < 0) ctx.fail(op("reading the extent of", name));
+  std::vector<hsize_t> dims(static_cast<std::size_t>(rank));
+  if (rank > 0 && H5Sget_simple_extent_dims(space.get(), dims.data(), nullptr) < 0)
+    ctx.fail(op("reading the extent of", name));
+  return dims;
+}
+
+/// Reads a whole 1-D dataset of `T` rows.
+template <typename T>
+std::vector<T> readRows(const Context& ctx, hid_t dset, const char* name, hid_t memType) {
+  const std::vector<hsize_t> dims = extent(ctx, dset, name);
+  hsize_t total = 1;
+  for (hsize_t d : dims) total *= d;
+  std::vector<T> rows(static_cast<std::size_t>(total));
+  if (total > 0)
+    ctx.check(H5Dread(dset, memType, H5S_ALL, H5S_ALL, H5P_DEFAULT, rows.data()), op("reading", name));
+  return rows;
+}
+
 
 }  // namespace brrdf::store::h5

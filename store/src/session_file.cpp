@@ -30,6 +30,22 @@ using h5::Id;
 
 std::mutex g_hdf5;
 
+}  // namespace
+
+std::mutex& h5::hdf5Mutex() { return g_hdf5; }
+
+void h5::initHdf5Once() {
+  static const bool done = [] {
+    H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);
+    return true;
+  }();
+  (void)done;
+}
+
+namespace {
+
+using namespace h5;
+
 /// Files a SessionWriter of this process holds open (guarded by g_hdf5). HDF5 shares one file
 /// and one dataset object between every handle of a process, and H5Drefresh re-opens that
 /// shared object: a reader refreshing a dataset the writer (or another reader) also holds
@@ -42,14 +58,6 @@ std::string canonicalKey(const std::filesystem::path& file) {
   std::error_code ec;
   const std::filesystem::path c = std::filesystem::weakly_canonical(file, ec);
   return ec ? file.string() : c.string();
-}
-
-void initHdf5Once() {
-  static const bool done = [] {
-    H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);
-    return true;
-  }();
-  (void)done;
 }
 
 constexpr std::size_t kTextBytes = 1024;    ///< decisions, notices, state reasons
@@ -208,102 +216,6 @@ constexpr const char* kPcaBasis = "/pca/basis";
 constexpr const char* kPcaEigenvalues = "/pca/eigenvalues";
 constexpr const char* kPcaSelected = "/pca/selected_pairs";
 
-std::string op(std::string_view verb, std::string_view dataset) {
-  return std::string(verb) + " " + std::string(dataset);
-}
-
-// ---- attributes and small datasets ------------------------------------------------------------
-
-void writeStringAttr(const Context& ctx, hid_t obj, const char* name, std::string_view value) {
-  Id type = h5::fixedString(ctx, value.size());
-  Id space = h5::dataspace(ctx, {});
-  Id attr = ctx.own(H5Acreate2(obj, name, type.get(), space.get(), H5P_DEFAULT, H5P_DEFAULT),
-                    H5Aclose, op("creating attribute", name));
-  std::string buf(value);
-  if (buf.empty()) buf.push_back('\0');
-  ctx.check(H5Awrite(attr.get(), type.get(), buf.data()), op("writing attribute", name));
-}
-
-void writeIntAttr(const Context& ctx, hid_t obj, const char* name, std::int64_t value) {
-  Id space = h5::dataspace(ctx, {});
-  Id attr = ctx.own(H5Acreate2(obj, name, H5T_STD_I64LE, space.get(), H5P_DEFAULT, H5P_DEFAULT),
-                    H5Aclose, op("creating attribute", name));
-  ctx.check(H5Awrite(attr.get(), H5T_NATIVE_INT64, &value), op("writing attribute", name));
-}
-
-void writeDoubleAttr(const Context& ctx, hid_t obj, const char* name, double value) {
-  Id space = h5::dataspace(ctx, {});
-  Id attr = ctx.own(H5Acreate2(obj, name, H5T_IEEE_F64LE, space.get(), H5P_DEFAULT, H5P_DEFAULT),
-                    H5Aclose, op("creating attribute", name));
-  ctx.check(H5Awrite(attr.get(), H5T_NATIVE_DOUBLE, &value), op("writing attribute", name));
-}
-
-/// An attribute added after format version 1 first shipped: files written before lack it.
-double readOptionalDoubleAttr(const Context& ctx, hid_t obj, const char* name, double absent) {
-  if (H5Aexists(obj, name) <= 0) return absent;
-  Id attr = ctx.own(H5Aopen(obj, name, H5P_DEFAULT), H5Aclose, op("opening attribute", name));
-  double value = absent;
-  ctx.check(H5Aread(attr.get(), H5T_NATIVE_DOUBLE, &value), op("reading attribute", name));
-  return value;
-}
-
-std::string readStringAttr(const Context& ctx, hid_t obj, const char* name) {
-  Id attr = ctx.own(H5Aopen(obj, name, H5P_DEFAULT), H5Aclose, op("opening attribute", name));
-  Id type = ctx.own(H5Aget_type(attr.get()), H5Tclose, op("reading attribute", name));
-  if (H5Tget_class(type.get()) != H5T_STRING || H5Tis_variable_str(type.get()) != 0)
-    ctx.reject(op("attribute is not a fixed-length string:", name));
-  const std::size_t size = H5Tget_size(type.get());
-  std::vector<char> buf(size + 1, '\0');
-  ctx.check(H5Aread(attr.get(), type.get(), buf.data()), op("reading attribute", name));
-  return h5::fromFixed(buf.data(), size);
-}
-
-std::int64_t readIntAttr(const Context& ctx, hid_t obj, const char* name) {
-  Id attr = ctx.own(H5Aopen(obj, name, H5P_DEFAULT), H5Aclose, op("opening attribute", name));
-  std::int64_t value = 0;
-  ctx.check(H5Aread(attr.get(), H5T_NATIVE_INT64, &value), op("reading attribute", name));
-  return value;
-}
-
-void describe(const Context& ctx, hid_t dset, std::string_view description,
-              std::string_view units = {}) {
-  writeStringAttr(ctx, dset, "description", description);
-  if (!units.empty()) writeStringAttr(ctx, dset, "units", units);
-}
-
-Id makeGroup(const Context& ctx, hid_t file, const char* name) {
-  return ctx.own(H5Gcreate2(file, name, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), H5Gclose,
-                 op("creating group", name));
-}
-
-/// A fixed-shape contiguous dataset, written at once.
-Id makeFixed(const Context& ctx, hid_t file, const char* name, hid_t fileType, hid_t memType,
-             const std::vector<hsize_t>& dims, const void* data) {
-  Id space = h5::dataspace(ctx, dims);
-  Id dset = ctx.own(H5Dcreate2(file, name, fileType, space.get(), H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT),
-                    H5Dclose, op("creating", name));
-  hsize_t total = 1;
-  for (hsize_t d : dims) total *= d;
-  if (total > 0) ctx.check(H5Dwrite(dset.get(), memType, H5S_ALL, H5S_ALL, H5P_DEFAULT, data), op("writing", name));
-  return dset;
-}
-
-Id makeScalarString(const Context& ctx, hid_t file, const char* name, std::string_view value) {
-  Id type = h5::fixedString(ctx, value.size());
-  std::string buf(value);
-  if (buf.empty()) buf.push_back('\0');
-  return makeFixed(ctx, file, name, type.get(), type.get(), {}, buf.data());
-}
-
-std::string readScalarString(const Context& ctx, hid_t file, const char* name) {
-  Id dset = ctx.own(H5Dopen2(file, name, H5P_DEFAULT), H5Dclose, op("opening", name));
-  Id type = ctx.own(H5Dget_type(dset.get()), H5Tclose, op("reading", name));
-  const std::size_t size = H5Tget_size(type.get());
-  std::vector<char> buf(size + 1, '\0');
-  ctx.check(H5Dread(dset.get(), type.get(), H5S_ALL, H5S_ALL, H5P_DEFAULT, buf.data()), op("reading", name));
-  return h5::fromFixed(buf.data(), size);
-}
-
 struct ChunkedSpec {
   std::vector<hsize_t> dims, maxDims, chunk;
   bool fletcher32 = false;
@@ -351,20 +263,6 @@ Id makeChunked(const Context& ctx, hid_t file, const char* name, hid_t fileType,
                  op("creating", name));
 }
 
-Id openDataset(const Context& ctx, hid_t file, const char* name) {
-  return ctx.own(H5Dopen2(file, name, H5P_DEFAULT), H5Dclose, op("opening", name));
-}
-
-std::vector<hsize_t> extent(const Context& ctx, hid_t dset, const char* name) {
-  Id space = ctx.own(H5Dget_space(dset), H5Sclose, op("reading the extent of", name));
-  const int rank = H5Sget_simple_extent_ndims(space.get());
-  if (rank < 0) ctx.fail(op("reading the extent of", name));
-  std::vector<hsize_t> dims(static_cast<std::size_t>(rank));
-  if (rank > 0 && H5Sget_simple_extent_dims(space.get(), dims.data(), nullptr) < 0)
-    ctx.fail(op("reading the extent of", name));
-  return dims;
-}
-
 /// Writes `data` into the hyperslab [start, start + count) of `dset`.
 void writeSlab(const Context& ctx, hid_t dset, const char* name, hid_t memType, const std::vector<hsize_t>& start,
                const std::vector<hsize_t>& count, const void* data, std::string_view verb) {
@@ -399,18 +297,6 @@ hsize_t appendRows(const Context& ctx, hid_t dset, const char* name, hid_t memTy
   writeSlab(ctx, dset, name, memType, start, count, data, "appending to");
   ctx.check(H5Dflush(dset), op("flushing", name));
   return first;
-}
-
-/// Reads a whole 1-D dataset of `T` rows.
-template <typename T>
-std::vector<T> readRows(const Context& ctx, hid_t dset, const char* name, hid_t memType) {
-  const std::vector<hsize_t> dims = extent(ctx, dset, name);
-  hsize_t total = 1;
-  for (hsize_t d : dims) total *= d;
-  std::vector<T> rows(static_cast<std::size_t>(total));
-  if (total > 0)
-    ctx.check(H5Dread(dset, memType, H5S_ALL, H5S_ALL, H5P_DEFAULT, rows.data()), op("reading", name));
-  return rows;
 }
 
 std::vector<std::string> readTexts(const Context& ctx, hid_t dset, const char* name, hid_t textType) {
@@ -473,6 +359,19 @@ void writeLayout(const Context& ctx, hid_t file, const SessionMetadata& m, const
            "The acquisition plan (brrdf.v1.Plan) as protobuf JSON.");
   describe(ctx, makeScalarString(ctx, file, "/metadata/rig_config_toml", m.rigConfigToml).get(),
            "The rig configuration the daemon ran with, verbatim TOML.");
+  if (m.calibrationPath.empty()) {
+    writeStringAttr(ctx, file, "calibration", "uncalibrated");
+  } else {
+    writeStringAttr(ctx, file, "calibration", "calibrated");
+    Id g = makeGroup(ctx, file, "/calibration");
+    writeStringAttr(ctx, g.get(), "path", m.calibrationPath);
+    writeStringAttr(ctx, g.get(), "sha256", m.calibrationSha256);
+    describe(ctx,
+             makeFixed(ctx, file, "/calibration/file", H5T_STD_U8LE, H5T_NATIVE_UINT8,
+                       {static_cast<hsize_t>(m.calibrationFile.size())}, m.calibrationFile.data())
+                 .get(),
+             "The calibration file (HDF5, format brrdf-calibration) this session used, byte for byte.");
+  }
   {
     std::vector<DeviceRow> rows(m.devices.size());
     for (std::size_t i = 0; i < rows.size(); ++i) {
@@ -594,6 +493,13 @@ SessionMetadata readMetadata(const Context& ctx, hid_t file, const Types& types)
   m.fullPlanRigTimeS = readOptionalDoubleAttr(ctx, file, "full_plan_rig_time_s", 0.0);
   m.planJson = readScalarString(ctx, file, "/metadata/plan_json");
   m.rigConfigToml = readScalarString(ctx, file, "/metadata/rig_config_toml");
+  if (H5Lexists(file, "/calibration", H5P_DEFAULT) > 0) {
+    Id g = ctx.own(H5Gopen2(file, "/calibration", H5P_DEFAULT), H5Gclose, "opening /calibration");
+    m.calibrationPath = readStringAttr(ctx, g.get(), "path");
+    m.calibrationSha256 = readStringAttr(ctx, g.get(), "sha256");
+    Id dset = openDataset(ctx, file, "/calibration/file");
+    m.calibrationFile = readRows<std::uint8_t>(ctx, dset.get(), "/calibration/file", H5T_NATIVE_UINT8);
+  }
   {
     Id dset = openDataset(ctx, file, "/metadata/devices");
     for (const DeviceRow& r : readRows<DeviceRow>(ctx, dset.get(), "/metadata/devices", types.device.mem.get()))

@@ -50,6 +50,24 @@ inline std::string rigTomlFor(const sim::SimRigEndpoints& at) {
          "[camera]\nuri = \"gige://127.0.0.1\"\nframe_timeout_s = 3\n";
 }
 
+/// The rig config's [spectral] section for a simulator config: its transmission curves, as a
+/// lab's datasheets would state them (what a CALIBRATION plan needs).
+inline std::string spectralTomlFor(const sim::SimRigConfig& c) {
+  auto table = [](const SampledSpectrum& s) {
+    std::string out = "[";
+    for (std::size_t i = 0; i < s.wavelengthsNm().size(); ++i)
+      out += (i ? ", [" : "[") + std::to_string(s.wavelengthsNm()[i]) + ", " + std::to_string(s.values()[i]) + "]";
+    return out + "]";
+  };
+  auto filter = [](const char* name, const sim::TunableFilterConfig& f) {
+    return std::string("[spectral.") + name + "]\nmin_nm = " + std::to_string(f.minNm) + "\nmax_nm = " + std::to_string(f.maxNm) +
+           "\nfwhm_at_min_nm = " + std::to_string(f.fwhmAtMinNm) + "\nfwhm_at_max_nm = " + std::to_string(f.fwhmAtMaxNm) +
+           "\npeak_transmission = " + std::to_string(f.peakTransmission) + "\nleakage = " + std::to_string(f.leakage) + "\n";
+  };
+  return "[spectral]\nsource = " + table(c.xenonSpectrum) + "\ncamera_qe = " + table(c.sensor.quantumEfficiency) + "\n" +
+         filter("illumination_filter", c.illuminationFilter) + filter("detection_filter", c.detectionFilter);
+}
+
 inline std::filesystem::path freshDir(const std::string& name) {
   static std::mt19937 random{std::random_device{}()};
   const auto dir = std::filesystem::temp_directory_path() / ("brrdfd-test-" + name + "-" + std::to_string(random()));
@@ -154,7 +172,7 @@ struct DaemonFixture {
   DaemonFixture(const std::string& name, const sim::SimRigOptions& options, const std::string& material,
                 const std::string& extraToml = "")
       : sim(sim::loadMaterial(material, BRRDF_MATERIALS_DIR), options), dir(freshDir(name)) {
-    writeText(dir / "rig.toml", rigTomlFor(sim.endpointInfo()));
+    writeText(dir / "rig.toml", rigTomlFor(sim.endpointInfo()) + spectralTomlFor(options.config));
     writeText(dir / "brrdfd.toml", daemonToml(extraToml));
     startDaemon();
   }

@@ -9,6 +9,7 @@
 #include "brrdf/core/spectral.hpp"
 #include "brrdf/core/table.hpp"
 #include "brrdf/hal/rig_config.hpp"
+#include "brrdf/store/calibration_file.hpp"
 
 namespace brrdf::acquisition {
 
@@ -32,5 +33,11 @@ inline constexpr std::uint32_t kCalibrationMinBinSamples = 8;
 /// with the rig's transmission curves at a free leakage. Throws InvalidInput naming the pair
 /// whose bins are all empty, or what the fit refuses.
 [[nodiscard]] RadiometricCalibration calibrationFromTable(const BinnedTable& table, const PairSet& pairs, const hal::RigConfig& rig);
+
+/// The calibration as its file stores it (the caller fills in provenance: time, session,
+/// software, rig config digest, devices).
+[[nodiscard]] store::CalibrationRecord recordOf(const RadiometricCalibration& calibration, const hal::CalibrationTargetSection& target);
+/// The calibration a file holds; throws InvalidInput when its arrays do not fit together.
+[[nodiscard]] RadiometricCalibration calibrationOf(const store::CalibrationRecord& record);
 
 }  // namespace brrdf::acquisition

@@ -40,6 +40,8 @@ struct DaemonConfig : EngineConfig {
   std::filesystem::path authTokenFile;   ///< [auth] token_file ("" = no [auth]: no token needed)
   std::vector<AuthToken> authTokens;     ///< its tokens (none iff authTokenFile is "")
   bool autoResume = true;                ///< [capture] resume sessions that were running at a crash
+  /// [capture] a calibration older than this is a warning on every session that uses it
+  double calibrationMaxAgeDays = 30.0;
   std::string logLevel = "info";         ///< [log] level
 
   [[nodiscard]] bool tls() const { return !tlsCertPem.empty(); }

@@ -96,6 +96,8 @@ private:
   void publish(Entry& e, SessionEvent event);
   void launch(Entry& e, bool resuming);
   void runThread(Entry* e, bool resuming);
+  /// A finished CALIBRATION session's fit into <storage>/calibrations/<id>.h5; locked by caller.
+  void keepCalibration(Entry& e, const RadiometricCalibration& calibration);
   SessionInfo snapshotOf(const Entry& e) const;
 
   RigHost& rig_;

@@ -17,6 +17,9 @@
 //   /decisions, /notices   (D) fixed-length strings (1024 B), unlimited
 //   /table/mean, /table/variance  (P, B) float32, chunk (1, B); /table/count (P, B) uint32;
 //   /table/state           (P, B) uint8 (0 empty, 1 measured, 2 filled)
+//   /calibration           attributes path, sha256; /calibration/file (bytes) uint8: the calibration
+//                          file the session used, copied in (absent: uncalibrated, root attribute
+//                          calibration = "uncalibrated")
 //   /pca/mean (P), /pca/basis (n, P), /pca/eigenvalues (n), /pca/selected_pairs (k) int32 —
 //                          extendible up to P, empty until the adaptive plan decides
 //
@@ -67,6 +70,12 @@ struct SessionMetadata {
   int frameHeightPx = 0;
   double estimatedRigTimeS = 0;      ///< the plan's rig-time estimate at creation (0: not recorded)
   double fullPlanRigTimeS = 0;       ///< what a FULL plan of the same angles and pairs would take
+  /// The radiometric calibration the table is scaled and corrected with (store/calibration_file.hpp):
+  /// where it was, its SHA-256, and the file itself copied in (/calibration). Empty path:
+  /// uncalibrated (the root attribute `calibration` then says so).
+  std::string calibrationPath;
+  std::string calibrationSha256;
+  std::vector<std::uint8_t> calibrationFile;
 };
 
 /// How /frames/pixels is compressed (Fletcher32 is always on, after the compressor).

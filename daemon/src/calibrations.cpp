@@ -1,0 +1,122 @@
+// calibrations.cpp — finding, hashing, loading and checking the daemon's calibration files.
+#include "brrdf/daemon/calibrations.hpp"
+
+#include <openssl/evp.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <ctime>
+#include <fstream>
+#include <iterator>
+#include <unistd.h>
+
+#include "brrdf/acquisition/calibration.hpp"
+
+namespace brrdf::daemon {
+namespace {
+
+std::string hexOf(const unsigned char* digest, unsigned length) {
+  static const char* kHex = "0123456789abcdef";
+  std::string out;
+  for (unsigned i = 0; i < length; ++i) out += kHex[digest[i] >> 4], out += kHex[digest[i] & 0xf];
+  return out;
+}
+
+std::string sha256Of(const void* data, std::size_t size) {
+  unsigned char digest[EVP_MAX_MD_SIZE];
+  unsigned length = 0;
+  if (EVP_Digest(data, size, digest, &length, EVP_sha256(), nullptr) != 1) throw std::runtime_error("SHA-256: OpenSSL's EVP_Digest failed");
+  return hexOf(digest, length);
+}
+
+std::vector<std::uint8_t> readBytes(const std::filesystem::path& file) {
+  std::ifstream in(file, std::ios::binary);
+  if (!in) throw store::StoreError(file.string() + ": cannot open the calibration file");
+  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
+}
+
+/// Seconds since the epoch of "%Y-%m-%dT%H:%M:%SZ", or NaN.
+double epochOf(const std::string& utc) {
+  std::tm tm{};
+  if (!strptime(utc.c_str(), "%Y-%m-%dT%H:%M:%SZ", &tm)) return std::nan("");
+  return static_cast<double>(timegm(&tm));
+}
+
+const store::DeviceRecord* role(const std::vector<store::DeviceRecord>& devices, const std::string& name) {
+  for (const store::DeviceRecord& d : devices)
+    if (d.role == name) return &d;
+  return nullptr;
+}
+
+}  // namespace
+
+std::filesystem::path calibrationDir(const std::filesystem::path& storageDir) { return storageDir / "calibrations"; }
+
+std::string sha256Hex(const std::vector<std::uint8_t>& bytes) { return sha256Of(bytes.data(), bytes.size()); }
+std::string sha256Hex(const std::string& text) { return sha256Of(text.data(), text.size()); }
+
+std::optional<LoadedCalibration> newestCalibration(const std::filesystem::path& dir) {
+  std::error_code ec;
+  if (!std::filesystem::is_directory(dir, ec)) return std::nullopt;
+  std::vector<std::filesystem::path> files;
+  for (const auto& entry : std::filesystem::directory_iterator(dir))
+    if (entry.is_regular_file() && entry.path().extension() == ".h5") files.push_back(entry.path());
+  if (files.empty()) return std::nullopt;
+  std::sort(files.begin(), files.end());
+  LoadedCalibration c;
+  c.path = files.back();
+  c.bytes = readBytes(c.path);
+  c.sha256 = sha256Hex(c.bytes);
+  c.record = store::readCalibrationFile(c.path);
+  c.calibration = std::make_shared<const RadiometricCalibration>(acquisition::calibrationOf(c.record));
+  return c;
+}
+
+LoadedCalibration calibrationFromBytes(const std::vector<std::uint8_t>& bytes, const std::string& recordedPath) {
+  const std::filesystem::path tmp = std::filesystem::temp_directory_path() / ("brrdf-calibration-copy-" + std::to_string(::getpid()) + ".h5");
+  {
+    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
+    out.write(reinterpret_cast<const char*>(bytes.data()), static_cast<std::streamsize>(bytes.size()));
+    if (!out) throw store::StoreError(tmp.string() + ": cannot write the session's copy of its calibration");
+  }
+  LoadedCalibration c;
+  c.path = recordedPath;
+  c.bytes = bytes;
+  c.sha256 = sha256Hex(bytes);
+  try {
+    c.record = store::readCalibrationFile(tmp);
+  } catch (...) {
+    std::filesystem::remove(tmp);
+    throw;
+  }
+  std::filesystem::remove(tmp);
+  c.calibration = std::make_shared<const RadiometricCalibration>(acquisition::calibrationOf(c.record));
+  return c;
+}
+
+std::vector<std::string> calibrationWarnings(const store::CalibrationRecord& record, const std::string& rigConfigToml,
+                                             const std::vector<store::DeviceRecord>& devices, double maxAgeDays,
+                                             const std::string& nowUtc) {
+  std::vector<std::string> out;
+  const double ageDays = (epochOf(nowUtc) - epochOf(record.createdUtc)) / 86400.0;
+  if (std::isfinite(ageDays) && ageDays > maxAgeDays) {
+    char text[64];
+    std::snprintf(text, sizeof text, "%.1f", ageDays);
+    out.push_back("calibration " + record.sessionId + " is " + text + " days old (made " + record.createdUtc + ", now " + nowUtc +
+                  "; calibration.max_age_days = " + std::to_string(static_cast<int>(maxAgeDays)) + "): calibrate again");
+  }
+  const std::string digest = sha256Hex(rigConfigToml);
+  if (record.rigConfigSha256 != digest)
+    out.push_back("calibration " + record.sessionId + " was made with another rig config (SHA-256 " + record.rigConfigSha256.substr(0, 12) +
+                  "…, this daemon's is " + digest.substr(0, 12) + "…): calibrate again after changing the rig");
+  for (const store::DeviceRecord& then : record.devices) {
+    const store::DeviceRecord* now = role(devices, then.role);
+    if (now && now->serial != then.serial)
+      out.push_back("calibration " + record.sessionId + " was made with " + then.role + " serial \"" + then.serial + "\", the rig now has \"" +
+                    now->serial + "\": calibrate again after changing a device");
+  }
+  return out;
+}
+
+}  // namespace brrdf::daemon

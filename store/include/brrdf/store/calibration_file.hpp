@@ -1,0 +1,50 @@
+// calibration_file.hpp — a radiometric calibration as one small HDF5 file, written when a
+// CALIBRATION session finishes and referenced (path + SHA-256) and copied by every session that
+// uses it.
+//
+// Layout (docs/file-format.md):
+//   /  attributes: format "brrdf-calibration", format_version 1, created_utc, session_id
+//      (the calibration session), target_name, software_version, rig_config_sha256,
+//      leakage, nominal_leakage, crosstalk_residual_sigma, crosstalk_pairs_used
+//   /pairs              (P, 2) float64 [excitation_nm, emission_nm]
+//   /scale              (P) float64: table entry (DN/s per unit of the geometric factor) per sr⁻¹
+//   /scale_variance     (P) float64
+//   /diagonal_nm        (J) float64: the diagonal wavelengths the crosstalk reads
+//   /crosstalk          (P, J) float64: f_p −= Σ_j crosstalk[p, j] · f_diag[j]
+//   /target_reflectance (K, 2) float64 [nm, ρ]: the target's certified reflectance
+//   /devices            scalar string: one line per device "role<TAB>model<TAB>serial<TAB>firmware"
+#pragma once
+
+#include <filesystem>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "brrdf/store/session_file.hpp"
+
+namespace brrdf::store {
+
+struct CalibrationRecord {
+  std::string createdUtc;
+  std::string sessionId;
+  std::string targetName;
+  std::string softwareVersion;
+  std::string rigConfigSha256;   ///< of the rig config TOML the calibration ran with
+  std::vector<DeviceRecord> devices;
+  std::vector<double> excitationNm, emissionNm;
+  std::vector<double> scale, scaleVariance;
+  std::vector<double> diagonalNm;
+  std::vector<double> crosstalk;  ///< P × J, row-major
+  std::vector<std::pair<double, double>> targetReflectance;
+  double leakage = 0.0, nominalLeakage = 0.0, crosstalkResidualSigma = 0.0;
+  std::uint64_t crosstalkPairsUsed = 0;
+};
+
+/// Writes `record` to a new file (replacing `file`: written to a temporary name, then renamed,
+/// so a reader never sees half a calibration). Throws StoreError naming the file; InvalidInput-
+/// like inconsistencies (sizes that do not match) are StoreError too.
+void writeCalibrationFile(const std::filesystem::path& file, const CalibrationRecord& record);
+/// Reads a calibration file; StoreError names the file and what is missing or wrong.
+[[nodiscard]] CalibrationRecord readCalibrationFile(const std::filesystem::path& file);
+
+}  // namespace brrdf::store

@@ -1,0 +1,134 @@
+// calibration_file.cpp — write and read a radiometric calibration (HDF5, no SWMR: written once).
+#include "brrdf/store/calibration_file.hpp"
+
+#include <hdf5.h>
+
+#include <sstream>
+#include <system_error>
+
+#include "h5_util.hpp"
+
+namespace brrdf::store {
+namespace {
+
+using namespace h5;
+
+constexpr const char* kFormat = "brrdf-calibration";
+constexpr int kFormatVersion = 1;
+
+std::vector<double> readDoubles(const Context& ctx, hid_t file, const char* name, std::vector<hsize_t>& dims) {
+  Id dset = openDataset(ctx, file, name);
+  dims = extent(ctx, dset.get(), name);
+  return readRows<double>(ctx, dset.get(), name, H5T_NATIVE_DOUBLE);
+}
+
+std::string devicesText(const std::vector<DeviceRecord>& devices) {
+  std::string out;
+  for (const DeviceRecord& d : devices) out += d.role + "\t" + d.model + "\t" + d.serial + "\t" + d.firmware + "\n";
+  return out;
+}
+
+std::vector<DeviceRecord> devicesFrom(const std::string& text) {
+  std::vector<DeviceRecord> out;
+  std::istringstream in(text);
+  for (std::string line; std::getline(in, line);) {
+    if (line.empty()) continue;
+    std::vector<std::string> f;
+    std::size_t start = 0;
+    for (std::size_t tab; (tab = line.find('\t', start)) != std::string::npos; start = tab + 1) f.push_back(line.substr(start, tab - start));
+    f.push_back(line.substr(start));
+    f.resize(4);
+    out.push_back(DeviceRecord{f[0], f[1], f[2], f[3], ""});
+  }
+  return out;
+}
+
+}  // namespace
+
+void writeCalibrationFile(const std::filesystem::path& file, const CalibrationRecord& r) {
+  std::lock_guard lock(hdf5Mutex());
+  initHdf5Once();
+  const Context ctx{file.string()};
+  const std::size_t P = r.excitationNm.size(), J = r.diagonalNm.size();
+  if (r.emissionNm.size() != P || r.scale.size() != P || r.scaleVariance.size() != P || r.crosstalk.size() != P * J || P == 0)
+    ctx.reject("writing a calibration: " + std::to_string(P) + " pairs, " + std::to_string(r.scale.size()) + " scales, " +
+               std::to_string(r.crosstalk.size()) + " crosstalk entries for " + std::to_string(J) + " diagonal wavelengths");
+  const std::filesystem::path tmp = file.string() + ".part";
+  {
+    Id h = ctx.own(H5Fcreate(tmp.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT), H5Fclose, "creating");
+    const hid_t f = h.get();
+    writeStringAttr(ctx, f, "format", kFormat);
+    writeIntAttr(ctx, f, "format_version", kFormatVersion);
+    writeStringAttr(ctx, f, "created_utc", r.createdUtc);
+    writeStringAttr(ctx, f, "session_id", r.sessionId);
+    writeStringAttr(ctx, f, "target_name", r.targetName);
+    writeStringAttr(ctx, f, "software_version", r.softwareVersion);
+    writeStringAttr(ctx, f, "rig_config_sha256", r.rigConfigSha256);
+    writeDoubleAttr(ctx, f, "leakage", r.leakage);
+    writeDoubleAttr(ctx, f, "nominal_leakage", r.nominalLeakage);
+    writeDoubleAttr(ctx, f, "crosstalk_residual_sigma", r.crosstalkResidualSigma);
+    writeIntAttr(ctx, f, "crosstalk_pairs_used", static_cast<std::int64_t>(r.crosstalkPairsUsed));
+    std::vector<double> pairs;
+    for (std::size_t p = 0; p < P; ++p) pairs.push_back(r.excitationNm[p]), pairs.push_back(r.emissionNm[p]);
+    Id d = makeFixed(ctx, f, "/pairs", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, {P, 2}, pairs.data());
+    describe(ctx, d.get(), "The calibrated pairs [excitation_nm, emission_nm].", "nm");
+    d = makeFixed(ctx, f, "/scale", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, {P}, r.scale.data());
+    describe(ctx, d.get(), "s per pair: the table entry (rate over the geometric factor) a 1 sr^-1 entry gives.", "DN s^-1 sr");
+    d = makeFixed(ctx, f, "/scale_variance", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, {P}, r.scaleVariance.data());
+    describe(ctx, d.get(), "Variance of s from the reference's noise.", "(DN s^-1 sr)^2");
+    d = makeFixed(ctx, f, "/diagonal_nm", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, {J}, r.diagonalNm.data());
+    describe(ctx, d.get(), "The diagonal wavelengths the crosstalk correction reads.", "nm");
+    d = makeFixed(ctx, f, "/crosstalk", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, {P, J}, r.crosstalk.data());
+    describe(ctx, d.get(), "f[p] -= sum_j crosstalk[p, j] * f[diagonal j]: the reflected light the filters leak into pair p.", "1");
+    std::vector<double> rho;
+    for (const auto& [nm, v] : r.targetReflectance) rho.push_back(nm), rho.push_back(v);
+    d = makeFixed(ctx, f, "/target_reflectance", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, {r.targetReflectance.size(), 2}, rho.data());
+    describe(ctx, d.get(), "The calibration target's certified reflectance [nm, rho].", "nm, 1");
+    Id s = makeScalarString(ctx, f, "/devices", devicesText(r.devices));
+    describe(ctx, s.get(), "The devices of the calibration session: role, model, serial, firmware (tab-separated lines).");
+    ctx.check(H5Fflush(f, H5F_SCOPE_GLOBAL), "flushing");
+  }
+  std::error_code ec;
+  std::filesystem::rename(tmp, file, ec);
+  if (ec) ctx.reject("renaming " + tmp.string() + " into place: " + ec.message());
+}
+
+CalibrationRecord readCalibrationFile(const std::filesystem::path& file) {
+  std::lock_guard lock(hdf5Mutex());
+  initHdf5Once();
+  const Context ctx{file.string()};
+  if (!std::filesystem::exists(file)) ctx.reject("no such calibration file");
+  Id h = ctx.own(H5Fopen(file.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT), H5Fclose, "opening");
+  const hid_t f = h.get();
+  if (H5Aexists(f, "format") <= 0 || readStringAttr(ctx, f, "format") != kFormat)
+    ctx.reject("not a calibration file (no format \"brrdf-calibration\" attribute)");
+  if (readIntAttr(ctx, f, "format_version") > kFormatVersion)
+    ctx.reject("calibration format version " + std::to_string(readIntAttr(ctx, f, "format_version")) + " is newer than this software reads");
+  CalibrationRecord r;
+  r.createdUtc = readStringAttr(ctx, f, "created_utc");
+  r.sessionId = readStringAttr(ctx, f, "session_id");
+  r.targetName = readStringAttr(ctx, f, "target_name");
+  r.softwareVersion = readStringAttr(ctx, f, "software_version");
+  r.rigConfigSha256 = readStringAttr(ctx, f, "rig_config_sha256");
+  r.leakage = readOptionalDoubleAttr(ctx, f, "leakage", 0.0);
+  r.nominalLeakage = readOptionalDoubleAttr(ctx, f, "nominal_leakage", 0.0);
+  r.crosstalkResidualSigma = readOptionalDoubleAttr(ctx, f, "crosstalk_residual_sigma", 0.0);
+  r.crosstalkPairsUsed = static_cast<std::uint64_t>(readIntAttr(ctx, f, "crosstalk_pairs_used"));
+  std::vector<hsize_t> dims;
+  const std::vector<double> pairs = readDoubles(ctx, f, "/pairs", dims);
+  if (dims.size() != 2 || dims[1] != 2) ctx.reject("/pairs must be (P, 2)");
+  for (std::size_t p = 0; p < dims[0]; ++p) r.excitationNm.push_back(pairs[2 * p]), r.emissionNm.push_back(pairs[2 * p + 1]);
+  const std::size_t P = r.excitationNm.size();
+  r.scale = readDoubles(ctx, f, "/scale", dims);
+  r.scaleVariance = readDoubles(ctx, f, "/scale_variance", dims);
+  r.diagonalNm = readDoubles(ctx, f, "/diagonal_nm", dims);
+  r.crosstalk = readDoubles(ctx, f, "/crosstalk", dims);
+  if (r.scale.size() != P || r.scaleVariance.size() != P || r.crosstalk.size() != P * r.diagonalNm.size())
+    ctx.reject("/scale, /scale_variance or /crosstalk does not match the " + std::to_string(P) + " pairs");
+  const std::vector<double> rho = readDoubles(ctx, f, "/target_reflectance", dims);
+  for (std::size_t k = 0; k + 1 < rho.size(); k += 2) r.targetReflectance.emplace_back(rho[k], rho[k + 1]);
+  r.devices = devicesFrom(readScalarString(ctx, f, "/devices"));
+  return r;
+}
+
+}  // namespace brrdf::store

@@ -1,0 +1,126 @@
+// test_calibration.cpp — calibration through brrdfd against brrdf-sim over the real protocols:
+// a session before any calibration says it is uncalibrated; a CALIBRATION plan on the Spectralon
+// writes a calibration file; the next session references it (path, SHA-256, a copy) and its
+// table is in sr⁻¹ (the Spectralon's diagonal at ρ/π with no fitted scale); a daemon with
+// another rig config warns about the calibration naming both digests.
+#include <catch2/catch.hpp>
+
+#include <cmath>
+#include <fstream>
+#include <iterator>
+#include <numbers>
+
+#include "brrdf/daemon/calibrations.hpp"
+#include "brrdf/store/calibration_file.hpp"
+#include "brrdf/store/session_file.hpp"
+#include "daemon_fixture.hpp"
+
+using namespace brrdf;
+using namespace brrdf::test;
+
+namespace {
+
+bool hasNotice(const v1::Session& s, const std::string& text) {
+  for (const v1::Notice& n : s.notices())
+    if (n.message().find(text) != std::string::npos) return true;
+  return false;
+}
+
+bool hasDecision(const v1::Session& s, const std::string& prefix) {
+  for (const std::string& d : s.decisions())
+    if (d.rfind(prefix, 0) == 0) return true;
+  return false;
+}
+
+v1::Session runToEnd(Clients& c, const v1::Plan& plan, const std::string& name) {
+  grpc::Status status;
+  const v1::Session created = c.create(plan, name, &status);
+  REQUIRE(status.ok());
+  REQUIRE(c.call(&v1::Sessions::Stub::StartSession, created.id()).ok());
+  const v1::Session done = c.waitFor(created.id(), [](const v1::Session& s) { return s.state() == v1::DONE || s.state() == v1::FAILED; }, 300);
+  INFO(done.state_reason());
+  REQUIRE(done.state() == v1::DONE);
+  return done;
+}
+
+}  // namespace
+
+TEST_CASE("brrdfd calibrates on the Spectralon, and the next session's table is in sr^-1", "[daemon][gige][calibration]") {
+  // 170×128 keeps the sensor's 85:64 aspect: the principal point stays at the image centre, where
+  // the daemon assumes it (at the fixture's 136×102 it is 0.2 px off, and a silhouette pixel
+  // bins black: a bin of 8 samples then reads 7/8 of ρ/π — the geometric calibration's job).
+  sim::SimRigOptions options = smallSimOptions();
+  options.config = sim::SimRigConfig::defaults().withResolution(170, 128);
+  DaemonFixture f("calibration", options, "spectralon");
+  f.stopDaemon();
+  {
+    std::string rig = rigTomlFor(f.sim.endpointInfo()) + spectralTomlFor(options.config);
+    const std::string focal = "focal_px = " + std::to_string(10000.0 * kWidthPx / 1360.0);
+    rig.replace(rig.find(focal), focal.size(), "focal_px = 1250");
+    writeText(f.dir / "rig.toml", rig);
+  }
+  f.startDaemon();
+  const v1::Plan capture = smallFullPlan({40}, {2000, 16000, 128000, 1024000});
+
+  // Before any calibration: the session runs, and says it is uncalibrated.
+  const v1::Session before = runToEnd(*f.clients, capture, "before");
+  CHECK(hasNotice(before, "uncalibrated: no calibration in"));
+  {
+    store::SessionReader r = store::SessionReader::open(before.file_path());
+    CHECK(r.summary().metadata.calibrationPath.empty());
+  }
+
+  v1::Plan calibrate = capture;
+  calibrate.set_strategy(v1::Plan::CALIBRATION);
+  const v1::Session cal = runToEnd(*f.clients, calibrate, "calibration");
+  CHECK(hasDecision(cal, "calibration: 6 pairs on spectralon"));
+  CHECK(hasNotice(cal, "calibration written to"));
+  const std::filesystem::path calFile = f.dir / "sessions" / "calibrations" / (cal.id() + ".h5");
+  REQUIRE(std::filesystem::exists(calFile));
+  const store::CalibrationRecord record = store::readCalibrationFile(calFile);
+  CHECK(record.sessionId == cal.id());
+  CHECK(record.targetName == "spectralon");
+  CHECK(record.scale.size() == 6);
+  CHECK(record.devices.size() == 5);
+
+  const v1::Session after = runToEnd(*f.clients, capture, "after");
+  CHECK(hasNotice(after, "calibration " + calFile.string()));
+  CHECK_FALSE(hasNotice(after, "uncalibrated"));
+  CHECK(hasDecision(after, "crosstalk:"));
+  std::ifstream in(calFile, std::ios::binary);
+  const std::vector<std::uint8_t> bytes{std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
+  store::SessionReader r = store::SessionReader::open(after.file_path());
+  const store::SessionMetadata meta = r.summary().metadata;
+  CHECK(meta.calibrationPath == calFile.string());
+  CHECK(meta.calibrationSha256 == daemon::sha256Hex(bytes));
+  CHECK(meta.calibrationFile == bytes);  // the copy, byte for byte
+  // The Spectralon's diagonal in sr⁻¹: ρ/π over the well-sampled bins, no fitted scale.
+  double worst = 0;
+  std::size_t bins = 0;
+  for (std::size_t p = 0; p < meta.excitationNm.size(); ++p) {
+    if (meta.excitationNm[p] != meta.emissionNm[p]) continue;
+    const store::TableSlab slab = r.tableSlab(p);
+    for (std::size_t b = 0; b < slab.mean.size(); ++b) {
+      if (slab.state[b] != 1 || slab.count[b] < 8) continue;
+      worst = std::max(worst, std::abs(slab.mean[b] / (0.99 / std::numbers::pi) - 1.0));
+      ++bins;
+    }
+  }
+  INFO("diagonal bins " << bins << ", worst relative error " << worst);
+  CHECK(bins > 20);
+  CHECK(worst < 0.01);  // every well-sampled bin within 1 % of ρ/π
+
+  // Another rig config: the calibration still applies, with a warning naming both digests.
+  f.stopDaemon();
+  {
+    std::ofstream rig(f.dir / "rig.toml", std::ios::app);
+    rig << "# changed after the calibration\n";
+  }
+  f.startDaemon();
+  grpc::Status status;
+  const v1::Session changed = f.clients->create(capture, "changed", &status);
+  REQUIRE(status.ok());
+  v1::Session now;
+  REQUIRE(f.clients->getSession(changed.id(), now).ok());
+  CHECK(hasNotice(now, "was made with another rig config (SHA-256 " + record.rigConfigSha256.substr(0, 12)));
+}
