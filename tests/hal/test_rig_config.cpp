@@ -97,3 +97,33 @@ TEST_CASE("deploy/rig/sim.toml parses", "[hal][rig-config]") {
   CHECK(c->ledWheel.leds.size() == 4);
   CHECK(c->ledWheel.darkSlot == 6);  // the simulator's blank slot: dark frames
 }
+
+TEST_CASE("[spectral] and [calibration_target]: the transmission curves a calibration needs, checked", "[hal][rig-config]") {
+  const Result<RigConfig> none = parseRigConfig("", "rig.toml");
+  REQUIRE(none.ok());
+  CHECK_FALSE(none->spectral.given);
+  CHECK(none->calibrationTarget.name == "spectralon");
+  CHECK(none->calibrationTarget.reflectance == 0.99);
+  const Result<RigConfig> c = parseRigConfig(
+      "[spectral]\nsource = [[300, 0.5], [800, 1.0]]\n[spectral.detection_filter]\nleakage = 2e-3\nfwhm_at_max_nm = 18\n"
+      "[calibration_target]\nname = \"tile-7\"\nreflectance_spectrum = [[380, 0.97], [720, 0.99]]\n",
+      "rig.toml");
+  INFO((c.ok() ? std::string() : c.error().what()));
+  REQUIRE(c.ok());
+  CHECK(c->spectral.given);
+  CHECK(c->spectral.source.size() == 2);
+  CHECK(c->spectral.cameraQe.empty());
+  CHECK(c->spectral.detectionFilter.leakage == 2e-3);
+  CHECK(c->spectral.detectionFilter.fwhmAtMaxNm == 18);
+  CHECK(c->spectral.illuminationFilter.leakage == 1e-4);
+  CHECK(c->calibrationTarget.name == "tile-7");
+  CHECK(c->calibrationTarget.reflectanceSpectrum.back().second == 0.99);
+  const auto error = [](const std::string& toml) {
+    const Result<RigConfig> r = parseRigConfig(toml, "rig.toml");
+    return r.ok() ? std::string("(parsed)") : r.error().what();
+  };
+  CHECK_THAT(error("[spectral]\nsource = [[500, 1], [400, 1]]\n"), Contains("spectral.source: wavelengths must ascend"));
+  CHECK_THAT(error("[spectral]\ncamera_qe = [[400, 1.5], [500, 0.5]]\n"), Contains("spectral.camera_qe: value 1.5"));
+  CHECK_THAT(error("[spectral.illumination_filter]\nleakge = 1e-3\n"), Contains("spectral.illumination_filter.leakge: is not a known key"));
+  CHECK_THAT(error("[calibration_target]\nreflectance = 2\n"), Contains("calibration_target.reflectance"));
+}

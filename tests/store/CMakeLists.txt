@@ -1,5 +1,6 @@
-# brrdf_store_tests — the session file: round trips, SWMR reading, crash and resume, h5py.
-add_executable(brrdf_store_tests test_session_file.cpp)
+# brrdf_store_tests — the session file: round trips, SWMR reading, crash and resume, h5py; the
+# calibration file.
+add_executable(brrdf_store_tests test_session_file.cpp test_calibration_file.cpp)
 # HDF5::HDF5 (made global by store/) directly too: the tests inspect the dataset creation properties (Fletcher32, deflate).
 find_package(Threads REQUIRED)
 target_link_libraries(brrdf_store_tests PRIVATE brrdf::store brrdf::core HDF5::HDF5 Threads::Threads brrdf_catch_main

@@ -3,6 +3,7 @@
 file(GLOB study_test_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
 add_executable(brrdf_study_tests ${study_test_sources})
 target_link_libraries(brrdf_study_tests PRIVATE brrdf_study brrdf_catch_main brrdf::options)
+target_compile_definitions(brrdf_study_tests PRIVATE BRRDF_REPO_DIR="${PROJECT_SOURCE_DIR}")
 # The in-process engine runs whole plans ([engine]): too long for a Debug + ASan build, where the
 # daemon suite's in-process identity case covers the same code.
 if(BRRDF_SANITIZE)

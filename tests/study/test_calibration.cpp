@@ -9,7 +9,9 @@
 
 #include <unistd.h>
 
+#include "brrdf/acquisition/calibration.hpp"
 #include "brrdf/core/calibration.hpp"
+#include "brrdf/hal/rig_config.hpp"
 #include "brrdf/sim/ground_truth.hpp"
 #include "brrdf/sim/material_file.hpp"
 #include "brrdf/sim/render.hpp"
@@ -149,4 +151,22 @@ TEST_CASE("a calibration needs the rig config's transmission curves", "[study][e
   CHECK(c.result.outcome == acq::RunOutcome::kFailed);
   CHECK_THAT(c.result.reason, Catch::Matchers::Contains("no [spectral] section"));
   CHECK(c.frames == 0);  // refused before the first frame
+}
+
+TEST_CASE("deploy/rig/sim.toml states the simulator's transmission curves", "[study][calibration]") {
+  const hal::Result<hal::RigConfig> rig =
+      hal::loadRigConfig(std::filesystem::path(BRRDF_REPO_DIR) / "deploy" / "rig" / "sim.toml");
+  REQUIRE(rig.ok());
+  const PairSet pairs;
+  const BandSet stated = acq::spectralModelOf(*rig).bandSet(pairs, acq::calibrationGrid());
+  const sim::SimRigConfig defaults = sim::SimRigConfig::defaults();
+  const BandSet real = sim::Renderer(defaults, sim::loadMaterial("spectralon"), 1).bandSet(pairs);
+  auto same = [](const SampledSpectrum& a, const SampledSpectrum& b) {
+    for (double nm = 300; nm <= 830; nm += 0.5)
+      if (std::abs(a(nm) - b(nm)) > 1e-12 * (1 + std::abs(b(nm)))) return false;
+    return true;
+  };
+  for (std::size_t i = 0; i < stated.illumination.size(); ++i) CHECK(same(stated.illumination[i], real.illumination[i]));
+  for (std::size_t o = 0; o < stated.detection.size(); ++o) CHECK(same(stated.detection[o], real.detection[o]));
+  CHECK(acq::targetReflectanceOf(rig->calibrationTarget)(560) == 0.99);
 }

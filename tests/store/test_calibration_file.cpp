@@ -1,0 +1,116 @@
+// test_calibration_file.cpp — the calibration file round trips exactly, refuses what it is not,
+// and a session file carries its calibration (path, SHA-256, the copy) or says it has none.
+#include <catch2/catch.hpp>
+
+#include <hdf5.h>
+
+#include <filesystem>
+#include <fstream>
+
+#include "brrdf/store/calibration_file.hpp"
+#include "brrdf/store/session_file.hpp"
+
+namespace st = brrdf::store;
+namespace fs = std::filesystem;
+using Catch::Matchers::Contains;
+
+namespace {
+
+fs::path freshFile(const std::string& name) {
+  const fs::path dir = fs::current_path() / "store_test_files";
+  fs::create_directories(dir);
+  fs::remove(dir / name);
+  return dir / name;
+}
+
+st::CalibrationRecord sample() {
+  st::CalibrationRecord r;
+  r.createdUtc = "2026-12-17T10:00:00Z";
+  r.sessionId = "20261217-100000-0001";
+  r.targetName = "spectralon";
+  r.softwareVersion = "0.1.0";
+  r.rigConfigSha256 = std::string(64, 'a');
+  r.devices = {{"turntable", "BRRDF-SIM TT", "TT-1", "1.0", ""}, {"camera", "Fake", "CAM-7", "0.8", ""}};
+  r.excitationNm = {400, 400, 560};
+  r.emissionNm = {400, 560, 560};
+  r.scale = {1000.5, 812.25, 1200.0};
+  r.scaleVariance = {1.5, 1.25, 2.0};
+  r.diagonalNm = {400, 560};
+  r.crosstalk = {0, 0, 0.0831, 0.0042, 0, 0};
+  r.targetReflectance = {{300, 0.99}, {830, 0.99}};
+  r.leakage = 9.9e-4;
+  r.nominalLeakage = 1e-4;
+  r.crosstalkResidualSigma = 0.8;
+  r.crosstalkPairsUsed = 1;
+  return r;
+}
+
+}  // namespace
+
+TEST_CASE("a calibration file round trips exactly", "[store][calibration]") {
+  const fs::path file = freshFile("calibration.h5");
+  const st::CalibrationRecord r = sample();
+  st::writeCalibrationFile(file, r);
+  CHECK_FALSE(fs::exists(file.string() + ".part"));  // written aside, then renamed
+  const st::CalibrationRecord back = st::readCalibrationFile(file);
+  CHECK(back.createdUtc == r.createdUtc);
+  CHECK(back.sessionId == r.sessionId);
+  CHECK(back.targetName == r.targetName);
+  CHECK(back.rigConfigSha256 == r.rigConfigSha256);
+  CHECK(back.excitationNm == r.excitationNm);
+  CHECK(back.emissionNm == r.emissionNm);
+  CHECK(back.scale == r.scale);
+  CHECK(back.scaleVariance == r.scaleVariance);
+  CHECK(back.diagonalNm == r.diagonalNm);
+  CHECK(back.crosstalk == r.crosstalk);
+  CHECK(back.targetReflectance == r.targetReflectance);
+  CHECK(back.leakage == r.leakage);
+  CHECK(back.nominalLeakage == r.nominalLeakage);
+  CHECK(back.crosstalkResidualSigma == r.crosstalkResidualSigma);
+  CHECK(back.crosstalkPairsUsed == 1);
+  REQUIRE(back.devices.size() == 2);
+  CHECK(back.devices[1].role == "camera");
+  CHECK(back.devices[1].serial == "CAM-7");
+  CHECK(back.devices[1].firmware == "0.8");
+}
+
+TEST_CASE("a calibration file refuses inconsistent input and files that are not calibrations", "[store][calibration]") {
+  st::CalibrationRecord r = sample();
+  r.crosstalk.pop_back();
+  CHECK_THROWS_WITH(st::writeCalibrationFile(freshFile("bad.h5"), r), Contains("5 crosstalk entries for 2 diagonal wavelengths"));
+  CHECK_THROWS_WITH(st::readCalibrationFile(freshFile("missing.h5")), Contains("no such calibration file"));
+  const fs::path notOurs = freshFile("other.h5");
+  H5Fclose(H5Fcreate(notOurs.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT));
+  CHECK_THROWS_WITH(st::readCalibrationFile(notOurs), Contains("not a calibration file"));
+}
+
+TEST_CASE("a session file carries its calibration, or says it is uncalibrated", "[store][calibration]") {
+  st::SessionMetadata m;
+  m.sessionId = "s1";
+  m.name = "n";
+  m.createdUtc = "2026-12-17T10:00:00Z";
+  m.excitationNm = {400};
+  m.emissionNm = {400};
+  m.anglesDeg = {30};
+  m.tableResolution = 4;
+  m.frameWidthPx = 4;
+  m.frameHeightPx = 2;
+  {
+    const fs::path file = freshFile("uncalibrated.h5");
+    { st::SessionWriter w = st::SessionWriter::create(file, m); }
+    CHECK(st::SessionReader::open(file).summary().metadata.calibrationPath.empty());
+    const hid_t f = H5Fopen(file.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
+    CHECK(H5Aexists(f, "calibration") > 0);
+    CHECK(H5Lexists(f, "/calibration", H5P_DEFAULT) == 0);
+    H5Fclose(f);
+  }
+  m.calibrationPath = "/var/lib/brrdf/sessions/calibrations/x.h5";
+  m.calibrationSha256 = std::string(64, 'b');
+  m.calibrationFile = {0x89, 'H', 'D', 'F', 0, 1, 2, 255};
+  const fs::path file = freshFile("calibrated.h5");
+  { st::SessionWriter w = st::SessionWriter::create(file, m); }
+  const st::SessionMetadata back = st::SessionReader::open(file).summary().metadata;
+  CHECK(back.calibrationPath == m.calibrationPath);
+  CHECK(back.calibrationSha256 == m.calibrationSha256);
+  CHECK(back.calibrationFile == m.calibrationFile);
+}
