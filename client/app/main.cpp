@@ -83,9 +83,10 @@ int main(int argc, char** argv) {
   PlanFlags planFlags;
   std::string planOut;
   bool estimate = false;
-  plan->add_option("STRATEGY", planFlags.strategy, "full, pca (the paper), pca-metered (the paper's model, metered brackets) or ours")
+  plan->add_option("STRATEGY", planFlags.strategy, "full, pca (the paper), pca-metered (the paper's model, metered brackets), ours, or calibration "
+                                                  "(every pair on the rig's Spectralon: the calibration later sessions use)")
       ->required()
-      ->check(CLI::IsMember({"full", "pca", "pca-metered", "ours"}));
+      ->check(CLI::IsMember({"full", "pca", "pca-metered", "ours", "calibration"}));
   addPlanFlags(plan, planFlags);
   plan->add_option("-o,--output", planOut, "write the plan JSON here");
   plan->add_flag("--estimate", estimate, "print rig time, frames, bytes and steps");
@@ -93,7 +94,7 @@ int main(int argc, char** argv) {
   auto* capture = app.add_subcommand("capture", "create and start a session");
   CaptureFlags cf;
   capture->add_option("--sample", cf.sample, "what is on the turntable (the session's material)")->required();
-  capture->add_option("--plan", cf.plan, "a plan JSON file, or full / pca / pca-metered / ours with the plan flags")->required();
+  capture->add_option("--plan", cf.plan, "a plan JSON file, or full / pca / pca-metered / ours / calibration with the plan flags")->required();
   capture->add_option("--name", cf.name, "the session's name (default: sample and time)");
   capture->add_flag("--follow", cf.follow, "show progress until the session leaves RUNNING");
   capture->add_option("--reconnect-s", cf.reconnectS, "--follow: keep trying this long after a lost connection")->capture_default_str();

@@ -491,7 +491,7 @@ int planCommand(Connection& c, const Output& o, const PlanFlags& flags, const st
 int captureCommand(Connection& c, const Output& o, const CaptureFlags& f) {
   if (f.sample.empty()) throw ClientError(kExitUsage, "USAGE", "capture needs --sample NAME (what is on the turntable)", "e.g. --sample fluorescent-yellow");
   v1::Plan plan;
-  if (f.plan == "full" || f.plan == "pca" || f.plan == "pca-metered" || f.plan == "ours") {
+  if (f.plan == "full" || f.plan == "pca" || f.plan == "pca-metered" || f.plan == "ours" || f.plan == "calibration") {
     PlanFlags pf = f.planFlags;
     pf.strategy = f.plan;
     c.check(c.plans->BuildPlan(c.call().get(), buildPlanRequest(pf), &plan), "BuildPlan");

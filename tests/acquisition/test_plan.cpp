@@ -559,3 +559,22 @@ TEST_CASE("estimatePlan: adaptive plans and warnings", "[acquisition][plan]") {
     CHECK_FALSE(has(estimatePlan(p, rig, TimingModel{}, 10, 10), "48 h"));
   }
 }
+
+TEST_CASE("a CALIBRATION plan is every pair at every angle, as FULL, and takes no pairs_per_angle", "[plan]") {
+  PlanSpec cal = fullPlan();
+  cal.strategy = Strategy::kCalibration;
+  CHECK_FALSE(validatePlan(cal, simRig()).has_value());
+  CHECK(everyPairEveryAngle(Strategy::kCalibration));
+  CHECK_FALSE(adaptiveStrategy(Strategy::kCalibration));
+  const PairSet pairs = pairSetOf(cal.grid);
+  const std::vector<ExecStep> calSteps = expandPlan(cal, pairs), fullSteps = expandPlan(fullPlan(), pairs);
+  REQUIRE(calSteps.size() == fullSteps.size());
+  CHECK(calSteps.size() == 1 + 2 * pairs.size());  // the dark series, then every pair at both angles
+  CHECK(estimatePlan(cal, simRig(), TimingModel{}, 100, 100).rigTimeS ==
+        estimatePlan(fullPlan(), simRig(), TimingModel{}, 100, 100).rigTimeS);
+  cal.pairsPerAngle = 5;
+  const std::optional<FieldError> e = validatePlan(cal, simRig());
+  REQUIRE(e.has_value());
+  CHECK(e->field == "plan.pairs_per_angle");
+  CHECK_THAT(e->message, Catch::Matchers::Contains("a CALIBRATION plan takes no pairs_per_angle"));
+}

@@ -17,6 +17,7 @@
 #include <CLI/CLI.hpp>
 
 #include "brrdf/sim/material_file.hpp"
+#include "calibration_check.hpp"
 #include "study.hpp"
 
 namespace fs = std::filesystem;
@@ -56,8 +57,40 @@ struct Settings {
   int widthPx = 0, heightPx = 0;
   bool sweeps = true;
   bool plots = true;
+  bool calibrationSweep = false;
   OursOptions ours;
 };
+
+/// Calibrate → capture → compare at each filter leakage (docs/calibration.md): the rig config
+/// states 1e-4 throughout; the simulated filters leak 0 … 5 %. Per leakage: the calibration's
+/// fitted leakage; the Spectralon (another seed) after its own calibration; fluorescent-orange
+/// corrected for crosstalk, and with the scale only (crosstalk not removed), both against the
+/// truth with the leaked reflection removed.
+int runCalibrationSweep(const fs::path& out) {
+  namespace acq = brrdf::acquisition;
+  fs::create_directories(out);
+  Csv csv(out / "calibration_sweep.csv",
+          "leakage,fitted_leakage,spectralon_worst_diagonal,spectralon_offdiag_z_rms,orange_rel_rmse,orange_offdiag_rel,"
+          "orange_rel_rmse_scale_only,orange_offdiag_rel_scale_only");
+  const sim::Material spectralon = sim::loadMaterial("spectralon"), orange = sim::loadMaterial("fluorescent-orange");
+  std::printf("%-9s %-10s %-12s %-10s %-12s %-12s %-14s %-14s\n", "leakage", "fitted", "spec diag", "spec z", "orange rmse",
+              "orange off", "scale-only rmse", "scale-only off");
+  for (const double leakage : {0.0, 1e-4, 1e-3, 1e-2, 5e-2}) {
+    const sim::SimRigConfig rig = calibrationCheckRig(leakage);
+    const EveryPairCapture cal = captureEveryPair(acq::Strategy::kCalibration, spectralon, rig, 1, nullptr, 1e-4);
+    const TableError s = tableError(captureEveryPair(acq::Strategy::kFull, spectralon, rig, 2, cal.calibration, 1e-4), spectralon, rig);
+    const TableError o = tableError(captureEveryPair(acq::Strategy::kFull, orange, rig, 3, cal.calibration, 1e-4), orange, rig);
+    auto scaleOnly = std::make_shared<RadiometricCalibration>(*cal.calibration);
+    scaleOnly->crosstalk.setZero();
+    const TableError u = tableError(captureEveryPair(acq::Strategy::kFull, orange, rig, 3, scaleOnly, 1e-4), orange, rig);
+    csv.row(leakage, cal.calibration->leakage, s.worstDiagonal, s.offDiagonalZ, o.relRmse, o.offDiagonalRmsRel, u.relRmse,
+            u.offDiagonalRmsRel);
+    std::printf("%-9.4g %-10.4g %-12.5f %-10.3f %-12.5f %-12.5f %-14.5f %-14.5f\n", leakage, cal.calibration->leakage, s.worstDiagonal,
+                s.offDiagonalZ, o.relRmse, o.offDiagonalRmsRel, u.relRmse, u.offDiagonalRmsRel);
+    std::fflush(stdout);
+  }
+  return 0;
+}
 
 double hours(const sim::RigTimeBreakdown& b) { return b.totalS() / 3600.0; }
 double exposureHours(const sim::RigTimeBreakdown& b) { return b.exposureS / 3600.0; }
@@ -353,7 +386,11 @@ int main(int argc, char** argv) try {
   app.add_option("--snr", settings.ours.metering.snr, "ours: metering SNR at the basis angles")->capture_default_str();
   app.add_option("--floor", settings.ours.metering.floorFraction,
                  "ours: noise floor as a fraction of the diffuse level")->capture_default_str();
+  app.add_flag("--calibration-sweep", settings.calibrationSweep,
+               "only the calibration check: calibrate on the Spectralon and capture fluorescent-orange at filter leakage "
+               "0 … 5 % (calibration_sweep.csv)");
   CLI11_PARSE(app, argc, argv);
+  if (settings.calibrationSweep) return runCalibrationSweep(settings.out);
 
   if (settings.materials.empty())
     settings.materials = settings.full ? std::vector<std::string>{"fluorescent-yellow", "fluorescent-orange",
