@@ -170,8 +170,14 @@ void SessionManager::loadExisting() {
       info.planJson = summary.metadata.planJson;
       info.file = file;
       info.decisions = reader.decisions();
-      if (!summary.metadata.calibrationFile.empty())
-        e->calibration = calibrationFromBytes(summary.metadata.calibrationFile, summary.metadata.calibrationPath).calibration;
+      std::string calibrationError;
+      if (!summary.metadata.calibrationFile.empty()) {
+        try {
+          e->calibration = calibrationFromBytes(summary.metadata.calibrationFile, summary.metadata.calibrationPath).calibration;
+        } catch (const std::exception& ex) {
+          calibrationError = ex.what();
+        }
+      }
       std::string error;
       std::optional<PlanSpec> plan = decoder_(info.planJson, error);
       if (!plan) {
@@ -184,6 +190,12 @@ void SessionManager::loadExisting() {
           info.state = static_cast<SessionState>(summary.states.back().state);
           info.stateReason = summary.states.back().reason;
           info.createdRigTimeS = summary.states.front().rigTimeS;
+        }
+        if (!calibrationError.empty() && !isTerminal(info.state)) {
+          // Measuring on without the calibration the session started with would mix two units.
+          spdlog::error("{}: its copy of the calibration cannot be read ({}); the session is listed as failed", file.string(), calibrationError);
+          info.state = SessionState::kFailed;
+          info.stateReason = "the session's copy of its calibration cannot be read: " + calibrationError;
         }
         const PairSet pairs = pairSetOf(info.plan.grid);
         info.progress.stepsTotal = expandPlan(info.plan, pairs).size();
