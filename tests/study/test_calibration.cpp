@@ -50,10 +50,12 @@ TEST_CASE("a Spectralon calibration makes tables in sr⁻¹: the Spectralon itse
   CHECK(decided(check, "crosstalk:"));
   CHECK_FALSE(check.calibration);
 
-  const sim::Material orange = sim::loadMaterial("fluorescent-orange");
-  const study::TableError o = study::tableError(study::captureEveryPair(acq::Strategy::kFull, orange, rig, 3, cal, 1e-4), orange, rig);
-  INFO("fluorescent-orange: rel RMSE " << o.relRmse << " over " << o.entries << " entries, diagonal worst " << o.worstDiagonal);
-  CHECK(o.relRmse < 0.03);
+  for (const char* name : {"fluorescent-orange", "green"}) {
+    const sim::Material m = sim::loadMaterial(name);
+    const study::TableError o = study::tableError(study::captureEveryPair(acq::Strategy::kFull, m, rig, 3, cal, 1e-4), m, rig);
+    INFO(name << ": rel RMSE " << o.relRmse << " over " << o.entries << " entries, diagonal worst " << o.worstDiagonal);
+    CHECK(o.relRmse < 0.03);  // ≤ 3 % over bins with ≥ 8 samples, fluorescent entries included
+  }
 }
 
 TEST_CASE("a calibration needs the rig config's transmission curves", "[study][engine][calibration]") {
