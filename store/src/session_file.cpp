@@ -453,12 +453,17 @@ void writeLayout(const Context& ctx, hid_t file, const SessionMetadata& m, const
            "Notices (warnings, operator-relevant events), one UTF-8 line each.");
 
   const ChunkedSpec table{{P, B}, {P, B}, {1, B}, false, FrameCompression::kGzip};
+  const bool calibrated = !m.calibrationPath.empty();
   describe(ctx, makeChunked(ctx, file, kTableMean, H5T_IEEE_F32LE, table).get(),
-           "Per pair (row) and Rusinkiewicz bin (column = (i_theta_h * N + i_theta_d) * N + i_phi_d), the mean sample: "
-           "merged dark-subtracted radiance / (cos theta_i * (d0/d)^2), uncalibrated (f up to a per-pair scale).",
-           "DN/s");
+           calibrated ? "Per pair (row) and Rusinkiewicz bin (column = (i_theta_h * N + i_theta_d) * N + i_phi_d), the mean sample: "
+                        "merged dark-subtracted radiance / (cos theta_i * (d0/d)^2) / the calibration's per-pair scale s; when the "
+                        "session is done, the off-diagonal entries less the crosstalk of the bin's diagonal (/calibration). "
+                        "Fluorescent entries per band as measured."
+                      : "Per pair (row) and Rusinkiewicz bin (column = (i_theta_h * N + i_theta_d) * N + i_phi_d), the mean sample: "
+                        "merged dark-subtracted radiance / (cos theta_i * (d0/d)^2), uncalibrated (f up to a per-pair scale).",
+           calibrated ? "sr^-1" : "DN/s");
   describe(ctx, makeChunked(ctx, file, kTableVariance, H5T_IEEE_F32LE, table).get(),
-           "Per pair and bin, the sample variance.", "(DN/s)^2");
+           "Per pair and bin, the sample variance.", calibrated ? "sr^-2" : "(DN/s)^2");
   describe(ctx, makeChunked(ctx, file, kTableCount, H5T_STD_U32LE, table).get(),
            "Per pair and bin, the number of samples.");
   describe(ctx, makeChunked(ctx, file, kTableState, H5T_STD_U8LE, table).get(),

@@ -110,6 +110,16 @@ TEST_CASE("a session file carries its calibration, or says it is uncalibrated", 
   const fs::path file = freshFile("calibrated.h5");
   { st::SessionWriter w = st::SessionWriter::create(file, m); }
   const st::SessionMetadata back = st::SessionReader::open(file).summary().metadata;
+  {
+    const hid_t f = H5Fopen(file.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
+    const hid_t d = H5Dopen2(f, "/table/mean", H5P_DEFAULT);
+    const hid_t a = H5Aopen(d, "units", H5P_DEFAULT);
+    const hid_t t = H5Aget_type(a);
+    std::string units(H5Tget_size(t), '\0');
+    H5Aread(a, t, units.data());
+    CHECK(units.rfind("sr^-1", 0) == 0);  // a calibrated table is in sr⁻¹
+    H5Tclose(t), H5Aclose(a), H5Dclose(d), H5Fclose(f);
+  }
   CHECK(back.calibrationPath == m.calibrationPath);
   CHECK(back.calibrationSha256 == m.calibrationSha256);
   CHECK(back.calibrationFile == m.calibrationFile);
