@@ -124,3 +124,33 @@ TEST_CASE("brrdfd calibrates on the Spectralon, and the next session's table is 
   REQUIRE(f.clients->getSession(changed.id(), now).ok());
   CHECK(hasNotice(now, "was made with another rig config (SHA-256 " + record.rigConfigSha256.substr(0, 12)));
 }
+
+TEST_CASE("calibrationWarnings: age, rig config digest and device serials, each naming both sides", "[daemon][calibration]") {
+  store::CalibrationRecord r;
+  r.sessionId = "20261201-090000-0001";
+  r.createdUtc = "2026-12-01T09:00:00Z";
+  const std::string rigToml = "[turntable]\nuri = \"modbus-tcp://127.0.0.1:1502\"\n";
+  r.rigConfigSha256 = daemon::sha256Hex(rigToml);
+  r.devices = {{"camera", "Fake", "CAM-7", "0.8", ""}, {"turntable", "TT", "TT-1", "1", ""}};
+  const std::vector<store::DeviceRecord> same{{"camera", "Fake", "CAM-7", "0.8", "gige://"}, {"turntable", "TT", "TT-1", "1", ""}};
+  // Fresh, same rig, same devices: nothing to say.
+  CHECK(daemon::calibrationWarnings(r, rigToml, same, 30, "2026-12-17T09:00:00Z").empty());
+  // Too old: both dates and the limit.
+  const std::vector<std::string> old = daemon::calibrationWarnings(r, rigToml, same, 10, "2026-12-17T09:00:00Z");
+  REQUIRE(old.size() == 1);
+  CHECK_THAT(old[0], Catch::Matchers::Contains("is 16.0 days old (made 2026-12-01T09:00:00Z, now 2026-12-17T09:00:00Z; "
+                                               "calibration.max_age_days = 10)"));
+  // Another camera.
+  std::vector<store::DeviceRecord> swapped = same;
+  swapped[0].serial = "CAM-9";
+  const std::vector<std::string> serial = daemon::calibrationWarnings(r, rigToml, swapped, 30, "2026-12-02T09:00:00Z");
+  REQUIRE(serial.size() == 1);
+  CHECK_THAT(serial[0], Catch::Matchers::Contains("camera serial \"CAM-7\", the rig now has \"CAM-9\""));
+  // Another rig config: both digests' first 12 hex digits.
+  const std::vector<std::string> rig = daemon::calibrationWarnings(r, rigToml + "# moved\n", same, 30, "2026-12-02T09:00:00Z");
+  REQUIRE(rig.size() == 1);
+  CHECK_THAT(rig[0], Catch::Matchers::Contains(r.rigConfigSha256.substr(0, 12)));
+  CHECK_THAT(rig[0], Catch::Matchers::Contains(daemon::sha256Hex(rigToml + "# moved\n").substr(0, 12)));
+  // SHA-256 itself: the standard test vector.
+  CHECK(daemon::sha256Hex(std::string("abc")) == "ba7816bf8f01cfea414140de5dae2223b00361a396177a9cb410ff61f20015ad");
+}
