@@ -2,19 +2,13 @@
 #include "brrdf/daemon/auth.hpp"
 
 #include <openssl/crypto.h>
-#include <openssl/evp.h>
 
 #include <spdlog/spdlog.h>
 
+#include "brrdf/daemon/digest.hpp"
+
 namespace brrdf::daemon {
 namespace {
-
-std::array<unsigned char, 32> sha256(std::string_view text) {
-  std::array<unsigned char, 32> digest{};
-  unsigned length = 0;
-  EVP_Digest(text.data(), text.size(), digest.data(), &length, EVP_sha256(), nullptr);
-  return digest;
-}
 
 /// "Bearer <token>" → the token; the scheme is case-insensitive (RFC 7235). nullopt: not a
 /// bearer credential.

@@ -1,8 +1,6 @@
 // calibrations.cpp — finding, hashing, loading and checking the daemon's calibration files.
 #include "brrdf/daemon/calibrations.hpp"
 
-#include <openssl/evp.h>
-
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -15,20 +13,6 @@
 
 namespace brrdf::daemon {
 namespace {
-
-std::string hexOf(const unsigned char* digest, unsigned length) {
-  static const char* kHex = "0123456789abcdef";
-  std::string out;
-  for (unsigned i = 0; i < length; ++i) out += kHex[digest[i] >> 4], out += kHex[digest[i] & 0xf];
-  return out;
-}
-
-std::string sha256Of(const void* data, std::size_t size) {
-  unsigned char digest[EVP_MAX_MD_SIZE];
-  unsigned length = 0;
-  if (EVP_Digest(data, size, digest, &length, EVP_sha256(), nullptr) != 1) throw std::runtime_error("SHA-256: OpenSSL's EVP_Digest failed");
-  return hexOf(digest, length);
-}
 
 std::vector<std::uint8_t> readBytes(const std::filesystem::path& file) {
   std::ifstream in(file, std::ios::binary);
@@ -52,9 +36,6 @@ const store::DeviceRecord* role(const std::vector<store::DeviceRecord>& devices,
 }  // namespace
 
 std::filesystem::path calibrationDir(const std::filesystem::path& storageDir) { return storageDir / "calibrations"; }
-
-std::string sha256Hex(const std::vector<std::uint8_t>& bytes) { return sha256Of(bytes.data(), bytes.size()); }
-std::string sha256Hex(const std::string& text) { return sha256Of(text.data(), text.size()); }
 
 std::optional<LoadedCalibration> newestCalibration(const std::filesystem::path& dir) {
   std::error_code ec;

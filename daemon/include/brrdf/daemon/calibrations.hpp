@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "brrdf/core/calibration.hpp"
+#include "brrdf/daemon/digest.hpp"
 #include "brrdf/store/calibration_file.hpp"
 #include "brrdf/store/session_file.hpp"
 
@@ -19,10 +20,6 @@ namespace brrdf::daemon {
 
 /// Where a daemon keeps its calibration files.
 [[nodiscard]] std::filesystem::path calibrationDir(const std::filesystem::path& storageDir);
-
-/// SHA-256 of bytes, lowercase hex.
-[[nodiscard]] std::string sha256Hex(const std::vector<std::uint8_t>& bytes);
-[[nodiscard]] std::string sha256Hex(const std::string& text);
 
 /// A calibration as a session uses it.
 struct LoadedCalibration {
