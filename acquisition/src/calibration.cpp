@@ -102,9 +102,7 @@ RadiometricCalibration calibrationOf(const store::CalibrationRecord& r) {
   c.scaleVariance = Eigen::Map<const Eigen::VectorXd>(r.scaleVariance.data(), static_cast<Eigen::Index>(P));
   c.diagonalNm = r.diagonalNm;
   for (const double nm : r.diagonalNm) {
-    std::optional<std::size_t> d;
-    for (std::size_t p = 0; p < P && !d; ++p)
-      if (std::abs(r.excitationNm[p] - nm) < 1e-6 && std::abs(r.emissionNm[p] - nm) < 1e-6) d = p;
+    const std::optional<std::size_t> d = c.pairIndex(nm, nm);
     if (!d) throw InvalidInput("calibration file: no diagonal pair at " + std::to_string(nm) + " nm");
     c.diagonalPairs.push_back(*d);
   }

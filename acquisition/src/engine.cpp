@@ -495,18 +495,15 @@ struct RunEngine::Run {
   /// correction applies: only when the plan measures exactly the calibration's pairs.
   void useRadiometricCalibration(const RadiometricCalibration& cal) {
     std::vector<double> scale(pairs.size());
+    crosstalkApplies = cal.excitationNm.size() == pairs.size();
     for (std::size_t p = 0; p < pairs.size(); ++p) {
-      std::optional<std::size_t> c;
-      for (std::size_t q = 0; q < cal.excitationNm.size() && !c; ++q)
-        if (std::abs(cal.excitationNm[q] - pairs[p].excitationNm) < 1e-6 && std::abs(cal.emissionNm[q] - pairs[p].emissionNm) < 1e-6) c = q;
+      const std::optional<std::size_t> c = cal.pairIndex(pairs[p].excitationNm, pairs[p].emissionNm);
       if (!c)
         throw brrdf::InvalidInput("calibration: no scale for pair (" + std::to_string(pairs[p].excitationNm) + ", " +
                            std::to_string(pairs[p].emissionNm) + ") nm — the calibration measured other pairs; calibrate with this plan's grid");
       scale[p] = cal.scale(static_cast<Eigen::Index>(*c));
+      crosstalkApplies = crosstalkApplies && *c == p;  // the correction reads the calibration's rows
     }
-    crosstalkApplies = cal.excitationNm.size() == pairs.size();
-    for (std::size_t p = 0; p < pairs.size() && crosstalkApplies; ++p)
-      crosstalkApplies = std::abs(cal.excitationNm[p] - pairs[p].excitationNm) < 1e-6 && std::abs(cal.emissionNm[p] - pairs[p].emissionNm) < 1e-6;
     pipeline->setCalibration([scale = std::move(scale)](std::size_t p) { return scale[p]; });
     if (!crosstalkApplies)
       notice(Severity::kWarning, "", "calibration: the plan measures " + std::to_string(pairs.size()) + " of the calibration's " +

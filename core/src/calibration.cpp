@@ -122,6 +122,12 @@ Eigen::VectorXd bandAveraged(const PairSet& pairs, const BandSet& bands, const S
   return avg;
 }
 
+std::optional<std::size_t> RadiometricCalibration::pairIndex(double excitation, double emission) const {
+  for (std::size_t q = 0; q < excitationNm.size(); ++q)
+    if (std::abs(excitationNm[q] - excitation) < 1e-6 && std::abs(emissionNm[q] - emission) < 1e-6) return q;
+  return std::nullopt;
+}
+
 PooledMean pooledMean(std::span<const float> mean, std::span<const float> variance, std::span<const std::uint32_t> count,
                       std::span<const std::uint8_t> state, std::uint32_t minCount) {
   if (variance.size() != mean.size() || count.size() != mean.size() || state.size() != mean.size())

@@ -28,6 +28,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <functional>
+#include <optional>
 #include <span>
 #include <string>
 #include <vector>
@@ -95,6 +96,9 @@ struct RadiometricCalibration {
   /// units of its noise (≈ 1 when the model explains the reference), over the pairs used.
   double crosstalkResidualSigma = 0.0;
   std::size_t crosstalkPairsUsed = 0;
+
+  /// The row of pair (λi, λo) (within 1e-6 nm), or nullopt when the calibration did not measure it.
+  [[nodiscard]] std::optional<std::size_t> pairIndex(double excitationNm, double emissionNm) const;
 };
 
 /// The nominal band set at a given leakage (both filters' out-of-band floor, fraction of peak):
