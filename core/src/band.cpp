@@ -89,18 +89,24 @@ FilterBand TunableFilterModel::bandAt(double centreNm) const {
   return band;
 }
 
-int SpectralModel::slotForExcitation(double excitationNm) const {
-  if (excitationNm >= illuminationFilter.minNm - 1e-9 && excitationNm <= illuminationFilter.maxNm + 1e-9) return openSlot;
+int slotForExcitation(const TunableFilterModel& filter, std::span<const LedModel> leds, int openSlot, double excitationNm) {
+  if (excitationNm >= filter.minNm - 1e-9 && excitationNm <= filter.maxNm + 1e-9) return openSlot;
   for (const LedModel& led : leds)
     if (std::abs(led.peakNm - excitationNm) <= 0.5) return led.slot;
   return -1;
 }
 
-const LedModel* SpectralModel::ledInSlot(int slot) const {
+const LedModel* ledInSlot(std::span<const LedModel> leds, int slot) {
   for (const LedModel& led : leds)
     if (led.slot == slot) return &led;
   return nullptr;
 }
+
+int SpectralModel::slotForExcitation(double excitationNm) const {
+  return brrdf::slotForExcitation(illuminationFilter, leds, openSlot, excitationNm);
+}
+
+const LedModel* SpectralModel::ledInSlot(int slot) const { return brrdf::ledInSlot(leds, slot); }
 
 SampledSpectrum SpectralModel::illuminationSpectrum(int wheelSlot, double illuminationNm, const WavelengthGrid& grid) const {
   std::vector<double> values(grid.size(), 0.0);

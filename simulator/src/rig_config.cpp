@@ -24,7 +24,9 @@ SimRigConfig SimRigConfig::defaults() {
   return c;
 }
 
-int SimRigConfig::slotForExcitation(double excitationNm) const { return spectralModel().slotForExcitation(excitationNm); }
+int SimRigConfig::slotForExcitation(double excitationNm) const {
+  return brrdf::slotForExcitation(illuminationFilter, leds, wheel.openSlot, excitationNm);
+}
 
 SimRigConfig SimRigConfig::withResolution(int widthPx, int heightPx) const {
   SimRigConfig c = *this;
@@ -45,11 +47,7 @@ SpectralModel SimRigConfig::spectralModel() const {
   return m;
 }
 
-const LedConfig* SimRigConfig::ledInSlot(int slot) const {
-  for (const LedConfig& led : leds)
-    if (led.slot == slot) return &led;
-  return nullptr;
-}
+const LedConfig* SimRigConfig::ledInSlot(int slot) const { return brrdf::ledInSlot(leds, slot); }
 
 void SimRigConfig::validate() const {
   const auto fail = [](const std::string& what) { throw RigConfigError("rig config: " + what); };

@@ -1,6 +1,7 @@
 // band.hpp — tunable-filter pass bands: shape, peak transmission and out-of-band leakage.
 #pragma once
 
+#include <span>
 #include <vector>
 
 #include "brrdf/core/spectral.hpp"
@@ -63,6 +64,13 @@ struct LedModel {
   double fwhmNm = 12.0;
   double relativePower = 1.0;  ///< spectral power at the peak relative to the source's maximum region
 };
+
+/// The wheel slot that gives excitation at λi: `openSlot` inside the illumination filter's range,
+/// else the LED peaking at λi (±0.5 nm), else −1. The one rule the simulator and the model share.
+[[nodiscard]] int slotForExcitation(const TunableFilterModel& illuminationFilter, std::span<const LedModel> leds, int openSlot,
+                                    double excitationNm);
+/// The LED in `slot`, or nullptr (the open slot, an empty one).
+[[nodiscard]] const LedModel* ledInSlot(std::span<const LedModel> leds, int slot);
 
 /// The spectra a pair set is measured with: illumination[i] reaches the sample for excitation-grid
 /// wavelength i (source × illumination band, or an LED); detection[o] is detection band × camera
