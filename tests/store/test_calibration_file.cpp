@@ -9,19 +9,15 @@
 
 #include "brrdf/store/calibration_file.hpp"
 #include "brrdf/store/session_file.hpp"
+#include "fresh_path.hpp"
 
 namespace st = brrdf::store;
 namespace fs = std::filesystem;
 using Catch::Matchers::Contains;
 
-namespace {
+using brrdf::store::test::freshPath;
 
-fs::path freshFile(const std::string& name) {
-  const fs::path dir = fs::current_path() / "store_test_files";
-  fs::create_directories(dir);
-  fs::remove(dir / name);
-  return dir / name;
-}
+namespace {
 
 st::CalibrationRecord sample() {
   st::CalibrationRecord r;
@@ -48,7 +44,7 @@ st::CalibrationRecord sample() {
 }  // namespace
 
 TEST_CASE("a calibration file round trips exactly", "[store][calibration]") {
-  const fs::path file = freshFile("calibration.h5");
+  const fs::path file = freshPath("calibration.h5");
   const st::CalibrationRecord r = sample();
   st::writeCalibrationFile(file, r);
   CHECK_FALSE(fs::exists(file.string() + ".part"));  // written aside, then renamed
@@ -77,9 +73,9 @@ TEST_CASE("a calibration file round trips exactly", "[store][calibration]") {
 TEST_CASE("a calibration file refuses inconsistent input and files that are not calibrations", "[store][calibration]") {
   st::CalibrationRecord r = sample();
   r.crosstalk.pop_back();
-  CHECK_THROWS_WITH(st::writeCalibrationFile(freshFile("bad.h5"), r), Contains("5 crosstalk entries for 2 diagonal wavelengths"));
-  CHECK_THROWS_WITH(st::readCalibrationFile(freshFile("missing.h5")), Contains("no such calibration file"));
-  const fs::path notOurs = freshFile("other.h5");
+  CHECK_THROWS_WITH(st::writeCalibrationFile(freshPath("bad.h5"), r), Contains("5 crosstalk entries for 2 diagonal wavelengths"));
+  CHECK_THROWS_WITH(st::readCalibrationFile(freshPath("missing.h5")), Contains("no such calibration file"));
+  const fs::path notOurs = freshPath("other.h5");
   H5Fclose(H5Fcreate(notOurs.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT));
   CHECK_THROWS_WITH(st::readCalibrationFile(notOurs), Contains("not a calibration file"));
 }
@@ -96,7 +92,7 @@ TEST_CASE("a session file carries its calibration, or says it is uncalibrated", 
   m.frameWidthPx = 4;
   m.frameHeightPx = 2;
   {
-    const fs::path file = freshFile("uncalibrated.h5");
+    const fs::path file = freshPath("uncalibrated.h5");
     { st::SessionWriter w = st::SessionWriter::create(file, m); }
     CHECK(st::SessionReader::open(file).summary().metadata.calibrationPath.empty());
     const hid_t f = H5Fopen(file.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
@@ -107,7 +103,7 @@ TEST_CASE("a session file carries its calibration, or says it is uncalibrated", 
   m.calibrationPath = "/var/lib/brrdf/sessions/calibrations/x.h5";
   m.calibrationSha256 = std::string(64, 'b');
   m.calibrationFile = {0x89, 'H', 'D', 'F', 0, 1, 2, 255};
-  const fs::path file = freshFile("calibrated.h5");
+  const fs::path file = freshPath("calibrated.h5");
   { st::SessionWriter w = st::SessionWriter::create(file, m); }
   const st::SessionMetadata back = st::SessionReader::open(file).summary().metadata;
   {

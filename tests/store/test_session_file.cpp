@@ -18,6 +18,7 @@
 
 #include "brrdf/core/rusinkiewicz.hpp"
 #include "brrdf/store/session_file.hpp"
+#include "fresh_path.hpp"
 
 namespace st = brrdf::store;
 namespace fs = std::filesystem;
@@ -29,14 +30,7 @@ constexpr int kH = 4;
 constexpr std::size_t kPx = static_cast<std::size_t>(kW * kH);
 constexpr H5Z_filter_t kBloscFilter = 32001;  ///< hdf5-blosc (blosc_filter.h FILTER_BLOSC)
 
-/// A fresh path in store_test_files/ under the working directory (ctest: the build dir).
-fs::path freshPath(const std::string& name) {
-  const fs::path dir = fs::current_path() / "store_test_files";
-  fs::create_directories(dir);
-  const fs::path p = dir / name;
-  fs::remove(p);
-  return p;
-}
+using brrdf::store::test::freshPath;
 
 st::SessionMetadata metadata() {
   st::SessionMetadata m;
