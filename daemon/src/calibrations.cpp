@@ -7,7 +7,6 @@
 #include <ctime>
 #include <fstream>
 #include <iterator>
-#include <unistd.h>
 
 #include "brrdf/acquisition/calibration.hpp"
 
@@ -55,23 +54,11 @@ std::optional<LoadedCalibration> newestCalibration(const std::filesystem::path& 
 }
 
 LoadedCalibration calibrationFromBytes(const std::vector<std::uint8_t>& bytes, const std::string& recordedPath) {
-  const std::filesystem::path tmp = std::filesystem::temp_directory_path() / ("brrdf-calibration-copy-" + std::to_string(::getpid()) + ".h5");
-  {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    out.write(reinterpret_cast<const char*>(bytes.data()), static_cast<std::streamsize>(bytes.size()));
-    if (!out) throw store::StoreError(tmp.string() + ": cannot write the session's copy of its calibration");
-  }
   LoadedCalibration c;
   c.path = recordedPath;
   c.bytes = bytes;
   c.sha256 = sha256Hex(bytes);
-  try {
-    c.record = store::readCalibrationFile(tmp);
-  } catch (...) {
-    std::filesystem::remove(tmp);
-    throw;
-  }
-  std::filesystem::remove(tmp);
+  c.record = store::readCalibrationImage(bytes, "the session's copy of " + recordedPath);
   c.calibration = std::make_shared<const RadiometricCalibration>(acquisition::calibrationOf(c.record));
   return c;
 }

@@ -93,13 +93,10 @@ void writeCalibrationFile(const std::filesystem::path& file, const CalibrationRe
   if (ec) ctx.reject("renaming " + tmp.string() + " into place: " + ec.message());
 }
 
-CalibrationRecord readCalibrationFile(const std::filesystem::path& file) {
-  std::lock_guard lock(hdf5Mutex());
-  initHdf5Once();
-  const Context ctx{file.string()};
-  if (!std::filesystem::exists(file)) ctx.reject("no such calibration file");
-  Id h = ctx.own(H5Fopen(file.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT), H5Fclose, "opening");
-  const hid_t f = h.get();
+namespace {
+
+/// Everything of an open calibration file (under the HDF5 lock).
+CalibrationRecord readOpen(const Context& ctx, hid_t f) {
   if (H5Aexists(f, "format") <= 0 || readStringAttr(ctx, f, "format") != kFormat)
     ctx.reject("not a calibration file (no format \"brrdf-calibration\" attribute)");
   if (readIntAttr(ctx, f, "format_version") > kFormatVersion)
@@ -129,6 +126,30 @@ CalibrationRecord readCalibrationFile(const std::filesystem::path& file) {
   for (std::size_t k = 0; k + 1 < rho.size(); k += 2) r.targetReflectance.emplace_back(rho[k], rho[k + 1]);
   r.devices = devicesFrom(readScalarString(ctx, f, "/devices"));
   return r;
+}
+
+}  // namespace
+
+CalibrationRecord readCalibrationFile(const std::filesystem::path& file) {
+  std::lock_guard lock(hdf5Mutex());
+  initHdf5Once();
+  const Context ctx{file.string()};
+  if (!std::filesystem::exists(file)) ctx.reject("no such calibration file");
+  Id h = ctx.own(H5Fopen(file.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT), H5Fclose, "opening");
+  return readOpen(ctx, h.get());
+}
+
+CalibrationRecord readCalibrationImage(std::span<const std::uint8_t> bytes, const std::string& name) {
+  std::lock_guard lock(hdf5Mutex());
+  initHdf5Once();
+  const Context ctx{name};
+  if (bytes.empty()) ctx.reject("the calibration copy is empty");
+  // The in-memory ("core") driver opens the bytes as a file; HDF5 copies them.
+  Id fapl = ctx.own(H5Pcreate(H5P_FILE_ACCESS), H5Pclose, "opening the copy");
+  ctx.check(H5Pset_fapl_core(fapl.get(), 1 << 16, 0), "opening the copy");
+  ctx.check(H5Pset_file_image(fapl.get(), const_cast<std::uint8_t*>(bytes.data()), bytes.size()), "opening the copy");
+  Id h = ctx.own(H5Fopen(name.c_str(), H5F_ACC_RDONLY, fapl.get()), H5Fclose, "opening the copy");
+  return readOpen(ctx, h.get());
 }
 
 }  // namespace brrdf::store

@@ -6,6 +6,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 
 #include "brrdf/store/calibration_file.hpp"
 #include "brrdf/store/session_file.hpp"
@@ -119,4 +120,19 @@ TEST_CASE("a session file carries its calibration, or says it is uncalibrated", 
   CHECK(back.calibrationPath == m.calibrationPath);
   CHECK(back.calibrationSha256 == m.calibrationSha256);
   CHECK(back.calibrationFile == m.calibrationFile);
+}
+
+TEST_CASE("a calibration reads back from its bytes as from its file", "[store][calibration]") {
+  const fs::path file = freshPath("image.h5");
+  st::writeCalibrationFile(file, sample());
+  std::ifstream in(file, std::ios::binary);
+  const std::vector<std::uint8_t> bytes{std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
+  const st::CalibrationRecord fromFile = st::readCalibrationFile(file), fromBytes = st::readCalibrationImage(bytes, "copy");
+  CHECK(fromBytes.sessionId == fromFile.sessionId);
+  CHECK(fromBytes.scale == fromFile.scale);
+  CHECK(fromBytes.crosstalk == fromFile.crosstalk);
+  CHECK(fromBytes.devices.size() == fromFile.devices.size());
+  CHECK_THROWS_WITH(st::readCalibrationImage({}, "copy"), Contains("copy: the calibration copy is empty"));
+  const std::vector<std::uint8_t> garbage(512, 0x5a);
+  CHECK_THROWS_WITH(st::readCalibrationImage(garbage, "copy"), Contains("copy: opening the copy"));
 }

@@ -15,7 +15,9 @@
 //   /devices            scalar string: one line per device "role<TAB>model<TAB>serial<TAB>firmware"
 #pragma once
 
+#include <cstdint>
 #include <filesystem>
+#include <span>
 #include <string>
 #include <utility>
 #include <vector>
@@ -46,5 +48,8 @@ struct CalibrationRecord {
 void writeCalibrationFile(const std::filesystem::path& file, const CalibrationRecord& record);
 /// Reads a calibration file; StoreError names the file and what is missing or wrong.
 [[nodiscard]] CalibrationRecord readCalibrationFile(const std::filesystem::path& file);
+/// Reads a calibration from its bytes (a session file's /calibration/file copy) without touching
+/// the disk; `name` names it in errors.
+[[nodiscard]] CalibrationRecord readCalibrationImage(std::span<const std::uint8_t> bytes, const std::string& name);
 
 }  // namespace brrdf::store
