@@ -11,7 +11,9 @@ add_library(brrdf_core STATIC
   src/hdr.cpp
   src/metering.cpp
   src/rig_timing.cpp
+  src/fresnel.cpp
   src/geometry.cpp
+  src/turntable_check.cpp
   src/rusinkiewicz.cpp
   src/table.cpp
   src/diffusion.cpp

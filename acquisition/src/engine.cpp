@@ -4,8 +4,9 @@
 
 #include <sys/statvfs.h>
 
-#include <chrono>
 #include <algorithm>
+#include <chrono>
+#include <cstdio>
 #include <atomic>
 #include <cmath>
 #include <exception>
@@ -27,6 +28,7 @@
 #include "brrdf/core/metering.hpp"
 #include "brrdf/core/rusinkiewicz.hpp"
 #include "brrdf/core/table.hpp"
+#include "brrdf/core/turntable_check.hpp"
 #include "brrdf/acquisition/calibration.hpp"
 #include "brrdf/acquisition/pipeline.hpp"
 #include "brrdf/acquisition/sequencer.hpp"
@@ -345,23 +347,104 @@ struct RunEngine::Run {
     }
   }
 
+  // --- the turntable-angle check (rig config turntable.angle_tolerance_deg) ---------------------
+
+  /// What the images said about the angle the table last moved to.
+  struct AngleCheck {
+    double deg = std::nan("");      // the angle this is about
+    bool settled = false;           // verified (or the run paused): no further checks here
+    bool reHomed = false;           // found off once already, re-homed and measured again
+    std::size_t storedUnchecked = 0;  // steps stored here while no image could tell
+    std::string lastReason;         // why the last image could not tell
+  } angleCheck;
+
+  enum class AngleVerdict { kVerified, kUnknown, kOff };
+
+  static std::string degrees(double deg, int decimals) {
+    char text[32];
+    std::snprintf(text, sizeof text, "%.*f°", decimals, deg);
+    return text;
+  }
+
+  /// Measures the table's angle from the merged image of a step at it, once per move until an
+  /// image can tell; nothing of the step is stored yet.
+  AngleVerdict checkAngle(const ExecStep& step, const HdrImage& hdr) {
+    const double tolerance = config.rig.turntable.angleToleranceDeg;
+    if (!(tolerance > 0.0)) return AngleVerdict::kVerified;
+    if (angleCheck.deg != step.turntableDeg) {
+      angleCheck = AngleCheck{};
+      angleCheck.deg = step.turntableDeg;
+    }
+    if (angleCheck.settled) return AngleVerdict::kVerified;
+    const std::optional<TurntableAngleEstimate> e =
+        estimateTurntableAngle(pipeline->rigAt(step.turntableDeg), hdr.radianceDnPerS, hdr.varianceDn2PerS2);
+    if (e && listener.angleMeasured) listener.angleMeasured(step.turntableDeg, *e);
+    if (!e) {
+      angleCheck.lastReason = "too little of the terminator in view, or too little light on it";
+      return AngleVerdict::kUnknown;
+    }
+    const double error = e->betaDeg - step.turntableDeg;
+    const std::string measured = "the images put the light at " +
+                                 (e->atSearchBound ? "≥ " + degrees(std::abs(error), 1) + " off"
+                                                   : degrees(e->betaDeg, 3) + " ± " + degrees(e->sigmaDeg, 3)) +
+                                 " (" + std::to_string(e->pixels) + " terminator pixels)";
+    // Off: beyond the tolerance, and the commanded angle rejected at 5σ (a likelihood ratio, so a
+    // faint image whose flat χ² drifts to the search bound is no evidence).
+    const bool nominalRejected = e->chi2RiseAtNominal > 25.0 * std::max(1.0, e->reducedChi2);
+    if (std::abs(error) > tolerance && nominalRejected) {
+      lastAngleError = measured + ": " + degrees(std::abs(error), 3) + " off, beyond turntable.angle_tolerance_deg = " +
+                       degrees(tolerance, 3);
+      return AngleVerdict::kOff;
+    }
+    if (e->sigmaDeg > tolerance / 3.0) {
+      angleCheck.lastReason = measured + ", too uncertain for a tolerance of " + degrees(tolerance, 3);
+      return AngleVerdict::kUnknown;
+    }
+    angleCheck.settled = true;
+    decide("turntable at " + degrees(step.turntableDeg, 2) + ": " + measured + (angleCheck.reHomed ? " after re-homing" : "") +
+           ", within " + degrees(tolerance, 3));
+    return AngleVerdict::kVerified;
+  }
+  std::string lastAngleError;
+
   void runMeasureStep(std::size_t i) {
     const ExecStep step = steps[i];  // a copy: the strategy may insert steps
     const double startS = clock.nowS();
-    const std::uint64_t first = writer.summary().frameCount;
-    devices.moveTo(step.turntableDeg);
-    devices.selectPair(pairs[static_cast<std::size_t>(step.pairIndex)]);
-    std::vector<double> taken = strategy->firstExposures(step, darkRateDnPerS());
-    HdrMerger merger(widthPx, heightPx, config.noise);
-    expose(step, taken, merger);
-    HdrImage hdr = merger.result();
-    // Closed loop: what the merge still misses, measured within the step.
+    std::uint64_t first = writer.summary().frameCount;
+    std::vector<double> taken;
+    HdrImage hdr;
     for (;;) {
-      const std::vector<double> more = strategy->moreExposures(step, taken, hdr, pipeline->at(step.turntableDeg));
-      if (more.empty()) break;
-      expose(step, more, merger);
-      taken.insert(taken.end(), more.begin(), more.end());
+      devices.moveTo(step.turntableDeg);
+      devices.selectPair(pairs[static_cast<std::size_t>(step.pairIndex)]);
+      taken = strategy->firstExposures(step, darkRateDnPerS());
+      HdrMerger merger(widthPx, heightPx, config.noise);
+      expose(step, taken, merger);
       hdr = merger.result();
+      // Closed loop: what the merge still misses, measured within the step.
+      for (;;) {
+        const std::vector<double> more = strategy->moreExposures(step, taken, hdr, pipeline->at(step.turntableDeg));
+        if (more.empty()) break;
+        expose(step, more, merger);
+        taken.insert(taken.end(), more.begin(), more.end());
+        hdr = merger.result();
+      }
+      if (checkAngle(step, hdr) != AngleVerdict::kOff) break;
+      const std::string at = "at " + degrees(step.turntableDeg, 2) + " " + lastAngleError;
+      if (angleCheck.reHomed || angleCheck.storedUnchecked > 0) {
+        throw Fault{"turntable", at + (angleCheck.reHomed ? " again after re-homing" : "") +
+                                     (angleCheck.storedUnchecked > 0
+                                          ? "; " + std::to_string(angleCheck.storedUnchecked) +
+                                                " steps stored at this angle before an image could tell are suspect"
+                                          : "") +
+                                     ": the table does not stand where its encoder says — check the coupling and the "
+                                     "home sensor, then resume (angle_tolerance_deg = 0 measures without the check)"};
+      }
+      const std::uint64_t dropped = writer.discardIncompleteStep();
+      notice(Severity::kWarning, "turntable",
+             at + "; the step's " + std::to_string(dropped) + " frames are dropped, the turntable re-homed and the angle measured again");
+      devices.home();
+      angleCheck.reHomed = true;
+      first = writer.summary().frameCount;
     }
     const auto [image, samples] = binStep(i, hdr);
     if (listener.measured) listener.measured(step, image);
@@ -369,6 +452,12 @@ struct RunEngine::Run {
                        .firstFrame = first, .frameCount = static_cast<std::uint32_t>(taken.size()),
                        .rigTimeStartS = startS, .rigTimeEndS = clock.nowS(), .samples = samples});
     lastTaken = taken;
+    if (!angleCheck.settled && config.rig.turntable.angleToleranceDeg > 0.0) {
+      ++angleCheck.storedUnchecked;
+      if (lastAtAngle(i))
+        decide("turntable at " + degrees(step.turntableDeg, 2) + ": not verified — none of the " +
+               std::to_string(angleCheck.storedUnchecked) + " images here could tell (" + angleCheck.lastReason + ")");
+    }
     consult(i, hdr, image, taken);
   }
 

@@ -11,15 +11,19 @@ StepPipeline::StepPipeline(const hal::GeometrySection& geometry, int widthPx, in
                            const AngularBinning& binning, const SensorNoiseModel& noise)
     : geometry_(geometry), widthPx_(widthPx), heightPx_(heightPx), binning_(binning), noise_(noise) {}
 
-const AngleGeometry& StepPipeline::at(double deg) {
-  if (view_.deg == deg) return view_;
-  const RigGeometry rig{.sphereRadiusMm = geometry_.sphereRadiusMm,
+RigGeometry StepPipeline::rigAt(double deg) const {
+  return RigGeometry{.sphereRadiusMm = geometry_.sphereRadiusMm,
                         .sphereCentreMm = Eigen::Vector3d(0, 0, geometry_.cameraDistanceMm),
                         .camera = {.focalPx = geometry_.focalPx, .principalXPx = widthPx_ / 2.0,
                                    .principalYPx = heightPx_ / 2.0, .widthPx = widthPx_, .heightPx = heightPx_},
                         .lightDistanceMm = geometry_.lightDistanceMm,
                         .lightElevationDeg = geometry_.lightElevationDeg,
                         .betaDeg = deg};
+}
+
+const AngleGeometry& StepPipeline::at(double deg) {
+  if (view_.deg == deg) return view_;
+  const RigGeometry rig = rigAt(deg);
   AngleGeometry g;
   g.deg = deg;
   g.bins = computeBinIndexImage(rig, binning_);

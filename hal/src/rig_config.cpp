@@ -144,6 +144,7 @@ Result<RigConfig> parseRigConfig(std::string_view text, std::string_view sourceN
     t.number("min_deg", c.turntable.minDeg, -360, 360);
     t.number("max_deg", c.turntable.maxDeg, -360, 360);
     t.number("move_timeout_s", c.turntable.moveTimeoutS, 0.1, 3600);
+    t.number("angle_tolerance_deg", c.turntable.angleToleranceDeg, 0, 10);
     t.refuseUnknownKeys();
     if (!(c.turntable.maxDeg > c.turntable.minDeg)) t.fail("max_deg", "must exceed min_deg");
 

@@ -75,10 +75,9 @@ const char* describeAlarm(std::uint16_t code) {
 class InProcessTurntable final : public hal::Turntable {
 public:
   /// The profile in the drive's units; the soft limits are the stage's (the rig config's).
-  InProcessTurntable(RigModel& model, std::int32_t speedCenti, std::int32_t accelCenti, double angleErrorDeg)
+  InProcessTurntable(RigModel& model, std::int32_t speedCenti, std::int32_t accelCenti)
       : model_(model), table_(model.turntable()), speedCenti_(speedCenti), accelCenti_(accelCenti),
-        minDeg_(model.config().turntable.minDeg), maxDeg_(model.config().turntable.maxDeg),
-        angleErrorDeg_(angleErrorDeg) {}
+        minDeg_(model.config().turntable.minDeg), maxDeg_(model.config().turntable.maxDeg) {}
 
   hal::Result<hal::DeviceIdentity> identity() override {
     observe();
@@ -99,7 +98,7 @@ public:
                   "target " + degText(angleDeg) + " outside the limits " + degText(minDeg_) + "…" + degText(maxDeg_));
     if (Status s = requireNoAlarm(); !s) return s;
     // Direct data in the drive's units, as the register map divides them back (0x005A…0x0063).
-    static_cast<void>(table_.moveAbsolute(*target / 100.0 + angleErrorDeg_, speedCenti_ / 100.0, accelCenti_ / 100.0,
+    static_cast<void>(table_.moveAbsolute(*target / 100.0, speedCenti_ / 100.0, accelCenti_ / 100.0,
                                           accelCenti_ / 100.0));
     return checkStartedWithoutAlarm("move");
   }
@@ -124,7 +123,7 @@ public:
     hal::TurntableState s;
     const bool moving = table_.moving();
     const std::uint16_t alarm = table_.alarmCode();
-    s.positionDeg = centi(table_.positionDeg() - angleErrorDeg_) / 100.0;  // feedback position, 0.01° (0x0120)
+    s.positionDeg = centi(table_.positionDeg()) / 100.0;  // feedback position, 0.01° (0x0120)
     s.moving = moving;
     s.inPosition = !moving && alarm == turntable_alarm::kNone;
     s.ready = s.inPosition;  // STOP is never held: the driver releases it at once
@@ -175,7 +174,6 @@ private:
   std::int32_t accelCenti_;
   double minDeg_;
   double maxDeg_;
-  double angleErrorDeg_;
 };
 
 // ---------------------------------------------------------------------------------------------
@@ -473,14 +471,14 @@ InProcessRig::InProcessRig(Material material, SimRigConfig config, std::uint64_t
       camera_(std::make_unique<CameraState>()) {
   static_cast<void>(profileCenti(options_.motion.speedDegS, "speed"));
   static_cast<void>(profileCenti(options_.motion.accelDegS2, "acceleration"));
+  model_.turntable().setFaults(options_.turntableFaults);
 }
 
 InProcessRig::~InProcessRig() = default;
 
 hal::Result<std::unique_ptr<hal::Turntable>> InProcessRig::openTurntable() {
   auto table = std::make_unique<InProcessTurntable>(model_, profileCenti(options_.motion.speedDegS, "speed"),
-                                                    profileCenti(options_.motion.accelDegS2, "acceleration"),
-                                                    options_.angleErrorDeg);
+                                                    profileCenti(options_.motion.accelDegS2, "acceleration"));
   // ModbusTurntable::open reads the status once.
   if (hal::Result<hal::TurntableState> s = table->state(); !s) return s.error();
   return std::unique_ptr<hal::Turntable>(std::move(table));

@@ -2,6 +2,7 @@
 #include "brrdf/sim/rig.hpp"
 
 #include <charconv>
+#include <cmath>
 #include <cstdio>
 #include <sstream>
 #include <thread>
@@ -62,7 +63,8 @@ AsciiEngine controlEngine(SimRig& rig) {
 constexpr const char* kControlHelp =
     "commands: status | help | fault camera drop N | fault camera delay MS | "
     "fault camera disconnect | fault camera reconnect | fault modbus drop N | "
-    "fault turntable alarm CODE | fault filter illumination|detection fail N | "
+    "fault turntable alarm CODE | fault turntable offset DEG | fault turntable slip DEG [at ANGLE] | "
+    "fault turntable backlash DEG | fault filter illumination|detection fail N | "
     "fault filter illumination|detection slow FACTOR | fault wheel stall on|off | fault clear";
 
 }  // namespace
@@ -182,10 +184,10 @@ std::string SimRig::statusLine() const {
   const RigModel& m = model_;
   char line[512];
   std::snprintf(line, sizeof line,
-                "rig_time_s=%.3f beta_deg=%.3f moving=%d alarm=0x%02x illumination_nm=%.3f "
+                "rig_time_s=%.3f beta_deg=%.3f load_beta_deg=%.3f moving=%d alarm=0x%02x illumination_nm=%.3f "
                 "detection_nm=%.3f wheel_slot=%d frames_sent=%llu time_scale=%g clock=%s "
                 "frames_rendered=%llu render_wall_s=%.6f delivery_wait_wall_s=%.6f",
-                m.clock().nowS(), m.turntable().positionDeg(), m.turntable().moving() ? 1 : 0,
+                m.clock().nowS(), m.turntable().positionDeg(), m.turntable().loadPositionDeg(), m.turntable().moving() ? 1 : 0,
                 static_cast<unsigned>(m.turntable().alarmCode()), m.illuminationFilter().wavelengthNm(),
                 m.detectionFilter().wavelengthNm(), m.wheel().position(),
                 static_cast<unsigned long long>(camera_ ? camera_->framesSent() : 0), m.clock().timeScale(),
@@ -209,6 +211,7 @@ std::string SimRig::control(std::string_view command) {
     model_.illuminationFilter().clearFaults();
     model_.detectionFilter().clearFaults();
     model_.wheel().clearFaults();
+    model_.turntable().setFaults({});
     if (camera_) {
       camera_->clearFaults();
       camera_->reconnect();
@@ -236,6 +239,21 @@ std::string SimRig::control(std::string_view command) {
     if (ec != std::errc() || end != w[3].data() + w[3].size() || code == 0 || code > 0xff)
       return "error: alarm code must be a hex byte 01…ff, got '" + w[3] + "'";
     model_.turntable().raiseAlarm(static_cast<std::uint16_t>(code));
+    return "ok";
+  }
+  if (w[1] == "turntable" && w.size() >= 4 && (w[2] == "offset" || w[2] == "slip" || w[2] == "backlash")) {
+    // Mechanical faults (sim::TurntableFaults): each replaces the stage's earlier mechanical ones.
+    double deg = 0, at = std::nan("");
+    const bool atGiven = w.size() == 6 && w[2] == "slip" && w[4] == "at" && parseNumber(w[5], at) && std::isfinite(at);
+    if (!parseNumber(w[3], deg) || !std::isfinite(deg) || std::abs(deg) > 10.0 || (w.size() != 4 && !atGiven))
+      return "error: expected 'fault turntable " + w[2] + " DEG" + (w[2] == "slip" ? " [at ANGLE]" : "") +
+             "' with |DEG| ≤ 10, got '" + std::string(command) + "'";
+    if (w[2] == "backlash" && deg < 0) return "error: backlash must be ≥ 0°, got " + w[3];
+    TurntableFaults faults;
+    if (w[2] == "offset") faults.offsetDeg = deg;
+    if (w[2] == "slip") faults.slipDeg = deg, faults.slipAtDeg = at;
+    if (w[2] == "backlash") faults.backlashDeg = deg;
+    model_.turntable().setFaults(faults);
     return "ok";
   }
   if (w[1] == "filter" && w.size() == 5 && (w[2] == "illumination" || w[2] == "detection")) {

@@ -40,7 +40,7 @@ RigModel::RigModel(Material material, SimRigConfig config, std::uint64_t seed, C
 
 FrameState RigModel::frameState(double exposureUs, std::uint64_t frameIndex) const {
   FrameState s;
-  s.betaDeg = turntable_.positionDeg();
+  s.betaDeg = turntable_.loadPositionDeg();  // the light is where the table is, not its encoder
   s.wheelSlot = wheel_.position();
   // While a filter settles its liquid crystals pass neither band cleanly; the model takes the
   // new band (clients wait for '>' before exposing, as the drivers must).

@@ -84,6 +84,16 @@ bool Turntable::startLocked(double targetDeg, double speedDegS, double accelDegS
     fromDeg = s.xDeg + 0.5 * s.vDegS * stopS;
   }
   segments_ = std::move(prefix);
+  if (homing) {  // the home sensor re-references the table: no slip, no play taken up
+    slippedDeg_ = 0.0;
+    lastMoveDown_ = false;
+  } else if (targetDeg != fromDeg) {
+    lastMoveDown_ = targetDeg < fromDeg;
+  }
+  if (!homing && slipArmed_ && (std::isnan(faults_.slipAtDeg) || std::abs(targetDeg - faults_.slipAtDeg) < 0.005)) {
+    slippedDeg_ += faults_.slipDeg;
+    slipArmed_ = false;
+  }
   endS_ = planTrapezoidLocked(startS, fromDeg, targetDeg, speedDegS, accelDegS2, decelDegS2);
   if (segments_.empty()) endS_ = now;  // already there
   restDeg_ = targetDeg;
@@ -131,6 +141,18 @@ void Turntable::resetAlarm() {
 double Turntable::positionDeg() const {
   std::lock_guard lock(mutex_);
   return stateAtLocked(clock_.nowS()).xDeg;
+}
+
+void Turntable::setFaults(const TurntableFaults& faults) {
+  std::lock_guard lock(mutex_);
+  faults_ = faults;
+  slipArmed_ = faults.slipDeg != 0.0;
+}
+
+double Turntable::loadPositionDeg() const {
+  std::lock_guard lock(mutex_);
+  return stateAtLocked(clock_.nowS()).xDeg + faults_.offsetDeg + slippedDeg_ -
+         (lastMoveDown_ ? faults_.backlashDeg : 0.0);
 }
 
 double Turntable::targetDeg() const {

@@ -213,6 +213,24 @@ TEST_CASE("fault: turntable alarm 67 - the alarm is reset and the move retried w
   CHECK(countNotices(done, v1::Notice::ERROR, "turntable") == 0);
 }
 
+TEST_CASE("fault: turntable slip 0.3 at 60 - the images find it, the turntable is re-homed and the angle measured again", "[daemon][faults][gige]") {
+  DaemonFixture f("fault-slip", "", 20);
+  // Set before the start: the move to 60° (after the darks and the pairs at 30°) slips.
+  const v1::Session s = startAndInject(f, "fault turntable slip 0.3 at 60", 0);
+  const v1::Session done = expectRecovered(f, s.id());  // every planned frame once: the slipped ones dropped
+  INFO(noticesOf(done));
+  REQUIRE(countNotices(done, v1::Notice::WARNING, "turntable") == 1);
+  for (const v1::Notice& n : done.notices())
+    if (n.device() == "turntable") CHECK_THAT(n.message(), Contains("at 60.00°") && Contains("re-homed"));
+  CHECK(countNotices(done, v1::Notice::ERROR, "turntable") == 0);
+}
+
+TEST_CASE("fault: turntable offset 0.3 - the session pauses naming the turntable and a resume completes it", "[daemon][faults][gige]") {
+  DaemonFixture f("fault-offset", "", 20);
+  const v1::Session s = startAndInject(f, "fault turntable offset 0.3", 0);
+  expectPauseThenResume(f, s.id(), "turntable");
+}
+
 TEST_CASE("fault: filter detection fail 1 - the tune is retried with a warning", "[daemon][faults][gige]") {
   DaemonFixture f("fault-filter1", "", 20);
   const v1::Session s = startAndInject(f, "fault filter detection fail 1");

@@ -184,6 +184,14 @@ TEST_CASE("the control socket reports status and injects faults", "[sim][rig]") 
   CHECK_THAT(rig.control("fault turntable alarm 67"), Contains("ok"));
   CHECK(rig.turntable().alarmCode() == 0x67);
   CHECK_THAT(rig.control("fault turntable alarm zz"), Contains("error: alarm code"));
+  // Mechanical faults: what the table does with them is test_turntable.cpp's; here the parsing.
+  CHECK_THAT(rig.control("fault turntable slip 0.3 at 50"), Contains("ok"));
+  CHECK_THAT(rig.control("fault turntable offset -0.25"), Contains("ok"));
+  CHECK_THAT(rig.control("fault turntable backlash 0.1"), Contains("ok"));
+  CHECK_THAT(rig.control("fault turntable backlash -0.1"), Contains("error: backlash must be"));
+  CHECK_THAT(rig.control("fault turntable offset 20"), Contains("|DEG| ≤ 10"));
+  CHECK_THAT(rig.control("fault turntable slip 0.3 near 50"), Contains("[at ANGLE]"));
+  CHECK_THAT(rig.control("fault turntable offset"), Contains("error: cannot parse"));
   CHECK_THAT(rig.control("fault camera drop 2"), Contains("error: no camera"));
   CHECK_THAT(rig.control("fault filter detection slow 0.5"), Contains("error: cannot parse"));
   CHECK_THAT(rig.control("launch rockets"), Contains("error: unknown command"));

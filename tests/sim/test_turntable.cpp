@@ -153,3 +153,56 @@ TEST_CASE("a new move during a move decelerates to rest, then goes", "[sim][turn
   waitRigUntil(clock, table.moveEndS());
   CHECK(table.positionDeg() == 20.0);
 }
+
+TEST_CASE("mechanical faults: the table stands off its encoder as each fault says", "[sim][turntable]") {
+  using brrdf::sim::TurntableFaults;
+  VirtualClock clock(1e6);
+  Turntable table(clock);
+  const auto moveTo = [&](double deg) {
+    REQUIRE(table.moveAbsolute(deg, 90.0, 360.0, 360.0));
+    waitRigUntil(clock, table.moveEndS());
+  };
+  const auto home = [&] {
+    REQUIRE(table.home());
+    waitRigUntil(clock, table.moveEndS());
+  };
+  SECTION("none: the table is where the encoder is") {
+    moveTo(30.0);
+    CHECK(table.loadPositionDeg() == table.positionDeg());
+  }
+  SECTION("offset: everywhere, and homing keeps it") {
+    table.setFaults({.offsetDeg = 0.3});
+    moveTo(30.0);
+    CHECK(table.positionDeg() == 30.0);
+    CHECK(table.loadPositionDeg() == Approx(30.3));
+    home();
+    moveTo(50.0);
+    CHECK(table.loadPositionDeg() == Approx(50.3));
+  }
+  SECTION("slip at an angle: only the move there slips, until the next homing; one-shot") {
+    table.setFaults({.slipDeg = 0.3, .slipAtDeg = 50.0});
+    moveTo(30.0);
+    CHECK(table.loadPositionDeg() == Approx(30.0));
+    moveTo(50.0);
+    CHECK(table.positionDeg() == 50.0);
+    CHECK(table.loadPositionDeg() == Approx(50.3));
+    moveTo(70.0);
+    CHECK(table.loadPositionDeg() == Approx(70.3));  // lost steps stay lost
+    home();
+    moveTo(50.0);
+    CHECK(table.loadPositionDeg() == Approx(50.0));  // re-referenced, and not armed again
+  }
+  SECTION("backlash: after a move down the table trails; a move up or a homing takes it up") {
+    table.setFaults({.backlashDeg = 0.2});
+    moveTo(80.0);
+    CHECK(table.loadPositionDeg() == Approx(80.0));
+    moveTo(50.0);
+    CHECK(table.loadPositionDeg() == Approx(49.8));
+    moveTo(60.0);
+    CHECK(table.loadPositionDeg() == Approx(60.0));
+    moveTo(40.0);
+    home();
+    moveTo(40.0);
+    CHECK(table.loadPositionDeg() == Approx(40.0));
+  }
+}

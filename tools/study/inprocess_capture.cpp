@@ -31,12 +31,12 @@ hal::RigConfig halRigConfigFor(const sim::Material& material, const sim::SimRigC
 InProcessCapture captureInProcess(const sim::Material& material, const sim::SimRigConfig& simConfig, std::uint64_t seed,
                                   const acquisition::EngineConfig& engine, const acquisition::PlanSpec& plan,
                                   const std::filesystem::path& file, const acquisition::EngineListener& outer,
-                                  double angleErrorDeg) {
+                                  const sim::TurntableFaults& turntableFaults) {
   const auto wallStart = std::chrono::steady_clock::now();
   sim::InProcessRigOptions options;
   options.motion.speedDegS = engine.rig.turntable.speedDegPerS;
   options.motion.accelDegS2 = engine.rig.turntable.accelDegPerS2;
-  options.angleErrorDeg = angleErrorDeg;
+  options.turntableFaults = turntableFaults;
   sim::InProcessRig simRig(material, simConfig, seed, options);
   auto take = [](auto result, const char* role) {
     if (!result.ok()) throw std::runtime_error(std::string("in-process ") + role + ": " + result.error().what());

@@ -36,13 +36,13 @@ struct InProcessCapture {
 /// Runs `plan` to its end (or a fault) on an in-process rig of `material` with `simConfig` and
 /// `seed`, into a new session file `file` (replaced if it exists).
 /// `listener` (optional) sees the run's steps as brrdfd's watchers would; its decision callback
-/// is chained (the result's decisions are collected either way). `angleErrorDeg`: the stage
-/// stands this far off every angle it reports (sim::InProcessRigOptions).
+/// is chained (the result's decisions are collected either way). `turntableFaults`: the stage's
+/// mechanical faults from the start (sim::InProcessRigOptions).
 [[nodiscard]] InProcessCapture captureInProcess(const sim::Material& material, const sim::SimRigConfig& simConfig,
                                                 std::uint64_t seed, const acquisition::EngineConfig& engine,
                                                 const acquisition::PlanSpec& plan, const std::filesystem::path& file,
                                                 const acquisition::EngineListener& listener = {},
-                                                double angleErrorDeg = 0.0);
+                                                const sim::TurntableFaults& turntableFaults = {});
 
 /// The HAL rig config that describes the simulated rig of `simConfig` (sim::InProcessRig's).
 [[nodiscard]] hal::RigConfig halRigConfigFor(const sim::Material& material, const sim::SimRigConfig& simConfig);

@@ -12,11 +12,13 @@
 #include <regex>
 #include <sstream>
 #include <string>
+#include <tuple>
 #include <vector>
 
 #include <CLI/CLI.hpp>
 
 #include "brrdf/sim/material_file.hpp"
+#include "angle_check.hpp"
 #include "calibration_check.hpp"
 #include "study.hpp"
 
@@ -58,6 +60,9 @@ struct Settings {
   bool sweeps = true;
   bool plots = true;
   bool calibrationSweep = false;
+  bool angleCheck = false;
+  int angleCheckSeeds = 20;
+  std::string angleCheckMaterial = "fluorescent-orange";
   OursOptions ours;
 };
 
@@ -89,6 +94,74 @@ int runCalibrationSweep(const fs::path& out) {
                 s.offDiagonalZ, o.relRmse, o.offDiagonalRmsRel, u.relRmse, u.offDiagonalRmsRel);
     std::fflush(stdout);
   }
+  return 0;
+}
+
+/// The run engine's turntable-angle check over `seeds` seeds: clean runs (false alarms), runs
+/// whose move to 50° slips by 0.3° (found? measured to within 0.05°? re-homed and DONE?), one run
+/// with the offset persistent (paused naming the turntable) and one with backlash on a
+/// descending plan. angle_check.csv holds every measurement.
+int runAngleCheckStudy(const fs::path& out, int seeds, const std::string& materialName) {
+  namespace acq = brrdf::acquisition;
+  fs::create_directories(out);
+  Csv csv(out / "angle_check.csv", "case,seed,commanded_deg,measured_deg,sigma_deg,pixels,reduced_chi2,at_bound,outcome");
+  const sim::Material orange = sim::loadMaterial(materialName);
+  const sim::SimRigConfig rig = angleCheckRig();
+  const auto record = [&](const std::string& kind, int seed, const AngleCheckRun& r) {
+    for (const auto& [deg, e] : r.measurements)
+      csv.row(kind, seed, deg, e.betaDeg, e.sigmaDeg, e.pixels, e.reducedChi2, e.atSearchBound ? 1 : 0,
+              r.outcome == acq::RunOutcome::kDone ? "done" : "paused");
+  };
+  const double slipDeg = 0.3, slipAtDeg = 50.0;
+  int falseAlarms = 0, cleanDone = 0, detected = 0, slipDone = 0;
+  std::vector<double> cleanErrors, slipErrors;
+  for (int seed = 1; seed <= seeds; ++seed) {
+    const AngleCheckRun clean = runAngleCheck(orange, rig, static_cast<std::uint64_t>(seed), {});
+    record("clean", seed, clean);
+    falseAlarms += clean.turntableWarnings.empty() ? 0 : 1;
+    cleanDone += clean.outcome == acq::RunOutcome::kDone ? 1 : 0;
+    for (const auto& [deg, e] : clean.measurements) cleanErrors.push_back(e.betaDeg - deg);
+    const AngleCheckRun slip = runAngleCheck(orange, rig, static_cast<std::uint64_t>(1000 + seed),
+                                             {.slipDeg = slipDeg, .slipAtDeg = slipAtDeg});
+    record("slip", seed, slip);
+    detected += slip.turntableWarnings.empty() ? 0 : 1;
+    slipDone += slip.outcome == acq::RunOutcome::kDone ? 1 : 0;
+    for (const auto& [deg, e] : slip.measurements)
+      if (deg == slipAtDeg) {  // the first measurement at the slipped angle, before re-homing
+        slipErrors.push_back(e.betaDeg - deg);
+        break;
+      }
+    std::printf("seed %2d: clean %s, %zu warnings | slip %s, %zu warnings, measured %+.4f°\n", seed,
+                acq::toString(clean.outcome == acq::RunOutcome::kDone ? acq::SessionState::kDone : acq::SessionState::kPaused),
+                clean.turntableWarnings.size(),
+                acq::toString(slip.outcome == acq::RunOutcome::kDone ? acq::SessionState::kDone : acq::SessionState::kPaused),
+                slip.turntableWarnings.size(), slipErrors.empty() ? NAN : slipErrors.back());
+    std::fflush(stdout);
+  }
+  const auto stats = [](const std::vector<double>& v, double truth) {
+    double sum = 0, sq = 0, worst = 0;
+    for (double x : v) sum += x, sq += (x - truth) * (x - truth), worst = std::max(worst, std::abs(x - truth));
+    const double n = static_cast<double>(v.size());
+    return std::tuple{sum / n, std::sqrt(sq / n), worst};
+  };
+  const auto [cleanMean, cleanRms, cleanWorst] = stats(cleanErrors, 0.0);
+  const auto [slipMean, slipRms, slipWorst] = stats(slipErrors, slipDeg);
+  const AngleCheckRun offset = runAngleCheck(orange, rig, 7, {.offsetDeg = slipDeg});
+  record("offset", 7, offset);
+  AngleCheckPlan descending;
+  descending.anglesDeg = {120, 80, 50, 20};
+  const AngleCheckRun backlash = runAngleCheck(orange, rig, 8, {.backlashDeg = slipDeg}, descending);
+  record("backlash", 8, backlash);
+  std::printf("clean: %d of %d runs DONE, %d with a false alarm; %zu measurements, error mean %+.4f°, RMS %.4f°, worst %.4f°\n",
+              cleanDone, seeds, falseAlarms, cleanErrors.size(), cleanMean, cleanRms, cleanWorst);
+  std::printf("slip %.2f° at %.0f°: detected in %d of %d runs, %d DONE after re-homing; measured %+.4f° mean, "
+              "RMS about the injected %.4f°, worst %.4f°\n",
+              slipDeg, slipAtDeg, detected, seeds, slipDone, slipMean, slipRms, slipWorst);
+  std::printf("offset %.2f° (persistent): %s — %s\n", slipDeg, offset.outcome == acq::RunOutcome::kDone ? "DONE" : "paused",
+              offset.reason.c_str());
+  std::printf("backlash %.2f° on a descending plan: %s, %zu warnings — %s\n", slipDeg,
+              backlash.outcome == acq::RunOutcome::kDone ? "DONE" : "paused", backlash.turntableWarnings.size(),
+              backlash.reason.c_str());
   return 0;
 }
 
@@ -389,8 +462,14 @@ int main(int argc, char** argv) try {
   app.add_flag("--calibration-sweep", settings.calibrationSweep,
                "only the calibration check: calibrate on the Spectralon and capture fluorescent-orange at filter leakage "
                "0 … 5 % (calibration_sweep.csv)");
+  app.add_flag("--angle-check", settings.angleCheck,
+               "only the turntable-angle check: clean runs and runs with a 0.3° slip at 50° over --angle-check-seeds "
+               "seeds, a persistent offset and backlash (angle_check.csv)");
+  app.add_option("--angle-check-seeds", settings.angleCheckSeeds, "seeds of --angle-check")->capture_default_str();
+  app.add_option("--angle-check-material", settings.angleCheckMaterial, "material of --angle-check")->capture_default_str();
   CLI11_PARSE(app, argc, argv);
   if (settings.calibrationSweep) return runCalibrationSweep(settings.out);
+  if (settings.angleCheck) return runAngleCheckStudy(settings.out, settings.angleCheckSeeds, settings.angleCheckMaterial);
 
   if (settings.materials.empty())
     settings.materials = settings.full ? std::vector<std::string>{"fluorescent-yellow", "fluorescent-orange",

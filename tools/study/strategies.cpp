@@ -192,6 +192,9 @@ PlanResult runSpecOnEngine(StudyRig& rig, const StudyPlan& plan, const acquisiti
                            std::string label) {
   namespace acq = brrdf::acquisition;
   acq::EngineConfig engine = engineConfigFor(rig.config(), halRigConfigFor(rig.material(), rig.config()));
+  // The sweeps measure what an angle error does to each method, so the engine's own angle check
+  // (which would pause such a run at its first verifiable angle) is off here.
+  engine.rig.turntable.angleToleranceDeg = 0.0;
   // The Spectralon calibration, known exactly here: f in sr⁻¹ as the truth has it.
   engine.calibration = [&rig](std::size_t pair) { return rig.calibration(pair); };
 
@@ -227,7 +230,7 @@ PlanResult runSpecOnEngine(StudyRig& rig, const StudyPlan& plan, const acquisiti
   const std::filesystem::path file = std::filesystem::temp_directory_path() /
                                      ("brrdf-study-" + std::to_string(::getpid()) + "-" + std::to_string(counter++) + ".h5");
   const InProcessCapture c = captureInProcess(rig.material(), rig.config(), rig.conditions().seed, engine, spec, file,
-                                              listener, rig.conditions().angleErrorDeg);
+                                              listener, {.offsetDeg = rig.conditions().angleErrorDeg});
   std::error_code ec;
   std::filesystem::remove(file, ec);
   if (c.result.outcome != acq::RunOutcome::kDone) throw std::runtime_error("study: the engine's " + r.strategy + " run: " + c.result.reason);

@@ -225,7 +225,8 @@ struct OursOptions {
 /// calibration as the calibration hook), its estimates at the evaluation angles assembled from
 /// the steps' calibrated images and the angles' reconstructions. FULL is not run (its rig time
 /// is the estimate's); k: PCA_STEERED(_METERED)'s pairs per angle, 0 for OURS. The angle error
-/// of the conditions is the in-process stage's (sim::InProcessRigOptions::angleErrorDeg).
+/// of the conditions is the in-process stage's offset (sim::TurntableFaults::offsetDeg); the
+/// engine's own angle check is off (the sweep measures the methods, not the check).
 [[nodiscard]] PlanResult runOnEngine(StudyRig& rig, const StudyPlan& plan, int strategy, std::size_t k);
 
 /// Scores a plan at the evaluation angles against the truth (mean over the angles).

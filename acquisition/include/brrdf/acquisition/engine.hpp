@@ -18,6 +18,7 @@
 #include "brrdf/acquisition/engine_config.hpp"
 #include "brrdf/acquisition/plan.hpp"
 #include "brrdf/acquisition/strategy.hpp"
+#include "brrdf/core/turntable_check.hpp"
 #include "brrdf/hal/rig.hpp"
 #include "brrdf/store/session_file.hpp"
 
@@ -54,6 +55,9 @@ struct EngineListener {
   std::function<void(const ExecStep&, const PairImage&)> measured;
   /// Every angle's reconstruction stored in this run: `deg` and the values per pixel.
   std::function<void(double, const AngleReconstruction&)> reconstructed;
+  /// Every measurement of the turntable's angle from a step's image (the commanded angle, what
+  /// the image says), before the verdict: the angle check's raw figures.
+  std::function<void(double, const TurntableAngleEstimate&)> angleMeasured;
 };
 
 /// Asked of a running engine from other threads; checked between frames and steps.

@@ -45,6 +45,9 @@ public:
 
   void setCalibration(CalibrationHook hook) { calibration_ = std::move(hook); }
 
+  /// The rig config's geometry at turntable angle `deg`, at this camera's size (principal point
+  /// at the image centre).
+  [[nodiscard]] RigGeometry rigAt(double deg) const;
   /// The geometry at `deg` (computed on the first use of an angle, then cached).
   const AngleGeometry& at(double deg);
 

@@ -26,6 +26,10 @@ struct TurntableSection {
   double minDeg = 5.0;
   double maxDeg = 170.0;
   double moveTimeoutS = 60.0;
+  /// The run engine measures the angle from each new angle's first images (the terminator,
+  /// core/turntable_check.hpp); a deviation beyond this is re-homed and measured again once,
+  /// then pauses the session. 0 turns the check off.
+  double angleToleranceDeg = 0.1;
 };
 
 struct FilterSection {

@@ -14,6 +14,7 @@
 #include "brrdf/sim/rig_config.hpp"
 #include "brrdf/sim/rig_model.hpp"
 #include "brrdf/sim/rig_time.hpp"
+#include "brrdf/sim/turntable.hpp"
 
 namespace brrdf::sim {
 
@@ -23,10 +24,10 @@ struct InProcessRigOptions {
   /// halRigConfig() reports, so RigTimeLedger(config, motion) charges the same moves.
   MotionProfile motion;
   std::string cameraSerial = "BRRDF-SIM-0001";  ///< as SimRigOptions::cameraSerial
-  /// A miscalibrated stage: it stands this far beyond every angle it is sent, and its feedback
-  /// reports the angle it was sent (the zero is off). What a study's angle-error sweep models;
-  /// 0 for a calibrated rig.
-  double angleErrorDeg = 0.0;
+  /// Mechanical faults of the stage from the start (none for a calibrated rig): a study's
+  /// angle-error sweep sets offsetDeg — the table stands that far beyond every angle it is sent
+  /// while its feedback reports the angle it was sent. Later: model().turntable().setFaults.
+  TurntableFaults turntableFaults;
 };
 
 /// The simulator camera's ExposureTime bounds (simulator/data/brrdf-sim-camera.xml), µs.

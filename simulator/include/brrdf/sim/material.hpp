@@ -11,6 +11,7 @@
 
 #include <Eigen/Core>
 
+#include "brrdf/core/fresnel.hpp"
 #include "brrdf/core/rusinkiewicz.hpp"
 #include "brrdf/core/spectral.hpp"
 
@@ -203,9 +204,8 @@ void validateComponent(const MaterialComponent& component, const std::string& so
 void validateMix(const SpeckleMix& mix, const std::string& source, const std::string& fieldPrefix = "mix.");
 
 // ---- the optics, exposed for tests and for the renderer's own checks ----------------------
-/// Unpolarised Fresnel reflectance of a dielectric interface (relative index n ≥ 1) for light
-/// arriving from the outside at cosθ (exact formula; Walter et al. 2007 eq. 22).
-[[nodiscard]] double fresnelDielectric(double cosTheta, double ior);
+/// (The Fresnel reflectance is core's, brrdf/core/fresnel.hpp: the turntable check models it too.)
+using brrdf::fresnelDielectric;
 /// GGX normal distribution D(θh), sr⁻¹ (∫ D cosθh dωh = 1).
 [[nodiscard]] double ggxDistribution(double cosThetaH, double alpha);
 /// Height-correlated Smith masking-shadowing G(θi, θo) for GGX.

@@ -2,6 +2,7 @@
 #pragma once
 
 #include <cstdint>
+#include <limits>
 #include <mutex>
 #include <vector>
 
@@ -29,6 +30,23 @@ struct TurntableConfig {
   double maxSpeedDegS = 90.0;        ///< faster requests are operation-data errors
 };
 
+/// Mechanical faults between the motor's encoder (what the drive reports, positionDeg) and the
+/// table carrying the light (what the camera sees, loadPositionDeg). Injected to prove that the
+/// run engine's turntable-angle check finds them (docs/calibration.md, "Turntable angle").
+struct TurntableFaults {
+  /// The table stands this far off the encoder at every position, homed or not (a coupling
+  /// clamped at the wrong angle): re-homing does not cure it.
+  double offsetDeg = 0.0;
+  /// A slipping step: the next move that ends at `slipAtDeg` (any move when NaN) ends with the
+  /// table `slipDeg` off the encoder, and stays off until the next return to home re-references
+  /// it on the home sensor. One-shot: armed again only by another injection.
+  double slipDeg = 0.0;
+  double slipAtDeg = std::numeric_limits<double>::quiet_NaN();
+  /// Play in the gear train: after a move in the negative direction the table trails the
+  /// encoder by this much (the zero is referenced approaching from below, as homing ends).
+  double backlashDeg = 0.0;
+};
+
 /// A point-mass rotary stage whose position is a function of rig time.
 ///
 /// Moves follow a trapezoidal velocity profile (accelerate, cruise, decelerate; triangular when
@@ -54,7 +72,11 @@ public:
   /// ALM-RST: clears the alarm.
   void resetAlarm();
 
+  /// Injects (replaces) the mechanical faults; a slip is armed for the next matching move.
+  void setFaults(const TurntableFaults& faults);
   [[nodiscard]] double positionDeg() const;   ///< actual (feedback) position at the current rig time
+  /// Where the table carrying the light really is: positionDeg plus the faults' error.
+  [[nodiscard]] double loadPositionDeg() const;
   [[nodiscard]] double targetDeg() const;     ///< end point of the current or last move
   [[nodiscard]] double velocityDegS() const;
   [[nodiscard]] bool moving() const;
@@ -94,6 +116,10 @@ private:
   double restDeg_;                 // where the motion ends
   double decelDegS2_ = 1.0;        // deceleration of the current move (for stop())
   bool homing_ = false;
+  TurntableFaults faults_;
+  bool slipArmed_ = false;
+  double slippedDeg_ = 0.0;        // a slip that happened, until the next homing
+  bool lastMoveDown_ = false;      // backlash: the direction the last move went
   std::uint16_t alarm_ = turntable_alarm::kNone;
 };
 

@@ -1,0 +1,55 @@
+// turntable_check.hpp — the turntable angle measured from an image: where the sphere's
+// terminator (the shadow line n·ωi = 0) lies tells where the light stands.
+//
+// The camera rides on the turntable arm, so an angle error moves the light, not the sphere: the
+// outline stays put and only the shading changes. Near the terminator every material's radiance
+// goes to zero with cosθi, whatever its BRDF, so the line where it reaches zero is a
+// material-independent ruler for β. docs/calibration.md, "Turntable angle".
+#pragma once
+
+#include <cstddef>
+#include <optional>
+#include <span>
+
+#include "brrdf/core/geometry.hpp"
+
+namespace brrdf {
+
+struct TurntableAngleOptions {
+  /// β is searched within the nominal ± this (a larger error is reported as the bound).
+  double searchHalfWidthDeg = 1.5;
+  /// Pixels whose nominal |cosθi| is at most this enter the fit: the band about the terminator
+  /// where the radiance is (to first order) cosθi times a smooth function.
+  double bandCos = 0.15;
+  /// Pixels seen more grazing than this are left out (the outline's own edge is not the shadow).
+  double minCosO = 0.1;
+  /// Fewer usable band pixels than this on either side of the terminator: no estimate.
+  std::size_t minPixelsPerSide = 40;
+};
+
+struct TurntableAngleEstimate {
+  double betaDeg = 0.0;       ///< where the image puts the light
+  double sigmaDeg = 0.0;      ///< 1σ, from the χ² curvature, inflated by √(χ²/dof) when > 1; +inf at the bound
+  std::size_t pixels = 0;     ///< band pixels used (after outlier rejection)
+  double reducedChi2 = 0.0;   ///< χ²/dof at the optimum: ≫ 1 means the model did not fit
+  bool atSearchBound = false; ///< the optimum is at nominal ± searchHalfWidthDeg (betaDeg): |error| ≥ that
+  /// χ² at the nominal angle minus χ² at the optimum: the likelihood-ratio evidence against the
+  /// nominal angle (≥ 25 χ²/dof ≈ 5σ), valid at the search bound too, where σ is not.
+  double chi2RiseAtNominal = 0.0;
+};
+
+/// Fits β to one merged image (dark-subtracted rate per pixel and its variance, row-major at
+/// the rig camera's size; +inf or non-finite variance = unusable pixel) of the rig `nominal`
+/// (its betaDeg is the commanded angle). The model over the band pixels:
+///   rate = max(0, cosθi(β)) (d₀/d(β))² (a₀ + a₁ cosθi(β) + a₂ cosθo) + b,
+/// β by a scan and golden-section search of the profile χ² (a, b solved linearly at each β),
+/// then once more without the pixels beyond 6σ (specks, a highlight). nullopt when the image
+/// cannot tell: too few band pixels on either side (the terminator is behind the rim at small β),
+/// no signal (a₀ ≤ 0 or not significant), or a degenerate fit. Throws InvalidInput when the
+/// spans do not have the camera's size or the rig is invalid.
+[[nodiscard]] std::optional<TurntableAngleEstimate> estimateTurntableAngle(const RigGeometry& nominal,
+                                                                           std::span<const float> rate,
+                                                                           std::span<const float> variance,
+                                                                           const TurntableAngleOptions& options = {});
+
+}  // namespace brrdf

@@ -1,0 +1,244 @@
+// turntable_check.cpp — β from the terminator: a profile-χ² fit over the pixels about the shadow line.
+#include "brrdf/core/turntable_check.hpp"
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <string>
+#include <vector>
+
+#include <Eigen/Dense>
+
+#include "brrdf/core/error.hpp"
+#include "brrdf/core/fresnel.hpp"
+
+namespace brrdf {
+namespace {
+
+// The shading about the terminator, G(c) · A(c) · B(cosθo): A in the span of 1, c and the
+// transmission 1 − F(c; n) of a clear coat of index n (a coated body goes to zero with
+// c·(1 − F(c)) ∝ c², an uncoated one with c); B in the span of 1, cosθo and 1 − F(cosθo; n) (the
+// coat on the way out). Products of the two spans, plus a constant b (a dark residual). n is
+// fitted too (profiled out of χ² over kCoatMin…kCoatMax).
+constexpr int kIncidence = 3, kView = 3, kLinear = kIncidence * kView + 1;
+constexpr double kCoatMin = 1.2, kCoatMax = 2.0;
+
+/// A pixel of the band: its sphere point and what the fit needs of it.
+struct BandPixel {
+  Eigen::Vector3d point, normal;
+  double cosO, rate, weight;
+};
+
+struct Fit {
+  double chi2 = std::numeric_limits<double>::infinity();
+  Eigen::Matrix<double, kLinear, 1> a = Eigen::Matrix<double, kLinear, 1>::Zero();
+  Eigen::Matrix<double, kLinear, kLinear> normal = Eigen::Matrix<double, kLinear, kLinear>::Zero();
+  double coat = 1.5;
+};
+
+/// Golden-section minimum of f on [lo, hi] to `tolerance`.
+template <typename F>
+double goldenMinimumOf(F&& f, double lo, double hi, double tolerance) {
+  const double g = (std::sqrt(5.0) - 1.0) / 2.0;
+  double a = hi - g * (hi - lo), b = lo + g * (hi - lo);
+  double fa = f(a), fb = f(b);
+  while (hi - lo > tolerance) {
+    if (fa < fb) {
+      hi = b, b = a, fb = fa;
+      a = hi - g * (hi - lo), fa = f(a);
+    } else {
+      lo = a, a = b, fa = fb;
+      b = lo + g * (hi - lo), fb = f(b);
+    }
+  }
+  return 0.5 * (lo + hi);
+}
+
+class TerminatorModel {
+public:
+  TerminatorModel(const RigGeometry& rig, std::vector<BandPixel> pixels) : rig_(rig), pixels_(std::move(pixels)) {}
+
+  [[nodiscard]] Eigen::Matrix<double, kLinear, 1> basis(const BandPixel& p, const Eigen::Vector3d& light,
+                                                       double d0Squared, double coat) const {
+    const Eigen::Vector3d v = light - p.point;
+    const double d2 = v.squaredNorm();
+    const double c = p.normal.dot(v) / std::sqrt(d2);
+    Eigen::Matrix<double, kLinear, 1> out = Eigen::Matrix<double, kLinear, 1>::Zero();
+    out[kLinear - 1] = 1.0;
+    if (!(c > 0.0)) return out;
+    const double g = c * d0Squared / d2;
+    const std::array<double, kIncidence> incidence{1.0, c, 1.0 - fresnelDielectric(c, coat)};
+    const std::array<double, kView> view{1.0, p.cosO, 1.0 - fresnelDielectric(p.cosO, coat)};
+    for (std::size_t a = 0; a < kIncidence; ++a)
+      for (std::size_t b = 0; b < kView; ++b) out[static_cast<Eigen::Index>(a * kView + b)] = g * incidence[a] * view[b];
+    return out;
+  }
+
+  /// The model at β with the coat index profiled out (golden section over kCoatMin…kCoatMax).
+  [[nodiscard]] Fit at(double betaDeg) const {
+    double coat = 1.5;
+    Fit best = atCoat(betaDeg, coat);
+    const double n = goldenMinimumOf([&](double c) { return atCoat(betaDeg, c).chi2; }, kCoatMin, kCoatMax, 1e-3);
+    if (Fit fit = atCoat(betaDeg, n); fit.chi2 < best.chi2) best = fit, coat = n;
+    best.coat = coat;
+    return best;
+  }
+
+  /// Linear least squares of the model at β and coat index n; χ² and the coefficients.
+  [[nodiscard]] Fit atCoat(double betaDeg, double coat) const {
+    RigGeometry rig = rig_;
+    rig.betaDeg = betaDeg;
+    const Eigen::Vector3d light = rig.lightPositionMm();
+    const double d0Squared = (light - rig.sphereCentreMm).squaredNorm();
+    Fit fit;
+    Eigen::Matrix<double, kLinear, 1> rhs = Eigen::Matrix<double, kLinear, 1>::Zero();
+    double yy = 0.0;
+    for (const BandPixel& p : pixels_) {
+      const Eigen::Matrix<double, kLinear, 1> g = basis(p, light, d0Squared, coat);
+      fit.normal.noalias() += p.weight * g * g.transpose();
+      rhs.noalias() += p.weight * p.rate * g;
+      yy += p.weight * p.rate * p.rate;
+    }
+    const Eigen::LDLT<Eigen::Matrix<double, kLinear, kLinear>> ldlt(fit.normal);
+    if (ldlt.info() != Eigen::Success || !ldlt.isPositive()) return fit;
+    fit.a = ldlt.solve(rhs);
+    // χ² = yᵀWy − 2aᵀGᵀWy + aᵀGᵀWGa, with a the solution: yᵀWy − aᵀ rhs.
+    fit.chi2 = std::max(0.0, yy - fit.a.dot(rhs));
+    return fit;
+  }
+
+  /// Normalised residuals at β with coefficients a.
+  [[nodiscard]] std::vector<double> residuals(double betaDeg, const Fit& fit) const {
+    RigGeometry rig = rig_;
+    rig.betaDeg = betaDeg;
+    const Eigen::Vector3d light = rig.lightPositionMm();
+    const double d0Squared = (light - rig.sphereCentreMm).squaredNorm();
+    std::vector<double> z;
+    z.reserve(pixels_.size());
+    for (const BandPixel& p : pixels_)
+      z.push_back((p.rate - basis(p, light, d0Squared, fit.coat).dot(fit.a)) * std::sqrt(p.weight));
+    return z;
+  }
+
+  [[nodiscard]] std::vector<BandPixel>& pixels() { return pixels_; }
+
+private:
+  RigGeometry rig_;
+  std::vector<BandPixel> pixels_;
+};
+
+/// The band about the terminator at the nominal angle: every usable pixel whose centre sees the
+/// sphere with cosθo ≥ minCosO and |cosθi| ≤ bandCos. Counts the lit and the unlit side.
+std::vector<BandPixel> bandPixels(const RigGeometry& rig, std::span<const float> rate, std::span<const float> variance,
+                                  const TurntableAngleOptions& options, std::size_t& lit, std::size_t& unlit) {
+  const CameraIntrinsics& cam = rig.camera;
+  const Eigen::Vector3d c = rig.sphereCentreMm, light = rig.lightPositionMm();
+  const double r2 = rig.sphereRadiusMm * rig.sphereRadiusMm;
+  // The outline's bounding box, generously: the projected centre ± the angular radius in px.
+  const Eigen::Vector2d centrePx = cam.project(c);
+  const double radiusPx = cam.focalPx * rig.sphereRadiusMm / std::sqrt(std::max(1e-9, c.squaredNorm() - r2)) *
+                              (1.0 + c.head<2>().norm() / c.z()) + 3.0;
+  const int x0 = std::max(0, static_cast<int>(std::floor(centrePx.x() - radiusPx)));
+  const int x1 = std::min(cam.widthPx, static_cast<int>(std::ceil(centrePx.x() + radiusPx)));
+  const int y0 = std::max(0, static_cast<int>(std::floor(centrePx.y() - radiusPx)));
+  const int y1 = std::min(cam.heightPx, static_cast<int>(std::ceil(centrePx.y() + radiusPx)));
+  std::vector<BandPixel> out;
+  lit = unlit = 0;
+  for (int y = y0; y < y1; ++y)
+    for (int x = x0; x < x1; ++x) {
+      const std::size_t i = static_cast<std::size_t>(y) * static_cast<std::size_t>(cam.widthPx) + static_cast<std::size_t>(x);
+      const double v = variance[i], value = rate[i];
+      if (!std::isfinite(v) || !(v > 0.0) || !std::isfinite(value)) continue;
+      const Eigen::Vector3d d = cam.rayDirection(x + 0.5, y + 0.5);
+      const double b = d.dot(c), disc = b * b - (c.squaredNorm() - r2);
+      if (disc <= 0.0) continue;
+      const Eigen::Vector3d point = (b - std::sqrt(disc)) * d;
+      const Eigen::Vector3d n = (point - c).normalized();
+      const double cosO = -n.dot(d);
+      if (cosO < options.minCosO) continue;
+      const double cosI = n.dot((light - point).normalized());
+      if (std::abs(cosI) > options.bandCos) continue;
+      (cosI > 0.0 ? lit : unlit) += 1;
+      out.push_back({point, n, cosO, value, 1.0 / v});
+    }
+  return out;
+}
+
+std::optional<TurntableAngleEstimate> fitOnce(TerminatorModel& model, const RigGeometry& rig,
+                                              const TurntableAngleOptions& options, double& betaHat) {
+  const double nominal = rig.betaDeg, half = options.searchHalfWidthDeg, step = 0.05;  // scan step, deg
+  const auto chi2 = [&](double beta) { return model.at(beta).chi2; };
+  const int n = std::max(2, static_cast<int>(std::ceil(half / step)));
+  int best = -n;
+  double bestChi2 = std::numeric_limits<double>::infinity();
+  for (int k = -n; k <= n; ++k) {
+    const double value = chi2(nominal + k * half / n);
+    if (value < bestChi2) bestChi2 = value, best = k;
+  }
+  if (!std::isfinite(bestChi2)) return std::nullopt;
+  const auto used = model.pixels().size();
+  const double dof = static_cast<double>(used) - (kLinear + 1);
+  if (dof <= 0.0) return std::nullopt;
+  // The shading must explain the band far better than a flat image does (Δχ² ≥ 100: 10σ).
+  double sw = 0.0, swy = 0.0, swyy = 0.0;
+  for (const BandPixel& p : model.pixels()) sw += p.weight, swy += p.weight * p.rate, swyy += p.weight * p.rate * p.rate;
+  const double flatChi2 = swyy - swy * swy / sw;
+  const auto significant = [flatChi2](const Fit& fit) { return flatChi2 - fit.chi2 >= 100.0; };
+  TurntableAngleEstimate e;
+  e.pixels = used;
+  if (std::abs(best) == n) {  // the minimum lies at or beyond the bound: no curvature to read
+    betaHat = nominal + best * half / n;
+    const Fit fit = model.at(betaHat);
+    if (!significant(fit)) return std::nullopt;
+    e.betaDeg = betaHat;
+    e.reducedChi2 = fit.chi2 / dof;
+    e.sigmaDeg = std::numeric_limits<double>::infinity();
+    e.atSearchBound = true;
+    e.chi2RiseAtNominal = chi2(nominal) - fit.chi2;
+    return e;
+  }
+  betaHat = goldenMinimumOf(chi2, nominal + (best - 1) * half / n, nominal + (best + 1) * half / n, 1e-5);
+  const Fit fit = model.at(betaHat);
+  if (!significant(fit)) return std::nullopt;
+  const double h = 0.02;
+  const double curvature = (chi2(betaHat + h) + chi2(betaHat - h) - 2.0 * fit.chi2) / (h * h);  // per deg²
+  if (!(curvature > 0.0)) return std::nullopt;
+  e.betaDeg = betaHat;
+  e.reducedChi2 = fit.chi2 / dof;
+  e.sigmaDeg = std::sqrt(2.0 / curvature) * std::sqrt(std::max(1.0, e.reducedChi2));
+  e.chi2RiseAtNominal = chi2(nominal) - fit.chi2;
+  if (!std::isfinite(e.sigmaDeg)) return std::nullopt;
+  return e;
+}
+
+}  // namespace
+
+std::optional<TurntableAngleEstimate> estimateTurntableAngle(const RigGeometry& nominal, std::span<const float> rate,
+                                                             std::span<const float> variance,
+                                                             const TurntableAngleOptions& options) {
+  nominal.validate();
+  const std::size_t size = static_cast<std::size_t>(nominal.camera.widthPx) * static_cast<std::size_t>(nominal.camera.heightPx);
+  if (rate.size() != size || variance.size() != size)
+    throw InvalidInput("turntable angle check: image has " + std::to_string(rate.size()) + " pixels and variance " +
+                       std::to_string(variance.size()) + ", the camera " + std::to_string(size));
+  if (!(options.searchHalfWidthDeg > 0.0) || !(options.bandCos > 0.0) || options.bandCos >= 1.0)
+    throw InvalidInput("turntable angle check: search half-width and band must be positive (band < 1)");
+  std::size_t lit = 0, unlit = 0;
+  TerminatorModel model(nominal, bandPixels(nominal, rate, variance, options, lit, unlit));
+  if (lit < options.minPixelsPerSide || unlit < options.minPixelsPerSide) return std::nullopt;
+  double betaHat = nominal.betaDeg;
+  std::optional<TurntableAngleEstimate> first = fitOnce(model, nominal, options, betaHat);
+  if (!first) return std::nullopt;
+  // Once more without outliers: a speck of another material, a highlight reaching into the band.
+  const std::vector<double> z = model.residuals(betaHat, model.at(betaHat));
+  const double cut = 6.0 * std::sqrt(std::max(1.0, first->reducedChi2));
+  std::vector<BandPixel>& pixels = model.pixels();
+  std::size_t kept = 0;
+  for (std::size_t i = 0; i < pixels.size(); ++i)
+    if (std::abs(z[i]) <= cut) pixels[kept++] = pixels[i];
+  if (kept == pixels.size()) return first;
+  pixels.resize(kept);
+  return fitOnce(model, nominal, options, betaHat);
+}
+
+}  // namespace brrdf
