@@ -18,6 +18,7 @@
 #include "brrdf/core/hdr.hpp"
 #include "brrdf/core/rusinkiewicz.hpp"
 #include "brrdf/core/table.hpp"
+#include "brrdf/core/turntable_check.hpp"
 
 namespace {
 
@@ -160,6 +161,31 @@ void BM_BinIndexImage(benchmark::State& state) {
   state.SetBytesProcessed(static_cast<std::int64_t>(iterations * kPixels * 4));
 }
 BENCHMARK(BM_BinIndexImage)->Arg(32)->Arg(64)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+// ---------------------------------------------------------------------------------------------
+// The run engine's turntable-angle check, once per angle: a Lambertian sphere at β = 50° with
+// shot and read noise, at the width given (the full 1360 × 1024 sensor and the campaign's 255).
+void BM_TurntableAngleCheck(benchmark::State& state) {
+  brrdf::RigGeometry rig = brrdf::RigGeometry::defaultRig(50.0);
+  rig.camera = rig.camera.resizedTo(static_cast<int>(state.range(0)), static_cast<int>(state.range(0) * 1024 / 1360));
+  const brrdf::SphereView view = brrdf::computeSphereView(rig);
+  const std::vector<float> g = brrdf::computeGeometricFactor(rig, view, 0.0);
+  std::mt19937 rng(1);
+  std::normal_distribution<float> normal;
+  std::vector<float> rate(g.size()), variance(g.size());
+  for (std::size_t i = 0; i < g.size(); ++i) {
+    variance[i] = 1e4f * g[i] * 2.0f + 100.0f;
+    rate[i] = 1e4f * g[i] + std::sqrt(variance[i]) * normal(rng);
+  }
+  std::size_t pixels = 0;
+  for (auto _ : state) {
+    const auto e = brrdf::estimateTurntableAngle(rig, rate, variance);
+    pixels = e ? e->pixels : 0;
+    benchmark::DoNotOptimize(e);
+  }
+  state.counters["band_px"] = static_cast<double>(pixels);
+}
+BENCHMARK(BM_TurntableAngleCheck)->Arg(255)->Arg(1360)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 // ---------------------------------------------------------------------------------------------
 void BM_AccumulatePair64(benchmark::State& state) {

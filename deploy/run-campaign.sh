@@ -6,7 +6,9 @@
 #                          [--seed N] [--camera-address 127.0.0.X] [--angle-step DEG]
 #
 # brrdf-sim (stepped clock: rig time only by device busy time) and brrdfd on private loopback
-# ports, driven by brrdfctl: FULL estimated (or measured with --measure-full), PCA_STEERED k = 5,
+# ports, driven by brrdfctl: first a CALIBRATION plan with brrdf-sim showing the Spectralon (the
+# simulator shows one material per process: it is restarted with the sample, brrdfd keeps its
+# storage and so the calibration), then FULL estimated (or measured with --measure-full), PCA_STEERED k = 5,
 # PCA_STEERED_METERED k = 5 and OURS each captured to DONE; build/tools/campaign/brrdf-campaign
 # scores each session file; tools/campaign/summarize.py writes summary.json and index.md and
 # prints the headline. Everything goes to DIR/<material>/ (default DIR: out/campaign).
@@ -236,41 +238,67 @@ fail_with_log() {  # what, log file
 }
 
 echo "run-campaign: $label (material $material_name), ${width}×${height} px, seed $seed, out $dir"
-"$sim" --material "$material" --rig "$dir/sim-rig.toml" --clock stepped --no-pty --seed "$seed" \
-  --control-port "$port_control" >"$dir/logs/brrdf-sim.log" 2>&1 &
-sim_pid=$!
-for _ in $(seq 100); do   # ≤ 20 s
-  kill -0 "$sim_pid" 2>/dev/null || fail_with_log "brrdf-sim exited at start" "$dir/logs/brrdf-sim.log"
-  [[ $(sim_status) == "ok "* ]] && break
-  sleep 0.2
-done
-[[ $(sim_status) == "ok "* ]] || fail_with_log "brrdf-sim did not answer on its control port $port_control within 20 s" "$dir/logs/brrdf-sim.log"
+# brrdf-sim serving MATERIAL (seed SEED; logs with SUFFIX) and brrdfd on it, every device connected.
+start_rig() {  # material, seed, log suffix
+  "$sim" --material "$1" --rig "$dir/sim-rig.toml" --clock stepped --no-pty --seed "$2" \
+    --control-port "$port_control" >"$dir/logs/brrdf-sim$3.log" 2>&1 &
+  sim_pid=$!
+  for _ in $(seq 100); do   # ≤ 20 s
+    kill -0 "$sim_pid" 2>/dev/null || fail_with_log "brrdf-sim exited at start" "$dir/logs/brrdf-sim$3.log"
+    [[ $(sim_status) == "ok "* ]] && break
+    sleep 0.2
+  done
+  [[ $(sim_status) == "ok "* ]] || fail_with_log "brrdf-sim did not answer on its control port $port_control within 20 s" "$dir/logs/brrdf-sim$3.log"
 
-"$daemon" --config "$dir/brrdfd.toml" >"$dir/logs/brrdfd.log" 2>&1 &
-daemon_pid=$!
-export BRRDF_SERVER=127.0.0.1:$port_daemon
-unset BRRDF_TOKEN BRRDF_TLS_CA BRRDF_TLS BRRDF_LEASE
-export BRRDF_CONFIG=/dev/null
-ready=0
-for _ in $(seq 150); do   # ≤ 30 s: the daemon answers and every device is connected
-  kill -0 "$daemon_pid" 2>/dev/null || fail_with_log "brrdfd exited at start" "$dir/logs/brrdfd.log"
-  if "$ctl" --timeout 2 status --json >"$dir/logs/status.json" 2>/dev/null &&
-     "$PY" -c 'import json,sys; d=json.load(open(sys.argv[1]))["devices"]; sys.exit(0 if d and all(x.get("connected") for x in d) else 1)' \
-       "$dir/logs/status.json"; then
-    ready=1; break
-  fi
-  sleep 0.2
-done
-if [ "$ready" != 1 ]; then
-  why=$("$PY" -c 'import json,sys
+  "$daemon" --config "$dir/brrdfd.toml" >"$dir/logs/brrdfd$3.log" 2>&1 &
+  daemon_pid=$!
+  export BRRDF_SERVER=127.0.0.1:$port_daemon
+  unset BRRDF_TOKEN BRRDF_TLS_CA BRRDF_TLS BRRDF_LEASE
+  export BRRDF_CONFIG=/dev/null
+  ready=0
+  for _ in $(seq 150); do   # ≤ 30 s: the daemon answers and every device is connected
+    kill -0 "$daemon_pid" 2>/dev/null || fail_with_log "brrdfd exited at start" "$dir/logs/brrdfd$3.log"
+    if "$ctl" --timeout 2 status --json >"$dir/logs/status$3.json" 2>/dev/null &&
+       "$PY" -c 'import json,sys; d=json.load(open(sys.argv[1]))["devices"]; sys.exit(0 if d and all(x.get("connected") for x in d) else 1)' \
+         "$dir/logs/status$3.json"; then
+      ready=1; break
+    fi
+    sleep 0.2
+  done
+  if [ "$ready" != 1 ]; then
+    why=$("$PY" -c 'import json,sys
 try: d = json.load(open(sys.argv[1]))["devices"]
 except Exception: print("brrdfctl status got no answer"); sys.exit()
-print("; ".join(x["name"] + ": " + (x.get("error") or "not connected") for x in d if not x.get("connected")))' "$dir/logs/status.json" 2>/dev/null)
-  fail_with_log "brrdfd did not come up with every device connected within 30 s ($why)" "$dir/logs/brrdfd.log"
-fi
-echo "run-campaign: brrdf-sim (pid $sim_pid) and brrdfd (pid $daemon_pid) up; rig and daemon on 127.0.0.1, camera on $camera_address"
+print("; ".join(x["name"] + ": " + (x.get("error") or "not connected") for x in d if not x.get("connected")))' "$dir/logs/status$3.json" 2>/dev/null)
+    fail_with_log "brrdfd did not come up with every device connected within 30 s ($why)" "$dir/logs/brrdfd$3.log"
+  fi
+  echo "run-campaign: brrdf-sim ($1, pid $sim_pid) and brrdfd (pid $daemon_pid) up; rig and daemon on 127.0.0.1, camera on $camera_address"
+}
 
-# --- 4. the paper's plan, per strategy ----------------------------------------------------------
+# --- 4a. calibrate first (docs/calibration.md): the Spectralon on the rig, a CALIBRATION plan over
+# the paper's pairs at three angles, on another seed. brrdfd keeps the calibration in its storage;
+# every capture below is then calibrated with it, its table in sr⁻¹ and scored as it stands.
+start_rig spectralon $((seed + 1)) -calibration
+cal_base=$dir/captures/calibration
+echo "run-campaign: calibration (brrdfctl capture --sample spectralon --plan calibration --first 20 --last 80 --step 30): capturing …"
+cal_rc=0
+timeout "$capture_timeout" "$ctl" capture --sample spectralon --name "campaign calibration" --plan calibration \
+  --first 20 --last 80 --step 30 --follow --json >"$cal_base.ndjson" 2>"$cal_base.stderr" || cal_rc=$?
+cal_id=$("$PY" -c 'import json,sys
+for line in open(sys.argv[1]):
+    line = line.strip()
+    if line.startswith("{\"session\""): print(json.loads(line)["session"]["id"]); break' "$cal_base.ndjson" 2>/dev/null || true)
+[ -z "$cal_id" ] || "$ctl" show "$cal_id" --json >"$cal_base.session.json" 2>>"$cal_base.stderr" || true
+if [ "$cal_rc" != 0 ] || ! ls "$dir/storage/calibrations/"*.h5 >/dev/null 2>&1; then
+  fail_with_log "the calibration did not finish (brrdfctl exit $cal_rc: $(tail -n 1 "$cal_base.stderr"))" "$dir/logs/brrdfd-calibration.log"
+fi
+echo "run-campaign: calibration $cal_id written: $(ls "$dir/storage/calibrations/")"
+stop_all
+
+# --- 4b. the sample on the same rig, the same daemon storage
+start_rig "$material" "$seed" ""
+
+# --- 4c. the paper's plan, per strategy ----------------------------------------------------------
 "$ctl" plan full "${angles[@]}" --estimate --json >"$dir/captures/full.estimate.json" ||
   fail_with_log "brrdfctl plan full --estimate failed" "$dir/logs/brrdfd.log"
 

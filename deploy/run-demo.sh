@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
 # run-demo.sh — the README's first command: install, build, start brrdf-sim and brrdfd on this
-# machine, and run a PCA-steered capture end to end with brrdfctl over gRPC, then fetch the
-# session file and write a report folder (out/demo/report/index.html). Everything stays on
-# 127.0.0.1.
+# machine, calibrate on the simulated Spectralon, then run a (calibrated) PCA-steered capture end
+# to end with brrdfctl over gRPC, fetch the session file and write a report folder
+# (out/demo/report/index.html). Everything stays on 127.0.0.1.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -17,21 +17,35 @@ cleanup() { for p in "${pids[@]}"; do kill "$p" 2>/dev/null || true; done; wait 
 trap cleanup EXIT
 
 # The virtual rig on its default ports (deploy/rig/sim.toml names them), 100× faster than real
-# time while a device is busy: the capture's ~20 min of rig time take seconds.
-./build/simulator/brrdf-sim --material fluorescent-yellow --time-scale 100 --no-pty >"$out/brrdf-sim.log" 2>&1 &
-pids+=($!)
-sleep 1
-./build/daemon/brrdfd --config deploy/brrdfd-sim.toml >"$out/brrdfd.log" 2>&1 &
-pids+=($!)
-for _ in $(seq 100); do grep -q "listening on" "$out/brrdfd.log" && break; sleep 0.1; done
-grep "listening on" "$out/brrdfd.log" || { cat "$out/brrdfd.log"; exit 1; }
+# time while a device is busy: the capture's ~20 min of rig time take seconds. MATERIAL is what
+# the simulated turntable carries (brrdf-sim shows one per process).
+start_rig() {  # material, log suffix
+  ./build/simulator/brrdf-sim --material "$1" --time-scale 100 --no-pty >"$out/brrdf-sim$2.log" 2>&1 &
+  pids+=($!)
+  sleep 1
+  ./build/daemon/brrdfd --config deploy/brrdfd-sim.toml >"$out/brrdfd$2.log" 2>&1 &
+  pids+=($!)
+  for _ in $(seq 100); do grep -q "listening on" "$out/brrdfd$2.log" && break; sleep 0.1; done
+  grep "listening on" "$out/brrdfd$2.log" || { cat "$out/brrdfd$2.log"; exit 1; }
+}
 
-# brrdfctl, as a scientist at a desk would use it: the rig's status, a PCA-steered plan
-# estimated before anything runs, the capture followed live, the session file fetched (resumable,
-# SHA-256 checked), and a report folder to open in a browser.
+# brrdfctl, as a scientist at a desk would use it. First the calibration a lab runs before its
+# samples (docs/calibration.md): the Spectralon on the turntable, every pair of the plan's grid at
+# three angles; brrdfd keeps the calibration file and calibrates every later session with it.
 ctl=./build/client/brrdfctl
 export BRRDF_SERVER=127.0.0.1:50151
 plan_flags=(--first 20 --last 100 --step 20 --grid 400:720:80 --exposures-us 2000,30000,400000,4000000)
+start_rig spectralon -calibration
+"$ctl" capture --sample spectralon --name "demo: Spectralon calibration" --plan calibration \
+  --first 20 --last 100 --step 40 --grid 400:720:80 --exposures-us 2000,30000,400000,4000000 --follow |
+  tee "$out/calibration.txt"
+cleanup
+pids=()
+
+# Then the sample: the rig's status, a PCA-steered plan estimated before anything runs, the
+# capture followed live, the session file fetched (resumable, SHA-256 checked), and a report
+# folder to open in a browser.
+start_rig fluorescent-yellow ""
 "$ctl" status | tee "$out/status.txt"
 "$ctl" plan full "${plan_flags[@]}" --estimate | tee "$out/plan-full.txt"
 "$ctl" plan pca "${plan_flags[@]}" --basis 20,60,100 --pairs-per-angle 4 --estimate -o "$out/plan-pca.json" |

@@ -390,6 +390,7 @@ PlanResult buildPlan(const BuildRequest& r, const RigLimits& rig) {
   }
   plan.grid = r.grid.value_or(GridSpec{});
   plan.tableResolution = r.tableResolution;
+  plan.uncalibrated = r.uncalibrated;
   plan.pairsPerAngle = r.pairsPerAngle;
   plan.bracket = r.bracket ? *r.bracket
                            : (r.strategy == Strategy::kOurs || r.strategy == Strategy::kPcaSteeredMetered

@@ -24,6 +24,9 @@ void addPlanFlags(CLI::App* cmd, PlanFlags& f) {
   cmd->add_option("--exposures-us", f.exposuresUs, "a FIXED exposure bracket (µs); default: the paper's")->delimiter(',');
   cmd->add_option("--grid", f.grid, "wavelength pairs: excitation first:last:step[/emission first:last:step] (nm)");
   cmd->add_option("--table-resolution", f.tableResolution, "N of the N³ table (0: the daemon's default)");
+  cmd->add_flag("--uncalibrated", f.uncalibrated,
+                "measure without a calibration (the table stays in DN/s per geometric unit and the file says so); "
+                "without it brrdfd refuses a session while it has no calibration");
 }
 
 }  // namespace

@@ -35,6 +35,8 @@ def parse_args(argv):
     p.add_argument("--grid", default="400:720:160", help="first:last:step nm for both wavelength grids")
     p.add_argument("--exposures-us", default="1000,20000,400000", help="the fixed bracket")
     p.add_argument("--reflection-check", action="store_true", help="also list the services by server reflection")
+    p.add_argument("--uncalibrated", action="store_true",
+                   help="measure without a calibration (brrdfd refuses a session while it has none otherwise)")
     p.add_argument("--timeout-s", type=float, default=600)
     return p.parse_args(argv)
 
@@ -109,7 +111,8 @@ def main(argv):
         bracket=plan_pb2.Bracket(kind=plan_pb2.Bracket.FIXED,
                                  exposures_us=[float(t) for t in args.exposures_us.split(",")]),
         grid=plan_pb2.PairGrid(excitation_first_nm=first, excitation_last_nm=last, excitation_step_nm=step,
-                               emission_first_nm=first, emission_last_nm=last, emission_step_nm=step))
+                               emission_first_nm=first, emission_last_nm=last, emission_step_nm=step),
+        uncalibrated=args.uncalibrated)
     estimate = plans.ValidatePlan(plan, timeout=30)
     print(f"plan: {estimate.steps} steps, {estimate.frames} frames, {estimate.bytes / 1e6:.1f} MB, "
           f"{estimate.rig_time_s / 60:.1f} min of rig time")

@@ -318,6 +318,7 @@ v1::BuildPlanRequest buildPlanRequest(const PlanFlags& f) {
     g->set_emission_first_nm(a), g->set_emission_last_nm(b), g->set_emission_step_nm(s);
   }
   r.set_table_resolution(f.tableResolution);
+  r.set_uncalibrated(f.uncalibrated);
   return r;
 }
 
@@ -497,6 +498,7 @@ int captureCommand(Connection& c, const Output& o, const CaptureFlags& f) {
     c.check(c.plans->BuildPlan(c.call().get(), buildPlanRequest(pf), &plan), "BuildPlan");
   } else {
     plan = readPlanFile(f.plan);
+    if (f.planFlags.uncalibrated) plan.set_uncalibrated(true);
   }
   v1::PlanEstimate e;
   c.check(c.plans->ValidatePlan(c.call().get(), plan, &e), "ValidatePlan");
@@ -787,7 +789,7 @@ int reportCommand(const Output& o, const std::string& sessionFile, const std::st
     o.print(r.json);
     return kExitOk;
   }
-  std::string text = "report: " + r.index.string() + " (" + std::to_string(r.images.size()) + " images)\nrig time " +
+  std::string text = (r.calibration.rfind("uncalibrated", 0) == 0 ? "UNCALIBRATED — " : "") + r.calibration + "\nreport: " + r.index.string() + " (" + std::to_string(r.images.size()) + " images)\nrig time " +
                      formatDuration(r.rigTimeS) + " vs " + formatDuration(r.fullPlanRigTimeS) + " for the FULL plan" +
                      (r.fullPlanExtrapolated ? " (extrapolated)" : "") +
                      (r.fullPlanRigTimeS > 0 ? " = " + fixed(r.rigTimeS / r.fullPlanRigTimeS, 2) + "×" : "");

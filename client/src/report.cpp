@@ -815,6 +815,13 @@ ReportResult writeReport(const std::filesystem::path& sessionFile, const std::fi
     figures.push_back(sec);
   }
 
+  // What the table's units are, first in every output (docs/calibration.md).
+  const bool calibrated = !s.summary.metadata.calibrationPath.empty();
+  result.calibration = calibrated ? "calibrated with " + s.summary.metadata.calibrationPath + " (SHA-256 " +
+                                        s.summary.metadata.calibrationSha256 + "): the table is in sr^-1"
+                                  : "uncalibrated: the session had no calibration — the table is in DN/s per unit of the "
+                                    "geometric factor, comparable with nothing but itself";
+
   // --- JSON -----------------------------------------------------------------------------------
   const std::string stateNow = s.summary.states.empty() ? "UNKNOWN" : stateName(s.summary.states.back().state);
   const std::string stateReason = s.summary.states.empty() ? "" : s.summary.states.back().reason;
@@ -828,7 +835,8 @@ ReportResult writeReport(const std::filesystem::path& sessionFile, const std::fi
     }
   {
     std::ostringstream j;
-    j << "{\n  \"folder\": " << jsonString(folder.string()) << ",\n  \"index\": " << jsonString(result.index.string())
+    j << "{\n  \"calibration\": " << jsonString(calibrated ? "calibrated" : "uncalibrated")
+      << ",\n  \"calibration_note\": " << jsonString(result.calibration) << ",\n  \"folder\": " << jsonString(folder.string()) << ",\n  \"index\": " << jsonString(result.index.string())
       << ",\n  \"images\": [";
     for (std::size_t i = 0; i < result.images.size(); ++i)
       j << (i ? ", " : "") << jsonString(result.images[i].string());
@@ -912,6 +920,7 @@ ReportResult writeReport(const std::filesystem::path& sessionFile, const std::fi
          ".barbox{display:inline-block;width:30em;height:1.2em;background:#e4e4e4;border:1px solid #aaa}\n"
          ".barfill{display:block;height:100%}\n.row{display:flex;flex-wrap:wrap}\n"
          "</style></head><body>\n<h1>" << html(title) << "</h1>\n";
+    h << "<p><b>" << (calibrated ? "Calibrated" : "UNCALIBRATED") << "</b>: " << html(result.calibration) << "</p>\n";
     h << "<table>\n<tr><th>file</th><td>" << html(sessionFile.string()) << "</td></tr>\n"
       << "<tr><th>session</th><td>" << html(m.name) << " (id " << html(m.sessionId) << ")</td></tr>\n"
       << "<tr><th>material</th><td>" << html(m.material) << "</td></tr>\n"

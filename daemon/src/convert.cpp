@@ -71,6 +71,7 @@ PlanSpec fromProto(const brrdf::v1::Plan& p) {
   s.targetHighlightDb = p.target_highlight_db();
   if (p.has_grid()) s.grid = fromProto(p.grid());
   s.tableResolution = p.table_resolution();
+  s.uncalibrated = p.uncalibrated();
   return s;
 }
 
@@ -85,6 +86,7 @@ BuildRequest fromProto(const brrdf::v1::BuildPlanRequest& r) {
   if (r.has_bracket()) b.bracket = fromProto(r.bracket());
   if (r.has_grid()) b.grid = fromProto(r.grid());
   b.tableResolution = r.table_resolution();
+  b.uncalibrated = r.uncalibrated();
   return b;
 }
 
@@ -105,6 +107,7 @@ void toProto(const PlanSpec& s, brrdf::v1::Plan& p) {
   p.set_target_highlight_db(s.targetHighlightDb);
   toProto(s.grid, *p.mutable_grid());
   p.set_table_resolution(s.tableResolution);
+  p.set_uncalibrated(s.uncalibrated);
 }
 
 void toProto(const PlanEstimate& e, brrdf::v1::PlanEstimate& out) {

@@ -284,7 +284,11 @@ ApiResult<SessionInfo> SessionManager::create(const std::string& name, const std
   // plan measures the target uncalibrated, by definition).
   std::optional<LoadedCalibration> calibration;
   std::vector<NoticeEvent> calibrationNotices;
-  if (plan.strategy != Strategy::kCalibration) {
+  if (plan.strategy != Strategy::kCalibration && plan.uncalibrated) {
+    calibrationNotices.push_back({Severity::kWarning, "",
+                                  "uncalibrated: the plan says so — no calibration is applied; the table is in DN/s per unit of "
+                                  "the geometric factor"});
+  } else if (plan.strategy != Strategy::kCalibration) {
     try {
       calibration = newestCalibration(calibrationDir(config_.storageDir));
     } catch (const std::exception& ex) {
@@ -299,10 +303,10 @@ ApiResult<SessionInfo> SessionManager::create(const std::string& name, const std
       for (const std::string& w : calibrationWarnings(calibration->record, config_.rigConfigToml, meta.devices, config_.calibrationMaxAgeDays, meta.createdUtc))
         calibrationNotices.push_back({Severity::kWarning, "", w});
     } else {
-      calibrationNotices.push_back({Severity::kWarning, "",
-                                    "uncalibrated: no calibration in " + calibrationDir(config_.storageDir).string() +
-                                        " — the table is in DN/s per unit of the geometric factor; run a CALIBRATION plan on the "
-                                        "Spectralon first (brrdfctl capture --plan calibration)"});
+      return ApiError{ApiCode::kFailedPrecondition,
+                      "plan.uncalibrated: no calibration in " + calibrationDir(config_.storageDir).string() +
+                          " — run a CALIBRATION plan on the Spectralon first (brrdfctl capture --sample spectralon --plan "
+                          "calibration …), or measure uncalibrated on purpose (brrdfctl … --uncalibrated; plan.uncalibrated)"};
     }
   }
 

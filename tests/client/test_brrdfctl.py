@@ -41,10 +41,13 @@ MATERIALS_DIR = os.environ.get("BRRDF_MATERIALS_DIR", os.path.join(REPO, "simula
 
 MATERIAL = "fluorescent-yellow"
 WIDTH_PX, HEIGHT_PX = 136, 102  # a small camera (tests/daemon/daemon_fixture.hpp)
-# The small plan of most tests: 2 angles × 6 pairs × 2 exposures.
-SMALL = ["--first", "20", "--last", "60", "--step", "40", "--grid", "400:720:160", "--exposures-us", "2000,30000"]
+# The small plan of most tests: 2 angles × 6 pairs × 2 exposures. The test daemons have no
+# calibration, so the plans say they measure uncalibrated (brrdfd refuses them otherwise).
+SMALL = ["--first", "20", "--last", "60", "--step", "40", "--grid", "400:720:160", "--exposures-us", "2000,30000",
+         "--uncalibrated"]
 # A plan of ~65 s of rig time (9 angles, 55 steps): ~9 s of wall time at --time-scale 10.
-LONG = ["--first", "10", "--last", "170", "--step", "20", "--grid", "400:720:160", "--exposures-us", "2000,30000"]
+LONG = ["--first", "10", "--last", "170", "--step", "20", "--grid", "400:720:160", "--exposures-us", "2000,30000",
+        "--uncalibrated"]
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 TOKEN = "brrdf-test-token-0123456789abcdef"
 
@@ -952,7 +955,7 @@ class TestAuth(RigTestCase):
         # The Python example on the same daemon: TLS root and token from its flags, or from the
         # BRRDF_* environment as brrdfctl takes them; without the token the daemon refuses it.
         args = ["/usr/bin/python3", PYTHON_CLIENT, "--stubs", PYTHON_STUBS, "--address", self.rig.address,
-                "--material", "spectralon", "--angles", "30", "--grid", "400:720:320", "--exposures-us", "2000,30000",
+                "--material", "spectralon", "--angles", "30", "--grid", "400:720:320", "--exposures-us", "2000,30000", "--uncalibrated",
                 "--timeout-s", "120"]
         env = self.rig.env(BRRDF_TLS_CA=None)
         r = subprocess.run(args + ["--token", TOKEN, "--tls-ca", self.rig.tls_ca], capture_output=True, text=True,

@@ -99,6 +99,9 @@ inline v1::Plan smallFullPlan(std::vector<double> anglesDeg = {30, 60}, std::vec
   v1::PairGrid* g = plan.mutable_grid();
   g->set_excitation_first_nm(400), g->set_excitation_last_nm(720), g->set_excitation_step_nm(160);
   g->set_emission_first_nm(400), g->set_emission_last_nm(720), g->set_emission_step_nm(160);
+  // The fixtures' daemons have no calibration: the plans say they measure uncalibrated (a
+  // session is refused otherwise; test_calibration.cpp checks the refusal and the calibrated path).
+  plan.set_uncalibrated(true);
   return plan;
 }
 

@@ -68,9 +68,13 @@ TEST_CASE("a PCA-steered plan: basis, decisions, k pairs elsewhere, reconstructi
     UNSCOPED_INFO("decision: " << d);
     if (std::getenv("BRRDF_TEST_VERBOSE")) std::printf("decision: %s\n", d.c_str());
   }
-  REQUIRE(steered.decisions_size() >= 3);
-  CHECK_THAT(steered.decisions(0), Contains("basis:"));
-  CHECK_THAT(steered.decisions(1), Contains("paper: rank 4"));
+  // The strategy's decisions, in order (the engine's turntable-angle verdicts interleave with them).
+  std::vector<std::string> strategyDecisions;
+  for (const std::string& d : steered.decisions())
+    if (d.rfind("turntable at ", 0) != 0) strategyDecisions.push_back(d);
+  REQUIRE(strategyDecisions.size() >= 3);
+  CHECK_THAT(strategyDecisions[0], Contains("basis:"));
+  CHECK_THAT(strategyDecisions[1], Contains("paper: rank 4"));
 
   store::SessionReader reader = store::SessionReader::open(steered.file_path());
   const store::PcaRecord pca = reader.pca();

@@ -1,5 +1,6 @@
 // test_calibration.cpp — calibration through brrdfd against brrdf-sim over the real protocols:
-// a session before any calibration says it is uncalibrated; a CALIBRATION plan on the Spectralon
+// a session before any calibration is refused unless its plan says uncalibrated (then it runs and
+// says so); a CALIBRATION plan on the Spectralon
 // writes a calibration file; the next session references it (path, SHA-256, a copy) and its
 // table is in sr⁻¹ (the Spectralon's diagonal at ρ/π with no fitted scale); a daemon with
 // another rig config warns about the calibration naming both digests.
@@ -60,11 +61,23 @@ TEST_CASE("brrdfd calibrates on the Spectralon, and the next session's table is 
     writeText(f.dir / "rig.toml", rig);
   }
   f.startDaemon();
-  const v1::Plan capture = smallFullPlan({40}, {2000, 16000, 128000, 1024000});
+  v1::Plan capture = smallFullPlan({40}, {2000, 16000, 128000, 1024000});
+  capture.set_uncalibrated(false);
 
-  // Before any calibration: the session runs, and says it is uncalibrated.
-  const v1::Session before = runToEnd(*f.clients, capture, "before");
-  CHECK(hasNotice(before, "uncalibrated: no calibration in"));
+  // Before any calibration: refused, naming the flag that would allow it and what to run.
+  {
+    grpc::Status refused;
+    (void)f.clients->create(capture, "refused", &refused);
+    INFO(refused.error_message());
+    CHECK(refused.error_code() == grpc::StatusCode::FAILED_PRECONDITION);
+    CHECK_THAT(refused.error_message(), Catch::Contains("plan.uncalibrated: no calibration in") &&
+                                            Catch::Contains("--plan calibration") && Catch::Contains("--uncalibrated"));
+  }
+  // … unless the plan says uncalibrated: it runs, says so, and the file says so.
+  v1::Plan uncalibrated = capture;
+  uncalibrated.set_uncalibrated(true);
+  const v1::Session before = runToEnd(*f.clients, uncalibrated, "before");
+  CHECK(hasNotice(before, "uncalibrated: the plan says so"));
   {
     store::SessionReader r = store::SessionReader::open(before.file_path());
     CHECK(r.summary().metadata.calibrationPath.empty());

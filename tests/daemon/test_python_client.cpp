@@ -15,7 +15,7 @@ TEST_CASE("a Python client drives a capture; h5py reads the file during and afte
   DaemonFixture f("python", "", 30);
   const std::string command = std::string(BRRDF_TEST_PYTHON) + " " + BRRDF_PYTHON_CLIENT + " --stubs " + BRRDF_PYTHON_STUBS +
                               " --address " + f.daemon->addresses().front() +
-                              " --angles 30,60,90 --grid 400:720:160 --exposures-us 1000,20000,400000 --reflection-check 2>&1";
+                              " --angles 30,60,90 --grid 400:720:160 --exposures-us 1000,20000,400000 --uncalibrated --reflection-check 2>&1";
   std::FILE* pipe = popen(command.c_str(), "r");
   REQUIRE(pipe);
   std::string output;

@@ -12,7 +12,12 @@
 //     ways: `bin_centre_truth` at the centre of every bin of the session's N³ table (what
 //     `brrdfctl report` compares with), and `sampled_truth` averaged over the directions the rig
 //     samples each bin with (every pixel the pipeline bins at every angle of the plan);
-//   * the table is uncalibrated (f up to a per-pair scale s, the rig's response). The headline
+//   * a calibrated session (its file holds /calibration: brrdfd divided by the calibration's s and
+//     removed the filters' crosstalk) is scored as it stands, in sr⁻¹ — s = 1, "accuracy_scale":
+//     "none" — against the truth with the crosstalk's leaked reflection removed as the
+//     correction does (sim::TruthCrosstalk::kCrosstalkRemoved);
+//   * an uncalibrated table ("accuracy_scale": "exact_response") is f up to a per-pair scale s,
+//     the rig's response. The headline
 //     figures divide by the simulated rig's exact response — s = electrons_per_s_per_unit ·
 //     conversion gain · the truth's band normalisation, what a perfect calibration would give
 //     (`sampled_truth`, `bin_centre_truth`); `scale_fit` also fits s per pair by least squares
@@ -164,6 +169,8 @@ struct SessionScore {
   std::size_t pairs = 0;
   Figures centre, sampled, sampledFit;
   double responseCheck = kNaN;  // median over the bright pairs of fitted / exact scale
+  std::string accuracyScale;    // "none" (a calibrated table, as it stands) or "exact_response"
+  std::string calibration;      // the calibration file the session used ("" when uncalibrated)
   std::vector<std::string> decisions;
 };
 
@@ -185,6 +192,7 @@ std::string toJson(const SessionScore& s) {
   std::ostringstream j;
   j << "{\"file\": " << jsonString(s.file) << ", \"bytes\": " << s.bytes << ", \"frames\": " << s.frames
     << ", \"steps\": " << s.steps << ", \"pairs\": " << s.pairs
+    << ", \"accuracy_scale\": " << jsonString(s.accuracyScale) << ", \"calibration\": " << jsonString(s.calibration)
     << ", \"file_rig_time_s\": " << jsonNumber(s.fileRigTimeS)
     << ", \"file_estimated_rig_time_s\": " << jsonNumber(s.estimatedRigTimeS)
     << ", \"file_full_plan_rig_time_s\": " << jsonNumber(s.fullPlanRigTimeS)
@@ -388,16 +396,21 @@ SessionScore scoreSession(const std::string& label, const fs::path& file, const 
   char gridKey[128];
   std::snprintf(gridKey, sizeof gridKey, "%g:%g:%g/%g:%g:%g", exGrid.firstNm(), exGrid.lastNm(), exGrid.stepNm(),
                 emGrid.firstNm(), emGrid.lastNm(), emGrid.stepNm());
-  auto& gtSlot = cache.groundTruths[gridKey];
+  const bool calibrated = !m.calibrationPath.empty();
+  out.accuracyScale = calibrated ? "none" : "exact_response";
+  out.calibration = m.calibrationPath;
+  const sim::TruthCrosstalk crosstalk = calibrated ? sim::TruthCrosstalk::kCrosstalkRemoved : sim::TruthCrosstalk::kAsMeasured;
+  const std::string truthKey = std::string(gridKey) + (calibrated ? "/crosstalk-removed" : "");
+  auto& gtSlot = cache.groundTruths[truthKey];
   if (!gtSlot) {
     PairSet pairSet(exGrid, emGrid);
     const sim::Renderer renderer(rig, material, 1);
-    gtSlot = std::make_shared<const sim::GroundTruth>(material, pairSet, renderer.bandSet(pairSet));
+    gtSlot = std::make_shared<const sim::GroundTruth>(material, pairSet, renderer.bandSet(pairSet), crosstalk);
   }
   const sim::GroundTruth& gt = *gtSlot;
   const Eigen::MatrixXd weights = renderWeightsD65(gt.pairs());
 
-  std::string pairKey = std::string(gridKey) + "@" + std::to_string(n);
+  std::string pairKey = truthKey + "@" + std::to_string(n);
   for (std::size_t p = 0; p < out.pairs; ++p) pairKey += ";" + std::to_string(m.excitationNm[p]) + "," + std::to_string(m.emissionNm[p]);
   std::string anglesKey = pairKey + "|";
   for (const double a : m.anglesDeg) anglesKey += std::to_string(a) + ",";
@@ -408,11 +421,13 @@ SessionScore scoreSession(const std::string& label, const fs::path& file, const 
   // The simulated rig's exact response per pair: DN/s per unit f (render.cpp: electrons/s =
   // electrons_per_s_per_unit · band-integrated response; the truth is that response over the
   // pair's normalisation; DN = K · electrons).
+  // A calibrated table is scored as it stands (s = 1).
   std::vector<double> exact(out.pairs, kNaN);
   for (std::size_t p = 0; p < out.pairs; ++p)
     if (sampled->q[p] != SIZE_MAX)
-      exact[p] = rig.electronsPerSPerUnit * rig.sensor.conversionGainDnPerElectron *
-                 gt.normalisation()(static_cast<Eigen::Index>(sampled->q[p]));
+      exact[p] = calibrated ? 1.0
+                            : rig.electronsPerSPerUnit * rig.sensor.conversionGainDnPerElectron *
+                                  gt.normalisation()(static_cast<Eigen::Index>(sampled->q[p]));
   const std::vector<double> fitted = fittedScales(slabs, *sampled, bins);
   out.centre = score(slabs, *centre, weights, bins, exact);
   out.sampled = score(slabs, *sampled, weights, bins, exact);

@@ -180,6 +180,10 @@ def main():
             "engine_overhead_fraction": (wall - render - (wait or 0)) / wall
             if render is not None and wall > 0 else None,
             "rel_rmse_measured": sc.get("rel_rmse_measured"),
+            # "none": the calibrated table scored as it stands (sr^-1); "exact_response": an
+            # uncalibrated one divided by the simulated rig's exact response.
+            "accuracy_scale": sc_all.get("accuracy_scale"),
+            "calibration": sc_all.get("calibration"),
             "scoring": {k: sc.get(k) for k in (
                 "pairs_scaled", "bins_scored", "bins_all_pairs", "entry_coverage", "missing_truth_energy",
                 "highlight_values", "rest_values", "measured_entries", "reconstructed_entries")},
@@ -226,8 +230,16 @@ def main():
             f"{db(paper.get('delta_e00'))}, rel. RMSE {rel(paper.get('rel_rmse'))}, in "
             f"{hours(paper.get('rig_time_s'))} of rig time")
 
+    scales = {s.get("accuracy_scale") for s in strategies.values() if not s.get("estimated")}
+    calibration = load(os.path.join(d, "captures", "calibration.session.json"), {}) or {}
     summary = {
         "material": a.material,
+        # How every accuracy figure was scaled: "none" when each captured table was calibrated
+        # (the campaign calibrates on the Spectralon first) and scored as it stands.
+        "accuracy_scale": scales.pop() if len(scales) == 1 else ("mixed" if scales else None),
+        "calibration": {"session_id": calibration.get("id"), "state": calibration.get("state"),
+                        "decisions": [x for x in calibration.get("decisions", []) if x.startswith("calibration")]}
+        if calibration else None,
         "label": a.label,
         "resolution": a.resolution,
         "seed": a.seed,

@@ -65,6 +65,9 @@ struct PlanSpec {
   double targetHighlightDb = 0.0;
   GridSpec grid;
   unsigned tableResolution = 0;  ///< 0: the daemon's default (kDefaultTableResolution)
+  /// Measure without a calibration (the table stays uncalibrated, and says so); otherwise a
+  /// session is refused while the daemon has none. A CALIBRATION plan needs none.
+  bool uncalibrated = false;
   bool operator==(const PlanSpec&) const = default;
 };
 
@@ -77,6 +80,7 @@ struct BuildRequest {
   std::optional<BracketSpec> bracket;
   std::optional<GridSpec> grid;
   unsigned tableResolution = 0;
+  bool uncalibrated = false;
 };
 
 /// What the rig can do (from the rig config and the devices at open).

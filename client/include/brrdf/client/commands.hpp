@@ -36,6 +36,7 @@ struct PlanFlags {
   std::vector<double> exposuresUs;
   std::string grid;  ///< "A:B:S" or "A:B:S/C:D:T"; empty: the paper's
   unsigned tableResolution = 0;
+  bool uncalibrated = false;  ///< Plan.uncalibrated (also applied to a plan file given to capture)
 };
 
 /// The BuildPlanRequest for `flags`; throws ClientError(kExitUsage) naming a bad flag.

@@ -68,6 +68,8 @@ struct ReportResult {
   double fullPlanRigTimeS = 0;                 // what a FULL plan of the same angles/pairs would take
   bool fullPlanExtrapolated = false;           // the file did not record it: extrapolated from the steps
   std::optional<AccuracyFigures> accuracy;     // set when ground truth is known
+  /// What the report's first line says of the units: "uncalibrated: …" or "calibrated with …".
+  std::string calibration;
   std::string json;                            // the whole result as JSON (also folder/report.json)
 };
 
