@@ -383,6 +383,12 @@ struct RunEngine::Run {
       angleCheck.lastReason = "too little of the terminator in view, or too little light on it";
       return AngleVerdict::kUnknown;
     }
+    if (e->reducedChi2 > 3.0) {  // the shading model does not describe this image: no evidence either way
+      char why[96];
+      std::snprintf(why, sizeof why, "the terminator model does not fit the image (χ²/dof = %.1f)", e->reducedChi2);
+      angleCheck.lastReason = why;
+      return AngleVerdict::kUnknown;
+    }
     const double error = e->betaDeg - step.turntableDeg;
     const std::string measured = "the images put the light at " +
                                  (e->atSearchBound ? "≥ " + degrees(std::abs(error), 1) + " off"
@@ -454,9 +460,15 @@ struct RunEngine::Run {
     lastTaken = taken;
     if (!angleCheck.settled && config.rig.turntable.angleToleranceDeg > 0.0) {
       ++angleCheck.storedUnchecked;
-      if (lastAtAngle(i))
-        decide("turntable at " + degrees(step.turntableDeg, 2) + ": not verified — none of the " +
-               std::to_string(angleCheck.storedUnchecked) + " images here could tell (" + angleCheck.lastReason + ")");
+      if (lastAtAngle(i)) {
+        const std::string what = "at " + degrees(step.turntableDeg, 2) + ": not verified — none of the " +
+                                 std::to_string(angleCheck.storedUnchecked) + " images here could tell (" + angleCheck.lastReason + ")";
+        // Found off once and re-homed, then never confirmed: the steps here may still be off.
+        if (angleCheck.reHomed)
+          notice(Severity::kWarning, "turntable", what + " after it was found off and re-homed: the steps at this angle may be off");
+        else
+          decide("turntable " + what);
+      }
     }
     consult(i, hdr, image, taken);
   }

@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <numbers>
 #include <string>
 #include <vector>
 
@@ -20,12 +21,22 @@ namespace {
 // c·(1 − F(c)) ∝ c², an uncoated one with c); B in the span of 1, cosθo and 1 − F(cosθo; n) (the
 // coat on the way out). Products of the two spans, plus a constant b (a dark residual). n is
 // fitted too (profiled out of χ² over kCoatMin…kCoatMax).
-constexpr int kIncidence = 3, kView = 3, kLinear = kIncidence * kView + 1;
+// One more term: the far tail of the coat's highlight, which at large β (grazing Fresnel) is as
+// bright near the terminator as the vanishing body: F(θd) G₁(θi) G₁(θo) / (4 cosθo sin⁴θh), the
+// GGX tail for a small roughness (kTailAlpha shapes only the masking at grazing).
+constexpr int kIncidence = 3, kView = 3, kBody = kIncidence * kView, kTail = kBody, kLinear = kBody + 2;
+constexpr double kTailAlpha = 0.05;
+
+/// Smith's G₁ for GGX.
+double smithG1(double cosTheta, double alpha) {
+  const double c2 = cosTheta * cosTheta;
+  return 2.0 * cosTheta / (cosTheta + std::sqrt(alpha * alpha + (1.0 - alpha * alpha) * c2));
+}
 constexpr double kCoatMin = 1.2, kCoatMax = 2.0;
 
 /// A pixel of the band: its sphere point and what the fit needs of it.
 struct BandPixel {
-  Eigen::Vector3d point, normal;
+  Eigen::Vector3d point, normal, wo;
   double cosO, rate, weight;
 };
 
@@ -58,6 +69,10 @@ class TerminatorModel {
 public:
   TerminatorModel(const RigGeometry& rig, std::vector<BandPixel> pixels) : rig_(rig), pixels_(std::move(pixels)) {}
 
+  /// With or without the highlight-tail term (without: its coefficient is held at 0).
+  void useTail(bool on) { tail_ = on; }
+  [[nodiscard]] bool tail() const { return tail_; }
+
   [[nodiscard]] Eigen::Matrix<double, kLinear, 1> basis(const BandPixel& p, const Eigen::Vector3d& light,
                                                        double d0Squared, double coat) const {
     const Eigen::Vector3d v = light - p.point;
@@ -71,6 +86,10 @@ public:
     const std::array<double, kView> view{1.0, p.cosO, 1.0 - fresnelDielectric(p.cosO, coat)};
     for (std::size_t a = 0; a < kIncidence; ++a)
       for (std::size_t b = 0; b < kView; ++b) out[static_cast<Eigen::Index>(a * kView + b)] = g * incidence[a] * view[b];
+    const Eigen::Vector3d wi = v / std::sqrt(d2), h = (wi + p.wo).normalized();
+    const double cosH = std::clamp(p.normal.dot(h), 0.0, 1.0), sin2H = std::max(1e-6, 1.0 - cosH * cosH);
+    if (tail_) out[kTail] = g * fresnelDielectric(wi.dot(h), coat) * smithG1(c, kTailAlpha) * smithG1(p.cosO, kTailAlpha) /
+                 (4.0 * c * p.cosO * sin2H * sin2H);
     return out;
   }
 
@@ -99,6 +118,7 @@ public:
       rhs.noalias() += p.weight * p.rate * g;
       yy += p.weight * p.rate * p.rate;
     }
+    if (!tail_) fit.normal(kTail, kTail) = 1.0;  // the unused term: a unit pivot, coefficient 0
     const Eigen::LDLT<Eigen::Matrix<double, kLinear, kLinear>> ldlt(fit.normal);
     if (ldlt.info() != Eigen::Success || !ldlt.isPositive()) return fit;
     fit.a = ldlt.solve(rhs);
@@ -125,6 +145,7 @@ public:
 private:
   RigGeometry rig_;
   std::vector<BandPixel> pixels_;
+  bool tail_ = true;
 };
 
 /// The band about the terminator at the nominal angle: every usable pixel whose centre sees the
@@ -142,6 +163,7 @@ std::vector<BandPixel> bandPixels(const RigGeometry& rig, std::span<const float>
   const int x1 = std::min(cam.widthPx, static_cast<int>(std::ceil(centrePx.x() + radiusPx)));
   const int y0 = std::max(0, static_cast<int>(std::floor(centrePx.y() - radiusPx)));
   const int y1 = std::min(cam.heightPx, static_cast<int>(std::ceil(centrePx.y() + radiusPx)));
+  const double cosHighlight = std::cos(options.highlightExclusionDeg * std::numbers::pi / 180.0);
   std::vector<BandPixel> out;
   lit = unlit = 0;
   for (int y = y0; y < y1; ++y)
@@ -156,10 +178,12 @@ std::vector<BandPixel> bandPixels(const RigGeometry& rig, std::span<const float>
       const Eigen::Vector3d n = (point - c).normalized();
       const double cosO = -n.dot(d);
       if (cosO < options.minCosO) continue;
-      const double cosI = n.dot((light - point).normalized());
+      const Eigen::Vector3d wi = (light - point).normalized();
+      const double cosI = n.dot(wi);
       if (std::abs(cosI) > options.bandCos) continue;
+      if (n.dot((wi - d).normalized()) > cosHighlight) continue;  // ωo = −d
       (cosI > 0.0 ? lit : unlit) += 1;
-      out.push_back({point, n, cosO, value, 1.0 / v});
+      out.push_back({point, n, -d, cosO, value, 1.0 / v});
     }
   return out;
 }
@@ -226,9 +250,21 @@ std::optional<TurntableAngleEstimate> estimateTurntableAngle(const RigGeometry& 
   std::size_t lit = 0, unlit = 0;
   TerminatorModel model(nominal, bandPixels(nominal, rate, variance, options, lit, unlit));
   if (lit < options.minPixelsPerSide || unlit < options.minPixelsPerSide) return std::nullopt;
-  double betaHat = nominal.betaDeg;
+  // Model no more than the image needs: the highlight's tail term only when it explains the band
+  // better by Δχ² > 25 (5σ), scaled by the misfit that remains with it — a free term the image does
+  // not need only trades off against β.
+  double betaHat = nominal.betaDeg, betaTail = nominal.betaDeg;
+  model.useTail(false);
   std::optional<TurntableAngleEstimate> first = fitOnce(model, nominal, options, betaHat);
+  model.useTail(true);
+  std::optional<TurntableAngleEstimate> tailed = fitOnce(model, nominal, options, betaTail);
+  const double dof = static_cast<double>(model.pixels().size()) - (kLinear + 1);
+  const bool tailNeeded = tailed && (!first || (first->reducedChi2 - tailed->reducedChi2) * dof >
+                                                   25.0 * std::max(1.0, tailed->reducedChi2));
+  if (tailNeeded) first = tailed, betaHat = betaTail;
+  model.useTail(tailNeeded);
   if (!first) return std::nullopt;
+  first->highlightTail = tailNeeded;
   // Once more without outliers: a speck of another material, a highlight reaching into the band.
   const std::vector<double> z = model.residuals(betaHat, model.at(betaHat));
   const double cut = 6.0 * std::sqrt(std::max(1.0, first->reducedChi2));
@@ -238,7 +274,9 @@ std::optional<TurntableAngleEstimate> estimateTurntableAngle(const RigGeometry& 
     if (std::abs(z[i]) <= cut) pixels[kept++] = pixels[i];
   if (kept == pixels.size()) return first;
   pixels.resize(kept);
-  return fitOnce(model, nominal, options, betaHat);
+  std::optional<TurntableAngleEstimate> refit = fitOnce(model, nominal, options, betaHat);
+  if (refit) refit->highlightTail = tailNeeded;
+  return refit;
 }
 
 }  // namespace brrdf

@@ -284,6 +284,16 @@ TEST_CASE("report: the folder holds index.html, report.json and every PNG, with 
   REQUIRE(r.accuracy.has_value());
   CHECK(r.accuracy->material == "spectralon");
   CHECK(r.accuracy->psnrMeasuredDb > 100.0);
+  // The sample has no /calibration: every output says so first.
+  CHECK(r.calibration.rfind("uncalibrated:", 0) == 0);
+  CHECK(r.json.rfind("{\n  \"calibration\": \"uncalibrated\"", 0) == 0);
+  {
+    std::ifstream html(r.index);
+    const std::string page{std::istreambuf_iterator<char>(html), std::istreambuf_iterator<char>()};
+    const std::size_t h1 = page.find("</h1>");
+    REQUIRE(h1 != std::string::npos);
+    CHECK(page.substr(h1 + 6, 22) == "<p><b>UNCALIBRATED</b>");  // right after "</h1>\n"
+  }
 
   // matrices (+ truth), PCA components, the slice, two spheres
   const auto has = [&](const std::string& name) {

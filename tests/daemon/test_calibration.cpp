@@ -53,14 +53,6 @@ TEST_CASE("brrdfd calibrates on the Spectralon, and the next session's table is 
   sim::SimRigOptions options = smallSimOptions();
   options.config = sim::SimRigConfig::defaults().withResolution(170, 128);
   DaemonFixture f("calibration", options, "spectralon");
-  f.stopDaemon();
-  {
-    std::string rig = rigTomlFor(f.sim.endpointInfo()) + spectralTomlFor(options.config);
-    const std::string focal = "focal_px = " + std::to_string(10000.0 * kWidthPx / 1360.0);
-    rig.replace(rig.find(focal), focal.size(), "focal_px = 1250");
-    writeText(f.dir / "rig.toml", rig);
-  }
-  f.startDaemon();
   v1::Plan capture = smallFullPlan({40}, {2000, 16000, 128000, 1024000});
   capture.set_uncalibrated(false);
 

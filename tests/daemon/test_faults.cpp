@@ -213,8 +213,17 @@ TEST_CASE("fault: turntable alarm 67 - the alarm is reset and the move retried w
   CHECK(countNotices(done, v1::Notice::ERROR, "turntable") == 0);
 }
 
+/// The turntable-angle cases run at 170×128, the sensor's 85:64 aspect: at the fixture's 136×102
+/// the principal point is 0.2 px off the image centre the daemon assumes, and the terminator model
+/// then does not fit the Spectralon's images (χ²/dof 10–60: "not verified").
+sim::SimRigOptions angleCheckOptions() {
+  sim::SimRigOptions options = smallSimOptions(20);
+  options.config = sim::SimRigConfig::defaults().withResolution(170, 128);
+  return options;
+}
+
 TEST_CASE("fault: turntable slip 0.3 at 60 - the images find it, the turntable is re-homed and the angle measured again", "[daemon][faults][gige]") {
-  DaemonFixture f("fault-slip", "", 20);
+  DaemonFixture f("fault-slip", angleCheckOptions(), "spectralon");
   // Set before the start: the move to 60° (after the darks and the pairs at 30°) slips.
   const v1::Session s = startAndInject(f, "fault turntable slip 0.3 at 60", 0);
   const v1::Session done = expectRecovered(f, s.id());  // every planned frame once: the slipped ones dropped
@@ -226,7 +235,7 @@ TEST_CASE("fault: turntable slip 0.3 at 60 - the images find it, the turntable i
 }
 
 TEST_CASE("fault: turntable offset 0.3 - the session pauses naming the turntable and a resume completes it", "[daemon][faults][gige]") {
-  DaemonFixture f("fault-offset", "", 20);
+  DaemonFixture f("fault-offset", angleCheckOptions(), "spectralon");
   const v1::Session s = startAndInject(f, "fault turntable offset 0.3", 0);
   expectPauseThenResume(f, s.id(), "turntable");
 }

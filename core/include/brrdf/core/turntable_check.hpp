@@ -23,6 +23,10 @@ struct TurntableAngleOptions {
   double bandCos = 0.15;
   /// Pixels seen more grazing than this are left out (the outline's own edge is not the shadow).
   double minCosO = 0.1;
+  /// Pixels whose normal lies within this of the mirror direction (the half vector of ωi and ωo
+  /// at the nominal angle) are left out: a coat's highlight is surface reflection, not the body
+  /// the model describes, and at large β it reaches into the band (grazing Fresnel).
+  double highlightExclusionDeg = 25.0;
   /// Fewer usable band pixels than this on either side of the terminator: no estimate.
   std::size_t minPixelsPerSide = 40;
 };
@@ -36,14 +40,19 @@ struct TurntableAngleEstimate {
   /// χ² at the nominal angle minus χ² at the optimum: the likelihood-ratio evidence against the
   /// nominal angle (≥ 25 χ²/dof ≈ 5σ), valid at the search bound too, where σ is not.
   double chi2RiseAtNominal = 0.0;
+  /// The fit needed the highlight-tail term (a glossy coat at large β).
+  bool highlightTail = false;
 };
 
 /// Fits β to one merged image (dark-subtracted rate per pixel and its variance, row-major at
 /// the rig camera's size; +inf or non-finite variance = unusable pixel) of the rig `nominal`
 /// (its betaDeg is the commanded angle). The model over the band pixels:
-///   rate = max(0, cosθi(β)) (d₀/d(β))² (a₀ + a₁ cosθi(β) + a₂ cosθo) + b,
-/// β by a scan and golden-section search of the profile χ² (a, b solved linearly at each β),
-/// then once more without the pixels beyond 6σ (specks, a highlight). nullopt when the image
+///   rate = max(0, c) (d₀/d)² [A(c) B(cosθo) + a_t · tail] + b,   c = cosθi(β),
+/// A ∈ span{1, c, 1 − F(c; n)}, B ∈ span{1, cosθo, 1 − F(cosθo; n)} (a body under a clear coat of
+/// index n, fitted), tail = the far GGX tail of the coat's highlight (docs/calibration.md);
+/// β and n by a scan and golden-section search of the profile χ² (the rest solved linearly),
+/// then once more without the pixels beyond 6σ (specks, a highlight). A term for the far tail of a
+/// clear coat's highlight joins the model only when the image needs it (Δχ² > 25). nullopt when the image
 /// cannot tell: too few band pixels on either side (the terminator is behind the rim at small β),
 /// no signal (a₀ ≤ 0 or not significant), or a degenerate fit. Throws InvalidInput when the
 /// spans do not have the camera's size or the rig is invalid.
