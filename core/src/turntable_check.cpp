@@ -185,6 +185,15 @@ std::vector<BandPixel> bandPixels(const RigGeometry& rig, std::span<const float>
       (cosI > 0.0 ? lit : unlit) += 1;
       out.push_back({point, n, -d, cosO, value, 1.0 / v});
     }
+  if (out.size() > options.maxPixels && options.maxPixels > 0) {  // an even stride through the band
+    const double stride = static_cast<double>(out.size()) / static_cast<double>(options.maxPixels);
+    std::vector<BandPixel> kept;
+    kept.reserve(options.maxPixels);
+    for (std::size_t k = 0; k < options.maxPixels; ++k) kept.push_back(out[static_cast<std::size_t>(static_cast<double>(k) * stride)]);
+    const double keep = static_cast<double>(options.maxPixels) / static_cast<double>(out.size());
+    lit = static_cast<std::size_t>(static_cast<double>(lit) * keep), unlit = static_cast<std::size_t>(static_cast<double>(unlit) * keep);
+    out = std::move(kept);
+  }
   return out;
 }
 

@@ -27,6 +27,9 @@ struct TurntableAngleOptions {
   /// at the nominal angle) are left out: a coat's highlight is surface reflection, not the body
   /// the model describes, and at large β it reaches into the band (grazing Fresnel).
   double highlightExclusionDeg = 25.0;
+  /// At most this many band pixels enter the fit (an even stride through them beyond): at the full
+  /// sensor the band holds ~75 000, and σ is far below any tolerance long before that.
+  std::size_t maxPixels = 12000;
   /// Fewer usable band pixels than this on either side of the terminator: no estimate.
   std::size_t minPixelsPerSide = 40;
 };
