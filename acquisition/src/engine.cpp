@@ -359,6 +359,10 @@ struct RunEngine::Run {
   } angleCheck;
 
   enum class AngleVerdict { kVerified, kUnknown, kOff };
+  /// What the terminator model itself may be off by on a glossy coat, beyond its fit's σ: the RMS
+  /// error of fluorescent-orange's clean checks at 50–120° (docs/calibration.md, tuned on seeds
+  /// 1–20 of `brrdf-study --angle-check`, evaluated on seeds 101–120).
+  static constexpr double kAngleModelFloorDeg = 0.02;
 
   static std::string degrees(double deg, int decimals) {
     char text[32];
@@ -397,13 +401,19 @@ struct RunEngine::Run {
     // Off: beyond the tolerance, and the commanded angle rejected at 5σ (a likelihood ratio, so a
     // faint image whose flat χ² drifts to the search bound is no evidence).
     const bool nominalRejected = e->chi2RiseAtNominal > 25.0 * std::max(1.0, e->reducedChi2);
-    if (std::abs(error) > tolerance && nominalRejected) {
+    // The fit's σ with the model's own floor (kAngleModelFloorDeg) in quadrature: off only when
+    // the error is beyond the tolerance by 3σ, verified only when it is within it by 3σ — the
+    // zone between is inconclusive, and the next image at the angle tries again.
+    const double sigma = std::hypot(e->sigmaDeg, kAngleModelFloorDeg);
+    const bool beyond = e->atSearchBound ? nominalRejected : nominalRejected && std::abs(error) - 3.0 * sigma > tolerance;
+    if (beyond) {
       lastAngleError = measured + ": " + degrees(std::abs(error), 3) + " off, beyond turntable.angle_tolerance_deg = " +
                        degrees(tolerance, 3);
       return AngleVerdict::kOff;
     }
-    if (e->sigmaDeg > tolerance / 3.0) {
-      angleCheck.lastReason = measured + ", too uncertain for a tolerance of " + degrees(tolerance, 3);
+    if (std::abs(error) + 3.0 * sigma > tolerance) {
+      angleCheck.lastReason = measured + ", not within " + degrees(tolerance, 3) + " by 3σ (σ with the model's " +
+                              degrees(kAngleModelFloorDeg, 2) + " floor)";
       return AngleVerdict::kUnknown;
     }
     angleCheck.settled = true;

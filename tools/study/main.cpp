@@ -62,6 +62,7 @@ struct Settings {
   bool calibrationSweep = false;
   bool angleCheck = false;
   int angleCheckSeeds = 20;
+  int angleCheckFirstSeed = 1;
   std::string angleCheckMaterial = "fluorescent-orange";
   std::vector<double> angleCheckAngles;
   OursOptions ours;
@@ -102,7 +103,7 @@ int runCalibrationSweep(const fs::path& out) {
 /// whose move to 50° slips by 0.3° (found? measured to within 0.05°? re-homed and DONE?), one run
 /// with the offset persistent (paused naming the turntable) and one with backlash on a
 /// descending plan. angle_check.csv holds every measurement.
-int runAngleCheckStudy(const fs::path& out, int seeds, const std::string& materialName, const std::vector<double>& angles) {
+int runAngleCheckStudy(const fs::path& out, int seeds, int firstSeed, const std::string& materialName, const std::vector<double>& angles) {
   namespace acq = brrdf::acquisition;
   fs::create_directories(out);
   Csv csv(out / "angle_check.csv", "case,seed,commanded_deg,measured_deg,sigma_deg,pixels,reduced_chi2,at_bound,outcome");
@@ -116,7 +117,7 @@ int runAngleCheckStudy(const fs::path& out, int seeds, const std::string& materi
   const double slipDeg = 0.3, slipAtDeg = 50.0;
   int falseAlarms = 0, cleanDone = 0, detected = 0, slipDone = 0;
   std::vector<double> cleanErrors, slipErrors;
-  for (int seed = 1; seed <= seeds; ++seed) {
+  for (int seed = firstSeed; seed < firstSeed + seeds; ++seed) {
     AngleCheckPlan plan;
     if (!angles.empty()) plan.anglesDeg = angles;
     const AngleCheckRun clean = runAngleCheck(orange, rig, static_cast<std::uint64_t>(seed), {}, plan);
@@ -469,12 +470,15 @@ int main(int argc, char** argv) try {
                "only the turntable-angle check: clean runs and runs with a 0.3° slip at 50° over --angle-check-seeds "
                "seeds, a persistent offset and backlash (angle_check.csv)");
   app.add_option("--angle-check-seeds", settings.angleCheckSeeds, "seeds of --angle-check")->capture_default_str();
+  app.add_option("--angle-check-first-seed", settings.angleCheckFirstSeed,
+                 "the first seed of --angle-check (1–20 tuned the model floor; 101–120 evaluate it)")->capture_default_str();
   app.add_option("--angle-check-material", settings.angleCheckMaterial, "material of --angle-check")->capture_default_str();
   app.add_option("--angle-check-angles", settings.angleCheckAngles,
                  "the plan's angles of --angle-check (default 20,50,80,120; the slip is injected at 50°)")->delimiter(',');
   CLI11_PARSE(app, argc, argv);
   if (settings.calibrationSweep) return runCalibrationSweep(settings.out);
-  if (settings.angleCheck) return runAngleCheckStudy(settings.out, settings.angleCheckSeeds, settings.angleCheckMaterial, settings.angleCheckAngles);
+  if (settings.angleCheck) return runAngleCheckStudy(settings.out, settings.angleCheckSeeds, settings.angleCheckFirstSeed, settings.angleCheckMaterial,
+                                                        settings.angleCheckAngles);
 
   if (settings.materials.empty())
     settings.materials = settings.full ? std::vector<std::string>{"fluorescent-yellow", "fluorescent-orange",
