@@ -29,3 +29,9 @@ target_link_libraries(brrdf_core PUBLIC Eigen3::Eigen PRIVATE brrdf::options)
 # -Wdouble-promotion here only: in the float hot loops a silent promotion halves the SIMD width.
 target_compile_options(brrdf_core PRIVATE -Wdouble-promotion)
 brrdf_optimize(brrdf_core)
+# The turntable-angle fit is ~10⁸ small fixed-size Eigen products per angle: unoptimised (a
+# sanitizer build) it is ~100× slower than at -O2, too slow for the daemon's own tests. Under the
+# sanitizers it is still instrumented — only the optimizer stays on.
+if(BRRDF_SANITIZE)
+  set_source_files_properties(src/turntable_check.cpp PROPERTIES COMPILE_OPTIONS "-O2")
+endif()

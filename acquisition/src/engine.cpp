@@ -355,6 +355,7 @@ struct RunEngine::Run {
     bool settled = false;           // verified (or the run paused): no further checks here
     bool reHomed = false;           // found off once already, re-homed and measured again
     std::size_t storedUnchecked = 0;  // steps stored here while no image could tell
+    int fits = 0;                     // images fitted here (the check gives up after kMaxAngleFits)
     std::string lastReason;         // why the last image could not tell
   } angleCheck;
 
@@ -363,6 +364,7 @@ struct RunEngine::Run {
   /// error of fluorescent-orange's clean checks at 50–120° (docs/calibration.md, tuned on seeds
   /// 1–20 of `brrdf-study --angle-check`, evaluated on seeds 101–120).
   static constexpr double kAngleModelFloorDeg = 0.02;
+  static constexpr int kMaxAngleFits = 4;
 
   static std::string degrees(double deg, int decimals) {
     char text[32];
@@ -380,8 +382,12 @@ struct RunEngine::Run {
       angleCheck.deg = step.turntableDeg;
     }
     if (angleCheck.settled) return AngleVerdict::kVerified;
+    // Fits are not free (~0.4 s at 255×192, 1.8 s at the full sensor): an angle whose images keep
+    // failing to tell gets kMaxAngleFits of them, then is reported "not verified".
+    if (angleCheck.fits >= kMaxAngleFits) return AngleVerdict::kUnknown;
     const std::optional<TurntableAngleEstimate> e =
         estimateTurntableAngle(pipeline->rigAt(step.turntableDeg), hdr.radianceDnPerS, hdr.varianceDn2PerS2);
+    if (e) ++angleCheck.fits;
     if (e && listener.angleMeasured) listener.angleMeasured(step.turntableDeg, *e);
     if (!e) {
       angleCheck.lastReason = "too little of the terminator in view, or too little light on it";

@@ -204,8 +204,11 @@ std::optional<TurntableAngleEstimate> fitOnce(TerminatorModel& model, const RigG
   const int n = std::max(2, static_cast<int>(std::ceil(half / step)));
   int best = -n;
   double bestChi2 = std::numeric_limits<double>::infinity();
+  // The scan only brackets the minimum: at the coat index of the nominal angle's fit (profiling
+  // n at every scan point would cost 20× as much); the refinement below profiles it.
+  const double scanCoat = model.at(nominal).coat;
   for (int k = -n; k <= n; ++k) {
-    const double value = chi2(nominal + k * half / n);
+    const double value = model.atCoat(nominal + k * half / n, scanCoat).chi2;
     if (value < bestChi2) bestChi2 = value, best = k;
   }
   if (!std::isfinite(bestChi2)) return std::nullopt;
