@@ -367,7 +367,8 @@ void runStore(int frames, const std::vector<std::string>& dirs) {
 // =============================================================================================
 
 std::string rigToml(const sim::SimRigEndpoints& at, int widthPx) {
-  return "[geometry]\nfocal_px = " + std::to_string(10000.0 * widthPx / 1360.0) + "\n"
+  static_cast<void>(widthPx);  // the daemon scales the sensor's intrinsics to the delivered size
+  return "[geometry]\nfocal_px = 10000\nsensor_width_px = 1360\nsensor_height_px = 1024\n"
          "[turntable]\nuri = \"modbus-tcp://127.0.0.1:" + std::to_string(at.modbusTcp) + "?unit=1\"\nmove_timeout_s = 20\n"
          "[illumination_filter]\nuri = \"tcp://127.0.0.1:" + std::to_string(at.illuminationFilterTcp) + "\"\n"
          "[detection_filter]\nuri = \"tcp://127.0.0.1:" + std::to_string(at.detectionFilterTcp) + "\"\n"

@@ -14,6 +14,7 @@ add_library(brrdf_core STATIC
   src/fresnel.cpp
   src/geometry.cpp
   src/turntable_check.cpp
+  src/sphere_check.cpp
   src/rusinkiewicz.cpp
   src/table.cpp
   src/diffusion.cpp

@@ -151,7 +151,6 @@ else
 fi
 capture_timeout=${BRRDF_CAMPAIGN_CAPTURE_TIMEOUT_S:-$capture_timeout}
 [ "$measure_full" = 1 ] && [ "$quick" = 0 ] && full_timeout=$((capture_timeout * 4)) || full_timeout=$capture_timeout
-focal=$("$PY" -c "print(f'{10000 * $width / 1360:.10g}')")   # the simulator's scaling, for the daemon
 angles=(--first "$first" --last "$last" --step "$step")
 
 dir=$(realpath -m "$out_root/$label")
@@ -162,7 +161,7 @@ rm -f "$dir/summary.json" "$dir/index.md" "$dir/scores.json"
 
 cat >"$dir/sim-rig.toml" <<EOF
 # brrdf-sim rig config of this campaign (docs/simulator.md "Rig config"): the default rig at a
-# reduced camera resolution (the focal length scales with the width: $focal px), on private ports.
+# reduced camera resolution (the intrinsics scale with the width, as the daemon's do), on private ports.
 [camera]
 width_px = $width
 height_px = $height
@@ -175,13 +174,12 @@ wheel_tcp = $port_wheel
 camera_interface = "$camera_address"
 EOF
 
-sed -e "s|^focal_px = .*|focal_px = $focal   # 10000 × $width / 1360: brrdf-sim's focal length at this width|" \
-    -e "s|127.0.0.1:1502|127.0.0.1:$port_modbus|" -e "s|127.0.0.1:7101|127.0.0.1:$port_illum|" \
+sed -e "s|127.0.0.1:1502|127.0.0.1:$port_modbus|" -e "s|127.0.0.1:7101|127.0.0.1:$port_illum|" \
     -e "s|127.0.0.1:7102|127.0.0.1:$port_detect|" -e "s|127.0.0.1:7103|127.0.0.1:$port_wheel|" \
     -e "s|gige://127.0.0.1|gige://$camera_address|" \
-    -e "1,2c# hal rig config of this campaign: deploy/rig/sim.toml with the campaign's ports, camera address\n# and focal length (written by deploy/run-campaign.sh)." \
+    -e "1,2c# hal rig config of this campaign: deploy/rig/sim.toml with the campaign's ports and camera address\n# (written by deploy/run-campaign.sh)." \
     deploy/rig/sim.toml >"$dir/hal-rig.toml"
-grep -q "focal_px = $focal " "$dir/hal-rig.toml" && grep -q "gige://$camera_address\"" "$dir/hal-rig.toml" &&
+grep -q "sensor_width_px = 1360 " "$dir/hal-rig.toml" && grep -q "gige://$camera_address\"" "$dir/hal-rig.toml" &&
   grep -q "127.0.0.1:$port_modbus" "$dir/hal-rig.toml" || die "deploy/rig/sim.toml changed shape: cannot derive the hal rig config"
 
 unix_socket=$dir/storage/brrdfd.sock

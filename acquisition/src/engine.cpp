@@ -9,6 +9,7 @@
 #include <cstdio>
 #include <atomic>
 #include <cmath>
+#include <numbers>
 #include <exception>
 #include <limits>
 #include <map>
@@ -429,6 +430,60 @@ struct RunEngine::Run {
   }
   std::string lastAngleError;
 
+  // --- the sphere-position check (rig config geometry.sphere_tolerance_deg) ---------------------
+
+  /// What the images said about where the sphere stands at the angle the table last moved to.
+  struct SphereCheck {
+    double deg = std::nan("");
+    bool settled = false;             // verified here: no further checks at this angle
+    std::size_t storedUnchecked = 0;  // steps stored here while no image could tell
+    int fits = 0;
+    std::string lastReason;
+  } sphereCheck;
+
+  /// Measures where the sphere is from the merged image of a step, once per angle until an image
+  /// can tell. Throws Fault{"sample"} when the normals the config implies are off beyond the
+  /// tolerance: re-homing cannot cure a sphere off the axis or a wrong principal point.
+  void checkSphere(const ExecStep& step, const HdrImage& hdr) {
+    const double tolerance = config.rig.geometry.sphereToleranceDeg;
+    if (!(tolerance > 0.0)) return;
+    if (sphereCheck.deg != step.turntableDeg) {
+      sphereCheck = SphereCheck{};
+      sphereCheck.deg = step.turntableDeg;
+    }
+    if (sphereCheck.settled || sphereCheck.fits >= kMaxAngleFits) return;
+    const RigGeometry nominal = pipeline->rigAt(step.turntableDeg);
+    const std::optional<SpherePositionEstimate> e = estimateSpherePosition(nominal, hdr.radianceDnPerS, hdr.varianceDn2PerS2);
+    if (!e) {
+      sphereCheck.lastReason = "too little of the sphere's outline lit";
+      return;
+    }
+    ++sphereCheck.fits;
+    if (listener.sphereMeasured) listener.sphereMeasured(step.turntableDeg, *e);
+    char measured[256];
+    std::snprintf(measured, sizeof measured,
+                  "the outline (%zu points, %.0f° of lit limb) puts the sphere %.3f mm across the line of sight "
+                  "(%.2f px) and %.2f ± %.2f mm along it from where the rig config has it: normals turned by %.3f° ± %.3f°",
+                  e->edgePoints, e->arcDeg, e->tiltDeg * std::numbers::pi / 180.0 * nominal.sphereRadiusMm, e->lateralOffsetPx,
+                  e->depthOffsetMm, e->sigmaDepthMm, e->tiltDeg, e->sigmaTiltDeg);
+    const double sigma = e->sigmaTiltDeg;  // with the pixel grid's floor (core/sphere_check.hpp)
+    if (e->tiltDeg - 3.0 * sigma > tolerance) {
+      throw Fault{"sample", "at " + degrees(step.turntableDeg, 2) + " " + measured + ", beyond geometry.sphere_tolerance_deg = " +
+                                degrees(tolerance, 3) + ": centre the sphere on the turntable axis, or correct the camera's "
+                                "principal_x_px / principal_y_px / focal_px, then resume (sphere_tolerance_deg = 0 measures "
+                                "without the check)" +
+                                (sphereCheck.storedUnchecked > 0 ? "; " + std::to_string(sphereCheck.storedUnchecked) +
+                                                                       " steps stored at this angle before an image could tell are suspect"
+                                                                 : "")};
+    }
+    if (e->tiltDeg + 3.0 * sigma > tolerance) {
+      sphereCheck.lastReason = std::string(measured) + ", not within " + degrees(tolerance, 3) + " by 3σ";
+      return;
+    }
+    sphereCheck.settled = true;
+    decide("sphere at " + degrees(step.turntableDeg, 2) + ": " + measured + ", within " + degrees(tolerance, 3));
+  }
+
   void runMeasureStep(std::size_t i) {
     const ExecStep step = steps[i];  // a copy: the strategy may insert steps
     const double startS = clock.nowS();
@@ -450,6 +505,8 @@ struct RunEngine::Run {
         taken.insert(taken.end(), more.begin(), more.end());
         hdr = merger.result();
       }
+      // Where the sphere is first: the terminator model assumes the config's sphere.
+      checkSphere(step, hdr);
       if (checkAngle(step, hdr) != AngleVerdict::kOff) break;
       const std::string at = "at " + degrees(step.turntableDeg, 2) + " " + lastAngleError;
       if (angleCheck.reHomed || angleCheck.storedUnchecked > 0) {
@@ -485,6 +542,12 @@ struct RunEngine::Run {
         else
           decide("turntable " + what);
       }
+    }
+    if (!sphereCheck.settled && config.rig.geometry.sphereToleranceDeg > 0.0) {
+      ++sphereCheck.storedUnchecked;
+      if (lastAtAngle(i))
+        decide("sphere at " + degrees(step.turntableDeg, 2) + ": not verified — none of the " +
+               std::to_string(sphereCheck.storedUnchecked) + " images here could tell (" + sphereCheck.lastReason + ")");
     }
     consult(i, hdr, image, taken);
   }

@@ -1,6 +1,7 @@
 // pipeline.cpp — merge, calibrate, divide by the geometric factor, bin.
 #include "brrdf/acquisition/pipeline.hpp"
 
+#include <cmath>
 #include <limits>
 #include <stdexcept>
 #include <string>
@@ -11,11 +12,25 @@ StepPipeline::StepPipeline(const hal::GeometrySection& geometry, int widthPx, in
                            const AngularBinning& binning, const SensorNoiseModel& noise)
     : geometry_(geometry), widthPx_(widthPx), heightPx_(heightPx), binning_(binning), noise_(noise) {}
 
+CameraIntrinsics cameraFor(const hal::GeometrySection& geometry, int widthPx, int heightPx) {
+  // The config gives the intrinsics at the sensor's size; a read-out of another size (binning, a
+  // reduced test rig) sees the same scene scaled by its width.
+  const int sensorW = geometry.sensorWidthPx > 0 ? geometry.sensorWidthPx : widthPx;
+  const int sensorH = geometry.sensorHeightPx > 0 ? geometry.sensorHeightPx
+                                                  : static_cast<int>(std::lround(heightPx * static_cast<double>(sensorW) / widthPx));
+  const CameraIntrinsics sensor{.focalPx = geometry.focalPx,
+                                .principalXPx = std::isnan(geometry.principalXPx) ? sensorW / 2.0 : geometry.principalXPx,
+                                .principalYPx = std::isnan(geometry.principalYPx) ? sensorH / 2.0 : geometry.principalYPx,
+                                .widthPx = sensorW,
+                                .heightPx = sensorH};
+  if (sensorW == widthPx && sensorH == heightPx) return sensor;
+  return sensor.resizedTo(widthPx, heightPx);
+}
+
 RigGeometry StepPipeline::rigAt(double deg) const {
   return RigGeometry{.sphereRadiusMm = geometry_.sphereRadiusMm,
                         .sphereCentreMm = Eigen::Vector3d(0, 0, geometry_.cameraDistanceMm),
-                        .camera = {.focalPx = geometry_.focalPx, .principalXPx = widthPx_ / 2.0,
-                                   .principalYPx = heightPx_ / 2.0, .widthPx = widthPx_, .heightPx = heightPx_},
+                        .camera = cameraFor(geometry_, widthPx_, heightPx_),
                         .lightDistanceMm = geometry_.lightDistanceMm,
                         .lightElevationDeg = geometry_.lightElevationDeg,
                         .betaDeg = deg};

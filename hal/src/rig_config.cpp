@@ -133,6 +133,11 @@ Result<RigConfig> parseRigConfig(std::string_view text, std::string_view sourceN
     g.number("focal_px", c.geometry.focalPx, 10, 1e6);
     g.number("light_distance_mm", c.geometry.lightDistanceMm, 10, 100000);
     g.number("light_elevation_deg", c.geometry.lightElevationDeg, -89, 89);
+    g.integer("sensor_width_px", c.geometry.sensorWidthPx, 0, 100000);
+    g.integer("sensor_height_px", c.geometry.sensorHeightPx, 0, 100000);
+    g.number("principal_x_px", c.geometry.principalXPx, -1e5, 1e5);
+    g.number("principal_y_px", c.geometry.principalYPx, -1e5, 1e5);
+    g.number("sphere_tolerance_deg", c.geometry.sphereToleranceDeg, 0, 10);
     g.refuseUnknownKeys();
     if (!(c.geometry.cameraDistanceMm > c.geometry.sphereRadiusMm)) g.fail("camera_distance_mm", "must exceed the sphere radius");
     if (!(c.geometry.lightDistanceMm > c.geometry.sphereRadiusMm)) g.fail("light_distance_mm", "must exceed the sphere radius");

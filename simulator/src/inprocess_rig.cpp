@@ -472,6 +472,7 @@ InProcessRig::InProcessRig(Material material, SimRigConfig config, std::uint64_t
   static_cast<void>(profileCenti(options_.motion.speedDegS, "speed"));
   static_cast<void>(profileCenti(options_.motion.accelDegS2, "acceleration"));
   model_.turntable().setFaults(options_.turntableFaults);
+  model_.setSphereDisplacementMm(options_.sphereDisplacementMm);
 }
 
 InProcessRig::~InProcessRig() = default;
@@ -518,7 +519,9 @@ hal::RigConfig InProcessRig::halRigConfig() const {
   hal::RigConfig r;
   r.geometry.sphereRadiusMm = c.geometry.sphereRadiusMm;
   r.geometry.cameraDistanceMm = c.geometry.sphereCentreMm.z();  // the sphere sits on the optical axis
-  r.geometry.focalPx = c.geometry.camera.focalPx;
+  r.geometry.focalPx = c.geometry.camera.focalPx;  // at the delivered size, with its principal point
+  r.geometry.principalXPx = c.geometry.camera.principalXPx;
+  r.geometry.principalYPx = c.geometry.camera.principalYPx;
   r.geometry.lightDistanceMm = c.geometry.lightDistanceMm;
   r.geometry.lightElevationDeg = c.geometry.lightElevationDeg;
   r.turntable.uri = kTurntableUri;

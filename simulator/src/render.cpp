@@ -1,6 +1,8 @@
 // render.cpp — image formation from cached angular lobe images and per-state spectral responses.
 #include "brrdf/sim/render.hpp"
 
+#include <numbers>
+
 #include <cmath>
 #include <memory>
 #include <stdexcept>
@@ -37,13 +39,30 @@ std::vector<double> Renderer::responses(const FrameState& state) const {
                                  detectionSpectrum(state.detectionNm));
 }
 
-std::shared_ptr<const Renderer::AngularImages> Renderer::angularImages(double betaDeg) const {
+RigGeometry displacedSphereRig(RigGeometry rig, double betaDeg, const Eigen::Vector3d& displacementMm) {
+  rig.betaDeg = betaDeg;
+  if (displacementMm.isZero()) return rig;
+  // World (the light's frame) to camera frame at β: a rotation by −β about the axis (image y).
+  const double b = betaDeg * std::numbers::pi / 180.0;
+  const Eigen::Vector3d d(std::cos(b) * displacementMm.x() - std::sin(b) * displacementMm.z(), displacementMm.y(),
+                          std::sin(b) * displacementMm.x() + std::cos(b) * displacementMm.z());
+  const Eigen::Vector3d light = rig.lightPositionMm();  // about the axis, where the nominal sphere is
+  rig.sphereCentreMm += d;
+  const Eigen::Vector3d toLight = light - rig.sphereCentreMm;
+  rig.lightDistanceMm = toLight.norm();
+  const Eigen::Vector3d u = toLight / rig.lightDistanceMm;  // (cos e sin β, −sin e, −cos e cos β)
+  rig.lightElevationDeg = std::asin(-u.y()) * 180.0 / std::numbers::pi;
+  rig.betaDeg = std::atan2(u.x(), -u.z()) * 180.0 / std::numbers::pi;
+  return rig;
+}
+
+std::shared_ptr<const Renderer::AngularImages> Renderer::angularImages(double betaDeg,
+                                                                       const Eigen::Vector3d& sphereDisplacementMm) const {
   {
     std::lock_guard lock(mutex_);
-    if (cached_ && cached_->betaDeg == betaDeg) return cached_;
+    if (cached_ && cached_->betaDeg == betaDeg && cached_->sphereDisplacementMm == sphereDisplacementMm) return cached_;
   }
-  RigGeometry rig = config_.geometry;
-  rig.betaDeg = betaDeg;
+  const RigGeometry rig = displacedSphereRig(config_.geometry, betaDeg, sphereDisplacementMm);
   const SphereView view = computeSphereView(rig);
   // Irradiance of a point source, cosθi / d² relative to the sphere centre's distance: the same
   // factor the pipeline divides by (core), here over every lit, visible pixel (no rim cut).
@@ -53,6 +72,7 @@ std::shared_ptr<const Renderer::AngularImages> Renderer::angularImages(double be
 
   auto images = std::make_shared<AngularImages>();
   images->betaDeg = betaDeg;
+  images->sphereDisplacementMm = sphereDisplacementMm;
   images->lobes.assign(lobeCount, std::vector<float>(n, 0.0f));
   for (std::size_t i = 0; i < n; ++i) {
     if (!view.mask[i]) continue;
@@ -87,7 +107,7 @@ std::shared_ptr<const Renderer::AngularImages> Renderer::angularImages(double be
 }
 
 std::vector<float> Renderer::signalRate(const FrameState& state) const {
-  const auto images = angularImages(state.betaDeg);
+  const auto images = angularImages(state.betaDeg, state.sphereDisplacementMm);
   const std::vector<double> c = responses(state);
   const std::size_t n = static_cast<std::size_t>(config_.sensor.widthPx) *
                         static_cast<std::size_t>(config_.sensor.heightPx);

@@ -65,7 +65,8 @@ constexpr const char* kControlHelp =
     "fault camera disconnect | fault camera reconnect | fault modbus drop N | "
     "fault turntable alarm CODE | fault turntable offset DEG | fault turntable slip DEG [at ANGLE] | "
     "fault turntable backlash DEG | fault filter illumination|detection fail N | "
-    "fault filter illumination|detection slow FACTOR | fault wheel stall on|off | fault clear";
+    "fault filter illumination|detection slow FACTOR | fault wheel stall on|off | "
+    "fault sphere displaced DX DY DZ | fault clear";
 
 }  // namespace
 
@@ -186,13 +187,14 @@ std::string SimRig::statusLine() const {
   std::snprintf(line, sizeof line,
                 "rig_time_s=%.3f beta_deg=%.3f load_beta_deg=%.3f moving=%d alarm=0x%02x illumination_nm=%.3f "
                 "detection_nm=%.3f wheel_slot=%d frames_sent=%llu time_scale=%g clock=%s "
-                "frames_rendered=%llu render_wall_s=%.6f delivery_wait_wall_s=%.6f",
+                "frames_rendered=%llu render_wall_s=%.6f delivery_wait_wall_s=%.6f sphere_displacement_mm=%.4f,%.4f,%.4f",
                 m.clock().nowS(), m.turntable().positionDeg(), m.turntable().loadPositionDeg(), m.turntable().moving() ? 1 : 0,
                 static_cast<unsigned>(m.turntable().alarmCode()), m.illuminationFilter().wavelengthNm(),
                 m.detectionFilter().wavelengthNm(), m.wheel().position(),
                 static_cast<unsigned long long>(camera_ ? camera_->framesSent() : 0), m.clock().timeScale(),
                 toString(m.clock().mode()), static_cast<unsigned long long>(m.framesRendered()),
-                m.renderWallS(), m.deliveryWaitWallS());
+                m.renderWallS(), m.deliveryWaitWallS(), m.sphereDisplacementMm().x(), m.sphereDisplacementMm().y(),
+                m.sphereDisplacementMm().z());
   return line;
 }
 
@@ -212,6 +214,7 @@ std::string SimRig::control(std::string_view command) {
     model_.detectionFilter().clearFaults();
     model_.wheel().clearFaults();
     model_.turntable().setFaults({});
+    model_.setSphereDisplacementMm(Eigen::Vector3d::Zero());
     if (camera_) {
       camera_->clearFaults();
       camera_->reconnect();
@@ -254,6 +257,15 @@ std::string SimRig::control(std::string_view command) {
     if (w[2] == "slip") faults.slipDeg = deg, faults.slipAtDeg = at;
     if (w[2] == "backlash") faults.backlashDeg = deg;
     model_.turntable().setFaults(faults);
+    return "ok";
+  }
+  if (w[1] == "sphere" && w.size() >= 3 && w[2] == "displaced") {
+    // The sample mounted off the turntable axis (sim::FrameState::sphereDisplacementMm).
+    Eigen::Vector3d d;
+    bool ok = w.size() == 6;
+    for (int i = 0; ok && i < 3; ++i) ok = parseNumber(w[3 + i], d(i)) && std::isfinite(d(i)) && std::abs(d(i)) <= 20.0;
+    if (!ok) return "error: expected 'fault sphere displaced DX DY DZ' in mm with each |D| ≤ 20, got '" + std::string(command) + "'";
+    model_.setSphereDisplacementMm(d);
     return "ok";
   }
   if (w[1] == "filter" && w.size() == 5 && (w[2] == "illumination" || w[2] == "detection")) {

@@ -38,8 +38,19 @@ RigModel::RigModel(Material material, SimRigConfig config, std::uint64_t seed, C
       wheel_(clock_, fw102cConfigFor(config_.wheel)),
       renderer_(config_, std::move(material), seed) {}
 
+void RigModel::setSphereDisplacementMm(const Eigen::Vector3d& displacementMm) {
+  std::lock_guard lock(mountMutex_);
+  sphereDisplacementMm_ = displacementMm;
+}
+
+Eigen::Vector3d RigModel::sphereDisplacementMm() const {
+  std::lock_guard lock(mountMutex_);
+  return sphereDisplacementMm_;
+}
+
 FrameState RigModel::frameState(double exposureUs, std::uint64_t frameIndex) const {
   FrameState s;
+  s.sphereDisplacementMm = sphereDisplacementMm();
   s.betaDeg = turntable_.loadPositionDeg();  // the light is where the table is, not its encoder
   s.wheelSlot = wheel_.position();
   // While a filter settles its liquid crystals pass neither band cleanly; the model takes the

@@ -196,7 +196,7 @@ class Rig:
         p = self.ports
         with open(os.path.join(self.dir, "rig.toml"), "w") as f:
             f.write(
-                "[geometry]\nfocal_px = %r\n" % (10000.0 * WIDTH_PX / 1360.0) +
+                "[geometry]\nfocal_px = 10000\nsensor_width_px = 1360\nsensor_height_px = 1024\n" +
                 "[turntable]\nuri = \"modbus-tcp://127.0.0.1:%d?unit=1\"\nmove_timeout_s = 20\n" % p["turntable"] +
                 "[illumination_filter]\nuri = \"tcp://127.0.0.1:%d\"\n" % p["illumination"] +
                 "[detection_filter]\nuri = \"tcp://127.0.0.1:%d\"\n" % p["detection"] +

@@ -33,7 +33,8 @@ namespace {
 const fs::path kMaterials = BRRDF_MATERIALS_DIR;
 
 fs::path freshDir(const std::string& name) {
-  const fs::path dir = fs::current_path() / "report_test_files" / name;
+  // Under the system temp dir, so running the binary from a source checkout leaves nothing there.
+  const fs::path dir = fs::temp_directory_path() / "brrdf-report-test" / name;
   fs::remove_all(dir);
   fs::create_directories(dir);
   return dir;

@@ -39,11 +39,10 @@ inline sim::SimRigOptions smallSimOptions(double timeScale = 200) {
   return o;
 }
 
-/// The hal rig config for a SimRig's endpoints (the small camera: focal scaled with the width).
-/// The hal rig config of a simulator at `at` whose camera is `widthPx` wide (the focal length
-/// scales with the width, as brrdf-sim's does).
-inline std::string rigTomlFor(const sim::SimRigEndpoints& at, int widthPx = kWidthPx) {
-  return "[geometry]\nfocal_px = " + std::to_string(10000.0 * widthPx / 1360.0) + "\n"
+/// The hal rig config of a simulator at `at`: the intrinsics at brrdf-sim's 1360×1024 sensor,
+/// which the daemon scales to the camera's delivered size (as brrdf-sim's reduced sizes do).
+inline std::string rigTomlFor(const sim::SimRigEndpoints& at) {
+  return "[geometry]\nfocal_px = 10000\nsensor_width_px = 1360\nsensor_height_px = 1024\n"
          "[turntable]\nuri = \"modbus-tcp://127.0.0.1:" + std::to_string(at.modbusTcp) + "?unit=1\"\nmove_timeout_s = 20\n"
          "[illumination_filter]\nuri = \"tcp://127.0.0.1:" + std::to_string(at.illuminationFilterTcp) + "\"\n"
          "[detection_filter]\nuri = \"tcp://127.0.0.1:" + std::to_string(at.detectionFilterTcp) + "\"\n"
@@ -177,7 +176,7 @@ struct DaemonFixture {
   DaemonFixture(const std::string& name, const sim::SimRigOptions& options, const std::string& material,
                 const std::string& extraToml = "")
       : sim(sim::loadMaterial(material, BRRDF_MATERIALS_DIR), options), dir(freshDir(name)) {
-    writeText(dir / "rig.toml", rigTomlFor(sim.endpointInfo(), options.config.sensor.widthPx) + spectralTomlFor(options.config));
+    writeText(dir / "rig.toml", rigTomlFor(sim.endpointInfo()) + spectralTomlFor(options.config));
     writeText(dir / "brrdfd.toml", daemonToml(extraToml));
     startDaemon();
   }

@@ -68,10 +68,11 @@ TEST_CASE("a PCA-steered plan: basis, decisions, k pairs elsewhere, reconstructi
     UNSCOPED_INFO("decision: " << d);
     if (std::getenv("BRRDF_TEST_VERBOSE")) std::printf("decision: %s\n", d.c_str());
   }
-  // The strategy's decisions, in order (the engine's turntable-angle verdicts interleave with them).
+  // The strategy's decisions, in order (the engine's turntable-angle and sphere verdicts
+  // interleave with them).
   std::vector<std::string> strategyDecisions;
   for (const std::string& d : steered.decisions())
-    if (d.rfind("turntable at ", 0) != 0) strategyDecisions.push_back(d);
+    if (d.rfind("turntable at ", 0) != 0 && d.rfind("sphere at ", 0) != 0) strategyDecisions.push_back(d);
   REQUIRE(strategyDecisions.size() >= 3);
   CHECK_THAT(strategyDecisions[0], Contains("basis:"));
   CHECK_THAT(strategyDecisions[1], Contains("paper: rank 4"));

@@ -47,9 +47,8 @@ v1::Session runToEnd(Clients& c, const v1::Plan& plan, const std::string& name) 
 }  // namespace
 
 TEST_CASE("brrdfd calibrates on the Spectralon, and the next session's table is in sr^-1", "[daemon][gige][calibration]") {
-  // 170×128 keeps the sensor's 85:64 aspect: the principal point stays at the image centre, where
-  // the daemon assumes it (at the fixture's 136×102 it is 0.2 px off, and a silhouette pixel
-  // bins black: a bin of 8 samples then reads 7/8 of ρ/π — the geometric calibration's job).
+  // 170×128 keeps the sensor's 85:64 aspect (the figures in docs/calibration.md were taken at it;
+  // the daemon scales the sensor's intrinsics to any read-out size, 136×102 too).
   sim::SimRigOptions options = smallSimOptions();
   options.config = sim::SimRigConfig::defaults().withResolution(170, 128);
   DaemonFixture f("calibration", options, "spectralon");

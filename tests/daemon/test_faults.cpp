@@ -9,6 +9,9 @@
 // the address, and the reconnect then fails with "Address already in use" — not a daemon fault.
 #include <catch2/catch.hpp>
 
+#include <cstdio>
+#include <cstdlib>
+
 #include <sys/statvfs.h>
 
 #include <set>
@@ -213,9 +216,8 @@ TEST_CASE("fault: turntable alarm 67 - the alarm is reset and the move retried w
   CHECK(countNotices(done, v1::Notice::ERROR, "turntable") == 0);
 }
 
-/// The turntable-angle cases run at 170×128, the sensor's 85:64 aspect: at the fixture's 136×102
-/// the principal point is 0.2 px off the image centre the daemon assumes, and the terminator model
-/// then does not fit the Spectralon's images (χ²/dof 10–60: "not verified").
+/// The turntable-angle cases run at 170×128, the sensor's 85:64 aspect, where the figures of
+/// docs/calibration.md were taken.
 sim::SimRigOptions angleCheckOptions() {
   sim::SimRigOptions options = smallSimOptions(20);
   options.config = sim::SimRigConfig::defaults().withResolution(170, 128);
@@ -238,6 +240,31 @@ TEST_CASE("fault: turntable offset 0.3 - the session pauses naming the turntable
   DaemonFixture f("fault-offset", angleCheckOptions(), "spectralon");
   const v1::Session s = startAndInject(f, "fault turntable offset 0.3", 0);
   expectPauseThenResume(f, s.id(), "turntable");
+}
+
+TEST_CASE("fault: sphere displaced 0.6 mm - the outline finds it, the session pauses naming the sample and a resume completes it", "[daemon][faults][gige]") {
+  // 0.6 mm off the axis: at 30° 0.52 mm across the line of sight, normals turned by 0.74° — far
+  // beyond geometry.sphere_tolerance_deg = 0.1 even at this size (3σ ≈ 0.2°). Re-homing cannot
+  // cure it, so it pauses at once, before the step is stored.
+  DaemonFixture f("fault-sphere", angleCheckOptions(), "spectralon");
+  const v1::Session s = startAndInject(f, "fault sphere displaced 0.6 0 0", 0);
+  {
+    const v1::Session paused = f.clients->waitFor(s.id(), stopped, 120);
+    INFO("state " << paused.state() << " reason \"" << paused.state_reason() << "\"\n" << noticesOf(paused));
+    REQUIRE(paused.state() == v1::PAUSED);
+    CHECK_THAT(paused.state_reason(), Contains("sphere_tolerance_deg"));
+    CHECK_THAT(paused.state_reason(), Contains("at 30.00°"));
+    CHECK(paused.progress().steps_done() == 1);  // the darks only: nothing measured at the wrong place was stored
+    CHECK(countNotices(paused, v1::Notice::WARNING, "turntable") == 0);  // not mistaken for an angle error
+  }
+  expectPauseThenResume(f, s.id(), "sample");
+  const v1::Session done = f.clients->waitFor(s.id(), stopped, 10);
+  bool verified = false;
+  for (const std::string& d : done.decisions()) {
+    verified |= d.rfind("sphere at ", 0) == 0;
+    if (std::getenv("BRRDF_TEST_VERBOSE")) std::printf("decision: %s\n", d.c_str());
+  }
+  CHECK(verified);  // each angle's verdict (within, or not verified) is in the record
 }
 
 TEST_CASE("fault: filter detection fail 1 - the tune is retried with a warning", "[daemon][faults][gige]") {

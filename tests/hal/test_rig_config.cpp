@@ -1,6 +1,7 @@
 // test_rig_config.cpp — the rig config names every device by URI and refuses what it cannot use.
 #include <catch2/catch.hpp>
 
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
@@ -69,6 +70,31 @@ TEST_CASE("rig config errors name the file, the key and the reason", "[hal][rig-
   const Result<RigConfig> missing = loadRigConfig("/nonexistent/rig.toml");
   REQUIRE_FALSE(missing.ok());
   CHECK_THAT(missing.error().what(), Contains("cannot open"));
+}
+
+TEST_CASE("[geometry]: intrinsics at the sensor's size and the sphere check's tolerance", "[hal][rig-config]") {
+  const Result<RigConfig> defaults = parseRigConfig("", "rig.toml");
+  REQUIRE(defaults.ok());
+  CHECK(defaults->geometry.sensorWidthPx == 0);  // as delivered
+  CHECK(std::isnan(defaults->geometry.principalXPx));
+  CHECK(defaults->geometry.sphereToleranceDeg == 0.1);
+  const Result<RigConfig> c = parseRigConfig(
+      "[geometry]\nfocal_px = 10000\nsensor_width_px = 1360\nsensor_height_px = 1024\nprincipal_x_px = 681.5\n"
+      "principal_y_px = 510.25\nsphere_tolerance_deg = 0\n",
+      "rig.toml");
+  INFO((c.ok() ? std::string() : c.error().what()));
+  REQUIRE(c.ok());
+  CHECK(c->geometry.sensorWidthPx == 1360);
+  CHECK(c->geometry.sensorHeightPx == 1024);
+  CHECK(c->geometry.principalXPx == 681.5);
+  CHECK(c->geometry.principalYPx == 510.25);
+  CHECK(c->geometry.sphereToleranceDeg == 0.0);
+  const Result<RigConfig> bad = parseRigConfig("[geometry]\nsensor_width_px = -5\n", "rig.toml");
+  REQUIRE_FALSE(bad.ok());
+  CHECK_THAT(bad.error().what(), Contains("geometry.sensor_width_px: = -5"));
+  const Result<RigConfig> badTolerance = parseRigConfig("[geometry]\nsphere_tolerance_deg = 30\n", "rig.toml");
+  REQUIRE_FALSE(badTolerance.ok());
+  CHECK_THAT(badTolerance.error().what(), Contains("geometry.sphere_tolerance_deg"));
 }
 
 TEST_CASE("the example rig config of docs/hardware.md parses", "[hal][rig-config]") {

@@ -192,11 +192,17 @@ TEST_CASE("the control socket reports status and injects faults", "[sim][rig]") 
   CHECK_THAT(rig.control("fault turntable offset 20"), Contains("|DEG| ≤ 10"));
   CHECK_THAT(rig.control("fault turntable slip 0.3 near 50"), Contains("[at ANGLE]"));
   CHECK_THAT(rig.control("fault turntable offset"), Contains("error: cannot parse"));
+  // The sample off the turntable axis (what the renderer does with it: test_sphere_check.cpp).
+  CHECK_THAT(rig.control("fault sphere displaced 0.5 0 -0.25"), Contains("ok"));
+  CHECK_THAT(rig.control("status"), Contains("sphere_displacement_mm=0.5000,0.0000,-0.2500"));
+  CHECK_THAT(rig.control("fault sphere displaced 0.5 0"), Contains("error: expected 'fault sphere displaced DX DY DZ'"));
+  CHECK_THAT(rig.control("fault sphere displaced 30 0 0"), Contains("|D| ≤ 20"));
   CHECK_THAT(rig.control("fault camera drop 2"), Contains("error: no camera"));
   CHECK_THAT(rig.control("fault filter detection slow 0.5"), Contains("error: cannot parse"));
   CHECK_THAT(rig.control("launch rockets"), Contains("error: unknown command"));
   CHECK_THAT(rig.control("fault clear"), Contains("ok"));
   CHECK_FALSE(rig.wheel().stalled());
+  CHECK_THAT(rig.control("status"), Contains("sphere_displacement_mm=0.0000,0.0000,0.0000"));
 
   // The same over the socket, newline-terminated.
   using namespace brrdf::sim::test;

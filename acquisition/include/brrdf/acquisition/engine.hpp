@@ -18,6 +18,7 @@
 #include "brrdf/acquisition/engine_config.hpp"
 #include "brrdf/acquisition/plan.hpp"
 #include "brrdf/acquisition/strategy.hpp"
+#include "brrdf/core/sphere_check.hpp"
 #include "brrdf/core/turntable_check.hpp"
 #include "brrdf/hal/rig.hpp"
 #include "brrdf/store/session_file.hpp"
@@ -58,6 +59,8 @@ struct EngineListener {
   /// Every measurement of the turntable's angle from a step's image (the commanded angle, what
   /// the image says), before the verdict: the angle check's raw figures.
   std::function<void(double, const TurntableAngleEstimate&)> angleMeasured;
+  /// Every measurement of where the sphere is from a step's image (the angle, the estimate).
+  std::function<void(double, const SpherePositionEstimate&)> sphereMeasured;
 };
 
 /// Asked of a running engine from other threads; checked between frames and steps.

@@ -38,6 +38,11 @@ struct AngleGeometry {
   std::size_t samples = 0;        ///< pixels with a bin
 };
 
+/// The camera intrinsics the rig config gives (focal length and principal point at its
+/// sensor_width_px × sensor_height_px, the principal point at the sensor's centre unless given)
+/// for a camera delivering widthPx × heightPx: scaled by the width when the sizes differ.
+[[nodiscard]] CameraIntrinsics cameraFor(const hal::GeometrySection& geometry, int widthPx, int heightPx);
+
 class StepPipeline {
 public:
   StepPipeline(const hal::GeometrySection& geometry, int widthPx, int heightPx, const AngularBinning& binning,
@@ -45,8 +50,7 @@ public:
 
   void setCalibration(CalibrationHook hook) { calibration_ = std::move(hook); }
 
-  /// The rig config's geometry at turntable angle `deg`, at this camera's size (principal point
-  /// at the image centre).
+  /// The rig config's geometry at turntable angle `deg`, at this camera's size (cameraFor).
   [[nodiscard]] RigGeometry rigAt(double deg) const;
   /// The geometry at `deg` (computed on the first use of an angle, then cached).
   const AngleGeometry& at(double deg);

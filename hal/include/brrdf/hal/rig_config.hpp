@@ -2,6 +2,7 @@
 #pragma once
 
 #include <filesystem>
+#include <limits>
 #include <string>
 #include <string_view>
 #include <utility>
@@ -58,9 +59,20 @@ struct CameraSection {
 struct GeometrySection {
   double sphereRadiusMm = 40.0;
   double cameraDistanceMm = 1000.0;  ///< camera pinhole to sphere centre
-  double focalPx = 10000.0;          ///< at the camera's full resolution
+  double focalPx = 10000.0;          ///< at sensorWidthPx (the delivered width when 0)
+  /// The sensor size focalPx and the principal point are given at; a camera read out smaller
+  /// (binning, a reduced test rig) scales all three by its width over this. 0 = as delivered.
+  int sensorWidthPx = 0;
+  int sensorHeightPx = 0;
+  /// Principal point at the sensor size, px (continuous coordinates); NaN = the sensor's centre.
+  double principalXPx = std::numeric_limits<double>::quiet_NaN();
+  double principalYPx = std::numeric_limits<double>::quiet_NaN();
   double lightDistanceMm = 1500.0;   ///< light source to sphere centre
   double lightElevationDeg = 0.0;    ///< above the turntable plane
+  /// The run engine measures where the sphere is from each new angle's first images (its lit
+  /// outline, core/sphere_check.hpp); when the per-pixel normals the config implies are turned
+  /// by more than this from the measured ones the session pauses. 0 turns the check off.
+  double sphereToleranceDeg = 0.1;
 };
 
 /// A spectrum as a table of [nm, value] rows (ascending nm).

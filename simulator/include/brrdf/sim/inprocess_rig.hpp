@@ -28,6 +28,8 @@ struct InProcessRigOptions {
   /// angle-error sweep sets offsetDeg — the table stands that far beyond every angle it is sent
   /// while its feedback reports the angle it was sent. Later: model().turntable().setFaults.
   TurntableFaults turntableFaults;
+  /// The sample sphere off the turntable axis from the start (RigModel::setSphereDisplacementMm).
+  Eigen::Vector3d sphereDisplacementMm = Eigen::Vector3d::Zero();
 };
 
 /// The simulator camera's ExposureTime bounds (simulator/data/brrdf-sim-camera.xml), µs.

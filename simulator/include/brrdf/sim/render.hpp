@@ -21,7 +21,15 @@ struct FrameState {
   double detectionNm = 560.0;    ///< detection LCTF centre
   double exposureUs = 100000.0;
   std::uint64_t frameIndex = 0;  ///< with the seed, fixes the noise
+  /// The sphere's centre off the turntable axis (mm, in the frame of the light at β = 0: x right,
+  /// y down, z away from the camera), a mounting fault; zero on a well set-up rig.
+  Eigen::Vector3d sphereDisplacementMm = Eigen::Vector3d::Zero();
 };
+
+/// The rig as the camera sees it at `betaDeg` with the sphere `displacementMm` off the turntable
+/// axis: the camera rides on the arm, so the displacement turns with −β in the camera frame; the
+/// light stays where it is about the axis, so its distance and direction from the sphere change.
+[[nodiscard]] RigGeometry displacedSphereRig(RigGeometry rig, double betaDeg, const Eigen::Vector3d& displacementMm);
 
 /// Forms images of the material on the sphere. Per pixel, in photo-electrons per second:
 ///   rate = scale · Σ_k c_k · g_k(ωi, ωo) · cosθi · (d₀/d)²
@@ -29,7 +37,7 @@ struct FrameState {
 /// spectral responses ∫∫ I(λi) K_k(λi, λo) D(λo) for the illumination I = source × band (or the
 /// LED) and detection D = band × QE — crosstalk enters through the bands' leakage — and d the
 /// light's distance to the surface point (d₀ its distance to the sphere centre). The angular
-/// images depend on β only and are cached; the spectral responses on the filter and wheel state.
+/// images depend on β (and a displaced sphere) only and are cached; the spectral responses on the filter and wheel state.
 /// Thread-safe; render() may run concurrently with state changes elsewhere.
 class Renderer {
 public:
@@ -59,9 +67,10 @@ public:
 private:
   struct AngularImages {
     double betaDeg = -1e9;
+    Eigen::Vector3d sphereDisplacementMm = Eigen::Vector3d::Zero();
     std::vector<std::vector<float>> lobes;  // g_k · cosθi · falloff per pixel
   };
-  [[nodiscard]] std::shared_ptr<const AngularImages> angularImages(double betaDeg) const;
+  [[nodiscard]] std::shared_ptr<const AngularImages> angularImages(double betaDeg, const Eigen::Vector3d& sphereDisplacementMm) const;
   [[nodiscard]] std::vector<double> responses(const FrameState& state) const;
 
   SimRigConfig config_;

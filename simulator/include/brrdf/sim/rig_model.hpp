@@ -53,6 +53,10 @@ public:
   [[nodiscard]] const Renderer& renderer() const { return renderer_; }
   [[nodiscard]] const SimRigConfig& config() const { return config_; }
 
+  /// A sphere mounted off the turntable axis (FrameState::sphereDisplacementMm); zero cures it.
+  void setSphereDisplacementMm(const Eigen::Vector3d& displacementMm);
+  [[nodiscard]] Eigen::Vector3d sphereDisplacementMm() const;
+
   /// The state a frame triggered now would be rendered from.
   [[nodiscard]] FrameState frameState(double exposureUs, std::uint64_t frameIndex) const;
   /// Renders one frame as the camera does, and accounts its exposure and readout on the clock
@@ -77,6 +81,8 @@ private:
   VariSpec detectionFilter_;
   Fw102c wheel_;
   Renderer renderer_;
+  mutable std::mutex mountMutex_;
+  Eigen::Vector3d sphereDisplacementMm_ = Eigen::Vector3d::Zero();
   std::mutex cameraMutex_;
   double cameraBusyUntilS_ = 0.0;
   std::atomic<std::uint64_t> framesRendered_{0};
