@@ -349,7 +349,7 @@ for key in full paper paper_metered ours; do
   [[ $file == /* ]] || file=$dir/$file
   file=$(realpath "$file")
   score_args+=("$key=$file")
-  "$ctl" report "$file" -o "$dir/reports/$key" --truth "$material" --json >"$dir/reports/$key.json" 2>"$dir/reports/$key.stderr" ||
+  "$ctl" report "$file" -o "$dir/reports/$key" --truth "$material" --sim-rig "$dir/sim-rig.toml" --json >"$dir/reports/$key.json" 2>"$dir/reports/$key.stderr" ||
     failures+=("$key: brrdfctl report failed: $(tail -n 1 "$dir/reports/$key.stderr")")
 done
 if [ ${#score_args[@]} -gt 0 ]; then

@@ -140,6 +140,10 @@ int main(int argc, char** argv) {
   report->add_option("FILE", sessionFile, "session file (.h5)")->required()->check(CLI::ExistingFile);
   report->add_option("-o,--output", outFile, "the folder to write (index.html, PNGs, report.json)")->required();
   report->add_option("--truth", truth, "compare with this simulator material (default: automatic for simulator sessions)");
+  std::string simRig;
+  report->add_option("--sim-rig", simRig,
+                     "the brrdf-sim rig config the session was captured on (its --rig file; default: brrdf-sim's "
+                     "built-in rig): the bands the truth is integrated over");
 
   try {
     app.parse(argc, argv);
@@ -166,6 +170,7 @@ int main(int argc, char** argv) {
     }
     if (report->parsed()) {
       if (!truth.empty()) rep.truthMaterial = truth;
+      rep.simRigConfig = simRig;
       return reportCommand(o, sessionFile, outFile, rep);
     }
     Settings settings;

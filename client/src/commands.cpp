@@ -793,11 +793,15 @@ int reportCommand(const Output& o, const std::string& sessionFile, const std::st
                      formatDuration(r.rigTimeS) + " vs " + formatDuration(r.fullPlanRigTimeS) + " for the FULL plan" +
                      (r.fullPlanExtrapolated ? " (extrapolated)" : "") +
                      (r.fullPlanRigTimeS > 0 ? " = " + fixed(r.rigTimeS / r.fullPlanRigTimeS, 2) + "×" : "");
-  if (r.accuracy)
-    text += "\naccuracy vs " + r.accuracy->material + ": PSNR measured " + fixed(r.accuracy->psnrMeasuredDb, 1) + " dB, reconstructed " +
-            (std::isfinite(r.accuracy->psnrReconstructedDb) ? fixed(r.accuracy->psnrReconstructedDb, 1) + " dB" : std::string("-")) +
-            "; relative RMSE " + fixed(r.accuracy->relativeRmseMeasured, 4) + " / " +
-            (std::isfinite(r.accuracy->relativeRmseReconstructed) ? fixed(r.accuracy->relativeRmseReconstructed, 4) : std::string("-"));
+  const auto accuracyLine = [](const AccuracyFigures& a) {
+    return "\naccuracy vs " + a.material + (a.scaleFitted ? " (fitted per-pair scale)" : " (no scale, sr^-1)") +
+           ": PSNR measured " + fixed(a.psnrMeasuredDb, 1) + " dB, reconstructed " +
+           (std::isfinite(a.psnrReconstructedDb) ? fixed(a.psnrReconstructedDb, 1) + " dB" : std::string("-")) +
+           "; relative RMSE " + fixed(a.relativeRmseMeasured, 4) + " / " +
+           (std::isfinite(a.relativeRmseReconstructed) ? fixed(a.relativeRmseReconstructed, 4) : std::string("-"));
+  };
+  if (r.accuracy) text += accuracyLine(*r.accuracy);
+  if (r.accuracyFittedScale) text += accuracyLine(*r.accuracyFittedScale);
   o.print(text);
   return kExitOk;
 }

@@ -9,8 +9,10 @@
 //   report.json       the ReportResult
 //
 // Images carry no text: captions, axes, ranges and colour legends are HTML next to them.
-// Accuracy: the table is uncalibrated (f up to a per-pair scale s), so s is fitted per pair by
-// least squares over the measured bins (s = Σ f·t / Σ t²) and f/s is compared with the truth t.
+// Accuracy: a calibrated table (sr⁻¹) is compared with the truth t as it stands; an uncalibrated
+// one (f up to a per-pair scale s) after s is fitted per pair by least squares over the measured
+// bins (s = Σ f·t / Σ t²), f/s against t. The calibrated table also gets the fitted-scale figure,
+// labelled, beside its own.
 #include <algorithm>
 #include <array>
 #include <cctype>
@@ -36,6 +38,8 @@
 #include "brrdf/core/table.hpp"
 #include "brrdf/sim/ground_truth.hpp"
 #include "brrdf/sim/material_file.hpp"
+#include "brrdf/sim/render.hpp"
+#include "brrdf/sim/rig_config.hpp"
 #include "brrdf/store/session_file.hpp"
 #include "brrdf/client/output.hpp"
 #include "brrdf/v1/plan.pb.h"
@@ -256,7 +260,8 @@ struct Truth {
   std::vector<std::vector<float>> value;  // [pair][bin], the file's pair order; 0 below the horizon
 };
 
-Truth computeTruth(const Session& s, const std::string& name, const fs::path& materialsDir) {
+Truth computeTruth(const Session& s, const std::string& name, const fs::path& materialsDir, const sim::SimRigConfig& rig,
+                   sim::TruthCrosstalk crosstalk) {
   sim::Material material = [&] {
     try {
       return sim::loadMaterial(name, materialsDir);
@@ -269,9 +274,16 @@ Truth computeTruth(const Session& s, const std::string& name, const fs::path& ma
     throw std::runtime_error("ground truth for " + s.file.string() +
                              ": the pairs do not lie on uniform wavelength grids");
   const PairSet pairSet(*exGrid, *emGrid);
-  // The default band model (core FilterBand shape, flat source and QE): the rig's exact bands are
-  // not in the file; the per-pair scale fit absorbs what differs on the diagonal.
-  const sim::GroundTruth truth(std::move(material), pairSet, sim::makeBandSet(pairSet));
+  // The bands brrdf-sim measures each pair through (its filters, source, QE and LEDs): what a
+  // calibrated table is in sr⁻¹ of.
+  const BandSet bands = [&] {
+    try {
+      return sim::Renderer(rig, material, 1).bandSet(pairSet);
+    } catch (const std::exception& e) {
+      throw std::runtime_error("ground truth for " + s.file.string() + ": " + e.what());
+    }
+  }();
+  const sim::GroundTruth truth(std::move(material), pairSet, bands, crosstalk);
   const AngularBinning binning(s.n);
   const BinnedTable table = truth.table(binning);
   Truth t;
@@ -313,9 +325,10 @@ struct ErrorSum {
   }
 };
 
-AccuracyFigures computeAccuracy(const Session& s, const Truth& truth, std::vector<double>& scales) {
+AccuracyFigures computeAccuracy(const Session& s, const Truth& truth, bool fitScale, std::vector<double>& scales) {
   AccuracyFigures a;
   a.material = truth.material;
+  a.scaleFitted = fitScale;
   ErrorSum measuredAll, reconstructedAll;
   scales.assign(s.pairs, kNaN);
   for (std::size_t p = 0; p < s.pairs; ++p) {
@@ -329,7 +342,7 @@ AccuracyFigures computeAccuracy(const Session& s, const Truth& truth, std::vecto
       ft += double{s.mean(p, b)} * t;
       tt += t * t;
     }
-    const double scale = tt > 0 ? ft / tt : kNaN;
+    const double scale = !fitScale ? 1.0 : tt > 0 ? ft / tt : kNaN;
     pa.scale = scale;
     ErrorSum measured, reconstructed;
     if (scale > 0 && std::isfinite(scale)) {
@@ -523,11 +536,26 @@ ReportResult writeReport(const std::filesystem::path& sessionFile, const std::fi
       }
     }
   }
+  // A calibrated table is in sr⁻¹ with the crosstalk's leak removed: compared as it stands.
+  const bool calibrated = !s.summary.metadata.calibrationPath.empty();
   std::optional<Truth> truth;
   std::vector<double> scales(s.pairs, kNaN);
   if (truthName) {
-    truth = computeTruth(s, *truthName, materialsDir);
-    result.accuracy = computeAccuracy(s, *truth, scales);
+    const sim::SimRigConfig simRig = [&] {
+      if (options.simRigConfig.empty()) return sim::SimRigConfig::defaults();
+      try {
+        return sim::loadSimRigConfig(options.simRigConfig);
+      } catch (const std::exception& e) {
+        throw std::runtime_error("--sim-rig " + options.simRigConfig.string() + ": " + e.what());
+      }
+    }();
+    truth = computeTruth(s, *truthName, materialsDir, simRig,
+                         calibrated ? sim::TruthCrosstalk::kCrosstalkRemoved : sim::TruthCrosstalk::kAsMeasured);
+    result.accuracy = computeAccuracy(s, *truth, !calibrated, scales);
+    if (calibrated) {
+      std::vector<double> fitted;
+      result.accuracyFittedScale = computeAccuracy(s, *truth, true, fitted);
+    }
   }
 
   // --- rig time -------------------------------------------------------------------------------
@@ -593,11 +621,15 @@ ReportResult writeReport(const std::filesystem::path& sessionFile, const std::fi
       }
       matricesHtml += "<figcaption><b>" + html(g.label) + "</b> geometry, " + html(where) + "; " +
                       std::to_string(g.coverage) + " of " + std::to_string(s.pairs) +
-                      " pairs have data here. " + (truth ? "Left: the table; right: the ground truth × the "
-                                                          "fitted per-pair scale, same colour scale. " : "") +
-                      matrixAxesHtml(s) + " Values: the table mean (uncalibrated, DN/s per geometric unit), "
-                      "log scale over 4 decades." +
-                      legendHtml(false, fmt(scale.min(), 3), fmt(scale.max, 3), "log₁₀ scale, DN/s") +
+                      " pairs have data here. " +
+                      (truth ? std::string(calibrated ? "Left: the table; right: the ground truth, same colour scale. "
+                                                      : "Left: the table; right: the ground truth × the fitted per-pair "
+                                                        "scale, same colour scale. ")
+                             : std::string()) +
+                      matrixAxesHtml(s) +
+                      (calibrated ? " Values: the table mean (calibrated, sr⁻¹), log scale over 4 decades."
+                                  : " Values: the table mean (uncalibrated, DN/s per geometric unit), log scale over 4 decades.") +
+                      legendHtml(false, fmt(scale.min(), 3), fmt(scale.max, 3), calibrated ? "log₁₀ scale, sr⁻¹" : "log₁₀ scale, DN/s") +
                       "</figcaption></figure>\n";
     }
     if (geometries.empty()) matricesHtml = "<p>No bin has data.</p>";
@@ -738,16 +770,24 @@ ReportResult writeReport(const std::filesystem::path& sessionFile, const std::fi
     std::string sec = std::string("<h2>") + (truth ? "Accuracy" : "Table slice") + "</h2>\n";
     if (result.accuracy) {
       const AccuracyFigures& a = *result.accuracy;
-      sec += "<p>Against the ground truth of the simulator material <b>" + html(a.material) +
-             "</b> at the bin centres, after fitting one positive scale per pair (least squares over "
-             "its measured bins): the table is uncalibrated. PSNR peak = the largest truth value among "
-             "the compared entries.</p>\n<table><tr><th></th><th>entries (pair × bin)</th><th>PSNR</th>"
-             "<th>relative RMSE ‖f − t‖/‖t‖</th></tr>\n"
-             "<tr><td>measured (state 1)</td><td>" + std::to_string(a.measuredBins) + "</td><td>" +
-             fmtFixed(a.psnrMeasuredDb, 2) + " dB</td><td>" + fmt(a.relativeRmseMeasured, 4) + "</td></tr>\n"
-             "<tr><td>reconstructed (state 3)</td><td>" + std::to_string(a.reconstructedBins) + "</td><td>" +
-             fmtFixed(a.psnrReconstructedDb, 2) + " dB</td><td>" + fmt(a.relativeRmseReconstructed, 4) +
-             "</td></tr></table>\n";
+      const auto figuresRows = [](const AccuracyFigures& x, const std::string& label) {
+        return "<tr><td>" + label + ", measured (state 1)</td><td>" + std::to_string(x.measuredBins) + "</td><td>" +
+               fmtFixed(x.psnrMeasuredDb, 2) + " dB</td><td>" + fmt(x.relativeRmseMeasured, 4) + "</td></tr>\n"
+               "<tr><td>" + label + ", reconstructed (state 3)</td><td>" + std::to_string(x.reconstructedBins) +
+               "</td><td>" + fmtFixed(x.psnrReconstructedDb, 2) + " dB</td><td>" + fmt(x.relativeRmseReconstructed, 4) +
+               "</td></tr>\n";
+      };
+      sec += "<p>Against the ground truth of the simulator material <b>" + html(a.material) + "</b> at the bin centres" +
+             (a.scaleFitted ? ", after fitting one positive scale per pair (least squares over its measured bins): the "
+                              "table is uncalibrated."
+                            : ", the table as it stands (calibrated, sr⁻¹, no fitted scale) against the truth freed of "
+                              "the filters' crosstalk as the calibration frees the table; beside it, labelled, the "
+                              "figure after a fitted per-pair scale.") +
+             " PSNR peak = the largest truth value among the compared entries.</p>\n<table><tr><th></th>"
+             "<th>entries (pair × bin)</th><th>PSNR</th><th>relative RMSE ‖f − t‖/‖t‖</th></tr>\n" +
+             figuresRows(a, a.scaleFitted ? "fitted per-pair scale" : "no scale (sr⁻¹)") +
+             (result.accuracyFittedScale ? figuresRows(*result.accuracyFittedScale, "fitted per-pair scale") : std::string()) +
+             "</table>\n";
       sec += "<details><summary>per pair</summary><table><tr><th>λi nm</th><th>λo nm</th><th>scale</th>"
              "<th>measured</th><th>PSNR</th><th>rel. RMSE</th><th>reconstructed</th><th>PSNR</th>"
              "<th>rel. RMSE</th></tr>\n";
@@ -768,10 +808,11 @@ ReportResult writeReport(const std::filesystem::path& sessionFile, const std::fi
            "): rows θh " + deg(lo.thetaHRad) + " … " + deg(hi.thetaHRad) +
            " (bin centres, square-root spacing, top → bottom), columns θd " + deg(lo.thetaDRad) + " … " +
            deg(hi.thetaDRad) + " (left → right). " +
-           (truth ? "Left: the table ÷ the fitted scale; middle: the ground truth; right: bin states."
-                  : "Left: the table mean (uncalibrated); right: bin states.") +
+           (truth ? (calibrated ? "Left: the table; middle: the ground truth; right: bin states."
+                                : "Left: the table ÷ the fitted scale; middle: the ground truth; right: bin states.")
+                  : (calibrated ? "Left: the table mean (sr⁻¹); right: bin states." : "Left: the table mean (uncalibrated); right: bin states.")) +
            " Grey: empty bin. Log scale over 3 decades." +
-           legendHtml(false, fmt(scale.min(), 3), fmt(scale.max, 3), truth ? "log₁₀ scale, sr⁻¹" : "log₁₀ scale, DN/s") +
+           legendHtml(false, fmt(scale.min(), 3), fmt(scale.max, 3), truth || calibrated ? "log₁₀ scale, sr⁻¹" : "log₁₀ scale, DN/s") +
            "<div class=\"legend\">states: <span class=\"sw\" style=\"background:" + detail::cssColour(stateColours[1]) +
            "\"></span>measured <span class=\"sw\" style=\"background:" + detail::cssColour(stateColours[2]) +
            "\"></span>filled <span class=\"sw\" style=\"background:" + detail::cssColour(stateColours[3]) +
@@ -801,7 +842,8 @@ ReportResult writeReport(const std::filesystem::path& sessionFile, const std::fi
     sec += "</div>\n<p>The table rendered on a sphere seen along the camera axis, light at β = " + fmt(beta, 4) +
            "° (the session's middle angle) in the turntable plane; per pixel the bin's bispectral sample "
            "times the illuminant, summed over λi, then CIE 1931 → sRGB with one exposure (99th percentile "
-           "of luminance → 1). The table is used uncalibrated, as the file holds it. Empty bins take the "
+           "of luminance → 1). The table is used as the file holds it (one exposure for the image, so a "
+           "calibration changes only its colour balance). Empty bins take the "
            "nearest bin with data; unlit pixels and the background are black.</p>\n";
     figures.push_back(sec);
   }
@@ -816,7 +858,6 @@ ReportResult writeReport(const std::filesystem::path& sessionFile, const std::fi
   }
 
   // What the table's units are, first in every output (docs/calibration.md).
-  const bool calibrated = !s.summary.metadata.calibrationPath.empty();
   result.calibration = calibrated ? "calibrated with " + s.summary.metadata.calibrationPath + " (SHA-256 " +
                                         s.summary.metadata.calibrationSha256 + "): the table is in sr^-1"
                                   : "uncalibrated: the session had no calibration — the table is in DN/s per unit of the "
@@ -845,9 +886,15 @@ ReportResult writeReport(const std::filesystem::path& sessionFile, const std::fi
       << ",\n  \"full_plan_extrapolated\": " << (result.fullPlanExtrapolated ? "true" : "false")
       << ",\n  \"estimated_rig_time_s\": " << jsonNumber(m.estimatedRigTimeS > 0 ? m.estimatedRigTimeS : kNaN)
       << ",\n  \"accuracy\": ";
-    if (result.accuracy) {
-      const AccuracyFigures& a = *result.accuracy;
-      j << "{\n    \"material\": " << jsonString(a.material) << ",\n    \"psnr_measured_db\": " << jsonNumber(a.psnrMeasuredDb)
+    const auto accuracyJson = [&j](const std::optional<AccuracyFigures>& maybe) {
+      if (!maybe) {
+        j << "null";
+        return;
+      }
+      const AccuracyFigures& a = *maybe;
+      j << "{\n    \"material\": " << jsonString(a.material)
+        << ",\n    \"scale\": " << jsonString(a.scaleFitted ? "fitted_per_pair" : "none")
+        << ",\n    \"psnr_measured_db\": " << jsonNumber(a.psnrMeasuredDb)
         << ",\n    \"psnr_reconstructed_db\": " << jsonNumber(a.psnrReconstructedDb)
         << ",\n    \"relative_rmse_measured\": " << jsonNumber(a.relativeRmseMeasured)
         << ",\n    \"relative_rmse_reconstructed\": " << jsonNumber(a.relativeRmseReconstructed)
@@ -864,9 +911,10 @@ ReportResult writeReport(const std::filesystem::path& sessionFile, const std::fi
           << ", \"measured_bins\": " << pa.measuredBins << ", \"reconstructed_bins\": " << pa.reconstructedBins << "}";
       }
       j << "\n    ]\n  }";
-    } else {
-      j << "null";
-    }
+    };
+    accuracyJson(result.accuracy);
+    j << ",\n  \"accuracy_fitted_scale\": ";
+    accuracyJson(result.accuracyFittedScale);
     j << ",\n  \"accuracy_note\": " << (truthNote.empty() ? "null" : jsonString(truthNote));
     j << ",\n  \"session\": {\n    \"file\": " << jsonString(sessionFile.string())
       << ",\n    \"session_id\": " << jsonString(m.sessionId) << ",\n    \"name\": " << jsonString(m.name)

@@ -179,13 +179,19 @@ std::optional<SpherePositionEstimate> estimateSpherePosition(const RigGeometry& 
   // (cosθi ≥ 0.3, cosθo ≥ 0.1) — a median, so a highlight does not raise it, and over the lit part
   // only, so a thin crescent (β = 150°) is not drowned by the shadowed disc.
   const SphereView view = computeSphereView(nominal);
-  std::vector<float> inside;
+  std::vector<float> inside, snr;
   for (std::size_t i = 0; i < view.mask.size(); ++i) {
     if (!view.mask[i] || !std::isfinite(rate[i])) continue;
-    if (view.cosThetaI[i] >= 0.3f && view.normal[i].dot(view.wo[i]) >= 0.1f) inside.push_back(rate[i]);
+    if (view.cosThetaI[i] >= 0.3f && view.normal[i].dot(view.wo[i]) >= 0.1f) {
+      inside.push_back(rate[i]);
+      snr.push_back(std::isfinite(variance[i]) && variance[i] > 0.0f ? rate[i] / std::sqrt(variance[i]) : 0.0f);
+    }
   }
   const double level = percentile(std::move(inside), 0.5);
   if (!(level > 0.0)) return std::nullopt;
+  // A noisy image (a short probe, a faint pair) would have its dim limb pixels below the noise:
+  // the first lit pixel then lies inside the outline and the fit reads an offset that is not there.
+  if (!(percentile(std::move(snr), 0.5) >= options.minBodySnr)) return std::nullopt;
   const double lit = options.minLevelFraction * level;
 
   // Scans one line from outside the outline inwards to the first lit pixel.
@@ -204,7 +210,16 @@ std::optional<SpherePositionEstimate> estimateSpherePosition(const RigGeometry& 
       if (!inImage(x, y) || !inImage(x - dx, y - dy)) continue;
       if (!isLit(at(x, y))) continue;
       // The two pixels outside must be measured (finite) and dark: the scan started outside.
-      if (!std::isfinite(rate[at(x - dx, y - dy)])) return;
+      const std::size_t out = at(x - dx, y - dy);
+      if (!std::isfinite(rate[out])) return;
+      // A sharp edge, not a dim limb drowned in noise: the pixel outside is background within
+      // 3σ, the lit one clear of its own noise by edgeSnr. Otherwise the true limb pixel may be
+      // the one outside, and the point would sit a pixel inwards.
+      const double sigmaOut = std::sqrt(std::max(0.0, static_cast<double>(variance[out])));
+      const double sigmaIn = std::sqrt(std::max(0.0, static_cast<double>(variance[at(x, y)])));
+      if (!(std::abs(static_cast<double>(rate[out])) <= 3.0 * sigmaOut) ||
+          !(static_cast<double>(rate[at(x, y)]) >= options.edgeSnr * sigmaIn))
+        return;
       if (inImage(x - 2 * dx, y - 2 * dy) && (!std::isfinite(rate[at(x - 2 * dx, y - 2 * dy)]) || isLit(at(x - 2 * dx, y - 2 * dy))))
         return;
       // The outline lies between the last dark and the first lit pixel centre: the midpoint is
@@ -283,6 +298,10 @@ std::optional<SpherePositionEstimate> estimateSpherePosition(const RigGeometry& 
   }
 
   SpherePositionEstimate e;
+  e.rmsResidualPx = cam.focalPx * std::sqrt(fit->residual.squaredNorm() / static_cast<double>(rays.size())) / sinAlpha0;
+  // Midpoints of a sharp edge scatter uniformly within ±½ px (RMS 0.29): much more and the points
+  // are not one outline at the config's size.
+  if (!(e.rmsResidualPx <= options.maxRmsResidualPx)) return std::nullopt;
   const Eigen::Vector3d lateral = distance * (fit->u - fit->u.dot(sight) * sight);
   // d(lateral)/d(a, b) = distance · [e₁ e₂] to first order.
   const Eigen::Matrix3d lateralCov = distance * distance * fit->basis * fit->covariance * fit->basis.transpose();
@@ -301,7 +320,6 @@ std::optional<SpherePositionEstimate> estimateSpherePosition(const RigGeometry& 
                               options.gridFloorPx / radiusPx) * kDegPerRad;
   e.lateralOffsetPx = lateral.norm() * cam.focalPx / distance;
   e.edgePoints = rays.size();
-  e.rmsResidualPx = cam.focalPx * std::sqrt(fit->residual.squaredNorm() / static_cast<double>(rays.size())) / sinAlpha0;
   e.arcDeg = arcDeg;
 
   // The depth from the free cone over the same points, where it is determined at all.

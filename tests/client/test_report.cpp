@@ -20,6 +20,8 @@
 #include "brrdf/core/table.hpp"
 #include "brrdf/sim/ground_truth.hpp"
 #include "brrdf/sim/material_file.hpp"
+#include "brrdf/sim/render.hpp"
+#include "brrdf/sim/rig_config.hpp"
 #include "brrdf/store/session_file.hpp"
 
 namespace fs = std::filesystem;
@@ -49,6 +51,10 @@ struct SampleSpec {
   bool simulatorDevices = true;
   double fullPlanRigTimeS = 0;
   bool pca = true;
+  /// A calibrated session: the file names a calibration, the table is the truth freed of the
+  /// crosstalk (in sr⁻¹) times calibrationError.
+  bool calibrated = false;
+  double calibrationError = 1.0;
 };
 
 struct Sample {
@@ -69,7 +75,12 @@ Sample writeSample(const fs::path& file, const SampleSpec& spec) {
   const brrdf::PairSet pairs = smallPairs();
   const brrdf::AngularBinning binning(spec.n);
   const brrdf::sim::Material material = brrdf::sim::loadMaterial(spec.material, kMaterials);
-  brrdf::BinnedTable truth = brrdf::sim::truthTable(material, pairs, binning, brrdf::sim::makeBandSet(pairs));
+  // The bands brrdf-sim's built-in rig measures through: what the report integrates its truth over.
+  const brrdf::BandSet bands = brrdf::sim::Renderer(brrdf::sim::SimRigConfig::defaults(), material, 1).bandSet(pairs);
+  brrdf::BinnedTable truth =
+      brrdf::sim::GroundTruth(material, pairs, bands,
+                              spec.calibrated ? brrdf::sim::TruthCrosstalk::kCrosstalkRemoved : brrdf::sim::TruthCrosstalk::kAsMeasured)
+          .table(binning);
 
   st::SessionMetadata m;
   m.sessionId = "report-test-" + spec.material;
@@ -93,6 +104,10 @@ Sample writeSample(const fs::path& file, const SampleSpec& spec) {
   m.frameWidthPx = 4;
   m.frameHeightPx = 4;
   m.fullPlanRigTimeS = spec.fullPlanRigTimeS;
+  if (spec.calibrated) {
+    m.calibrationPath = "/var/lib/brrdf/calibrations/cal-1.h5";
+    m.calibrationSha256 = std::string(64, 'a');
+  }
   auto w = st::SessionWriter::create(file, m);
 
   Sample sample{file, pairs, std::move(truth), {}};
@@ -113,7 +128,7 @@ Sample writeSample(const fs::path& file, const SampleSpec& spec) {
     std::size_t k = 0;
     for (std::size_t b = 0; b < bins; ++b) {
       if (sample.truth.state(p, b) != brrdf::BinState::kMeasured) continue;
-      const double t = double{sample.truth.stats(p, b).mean} * scaleOf(spec, p);
+      const double t = double{sample.truth.stats(p, b).mean} * scaleOf(spec, p) * spec.calibrationError;
       const bool reconstructed = spec.reconstructedEvery > 0 && (k++ % static_cast<std::size_t>(spec.reconstructedEvery)) == 1;
       slab.mean[b] = static_cast<float>(reconstructed ? t * (1.0 + spec.perturbation) : t);
       slab.state[b] = reconstructed ? 3 : 1;
@@ -264,6 +279,48 @@ TEST_CASE("report: exact truth × per-pair scale is recovered; perturbed reconst
   CHECK(r.rigTimeS == Approx(10.0 + 2.0 * pairs));
   CHECK(r.fullPlanExtrapolated);
   CHECK(r.fullPlanRigTimeS == Approx(2.0 * pairs * 2.0 + 10.0));
+}
+
+TEST_CASE("report: a calibrated table is scored as it stands, the fitted scale beside it", "[report]") {
+  const fs::path dir = freshDir("calibrated");
+  SampleSpec spec;
+  spec.scaled = false;
+  spec.calibrated = true;
+  spec.reconstructedEvery = 0;
+  spec.calibrationError = 1.02;  // the calibration's scale 2 % off
+  const Sample sample = writeSample(dir / "session.h5", spec);
+  const ReportResult r = brrdf::client::writeReport(sample.file, dir / "out", ReportOptions{});
+  REQUIRE(r.accuracy.has_value());
+  REQUIRE(r.accuracyFittedScale.has_value());
+  // No scale: the 2 % shows, every pair's s is 1.
+  CHECK_FALSE(r.accuracy->scaleFitted);
+  CHECK(r.accuracy->relativeRmseMeasured == Approx(0.02).epsilon(1e-3));
+  for (const auto& pa : r.accuracy->perPair) CHECK(pa.scale == 1.0);
+  // The fitted scale hides it: what a per-pair scale fit would have reported.
+  CHECK(r.accuracyFittedScale->scaleFitted);
+  CHECK(r.accuracyFittedScale->relativeRmseMeasured < 1e-5);
+  CHECK(r.accuracyFittedScale->perPair[0].scale == Approx(1.02).epsilon(1e-5));
+  CHECK(r.calibration.rfind("calibrated with /var/lib/brrdf/calibrations/cal-1.h5", 0) == 0);
+  CHECK_THAT(r.json, Catch::Contains("\"scale\": \"none\"") && Catch::Contains("\"accuracy_fitted_scale\": {") &&
+                         Catch::Contains("\"scale\": \"fitted_per_pair\""));
+  std::ifstream in(r.index);
+  const std::string html((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  CHECK_THAT(html, Catch::Contains("no scale (sr⁻¹)") && Catch::Contains("fitted per-pair scale"));
+
+  // The same table scored as uncalibrated would fit the 2 % away: the truth as measured then.
+  SampleSpec plain = spec;
+  plain.calibrated = false;
+  const Sample uncal = writeSample(dir / "uncalibrated.h5", plain);
+  const ReportResult u = brrdf::client::writeReport(uncal.file, dir / "out-uncal", ReportOptions{});
+  REQUIRE(u.accuracy.has_value());
+  CHECK(u.accuracy->scaleFitted);
+  CHECK_FALSE(u.accuracyFittedScale.has_value());
+  CHECK_THAT(u.json, Catch::Contains("\"accuracy_fitted_scale\": null"));
+
+  // A brrdf-sim rig config that is not there is named.
+  ReportOptions badRig;
+  badRig.simRigConfig = dir / "no-such-rig.toml";
+  CHECK_THROWS_WITH(brrdf::client::writeReport(sample.file, dir / "out-bad", badRig), Catch::Contains("--sim-rig") && Catch::Contains("no-such-rig.toml"));
 }
 
 TEST_CASE("report: the folder holds index.html, report.json and every PNG, with sane sizes", "[report]") {

@@ -205,6 +205,16 @@ TEST_CASE("no outline estimate where the limb is in shadow or the image is dark"
   const NoisyImage far = noisy(renderer.signalRate(stateAt(60.0, Eigen::Vector3d(12.0, 0.0, 0.0))), rng);
   const auto e = estimateSpherePosition(nominalAt(config, 60.0), far.rate, far.variance);
   CHECK((!e || e->tiltDeg > 5.0));  // if part of it is found, it is never called where it should be
+  // A noisy image (a short probe: SNR ~20 on the body) is no evidence either way.
+  {
+    NoisyImage probe = noisy(renderer.signalRate(stateAt(60.0)), rng);
+    std::normal_distribution<double> gauss(0.0, 1.0);
+    for (std::size_t i = 0; i < probe.rate.size(); ++i) {
+      probe.variance[i] = std::max(probe.variance[i], std::pow(0.05f * probe.rate[i], 2.0f)) + 1e-6f;
+      probe.rate[i] += static_cast<float>(std::sqrt(static_cast<double>(probe.variance[i])) * gauss(rng));
+    }
+    CHECK_FALSE(estimateSpherePosition(nominalAt(config, 60.0), probe.rate, probe.variance).has_value());
+  }
   const std::vector<float> wrongSize(10, 0.0f);
   CHECK_THROWS_AS(estimateSpherePosition(nominalAt(config, 60.0), wrongSize, wrongSize), InvalidInput);
 }

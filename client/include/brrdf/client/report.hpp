@@ -30,12 +30,15 @@ RenderResult renderSphere(const std::filesystem::path& sessionFile, const std::f
                           const RenderOptions& options);
 
 /// Accuracy against ground truth (simulator sessions), over bins with state measured (1) and
-/// reconstructed (3) separately, after the per-pair scale s(λi, λo) of the uncalibrated table
-/// is fitted (least squares on measured bins).
+/// reconstructed (3) separately. A calibrated table is compared as it stands (sr⁻¹, no scale)
+/// with the truth freed of the filters' crosstalk, as the calibration's correction frees the
+/// table; an uncalibrated one after a per-pair scale s(λi, λo) is fitted (least squares on the
+/// measured bins) against the truth as measured. The truth uses the bands brrdf-sim measures
+/// each pair through (its rig config: ReportOptions::simRigConfig).
 struct PairAccuracy {
   double excitationNm = 0;
   double emissionNm = 0;
-  double scale = 0;                   // fitted s: table ≈ s · truth (NaN when not fittable)
+  double scale = 0;                   // s: table ≈ s · truth (1 when not fitted; NaN when not fittable)
   double psnrMeasuredDb = 0;          // NaN when the pair has no such bins
   double psnrReconstructedDb = 0;
   double relativeRmseMeasured = 0;
@@ -46,6 +49,7 @@ struct PairAccuracy {
 
 struct AccuracyFigures {
   std::string material;               // the simulator material compared with
+  bool scaleFitted = false;           // s fitted per pair (false: the table as it stands, s = 1)
   double psnrMeasuredDb = 0;          // all pairs, measured bins
   double psnrReconstructedDb = 0;     // reconstructed bins (NaN when there are none)
   double relativeRmseMeasured = 0;    // ‖f − t‖ / ‖t‖ over measured bins
@@ -58,6 +62,9 @@ struct AccuracyFigures {
 struct ReportOptions {
   std::optional<std::string> truthMaterial;  // a simulator material name or .toml file; unset: auto
   std::filesystem::path materialsDir;        // where simulator materials live; empty: the default
+  /// The brrdf-sim rig config the session was captured on (its --rig file); empty: brrdf-sim's
+  /// built-in rig. Its bands are the ones the truth is integrated over.
+  std::filesystem::path simRigConfig;
 };
 
 struct ReportResult {
@@ -67,7 +74,12 @@ struct ReportResult {
   double rigTimeS = 0;                         // rig time the session spent (its steps)
   double fullPlanRigTimeS = 0;                 // what a FULL plan of the same angles/pairs would take
   bool fullPlanExtrapolated = false;           // the file did not record it: extrapolated from the steps
-  std::optional<AccuracyFigures> accuracy;     // set when ground truth is known
+  /// Set when ground truth is known: a calibrated table with no fitted scale, an uncalibrated
+  /// one with a fitted per-pair scale (AccuracyFigures::scaleFitted says which).
+  std::optional<AccuracyFigures> accuracy;
+  /// A calibrated table's figures after a fitted per-pair scale too, beside `accuracy`: what the
+  /// calibration's scale error costs (unset for an uncalibrated table).
+  std::optional<AccuracyFigures> accuracyFittedScale;
   /// What the report's first line says of the units: "uncalibrated: …" or "calibrated with …".
   std::string calibration;
   std::string json;                            // the whole result as JSON (also folder/report.json)

@@ -30,6 +30,16 @@ struct SpherePositionOptions {
   /// times its noise.
   double minLevelFraction = 0.05;
   double minSnr = 6.0;
+  /// The body's median SNR must reach this: in a noisier image (a short probe, a faint pair) the
+  /// dim limb pixels drown and the first lit pixel lies inside the outline.
+  double minBodySnr = 40.0;
+  /// An edge point needs its first lit pixel this far above its noise and the pixel outside it
+  /// within 3σ of the background: a limb too dim to tell from the noise is skipped, not read a
+  /// pixel inwards.
+  double edgeSnr = 12.0;
+  /// The fit's RMS residual may not exceed this (a sharp edge's midpoints scatter within ±½ px,
+  /// RMS 0.29): beyond it the points are not one outline of the config's size.
+  double maxRmsResidualPx = 0.5;
   /// The outline is searched within the nominal image radius ± this fraction of it (≥ 4 px): a
   /// sphere displaced further is not found (nullopt), never mistaken for something else.
   double searchMarginFraction = 0.1;
@@ -87,8 +97,9 @@ struct SpherePositionEstimate {
 /// cone to it. The edge point on each row and column is the midpoint of the last dark and the
 /// first lit pixel centre (lit: ≥ minLevelFraction of the level and minSnr σ), whatever the
 /// material does at grazing view.
-/// nullopt when the image cannot tell (the limb is in shadow, as at β ≈ 0; too little light;
-/// the sphere outside the search annulus). Throws InvalidInput when the spans do not have the
+/// nullopt when the image cannot tell (the limb is in shadow, as at β ≈ 0; too little light or a
+/// body SNR below minBodySnr; the sphere outside the search annulus; residuals beyond
+/// maxRmsResidualPx). Throws InvalidInput when the spans do not have the
 /// camera's size or the rig is invalid.
 [[nodiscard]] std::optional<SpherePositionEstimate> estimateSpherePosition(const RigGeometry& nominal,
                                                                            std::span<const float> rate,
