@@ -18,6 +18,7 @@
 #include "brrdf/core/hdr.hpp"
 #include "brrdf/core/rusinkiewicz.hpp"
 #include "brrdf/core/table.hpp"
+#include "brrdf/core/sphere_check.hpp"
 #include "brrdf/core/turntable_check.hpp"
 
 namespace {
@@ -186,6 +187,30 @@ void BM_TurntableAngleCheck(benchmark::State& state) {
   state.counters["band_px"] = static_cast<double>(pixels);
 }
 BENCHMARK(BM_TurntableAngleCheck)->Arg(255)->Arg(1360)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+// The run engine's sphere-position check on the same image: its lit limb found and fitted
+// (core/sphere_check.hpp), once per angle beside the angle check.
+void BM_SpherePositionCheck(benchmark::State& state) {
+  brrdf::RigGeometry rig = brrdf::RigGeometry::defaultRig(50.0);
+  rig.camera = rig.camera.resizedTo(static_cast<int>(state.range(0)), static_cast<int>(state.range(0) * 1024 / 1360));
+  const brrdf::SphereView view = brrdf::computeSphereView(rig);
+  const std::vector<float> g = brrdf::computeGeometricFactor(rig, view, 0.0);
+  std::mt19937 rng(1);
+  std::normal_distribution<float> normal;
+  std::vector<float> rate(g.size()), variance(g.size());
+  for (std::size_t i = 0; i < g.size(); ++i) {
+    variance[i] = 1e4f * g[i] * 2.0f + 100.0f;
+    rate[i] = 1e4f * g[i] + std::sqrt(variance[i]) * normal(rng);
+  }
+  std::size_t points = 0;
+  for (auto _ : state) {
+    const auto e = brrdf::estimateSpherePosition(rig, rate, variance);
+    points = e ? e->edgePoints : 0;
+    benchmark::DoNotOptimize(e);
+  }
+  state.counters["edge_points"] = static_cast<double>(points);
+}
+BENCHMARK(BM_SpherePositionCheck)->Arg(255)->Arg(1360)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 // ---------------------------------------------------------------------------------------------
 void BM_AccumulatePair64(benchmark::State& state) {
