@@ -259,6 +259,7 @@ DaemonConfig parseDaemonConfig(std::string_view text, const std::filesystem::pat
   if (!c.authTokenFile.empty())
     c.authTokens = parseTokenFile(readFile(c.authTokenFile, "token file named by auth.token_file"), c.authTokenFile);
 
+  c.daemonConfigToml = std::string(text);
   c.rigConfigToml = readFile(c.rigConfigPath, "rig config named by rig.config");
   hal::Result<hal::RigConfig> rigConfig = hal::parseRigConfig(c.rigConfigToml, c.rigConfigPath.string());
   if (!rigConfig.ok()) throw ConfigError(rigConfig.error().what());

@@ -259,6 +259,7 @@ ApiResult<SessionInfo> SessionManager::create(const std::string& name, const std
   meta.createdUtc = utcNow();
   meta.planJson = planJson;
   meta.rigConfigToml = config_.rigConfigToml;
+  meta.daemonConfigToml = config_.daemonConfigToml;
   const auto identify = [&](const char* role, auto* device) {
     store::DeviceRecord d;
     d.role = role;

@@ -359,6 +359,10 @@ void writeLayout(const Context& ctx, hid_t file, const SessionMetadata& m, const
            "The acquisition plan (brrdf.v1.Plan) as protobuf JSON.");
   describe(ctx, makeScalarString(ctx, file, "/metadata/rig_config_toml", m.rigConfigToml).get(),
            "The rig configuration the daemon ran with, verbatim TOML.");
+  if (!m.daemonConfigToml.empty())
+    describe(ctx, makeScalarString(ctx, file, "/metadata/daemon_config_toml", m.daemonConfigToml).get(),
+             "The daemon configuration (brrdfd.toml) the session ran with, verbatim TOML: its [sensor] section is "
+             "the noise model the HDR merge weighted the frames with.");
   if (m.calibrationPath.empty()) {
     writeStringAttr(ctx, file, "calibration", "uncalibrated");
   } else {
@@ -498,6 +502,8 @@ SessionMetadata readMetadata(const Context& ctx, hid_t file, const Types& types)
   m.fullPlanRigTimeS = readOptionalDoubleAttr(ctx, file, "full_plan_rig_time_s", 0.0);
   m.planJson = readScalarString(ctx, file, "/metadata/plan_json");
   m.rigConfigToml = readScalarString(ctx, file, "/metadata/rig_config_toml");
+  if (H5Lexists(file, "/metadata/daemon_config_toml", H5P_DEFAULT) > 0)
+    m.daemonConfigToml = readScalarString(ctx, file, "/metadata/daemon_config_toml");
   if (H5Lexists(file, "/calibration", H5P_DEFAULT) > 0) {
     Id g = ctx.own(H5Gopen2(file, "/calibration", H5P_DEFAULT), H5Gclose, "opening /calibration");
     m.calibrationPath = readStringAttr(ctx, g.get(), "path");

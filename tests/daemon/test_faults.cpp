@@ -48,6 +48,9 @@ int countNotices(const v1::Session& s, v1::Notice::Severity severity, const std:
 void checkCompleteFile(const std::filesystem::path& file, std::size_t steps = 13, std::size_t exposures = 3) {
   store::SessionReader reader = store::SessionReader::open(file);
   const store::SessionSummary summary = reader.summary();
+  // The daemon config the merge ran with is in the file, verbatim (docs/file-format.md).
+  CHECK_THAT(summary.metadata.daemonConfigToml, Catch::Matchers::Contains("[storage]"));
+  CHECK(summary.metadata.daemonConfigToml.find("[rig]") != std::string::npos);
   CHECK(summary.frameCount == steps * exposures);
   REQUIRE(summary.steps.size() == steps);
   for (std::size_t i = 0; i < summary.steps.size(); ++i) CHECK(summary.steps[i].step == i);

@@ -41,6 +41,7 @@ st::SessionMetadata metadata() {
   m.createdUtc = "2026-12-13T12:00:00Z";
   m.planJson = R"({"pairs":[1,2]})";
   m.rigConfigToml = "[camera]\nuri = \"sim://\"\n";
+  m.daemonConfigToml = "[rig]\nconfig = \"rig.toml\"\n[sensor]\ngain_e_per_dn = 0.5\n";
   m.devices = {{"camera", "SimCam", "SN1", "fw 1.2", "sim://camera"},
                {"turntable", "SimTT", "SN2", "fw 3", "sim://turntable"}};
   m.excitationNm = {400.0, 500.0, 600.0};
@@ -267,6 +268,7 @@ TEST_CASE("a session round trips exactly: metadata, frames, steps, table, states
   CHECK(g.createdUtc == m.createdUtc);
   CHECK(g.planJson == m.planJson);
   CHECK(g.rigConfigToml == m.rigConfigToml);
+  CHECK(g.daemonConfigToml == m.daemonConfigToml);
   REQUIRE(g.devices.size() == 2);
   CHECK(g.devices[1].role == "turntable");
   CHECK(g.devices[1].model == "SimTT");
@@ -318,6 +320,15 @@ TEST_CASE("a session round trips exactly: metadata, frames, steps, table, states
   CHECK(p.basis == pca.basis);
   CHECK(p.eigenvalues == pca.eigenvalues);
   CHECK(p.selectedPairs == pca.selectedPairs);
+}
+
+TEST_CASE("a writer without a daemon config writes no /metadata/daemon_config_toml, and it reads back empty", "[store]") {
+  const auto file = freshPath("no-daemon-config.h5");
+  st::SessionMetadata m = metadata();
+  m.daemonConfigToml.clear();  // an in-process run, or a file from before it was recorded
+  { auto w = st::SessionWriter::create(file, m); }
+  CHECK(st::SessionReader::open(file).summary().metadata.daemonConfigToml.empty());
+  CHECK(st::SessionReader::open(file).summary().metadata.rigConfigToml == m.rigConfigToml);
 }
 
 TEST_CASE("writePca replaces the previous PCA, also with fewer components, while SWMR writing", "[store]") {

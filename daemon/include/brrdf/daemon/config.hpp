@@ -30,6 +30,9 @@ struct AuthToken {
 struct DaemonConfig : EngineConfig {
   std::filesystem::path rigConfigPath;   ///< [rig] config, relative to brrdfd.toml's folder
   std::string rigConfigToml;             ///< its text, recorded in every session file
+  /// brrdfd.toml's own text, recorded in every session file: its [sensor] values are the noise
+  /// model the HDR merge used. Paths only (TLS key, token file), never their contents.
+  std::string daemonConfigToml;
   std::filesystem::path storageDir = "/var/lib/brrdf/sessions";  ///< [storage] dir
   store::FrameCompression frameCompression = store::FrameCompression::kNone;  ///< [storage] frame_compression
   std::string listenTcp = "127.0.0.1:50151";  ///< [listen] tcp ("" = none)

@@ -5,6 +5,7 @@
 //   /                      attributes: format "brrdf-session", format_version 1, session_id, name,
 //                          material, software_version, created_utc
 //   /metadata/plan_json, /metadata/rig_config_toml   scalar strings, written once
+//   /metadata/daemon_config_toml                     scalar string, when the writer had one
 //   /metadata/devices      compound (role, model, serial, firmware, uri), written once
 //   /pairs                 (P, 2) float64 [excitation_nm, emission_nm], attribute units "nm"
 //   /angles_deg            planned turntable angles, float64
@@ -61,6 +62,9 @@ struct SessionMetadata {
   std::string createdUtc;        ///< ISO 8601
   std::string planJson;          ///< the brrdf.v1.Plan as protobuf JSON
   std::string rigConfigToml;     ///< the rig config the daemon ran with, verbatim
+  /// The daemon config (brrdfd.toml) it ran with, verbatim: the [sensor] noise model of the HDR
+  /// merge among it. Empty in files written before it was recorded (and by in-process runs).
+  std::string daemonConfigToml;
   std::vector<DeviceRecord> devices;
   std::vector<double> excitationNm;  ///< pair p = (excitationNm[p], emissionNm[p])
   std::vector<double> emissionNm;
