@@ -164,23 +164,34 @@ void BM_BinIndexImage(benchmark::State& state) {
 BENCHMARK(BM_BinIndexImage)->Arg(32)->Arg(64)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 // ---------------------------------------------------------------------------------------------
-// The run engine's turntable-angle check, once per angle: a Lambertian sphere at β = 50° with
-// shot and read noise, at the width given (the full 1360 × 1024 sensor and the campaign's 255).
-void BM_TurntableAngleCheck(benchmark::State& state) {
-  brrdf::RigGeometry rig = brrdf::RigGeometry::defaultRig(50.0);
-  rig.camera = rig.camera.resizedTo(static_cast<int>(state.range(0)), static_cast<int>(state.range(0) * 1024 / 1360));
-  const brrdf::SphereView view = brrdf::computeSphereView(rig);
-  const std::vector<float> g = brrdf::computeGeometricFactor(rig, view, 0.0);
+// A Lambertian sphere at β = 50° with shot and read noise, at the width given (the full
+// 1360 × 1024 sensor and the campaign's 255): the image both geometric checks read.
+struct CheckImage {
+  brrdf::RigGeometry rig;
+  std::vector<float> rate, variance;
+};
+
+CheckImage checkImage(int widthPx) {
+  CheckImage im{brrdf::RigGeometry::defaultRig(50.0), {}, {}};
+  im.rig.camera = im.rig.camera.resizedTo(widthPx, widthPx * 1024 / 1360);
+  const std::vector<float> g = brrdf::computeGeometricFactor(im.rig, brrdf::computeSphereView(im.rig), 0.0);
   std::mt19937 rng(1);
   std::normal_distribution<float> normal;
-  std::vector<float> rate(g.size()), variance(g.size());
+  im.rate.resize(g.size());
+  im.variance.resize(g.size());
   for (std::size_t i = 0; i < g.size(); ++i) {
-    variance[i] = 1e4f * g[i] * 2.0f + 100.0f;
-    rate[i] = 1e4f * g[i] + std::sqrt(variance[i]) * normal(rng);
+    im.variance[i] = 1e4f * g[i] * 2.0f + 100.0f;
+    im.rate[i] = 1e4f * g[i] + std::sqrt(im.variance[i]) * normal(rng);
   }
+  return im;
+}
+
+// The run engine's turntable-angle check, once per angle.
+void BM_TurntableAngleCheck(benchmark::State& state) {
+  const CheckImage im = checkImage(static_cast<int>(state.range(0)));
   std::size_t pixels = 0;
   for (auto _ : state) {
-    const auto e = brrdf::estimateTurntableAngle(rig, rate, variance);
+    const auto e = brrdf::estimateTurntableAngle(im.rig, im.rate, im.variance);
     pixels = e ? e->pixels : 0;
     benchmark::DoNotOptimize(e);
   }
@@ -191,20 +202,10 @@ BENCHMARK(BM_TurntableAngleCheck)->Arg(255)->Arg(1360)->Unit(benchmark::kMillise
 // The run engine's sphere-position check on the same image: its lit limb found and fitted
 // (core/sphere_check.hpp), once per angle beside the angle check.
 void BM_SpherePositionCheck(benchmark::State& state) {
-  brrdf::RigGeometry rig = brrdf::RigGeometry::defaultRig(50.0);
-  rig.camera = rig.camera.resizedTo(static_cast<int>(state.range(0)), static_cast<int>(state.range(0) * 1024 / 1360));
-  const brrdf::SphereView view = brrdf::computeSphereView(rig);
-  const std::vector<float> g = brrdf::computeGeometricFactor(rig, view, 0.0);
-  std::mt19937 rng(1);
-  std::normal_distribution<float> normal;
-  std::vector<float> rate(g.size()), variance(g.size());
-  for (std::size_t i = 0; i < g.size(); ++i) {
-    variance[i] = 1e4f * g[i] * 2.0f + 100.0f;
-    rate[i] = 1e4f * g[i] + std::sqrt(variance[i]) * normal(rng);
-  }
+  const CheckImage im = checkImage(static_cast<int>(state.range(0)));
   std::size_t points = 0;
   for (auto _ : state) {
-    const auto e = brrdf::estimateSpherePosition(rig, rate, variance);
+    const auto e = brrdf::estimateSpherePosition(im.rig, im.rate, im.variance);
     points = e ? e->edgePoints : 0;
     benchmark::DoNotOptimize(e);
   }

@@ -43,13 +43,6 @@ std::optional<ConeSolve> solveCone(const std::vector<Eigen::Vector3d>& rays) {
   return s;
 }
 
-/// A residual of r·w = 1 as an angle off the cone, in pixels: d(r·w)/dθ = |w| sin α.
-double residualPx(double residual, const Eigen::Vector3d& w, double focalPx) {
-  const double len = w.norm();
-  const double sinAlpha = std::sqrt(std::max(0.0, 1.0 - 1.0 / (len * len)));
-  return sinAlpha > 0.0 ? focalPx * residual / (len * sinAlpha) : std::abs(residual) * 1e12;
-}
-
 struct DirectionFit {
   Eigen::Vector3d u;                ///< unit direction to the centre
   Eigen::Matrix<double, 3, 2> basis;  ///< e₁, e₂ across the nominal line of sight
@@ -100,61 +93,16 @@ double percentile(std::vector<float> v, double q) {
   return static_cast<double>(v[static_cast<std::size_t>(k)]);
 }
 
-}  // namespace
-
-std::optional<Eigen::Vector3d> OutlineCone::centreMm(double radiusMm) const {
+/// The centre (camera frame, mm) of a sphere of radius radiusMm whose outline is the cone r·w = 1
+/// (w = c / cos α); nullopt when w is not a cone in front of the camera.
+std::optional<Eigen::Vector3d> coneCentreMm(const Eigen::Vector3d& w, double radiusMm) {
   const double len = w.norm();
   if (!w.allFinite() || !(len > 1.0) || !(w.z() > 0.0)) return std::nullopt;
-  const double cosAlpha = 1.0 / len;
-  const double sinAlpha = std::sqrt(1.0 - cosAlpha * cosAlpha);
+  const double sinAlpha = std::sqrt(1.0 - 1.0 / (len * len));
   return Eigen::Vector3d((radiusMm / sinAlpha) * (w / len));
 }
 
-std::optional<OutlineCone> fitOutlineCone(std::span<const Eigen::Vector2d> edgePointsPx,
-                                          const CameraIntrinsics& camera, bool rejectOutliers) {
-  if (!std::isfinite(camera.focalPx) || !(camera.focalPx > 0.0))
-    throw InvalidInput("fitOutlineCone: camera.focalPx must be finite and > 0, got " + std::to_string(camera.focalPx));
-  std::vector<Eigen::Vector3d> rays;
-  rays.reserve(edgePointsPx.size());
-  for (const Eigen::Vector2d& p : edgePointsPx) {
-    if (!p.allFinite()) return std::nullopt;
-    rays.push_back(camera.rayDirection(p.x(), p.y()));
-  }
-  std::optional<ConeSolve> s = solveCone(rays);
-  if (!s) return std::nullopt;
-  if (rejectOutliers) {
-    // Crossings that belong to something else (a speck of dust next to the limb, a reflection of
-    // the mount) sit far from the cone compared with the bulk of the points.
-    std::vector<double> px(rays.size());
-    for (std::size_t i = 0; i < rays.size(); ++i)
-      px[i] = std::abs(residualPx(s->residual(static_cast<Eigen::Index>(i)), s->w, camera.focalPx));
-    std::vector<double> sorted = px;
-    std::nth_element(sorted.begin(), sorted.begin() + static_cast<std::ptrdiff_t>(sorted.size() / 2), sorted.end());
-    const double limit = std::max(6.0 * sorted[sorted.size() / 2], 0.75);
-    std::vector<Eigen::Vector3d> kept;
-    for (std::size_t i = 0; i < rays.size(); ++i)
-      if (px[i] <= limit) kept.push_back(rays[i]);
-    if (kept.size() != rays.size()) {
-      rays = std::move(kept);
-      s = solveCone(rays);
-      if (!s) return std::nullopt;
-    }
-  }
-  const auto n = static_cast<double>(rays.size());
-  const double s2 = s->residual.squaredNorm() / std::max(1.0, n - 3.0);
-  OutlineCone cone;
-  cone.rays = rays;
-  cone.w = s->w;
-  cone.covariance = s2 * s->ataInverse;
-  cone.points = rays.size();
-  double sumPx2 = 0.0;
-  for (Eigen::Index i = 0; i < s->residual.size(); ++i) {
-    const double e = residualPx(s->residual(i), s->w, camera.focalPx);
-    sumPx2 += e * e;
-  }
-  cone.rmsResidualPx = std::sqrt(sumPx2 / n);
-  return cone;
-}
+}  // namespace
 
 std::optional<SpherePositionEstimate> estimateSpherePosition(const RigGeometry& nominal, std::span<const float> rate,
                                                              std::span<const float> variance,
@@ -326,16 +274,14 @@ std::optional<SpherePositionEstimate> estimateSpherePosition(const RigGeometry& 
   e.depthOffsetMm = std::nan("");
   e.sigmaDepthMm = std::numeric_limits<double>::infinity();
   if (const std::optional<ConeSolve> free = solveCone(rays)) {
-    const OutlineCone cone{.w = free->w, .covariance = Eigen::Matrix3d::Zero(), .rmsResidualPx = 0.0, .points = rays.size(), .rays = {}};
     const double s2 = free->residual.squaredNorm() / std::max(1.0, static_cast<double>(rays.size()) - 3.0);
-    if (const std::optional<Eigen::Vector3d> c = cone.centreMm(nominal.sphereRadiusMm)) {
+    if (const std::optional<Eigen::Vector3d> c = coneCentreMm(free->w, nominal.sphereRadiusMm)) {
+      // σ of the depth by a numerical Jacobian of the centre's depth in w.
       Eigen::RowVector3d jac;
       bool ok = true;
       for (int j = 0; j < 3 && ok; ++j) {
-        const double step = 1e-7 * cone.w.norm();
-        OutlineCone moved = cone;
-        moved.w(j) += step;
-        const std::optional<Eigen::Vector3d> cj = moved.centreMm(nominal.sphereRadiusMm);
+        const double step = 1e-7 * free->w.norm();
+        const std::optional<Eigen::Vector3d> cj = coneCentreMm(free->w + step * Eigen::Vector3d::Unit(j), nominal.sphereRadiusMm);
         ok = cj.has_value();
         if (ok) jac(j) = sight.dot(*cj - *c) / step;
       }

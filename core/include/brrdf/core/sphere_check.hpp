@@ -12,7 +12,6 @@
 #include <cstddef>
 #include <optional>
 #include <span>
-#include <vector>
 
 #include <Eigen/Core>
 
@@ -52,26 +51,6 @@ struct SpherePositionOptions {
   /// and 255×192 on the tuning trials, docs/calibration.md "Sphere position").
   double gridFloorPx = 0.05;
 };
-
-/// The cone of outline rays, r·w = 1 with w = c / cos α (c the unit direction to the sphere
-/// centre, α its angular radius), solved by least squares over edge points: exact for any field
-/// angle and any part of the outline. Covariance from the residuals.
-struct OutlineCone {
-  Eigen::Vector3d w;
-  Eigen::Matrix3d covariance;  ///< of w: s² (AᵀA)⁻¹, s² the residual variance
-  double rmsResidualPx = 0.0;  ///< RMS angular residual of the points, in pixels (focal × rad)
-  std::size_t points = 0;
-  std::vector<Eigen::Vector3d> rays;  ///< the unit rays of the points used (after rejection)
-  /// Sphere centre (camera frame, mm) for a sphere of radius radiusMm; nullopt when w is not a
-  /// cone in front of the camera.
-  [[nodiscard]] std::optional<Eigen::Vector3d> centreMm(double radiusMm) const;
-};
-
-/// Fits the cone to edge points (image px) of `camera`; with rejectOutliers, points beyond
-/// max(6 × the median |residual|, 0.75 px) are dropped and the cone refitted. nullopt for fewer
-/// than 8 points or a singular system.
-[[nodiscard]] std::optional<OutlineCone> fitOutlineCone(std::span<const Eigen::Vector2d> edgePointsPx,
-                                                        const CameraIntrinsics& camera, bool rejectOutliers);
 
 struct SpherePositionEstimate {
   Eigen::Vector3d centreMm = Eigen::Vector3d::Zero();   ///< camera frame: where the outline puts the sphere
