@@ -47,7 +47,12 @@ Spread spreadOf(const store::TableSlab& slab) {
 }  // namespace
 
 TEST_CASE("a FULL plan runs end to end: every frame, step and bin in the file, Lambertian flat", "[daemon][gige]") {
-  DaemonFixture f("full");
+  // A stepped rig clock: the measured rig time is the devices' alone, as on hardware, however
+  // long the engine's image checks take (a Debug + ASan build adds seconds of think time a step,
+  // which a scaled clock would book as idle rig time).
+  sim::SimRigOptions options = smallSimOptions();
+  options.clockMode = sim::ClockMode::kStepped;
+  DaemonFixture f("full", options, "spectralon");
   Clients& c = *f.clients;
   grpc::Status status;
   v1::Session created = c.create(smallFullPlan(), "full", &status);
@@ -64,7 +69,7 @@ TEST_CASE("a FULL plan runs end to end: every frame, step and bin in the file, L
   CHECK(done.progress().steps_done() == 13);
   CHECK(done.progress().eta_s() == Approx(0).margin(1e-9));
   // The estimate is the rig's own clock model: the measured rig time agrees with it.
-  CHECK(done.progress().rig_time_spent_s() == Approx(created.estimate().rig_time_s()).epsilon(0.15));
+  CHECK(done.progress().rig_time_spent_s() == Approx(created.estimate().rig_time_s()).epsilon(0.05));
 
   store::SessionReader reader = store::SessionReader::open(done.file_path());
   const store::SessionSummary summary = reader.summary();
