@@ -16,6 +16,14 @@ target_link_libraries(brrdf_daemon
   PUBLIC brrdf::acquisition brrdf::core brrdf::hal brrdf::store brrdf::proto gRPC::grpc++_reflection brrdf::options
   PRIVATE spdlog::spdlog tomlplusplus::tomlplusplus OpenSSL::Crypto Threads::Threads)
 target_compile_definitions(brrdf_daemon PRIVATE BRRDF_VERSION="${PROJECT_VERSION}")
+# The source commit every session file records (software_commit), regenerated at each build.
+set(brrdf_build_info ${CMAKE_CURRENT_BINARY_DIR}/generated/brrdf_build_info.hpp)
+add_custom_target(brrdf_build_info
+  COMMAND ${CMAKE_COMMAND} -DSRC=${PROJECT_SOURCE_DIR} -DOUT=${brrdf_build_info} -P ${PROJECT_SOURCE_DIR}/cmake/build_info.cmake
+  BYPRODUCTS ${brrdf_build_info}
+  COMMENT "brrdf: source commit")
+add_dependencies(brrdf_daemon brrdf_build_info)
+target_include_directories(brrdf_daemon PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/generated)
 brrdf_optimize(brrdf_daemon)
 
 add_executable(brrdfd app/main.cpp)

@@ -2,7 +2,8 @@
 # the calibration file sessions reference.
 # FindHDF5 probes the HDF5 compiler wrapper with a C test program, so it needs C enabled.
 enable_language(C)
-find_package(HDF5 REQUIRED COMPONENTS C)
+# HL: the dimension-scale API (H5DS) the table's axes are attached with.
+find_package(HDF5 REQUIRED COMPONENTS C HL)
 # Visible everywhere: tests/store links it too (to inspect the filters of a written file).
 set_target_properties(HDF5::HDF5 PROPERTIES IMPORTED_GLOBAL TRUE)
 
@@ -13,5 +14,5 @@ add_library(brrdf_store STATIC
 add_library(brrdf::store ALIAS brrdf_store)
 target_include_directories(brrdf_store PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 # HDF5 stays an implementation detail: no HDF5 header appears in the public include dir.
-target_link_libraries(brrdf_store PRIVATE HDF5::HDF5 brrdf::options)
+target_link_libraries(brrdf_store PRIVATE HDF5::HDF5 ${HDF5_HL_LIBRARIES} brrdf::options)
 brrdf_optimize(brrdf_store)

@@ -319,12 +319,14 @@ struct RunEngine::Run {
     const std::uint64_t first = writer.summary().frameCount;
     devices.moveTo(step.turntableDeg);  // as the estimate has it: the series is taken at the first angle
     devices.selectSlot(config.rig.ledWheel.darkSlot);
+    const DeviceSequencer::ReadBack readBack = devices.readBack();
     std::map<double, std::vector<std::uint16_t>> taken;
     for (double us : step.exposuresUs) {
       checkStop();
       hal::Frame frame = devices.snap(us, widthPx, heightPx);
       store::FrameRecord rec{.step = step.index, .pairIndex = -1, .turntableDeg = devices.atDeg(), .exposureUs = us,
                              .dark = true, .cameraFrameId = frame.frameId, .rigTimeS = clock.nowS()};
+      recordReadBack(rec, frame, readBack);
       writer.appendFrame(rec, frame.pixels);
       taken[us] = std::move(frame.pixels);
     }
@@ -334,8 +336,19 @@ struct RunEngine::Run {
     darks = std::move(taken);
   }
 
+  /// The per-frame attributes of the file (areaDetector's NDAttributes): what the camera says
+  /// it exposed and its temperature, per frame; what the filters and the wheel said, per step.
+  void recordReadBack(store::FrameRecord& rec, const hal::Frame& frame, const DeviceSequencer::ReadBack& readBack) {
+    rec.exposureSetUs = frame.exposureUs > 0 ? frame.exposureUs : store::FrameRecord::kUnknown;
+    rec.cameraTemperatureC = devices.cameraTemperatureC();
+    rec.illuminationNm = readBack.illuminationNm;
+    rec.detectionNm = readBack.detectionNm;
+    rec.ledSlot = readBack.ledSlot;
+  }
+
   /// Exposes a bracket of `exposures` into `merger`, each frame journalled as it arrives.
   void expose(const ExecStep& step, const std::vector<double>& exposures, HdrMerger& merger) {
+    const DeviceSequencer::ReadBack readBack = devices.readBack();
     for (double us : exposures) {
       checkStop();
       auto dark = darks.find(us);
@@ -343,6 +356,7 @@ struct RunEngine::Run {
       hal::Frame frame = devices.snap(us, widthPx, heightPx);
       store::FrameRecord rec{.step = step.index, .pairIndex = step.pairIndex, .turntableDeg = step.turntableDeg,
                              .exposureUs = us, .dark = false, .cameraFrameId = frame.frameId, .rigTimeS = clock.nowS()};
+      recordReadBack(rec, frame, readBack);
       writer.appendFrame(rec, frame.pixels);
       merger.add(frame.pixels, dark->second, us);
     }

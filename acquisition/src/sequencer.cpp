@@ -85,6 +85,23 @@ void DeviceSequencer::selectPair(const WavelengthPair& pair) {
   tune(false, pair.emissionNm);
 }
 
+DeviceSequencer::ReadBack DeviceSequencer::readBack() {
+  ReadBack out;
+  if (hal::TunableFilter* f = rig_.illuminationFilter())
+    if (hal::Result<double> nm = f->wavelengthNm(); nm.ok()) out.illuminationNm = nm.value();
+  if (hal::TunableFilter* f = rig_.detectionFilter())
+    if (hal::Result<double> nm = f->wavelengthNm(); nm.ok()) out.detectionNm = nm.value();
+  if (hal::LedWheel* w = rig_.ledWheel())
+    if (hal::Result<int> slot = w->position(); slot.ok()) out.ledSlot = slot.value();
+  return out;
+}
+
+double DeviceSequencer::cameraTemperatureC() {
+  if (hal::Camera* c = rig_.camera())
+    if (hal::Result<std::optional<double>> t = c->temperatureC(); t.ok() && t.value()) return *t.value();
+  return kUnknown;
+}
+
 hal::SensorInfo DeviceSequencer::sensorInfo() {
   return call("camera", "reading the sensor size", [&] { return camera().sensorInfo(); }).value();
 }

@@ -6,9 +6,12 @@
 #include <ctime>
 #include <random>
 
+#include <unistd.h>
+
 #include <spdlog/spdlog.h>
 
 #include "brrdf/acquisition/calibration.hpp"
+#include "brrdf_build_info.hpp"
 #include "brrdf/daemon/calibrations.hpp"
 
 namespace brrdf::daemon {
@@ -40,6 +43,13 @@ std::string utcNow() {
   char text[64];
   std::strftime(text, sizeof text, "%Y-%m-%dT%H:%M:%SZ", &tm);
   return text;
+}
+
+/// This machine's name, for the session file's `host` ("" if the system will not say).
+std::string hostName() {
+  char name[256] = {};
+  if (gethostname(name, sizeof name - 1) != 0) return {};
+  return name;
 }
 
 /// "20261213-235931-977a": UTC time, then the millisecond and one random hex digit — ids sort
@@ -256,6 +266,8 @@ ApiResult<SessionInfo> SessionManager::create(const std::string& name, const std
   meta.name = name;
   meta.material = material;
   meta.softwareVersion = BRRDF_VERSION;
+  meta.softwareCommit = BRRDF_COMMIT;
+  meta.host = hostName();
   meta.createdUtc = utcNow();
   meta.planJson = planJson;
   meta.rigConfigToml = config_.rigConfigToml;

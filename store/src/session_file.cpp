@@ -5,6 +5,7 @@
 #include "brrdf/store/session_file.hpp"
 
 #include <hdf5.h>
+#include <hdf5_hl.h>
 #include <spawn.h>
 #include <sys/wait.h>
 
@@ -63,7 +64,8 @@ std::string canonicalKey(const std::filesystem::path& file) {
 constexpr std::size_t kTextBytes = 1024;    ///< decisions, notices, state reasons
 constexpr std::size_t kDeviceBytes = 256;   ///< each field of /metadata/devices
 constexpr hsize_t kRecordChunk = 256;       ///< rows per chunk of the 1-D record datasets
-constexpr int kFormatVersion = 1;
+constexpr int kFormatVersion = 2;
+constexpr int kOldestFormatVersion = 1;  ///< format 1: no /frames/attributes, a (P, B) table, integer states
 
 // ---- in-memory rows of the compound datasets -----------------------------------------------
 
@@ -133,8 +135,22 @@ Compound makeCompound(const Context& ctx, std::size_t rowSize, const std::vector
 
 struct Types {
   Compound frame, step, state, device;
+  Compound stateV1;       ///< format 1's /states: the state as a plain int32
+  Id sessionState;        ///< enum over int32: brrdf.v1.SessionState's names and values
+  Id binState;            ///< enum over uint8: a table bin's state
   Id text;  ///< fixed 1024-byte string
 };
+
+/// An HDF5 enum over `base` with these (name, value) members.
+template <typename T>
+Id makeEnum(const Context& ctx, hid_t base, std::initializer_list<std::pair<const char*, T>> members) {
+  Id type = ctx.own(H5Tenum_create(base), H5Tclose, "creating an enum type");
+  for (const auto& [name, value] : members) {
+    T v = value;
+    ctx.check(H5Tenum_insert(type.get(), name, &v), "building an enum type");
+  }
+  return type;
+}
 
 Types makeTypes(const Context& ctx) {
   Types t;
@@ -157,8 +173,21 @@ Types makeTypes(const Context& ctx) {
                          {"rig_time_start_s", offsetof(StepRow, rigTimeStartS), H5T_NATIVE_DOUBLE, H5T_IEEE_F64LE},
                          {"rig_time_end_s", offsetof(StepRow, rigTimeEndS), H5T_NATIVE_DOUBLE, H5T_IEEE_F64LE},
                          {"samples", offsetof(StepRow, samples), H5T_NATIVE_UINT64, H5T_STD_U64LE}});
+  // brrdf.v1.SessionState (proto/brrdf/v1/session.proto) and /table/state's codes, as names
+  // h5py and h5dump show. HDF5 converts between enums by name only (never to or from a plain
+  // integer), so each is read and written with an enum memory type of the same members.
+  t.sessionState = makeEnum<std::int32_t>(ctx, H5T_NATIVE_INT32,
+                                          {{"SESSION_STATE_UNSPECIFIED", 0}, {"CREATED", 1}, {"RUNNING", 2}, {"PAUSED", 3},
+                                           {"DONE", 4}, {"FAILED", 5}, {"CANCELLED", 6}});
+  t.binState = makeEnum<std::uint8_t>(ctx, H5T_NATIVE_UINT8,
+                                      {{"empty", 0}, {"measured", 1}, {"filled", 2}, {"reconstructed", 3}});
+  t.stateV1 = makeCompound(ctx, sizeof(StateRow),
+                           {{"state", offsetof(StateRow, state), H5T_NATIVE_INT32, H5T_STD_I32LE},
+                            {"rig_time_s", offsetof(StateRow, rigTimeS), H5T_NATIVE_DOUBLE, H5T_IEEE_F64LE},
+                            {"unix_time_s", offsetof(StateRow, unixTimeS), H5T_NATIVE_DOUBLE, H5T_IEEE_F64LE},
+                            {"reason", offsetof(StateRow, reason), t.text.get(), t.text.get()}});
   t.state = makeCompound(ctx, sizeof(StateRow),
-                         {{"state", offsetof(StateRow, state), H5T_NATIVE_INT32, H5T_STD_I32LE},
+                         {{"state", offsetof(StateRow, state), t.sessionState.get(), t.sessionState.get()},
                           {"rig_time_s", offsetof(StateRow, rigTimeS), H5T_NATIVE_DOUBLE, H5T_IEEE_F64LE},
                           {"unix_time_s", offsetof(StateRow, unixTimeS), H5T_NATIVE_DOUBLE, H5T_IEEE_F64LE},
                           {"reason", offsetof(StateRow, reason), t.text.get(), t.text.get()}});
@@ -176,8 +205,9 @@ FrameRow toRow(const FrameRecord& r) {
                   static_cast<std::uint8_t>(r.dark ? 1 : 0), r.cameraFrameId, r.rigTimeS};
 }
 FrameRecord fromRow(const FrameRow& r) {
-  return FrameRecord{r.step, r.pairIndex, r.turntableDeg, r.exposureUs, r.dark != 0, r.cameraFrameId,
-                     r.rigTimeS};
+  return FrameRecord{.step = r.step, .pairIndex = r.pairIndex, .turntableDeg = r.turntableDeg,
+                     .exposureUs = r.exposureUs, .dark = r.dark != 0, .cameraFrameId = r.cameraFrameId,
+                     .rigTimeS = r.rigTimeS};
 }
 StepRow toRow(const StepRecord& r) {
   return StepRow{r.step, r.pairIndex, r.turntableDeg, r.firstFrame, r.frameCount,
@@ -215,6 +245,38 @@ constexpr const char* kPcaMean = "/pca/mean";
 constexpr const char* kPcaBasis = "/pca/basis";
 constexpr const char* kPcaEigenvalues = "/pca/eigenvalues";
 constexpr const char* kPcaSelected = "/pca/selected_pairs";
+constexpr const char* kFrameAttributes = "/frames/attributes";
+
+/// The per-frame attributes (format 2), one 1-D dataset each under /frames/attributes, as
+/// areaDetector's NDFileHDF5 keeps NDAttributes: a row per frame, with the attribute's
+/// NDAttrName / NDAttrDescription / NDAttrSource / NDAttrSourceType and its units.
+struct FrameAttribute {
+  const char* path;
+  const char* ndName;
+  const char* units;
+  const char* description;
+  const char* source;
+  bool integer;  ///< int32 (else float64)
+  double FrameRecord::*real;
+  std::int32_t FrameRecord::*whole;
+};
+const std::array<FrameAttribute, 5> kFrameAttributeSet{{
+    {"/frames/attributes/exposure_time_us", "ExposureTime", "us",
+     "The exposure the camera reports it used (read back after setting it); /frames/index exposure_us is the one asked for.",
+     "camera: GenICam ExposureTime", false, &FrameRecord::exposureSetUs, nullptr},
+    {"/frames/attributes/camera_temperature_degC", "Temperature", "degC",
+     "The camera's sensor temperature when the frame was taken; NaN when the camera has no temperature sensor.",
+     "camera: GenICam DeviceTemperature", false, &FrameRecord::cameraTemperatureC, nullptr},
+    {"/frames/attributes/illumination_nm", "IlluminationWavelength", "nm",
+     "The illumination filter's wavelength as the filter reports it (read back once per step); NaN if it could not say.",
+     "illumination filter: wavelength query", false, &FrameRecord::illuminationNm, nullptr},
+    {"/frames/attributes/detection_nm", "DetectionWavelength", "nm",
+     "The detection filter's wavelength as the filter reports it (read back once per step); NaN if it could not say.",
+     "detection filter: wavelength query", false, &FrameRecord::detectionNm, nullptr},
+    {"/frames/attributes/led_slot", "LedSlot", "1",
+     "The LED wheel's slot (1-based) as the wheel reports it (read back once per step); -1 if it could not say.",
+     "LED wheel: position query", true, nullptr, &FrameRecord::ledSlot},
+}};
 
 struct ChunkedSpec {
   std::vector<hsize_t> dims, maxDims, chunk;
@@ -318,6 +380,65 @@ std::size_t binCount(int n) {
   return N * N * N;
 }
 
+/// Pair `pair`'s row of a /table dataset: (P, B) in format 1, (P, N, N, N) in format 2.
+std::pair<std::vector<hsize_t>, std::vector<hsize_t>> tableRow(std::size_t rank, std::size_t pair, int n) {
+  const auto N = static_cast<hsize_t>(n);
+  if (rank == 2) return {{static_cast<hsize_t>(pair), 0}, {1, N * N * N}};
+  return {{static_cast<hsize_t>(pair), 0, 0, 0}, {1, N, N, N}};
+}
+
+/// A 1-D attribute of fixed-length strings (NeXus' `axes`).
+void writeStringListAttr(const Context& ctx, hid_t obj, const char* name, const std::vector<std::string>& values) {
+  std::size_t width = 1;
+  for (const std::string& v : values) width = std::max(width, v.size() + 1);
+  Id type = h5::fixedString(ctx, width);
+  Id space = h5::dataspace(ctx, {static_cast<hsize_t>(values.size())});
+  std::vector<char> buf(width * values.size(), '\0');
+  for (std::size_t i = 0; i < values.size(); ++i) std::memcpy(buf.data() + i * width, values[i].data(), values[i].size());
+  Id attr = ctx.own(H5Acreate2(obj, name, type.get(), space.get(), H5P_DEFAULT, H5P_DEFAULT), H5Aclose,
+                    op("creating attribute", name));
+  ctx.check(H5Awrite(attr.get(), type.get(), buf.data()), op("writing attribute", name));
+}
+
+/// The table as NeXus NXdata with HDF5 dimension scales: /axes/excitation_nm and emission_nm on
+/// dimension 0 (the pair), the bin centres on 1–3; the axes linked into /table so NeXus readers
+/// find them beside the signal. Before SWMR writing starts: it adds attributes to both sides.
+void scaleTable(const Context& ctx, hid_t file) {
+  struct Scale {
+    const char* path;
+    const char* link;
+    const char* label;
+    unsigned dim;
+  };
+  const std::array<Scale, 5> scales{{{"/axes/excitation_nm", "/table/excitation_nm", "excitation_nm", 0},
+                                     {"/axes/emission_nm", "/table/emission_nm", "emission_nm", 0},
+                                     {"/axes/theta_h_deg", "/table/theta_h_deg", "theta_h_deg", 1},
+                                     {"/axes/theta_d_deg", "/table/theta_d_deg", "theta_d_deg", 2},
+                                     {"/axes/phi_d_deg", "/table/phi_d_deg", "phi_d_deg", 3}}};
+  const std::array<const char*, 4> dimLabels{"pair", "theta_h", "theta_d", "phi_d"};
+  std::vector<Id> axes;
+  for (const Scale& sc : scales) {
+    axes.push_back(openDataset(ctx, file, sc.path));
+    ctx.check(H5DSset_scale(axes.back().get(), sc.label), op("making a dimension scale of", sc.path));
+    ctx.check(H5Lcreate_hard(file, sc.path, file, sc.link, H5P_DEFAULT, H5P_DEFAULT), op("linking", sc.link));
+  }
+  for (const char* name : {kTableMean, kTableVariance, kTableCount, kTableState}) {
+    Id dset = openDataset(ctx, file, name);
+    for (std::size_t i = 0; i < scales.size(); ++i)
+      ctx.check(H5DSattach_scale(dset.get(), axes[i].get(), scales[i].dim), op("attaching dimension scales to", name));
+    for (unsigned d = 0; d < dimLabels.size(); ++d)
+      ctx.check(H5DSset_label(dset.get(), d, dimLabels[d]), op("labelling the dimensions of", name));
+  }
+  Id table = ctx.own(H5Gopen2(file, "/table", H5P_DEFAULT), H5Gclose, "opening /table");
+  writeStringAttr(ctx, table.get(), "NX_class", "NXdata");
+  writeStringAttr(ctx, table.get(), "signal", "mean");
+  writeStringListAttr(ctx, table.get(), "axes", {"excitation_nm", "theta_h_deg", "theta_d_deg", "phi_d_deg"});
+  for (const Scale& sc : scales) {
+    const std::string indices = std::string(sc.label) + "_indices";
+    writeIntAttr(ctx, table.get(), indices.c_str(), sc.dim);
+  }
+}
+
 void validateMetadata(const Context& ctx, const SessionMetadata& m) {
   if (m.excitationNm.empty()) ctx.reject("creating: metadata.excitationNm is empty (a session needs ≥ 1 pair)");
   if (m.excitationNm.size() != m.emissionNm.size())
@@ -345,7 +466,13 @@ void writeLayout(const Context& ctx, hid_t file, const SessionMetadata& m, const
   writeStringAttr(ctx, file, "name", m.name);
   writeStringAttr(ctx, file, "material", m.material);
   writeStringAttr(ctx, file, "software_version", m.softwareVersion);
+  writeStringAttr(ctx, file, "software_commit", m.softwareCommit);
+  writeStringAttr(ctx, file, "host", m.host);
   writeStringAttr(ctx, file, "created_utc", m.createdUtc);
+  // NeXus-style entry points (no NXentry: the layout is this project's, documented in
+  // docs/file-format.md): a NeXus viewer follows `default` to /table, an NXdata.
+  writeStringAttr(ctx, file, "NX_class", "NXroot");
+  writeStringAttr(ctx, file, "default", "table");
   writeIntAttr(ctx, file, "pair_count", static_cast<std::int64_t>(P));
   writeIntAttr(ctx, file, "table_resolution", m.tableResolution);
   writeIntAttr(ctx, file, "frame_width_px", m.frameWidthPx);
@@ -353,7 +480,7 @@ void writeLayout(const Context& ctx, hid_t file, const SessionMetadata& m, const
   writeDoubleAttr(ctx, file, "estimated_rig_time_s", m.estimatedRigTimeS);
   writeDoubleAttr(ctx, file, "full_plan_rig_time_s", m.fullPlanRigTimeS);
 
-  for (const char* g : {"/metadata", "/axes", "/frames", "/table", "/pca"}) makeGroup(ctx, file, g);
+  for (const char* g : {"/metadata", "/axes", "/frames", kFrameAttributes, "/table", "/pca"}) makeGroup(ctx, file, g);
 
   describe(ctx, makeScalarString(ctx, file, "/metadata/plan_json", m.planJson).get(),
            "The acquisition plan (brrdf.v1.Plan) as protobuf JSON.");
@@ -400,6 +527,10 @@ void writeLayout(const Context& ctx, hid_t file, const SessionMetadata& m, const
     }
     describe(ctx, makeFixed(ctx, file, "/pairs", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, {P, 2}, pairs.data()).get(),
              "Bispectral pairs: row p is [excitation_nm, emission_nm] of pair p.", "nm");
+    describe(ctx, makeFixed(ctx, file, "/axes/excitation_nm", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, {P}, m.excitationNm.data()).get(),
+             "Excitation wavelength of each pair (the table's first dimension; /pairs column 0).", "nm");
+    describe(ctx, makeFixed(ctx, file, "/axes/emission_nm", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, {P}, m.emissionNm.data()).get(),
+             "Emission wavelength of each pair (the table's first dimension; /pairs column 1).", "nm");
   }
   describe(ctx,
            makeFixed(ctx, file, "/angles_deg", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE,
@@ -439,10 +570,23 @@ void writeLayout(const Context& ctx, hid_t file, const SessionMetadata& m, const
            makeChunked(ctx, file, kPixels, H5T_STD_U16LE,
                        {{0, H, W}, {unlimited, H, W}, {1, H, W}, true, options.frameCompression})
                .get(),
-           "Raw Mono16 camera frames, one per row; /frames/index row i describes frame i.");
+           "Raw Mono16 camera frames, one per row; /frames/index row i describes frame i.", "DN");
   describe(ctx,
            makeChunked(ctx, file, kIndex, types.frame.file.get(), {{0}, {unlimited}, {kRecordChunk}, false}).get(),
            "One record per frame of /frames/pixels: its step, pair, angle, exposure and times.");
+  for (const FrameAttribute& a : kFrameAttributeSet) {
+    Id dset = makeChunked(ctx, file, a.path, a.integer ? H5T_STD_I32LE : H5T_IEEE_F64LE,
+                          {{0}, {unlimited}, {kRecordChunk}, false});
+    describe(ctx, dset.get(), a.description, a.units);
+    writeStringAttr(ctx, dset.get(), "NDAttrName", a.ndName);
+    writeStringAttr(ctx, dset.get(), "NDAttrDescription", a.description);
+    writeStringAttr(ctx, dset.get(), "NDAttrSource", a.source);
+    writeStringAttr(ctx, dset.get(), "NDAttrSourceType", "NDAttrSourceDriver");
+  }
+  {
+    Id g = ctx.own(H5Gopen2(file, kFrameAttributes, H5P_DEFAULT), H5Gclose, op("opening", kFrameAttributes));
+    writeStringAttr(ctx, g.get(), "NX_class", "NXcollection");
+  }
   describe(ctx,
            makeChunked(ctx, file, kSteps, types.step.file.get(), {{0}, {unlimited}, {kRecordChunk}, false}).get(),
            "Completed steps; a step is done iff it is here; its frames are [first_frame, first_frame + frame_count).");
@@ -456,7 +600,8 @@ void writeLayout(const Context& ctx, hid_t file, const SessionMetadata& m, const
            makeChunked(ctx, file, kNotices, types.text.get(), {{0}, {unlimited}, {kRecordChunk}, false}).get(),
            "Notices (warnings, operator-relevant events), one UTF-8 line each.");
 
-  const ChunkedSpec table{{P, B}, {P, B}, {1, B}, false, FrameCompression::kGzip};
+  const ChunkedSpec table{{P, N, N, N}, {P, N, N, N}, {1, N, N, N}, false, FrameCompression::kGzip};
+  (void)B;
   const bool calibrated = !m.calibrationPath.empty();
   describe(ctx, makeChunked(ctx, file, kTableMean, H5T_IEEE_F32LE, table).get(),
            calibrated ? "Per pair (row) and Rusinkiewicz bin (column = (i_theta_h * N + i_theta_d) * N + i_phi_d), the mean sample: "
@@ -469,31 +614,37 @@ void writeLayout(const Context& ctx, hid_t file, const SessionMetadata& m, const
   describe(ctx, makeChunked(ctx, file, kTableVariance, H5T_IEEE_F32LE, table).get(),
            "Per pair and bin, the sample variance.", calibrated ? "sr^-2" : "(DN/s)^2");
   describe(ctx, makeChunked(ctx, file, kTableCount, H5T_STD_U32LE, table).get(),
-           "Per pair and bin, the number of samples.");
-  describe(ctx, makeChunked(ctx, file, kTableState, H5T_STD_U8LE, table).get(),
-           "Per pair and bin: 0 empty, 1 measured, 2 filled by interpolation, 3 reconstructed from the PCA model only.");
+           "Per pair and bin, the number of samples.", "1");
+  describe(ctx, makeChunked(ctx, file, kTableState, types.binState.get(), table).get(),
+           "Per pair and bin (an enum): 0 empty, 1 measured, 2 filled by interpolation, 3 reconstructed from the PCA model only.");
 
   describe(ctx, makeChunked(ctx, file, kPcaMean, H5T_IEEE_F64LE, {{0}, {P}, {P}, false}).get(),
-           "Mean spectrum over pairs of the PCA; empty until the adaptive plan decides.");
+           "Mean spectrum over pairs of the PCA, in the saturated domain of /table/mean at the scale the first "
+           "/decisions line gives (dimensionless); empty until the adaptive plan decides.", "1");
   describe(ctx, makeChunked(ctx, file, kPcaBasis, H5T_IEEE_F64LE, {{0, P}, {P, P}, {1, P}, false}).get(),
-           "PCA basis: row c is principal component c over the pairs.");
+           "PCA basis: row c is principal component c over the pairs (unit vectors).", "1");
   describe(ctx, makeChunked(ctx, file, kPcaEigenvalues, H5T_IEEE_F64LE, {{0}, {P}, {P}, false}).get(),
-           "PCA eigenvalue of each row of /pca/basis.");
+           "PCA eigenvalue of each row of /pca/basis (saturated domain, dimensionless).", "1");
   describe(ctx, makeChunked(ctx, file, kPcaSelected, H5T_STD_I32LE, {{0}, {P}, {P}, false}).get(),
-           "Rows of /pairs the adaptive plan selected to measure.");
+           "Rows of /pairs the adaptive plan selected to measure.", "1");
+  scaleTable(ctx, file);
 }
 
-SessionMetadata readMetadata(const Context& ctx, hid_t file, const Types& types) {
+SessionMetadata readMetadata(const Context& ctx, hid_t file, const Types& types, int& formatVersion) {
   if (H5Aexists(file, "format") <= 0 || readStringAttr(ctx, file, "format") != "brrdf-session")
     ctx.reject("opening: not a brrdf session file (root attribute format is not \"brrdf-session\")");
   const std::int64_t version = readIntAttr(ctx, file, "format_version");
-  if (version != kFormatVersion)
-    ctx.reject("opening: unsupported format_version " + std::to_string(version));
+  if (version < kOldestFormatVersion || version > kFormatVersion)
+    ctx.reject("opening: unsupported format_version " + std::to_string(version) + " (this brrdf reads " +
+               std::to_string(kOldestFormatVersion) + "–" + std::to_string(kFormatVersion) + ")");
+  formatVersion = static_cast<int>(version);
   SessionMetadata m;
   m.sessionId = readStringAttr(ctx, file, "session_id");
   m.name = readStringAttr(ctx, file, "name");
   m.material = readStringAttr(ctx, file, "material");
   m.softwareVersion = readStringAttr(ctx, file, "software_version");
+  if (H5Aexists(file, "software_commit") > 0) m.softwareCommit = readStringAttr(ctx, file, "software_commit");
+  if (H5Aexists(file, "host") > 0) m.host = readStringAttr(ctx, file, "host");
   m.createdUtc = readStringAttr(ctx, file, "created_utc");
   m.tableResolution = static_cast<int>(readIntAttr(ctx, file, "table_resolution"));
   m.frameWidthPx = static_cast<int>(readIntAttr(ctx, file, "frame_width_px"));
@@ -538,8 +689,12 @@ struct Datasets {
   Id pixels, index, steps, states, decisions, notices;
   Id tableMean, tableVariance, tableCount, tableState;
   Id pcaMean, pcaBasis, pcaEigenvalues, pcaSelected;
+  std::array<Id, kFrameAttributeSet.size()> frameAttributes;  ///< empty Ids in format 1 files
 
   void open(const Context& ctx, hid_t file) {
+    for (std::size_t i = 0; i < kFrameAttributeSet.size(); ++i)
+      if (H5Lexists(file, kFrameAttributes, H5P_DEFAULT) > 0 && H5Lexists(file, kFrameAttributeSet[i].path, H5P_DEFAULT) > 0)
+        frameAttributes[i] = openDataset(ctx, file, kFrameAttributeSet[i].path);
     pixels = openDataset(ctx, file, kPixels);
     index = openDataset(ctx, file, kIndex);
     steps = openDataset(ctx, file, kSteps);
@@ -560,8 +715,54 @@ struct Datasets {
     for (Id* id : {&pcaSelected, &pcaEigenvalues, &pcaBasis, &pcaMean, &tableState, &tableCount, &tableVariance,
                    &tableMean, &notices, &decisions, &states, &steps, &index, &pixels})
       id->reset();
+    for (Id& id : frameAttributes) id.reset();
   }
 };
+
+/// The memory types a file of `formatVersion` is read and written with where the formats differ.
+struct VersionTypes {
+  hid_t state;      ///< /states rows
+  hid_t binState;   ///< /table/state values
+};
+VersionTypes versionTypes(const Types& t, int formatVersion) {
+  if (formatVersion == 1) return {t.stateV1.mem.get(), H5T_NATIVE_UINT8};
+  return {t.state.mem.get(), t.binState.get()};
+}
+
+/// Cuts /frames/pixels, /frames/index and every per-frame attribute back to `frames` rows.
+void truncateFrames(const Context& ctx, Datasets& ds, hsize_t frames, std::string_view why) {
+  auto cut = [&](hid_t dset, const char* name) {
+    std::vector<hsize_t> dims = extent(ctx, dset, name);
+    dims[0] = std::min(dims[0], frames);
+    ctx.check(H5Dset_extent(dset, dims.data()), std::string(why) + ": truncating " + name);
+  };
+  cut(ds.pixels.get(), kPixels);
+  cut(ds.index.get(), kIndex);
+  for (std::size_t i = 0; i < kFrameAttributeSet.size(); ++i)
+    if (ds.frameAttributes[i].valid()) cut(ds.frameAttributes[i].get(), kFrameAttributeSet[i].path);
+}
+
+/// Fills the per-frame attributes of records[k] = frame first + k from /frames/attributes. Rows a
+/// SWMR reader does not see yet (the writer appends them after /frames/index) and format 1
+/// files leave the records' "unknown" values.
+void readFrameAttributes(const Context& ctx, const Datasets& ds, hsize_t first, std::span<FrameRecord> records) {
+  for (std::size_t i = 0; i < kFrameAttributeSet.size(); ++i) {
+    const FrameAttribute& a = kFrameAttributeSet[i];
+    if (!ds.frameAttributes[i].valid() || records.empty()) continue;
+    const hsize_t rows = extent(ctx, ds.frameAttributes[i].get(), a.path)[0];
+    if (rows <= first) continue;
+    const hsize_t n = std::min<hsize_t>(rows - first, records.size());
+    if (a.integer) {
+      std::vector<std::int32_t> v(n);
+      readSlab(ctx, ds.frameAttributes[i].get(), a.path, H5T_NATIVE_INT32, {first}, {n}, v.data());
+      for (hsize_t k = 0; k < n; ++k) records[k].*a.whole = v[k];
+    } else {
+      std::vector<double> v(n);
+      readSlab(ctx, ds.frameAttributes[i].get(), a.path, H5T_NATIVE_DOUBLE, {first}, {n}, v.data());
+      for (hsize_t k = 0; k < n; ++k) records[k].*a.real = v[k];
+    }
+  }
+}
 
 Id fileAccess(const Context& ctx) {
   Id fapl = ctx.own(H5Pcreate(H5P_FILE_ACCESS), H5Pclose, "creating file access properties");
@@ -616,6 +817,7 @@ struct SessionWriter::Impl {
   std::size_t pairs = 0;
   std::size_t bins = 0;
   std::string salvageNote;  // set when resume() had to rebuild the file
+  VersionTypes vt{};        // by the file's format version (a resumed format 1 file stays format 1)
 
   ~Impl() {
     ds.close();
@@ -674,6 +876,8 @@ SessionWriter SessionWriter::create(const std::filesystem::path& file, const Ses
   try {
     writeLayout(ctx, impl->file.get(), metadata, options, impl->types);
     impl->summary.metadata = metadata;
+    impl->summary.formatVersion = kFormatVersion;
+    impl->vt = versionTypes(impl->types, kFormatVersion);
     impl->deriveSizes();
     impl->startSwmr();
   } catch (...) {
@@ -806,14 +1010,15 @@ SessionWriter SessionWriter::resumeInPlace(const std::filesystem::path& file) {
   // overflow … eoa = …" (seen in the daemon's kill -9 test). h5clear --increment's remedy:
   // EOA = max(EOA, EOF) + 1 MiB, a hole the library never reads.
   ctx.check(H5Fincrement_filesize(f, 1 << 20), "resuming: moving the end of allocation past what the dead writer left");
-  impl->summary.metadata = readMetadata(ctx, f, impl->types);
+  impl->summary.metadata = readMetadata(ctx, f, impl->types, impl->summary.formatVersion);
+  impl->vt = versionTypes(impl->types, impl->summary.formatVersion);
   impl->deriveSizes();
   {
     Id steps = openDataset(ctx, f, kSteps);
     for (const StepRow& r : readRows<StepRow>(ctx, steps.get(), kSteps, impl->types.step.mem.get()))
       impl->summary.steps.push_back(fromRow(r));
     Id states = openDataset(ctx, f, kStates);
-    for (const StateRow& r : readRows<StateRow>(ctx, states.get(), kStates, impl->types.state.mem.get()))
+    for (const StateRow& r : readRows<StateRow>(ctx, states.get(), kStates, impl->vt.state))
       impl->summary.states.push_back(fromRow(r));
 
     std::uint64_t end = 0;
@@ -826,10 +1031,12 @@ SessionWriter SessionWriter::resumeInPlace(const std::filesystem::path& file) {
     if (end > present)
       ctx.reject("resuming: /steps refers to frames up to " + std::to_string(end) + " but only " +
                  std::to_string(present) + " frames are in /frames");
-    pixelDims[0] = end;
-    indexDims[0] = end;
-    ctx.check(H5Dset_extent(pixels.get(), pixelDims.data()), "resuming: truncating /frames/pixels");
-    ctx.check(H5Dset_extent(index.get(), indexDims.data()), "resuming: truncating /frames/index");
+    pixels.reset();
+    index.reset();
+    Datasets frames;
+    frames.open(ctx, f);
+    truncateFrames(ctx, frames, end, "resuming");
+    frames.close();
     impl->summary.frameCount = end;
   }
   impl->startSwmr();
@@ -854,6 +1061,17 @@ std::uint64_t SessionWriter::appendFrame(const FrameRecord& record, std::span<co
   if (indexRow != index)
     ctx.reject("appending to /frames/index: /frames/index has " + std::to_string(indexRow) +
                " rows but /frames/pixels had " + std::to_string(index));
+  for (std::size_t i = 0; i < kFrameAttributeSet.size(); ++i) {
+    const FrameAttribute& a = kFrameAttributeSet[i];
+    if (!s.ds.frameAttributes[i].valid()) continue;  // a format 1 file resumed: it has none
+    if (a.integer) {
+      const std::int32_t v = record.*a.whole;
+      appendRows(ctx, s.ds.frameAttributes[i].get(), a.path, H5T_NATIVE_INT32, 1, &v);
+    } else {
+      const double v = record.*a.real;
+      appendRows(ctx, s.ds.frameAttributes[i].get(), a.path, H5T_NATIVE_DOUBLE, 1, &v);
+    }
+  }
   s.flushFile("appending to /frames");
   s.summary.frameCount = index + 1;
   return index;
@@ -891,13 +1109,13 @@ void SessionWriter::writeTableSlab(std::size_t pair, const TableSlab& slab) {
   checkSize(slab.variance.size(), "variance");
   checkSize(slab.count.size(), "count");
   checkSize(slab.state.size(), "state");
-  const std::vector<hsize_t> start{static_cast<hsize_t>(pair), 0};
-  const std::vector<hsize_t> count{1, static_cast<hsize_t>(s.bins)};
+  const auto [start, count] =
+      tableRow(extent(ctx, s.ds.tableMean.get(), kTableMean).size(), pair, s.summary.metadata.tableResolution);
   const std::array<std::tuple<hid_t, const char*, hid_t, const void*>, 4> parts{{
       {s.ds.tableMean.get(), kTableMean, H5T_NATIVE_FLOAT, slab.mean.data()},
       {s.ds.tableVariance.get(), kTableVariance, H5T_NATIVE_FLOAT, slab.variance.data()},
       {s.ds.tableCount.get(), kTableCount, H5T_NATIVE_UINT32, slab.count.data()},
-      {s.ds.tableState.get(), kTableState, H5T_NATIVE_UINT8, slab.state.data()},
+      {s.ds.tableState.get(), kTableState, s.vt.binState, slab.state.data()},
   }};
   for (const auto& [dset, name, type, data] : parts) {
     writeSlab(ctx, dset, name, type, start, count, data, "writing");
@@ -910,7 +1128,7 @@ void SessionWriter::appendState(const StateRecord& record) {
   std::lock_guard lock(g_hdf5);
   Impl& s = *impl_;
   const StateRow row = toRow(record);
-  appendRows(s.ctx, s.ds.states.get(), kStates, s.types.state.mem.get(), 1, &row);
+  appendRows(s.ctx, s.ds.states.get(), kStates, s.vt.state, 1, &row);
   s.flushFile("appending to /states");
   s.summary.states.push_back(fromRow(row));
 }
@@ -975,12 +1193,7 @@ std::uint64_t SessionWriter::discardIncompleteStep() {
   for (const StepRecord& step : s.summary.steps) end = std::max(end, step.firstFrame + step.frameCount);
   const std::uint64_t dropped = s.summary.frameCount - end;
   if (dropped == 0) return 0;
-  std::vector<hsize_t> pixelDims = extent(s.ctx, s.ds.pixels.get(), kPixels);
-  std::vector<hsize_t> indexDims = extent(s.ctx, s.ds.index.get(), kIndex);
-  pixelDims[0] = end;
-  indexDims[0] = end;
-  s.ctx.check(H5Dset_extent(s.ds.pixels.get(), pixelDims.data()), "dropping an interrupted step: truncating /frames/pixels");
-  s.ctx.check(H5Dset_extent(s.ds.index.get(), indexDims.data()), "dropping an interrupted step: truncating /frames/index");
+  truncateFrames(s.ctx, s.ds, end, "dropping an interrupted step");
   s.flushFile("dropping an interrupted step");
   s.summary.frameCount = end;
   return dropped;
@@ -994,7 +1207,9 @@ FrameRecord SessionWriter::frameRecord(std::uint64_t index) {
                  std::to_string(s.summary.frameCount) + ")");
   FrameRow row{};
   readSlab(s.ctx, s.ds.index.get(), kIndex, s.types.frame.mem.get(), {index}, {1}, &row);
-  return fromRow(row);
+  FrameRecord out = fromRow(row);
+  readFrameAttributes(s.ctx, s.ds, index, std::span<FrameRecord>(&out, 1));
+  return out;
 }
 
 std::vector<std::uint16_t> SessionWriter::framePixels(std::uint64_t index) {
@@ -1020,6 +1235,8 @@ struct SessionReader::Impl {
   Types types;
   Datasets ds;
   SessionMetadata metadata;
+  int formatVersion = 0;
+  VersionTypes vt{};
 
   ~Impl() {
     ds.close();
@@ -1069,7 +1286,8 @@ SessionReader SessionReader::open(const std::filesystem::path& file, unsigned me
     ctx.check(H5Pset_metadata_read_attempts(fapl.get(), metadataReadAttempts), "setting metadata read attempts");
   impl->file = ctx.own(H5Fopen(ctx.path.c_str(), H5F_ACC_RDONLY | H5F_ACC_SWMR_READ, fapl.get()), H5Fclose,
                        "opening for SWMR read");
-  impl->metadata = readMetadata(ctx, impl->file.get(), impl->types);
+  impl->metadata = readMetadata(ctx, impl->file.get(), impl->types, impl->formatVersion);
+  impl->vt = versionTypes(impl->types, impl->formatVersion);
   impl->key = canonicalKey(file);
   return SessionReader(std::move(impl));
 }
@@ -1080,11 +1298,12 @@ SessionSummary SessionReader::summary() {
   const Impl::CallScope scope(s);
   SessionSummary out;
   out.metadata = s.metadata;
+  out.formatVersion = s.formatVersion;
   s.refresh(s.ds.steps, kSteps);
   for (const StepRow& r : readRows<StepRow>(s.ctx, s.ds.steps.get(), kSteps, s.types.step.mem.get()))
     out.steps.push_back(fromRow(r));
   s.refresh(s.ds.states, kStates);
-  for (const StateRow& r : readRows<StateRow>(s.ctx, s.ds.states.get(), kStates, s.types.state.mem.get()))
+  for (const StateRow& r : readRows<StateRow>(s.ctx, s.ds.states.get(), kStates, s.vt.state))
     out.states.push_back(fromRow(r));
   s.refresh(s.ds.pixels, kPixels);
   s.refresh(s.ds.index, kIndex);
@@ -1100,6 +1319,9 @@ std::vector<FrameRecord> SessionReader::frameRecords() {
   std::vector<FrameRecord> out;
   for (const FrameRow& r : readRows<FrameRow>(s.ctx, s.ds.index.get(), kIndex, s.types.frame.mem.get()))
     out.push_back(fromRow(r));
+  for (const Id& a : s.ds.frameAttributes)
+    if (a.valid()) s.refresh(a, kFrameAttributes);
+  readFrameAttributes(s.ctx, s.ds, 0, out);
   return out;
 }
 
@@ -1130,8 +1352,8 @@ TableSlab SessionReader::tableSlab(std::size_t pair) {
   slab.variance.resize(B);
   slab.count.resize(B);
   slab.state.resize(B);
-  const std::vector<hsize_t> start{static_cast<hsize_t>(pair), 0};
-  const std::vector<hsize_t> count{1, static_cast<hsize_t>(B)};
+  const auto [start, count] =
+      tableRow(extent(s.ctx, s.ds.tableMean.get(), kTableMean).size(), pair, s.metadata.tableResolution);
   s.refresh(s.ds.tableMean, kTableMean);
   readSlab(s.ctx, s.ds.tableMean.get(), kTableMean, H5T_NATIVE_FLOAT, start, count, slab.mean.data());
   s.refresh(s.ds.tableVariance, kTableVariance);
@@ -1139,7 +1361,7 @@ TableSlab SessionReader::tableSlab(std::size_t pair) {
   s.refresh(s.ds.tableCount, kTableCount);
   readSlab(s.ctx, s.ds.tableCount.get(), kTableCount, H5T_NATIVE_UINT32, start, count, slab.count.data());
   s.refresh(s.ds.tableState, kTableState);
-  readSlab(s.ctx, s.ds.tableState.get(), kTableState, H5T_NATIVE_UINT8, start, count, slab.state.data());
+  readSlab(s.ctx, s.ds.tableState.get(), kTableState, s.vt.binState, start, count, slab.state.data());
   return slab;
 }
 

@@ -80,6 +80,21 @@ TEST_CASE("a FULL plan runs end to end: every frame, step and bin in the file, L
   std::set<std::pair<std::uint64_t, double>> seen;
   for (const store::FrameRecord& r : frames) CHECK(seen.insert({r.step, r.exposureUs}).second);
   CHECK(std::count_if(frames.begin(), frames.end(), [](const store::FrameRecord& r) { return r.dark; }) == 3);
+  // The per-frame attributes are what the devices answered over their protocols: the camera's
+  // ExposureTime and DeviceTemperature registers, the filters' and the wheel's queries.
+  for (const store::FrameRecord& r : frames) {
+    INFO("frame of step " << r.step << ", pair " << r.pairIndex);
+    CHECK(r.exposureSetUs == r.exposureUs);  // whole µs: the simulated camera's grid
+    CHECK(r.cameraTemperatureC == Approx(-10.0));  // brrdf-sim's cooled sensor (DeviceTemperature)
+    CHECK(r.ledSlot == (r.dark ? 6 : 1));
+    if (r.dark) continue;
+    const auto p = static_cast<std::size_t>(r.pairIndex);
+    CHECK(r.illuminationNm == Approx(summary.metadata.excitationNm[p]).margin(0.5));
+    CHECK(r.detectionNm == Approx(summary.metadata.emissionNm[p]).margin(0.5));
+  }
+  CHECK(summary.formatVersion == 2);
+  CHECK(summary.metadata.softwareCommit.size() >= 40);  // a git commit, or "unknown" outside a checkout
+  CHECK_FALSE(summary.metadata.host.empty());
 
   // Spectralon is Lambertian: f = ρ/π in every bin, so the uncalibrated table of a diagonal pair is
   // one constant across the directions the sphere showed (the geometry divides out cosθi and 1/d²).

@@ -1,9 +1,11 @@
 # brrdf_store_tests — the session file: round trips, SWMR reading, crash and resume, h5py; the
 # calibration file.
-add_executable(brrdf_store_tests test_session_file.cpp test_calibration_file.cpp)
+add_executable(brrdf_store_tests test_session_file.cpp test_session_format.cpp test_calibration_file.cpp)
+target_compile_definitions(brrdf_store_tests PRIVATE
+  BRRDF_STORE_FORMAT1_FIXTURE="${CMAKE_CURRENT_SOURCE_DIR}/data/format1_session.h5.gz")
 # HDF5::HDF5 (made global by store/) directly too: the tests inspect the dataset creation properties (Fletcher32, deflate).
 find_package(Threads REQUIRED)
-target_link_libraries(brrdf_store_tests PRIVATE brrdf::store brrdf::core HDF5::HDF5 Threads::Threads brrdf_catch_main
+target_link_libraries(brrdf_store_tests PRIVATE brrdf::store brrdf::core HDF5::HDF5 ${HDF5_HL_LIBRARIES} Threads::Threads brrdf_catch_main
                                                 brrdf::options)
 # Debian's libblosc keeps a few KiB it never frees, and HDF5 unloads the plugin at exit, so
 # LeakSanitizer reports them from an "<unknown module>" no suppression can name: the cases that

@@ -24,7 +24,7 @@ def expect(cond, msg):
 def main(path, compression):
     with h5py.File(path, "r", libver="latest", swmr=True) as f:
         expect(f.attrs["format"] == b"brrdf-session", f"format attribute is {f.attrs['format']!r}")
-        expect(int(f.attrs["format_version"]) == 1, "format_version != 1")
+        expect(int(f.attrs["format_version"]) == 2, "format_version != 2")
         w, h = int(f.attrs["frame_width_px"]), int(f.attrs["frame_height_px"])
         expect((w, h) == (5, 4), f"frame size {(w, h)}")
         expect(int(f.attrs["pair_count"]) == 3, "pair_count != 3")
@@ -69,12 +69,35 @@ def main(path, compression):
         expect(np.allclose(f["/axes/theta_d_deg"][...], [11.25, 33.75, 56.25, 78.75]), "/axes/theta_d_deg values")
         expect(np.allclose(f["/axes/theta_h_deg"][...], ((np.arange(4) + 0.5) / 4) ** 2 * 90),
                "/axes/theta_h_deg values")
-        expect(f["/table/mean"].shape == (3, 64), f"/table/mean shape {f['/table/mean'].shape}")
+        mean = f["/table/mean"]
+        expect(mean.shape == (3, 4, 4, 4), f"/table/mean shape {mean.shape}")
+        # Dimension scales: h5py's dims name each axis and hand back its coordinates.
+        expect([d.label for d in mean.dims] == ["pair", "theta_h", "theta_d", "phi_d"], "table dimension labels")
+        expect(list(mean.dims[0].keys()) == ["excitation_nm", "emission_nm"], "pair axis scales")
+        expect(np.allclose(mean.dims[0]["emission_nm"][...], [500, 600, 700]), "emission_nm scale values")
+        expect(np.allclose(mean.dims[3][0][...], f["/axes/phi_d_deg"][...]), "phi_d scale values")
+        expect(f["/table"].attrs["NX_class"] == b"NXdata" and f["/table"].attrs["signal"] == b"mean", "/table NXdata")
+        expect(f.attrs["NX_class"] == b"NXroot" and f.attrs["default"] == b"table", "root NeXus attributes")
+        expect(h5py.check_enum_dtype(f["/table/state"].dtype) ==
+               {"empty": 0, "measured": 1, "filled": 2, "reconstructed": 3}, "/table/state enum")
+        expect(h5py.check_enum_dtype(f["/states"].dtype["state"])["DONE"] == 4, "/states state enum")
+        expect(f["/frames/pixels"].attrs["units"] == b"DN", "/frames/pixels units")
+        attrs = f["/frames/attributes"]
+        expect(sorted(attrs.keys()) == ["camera_temperature_degC", "detection_nm", "exposure_time_us",
+                                        "illumination_nm", "led_slot"], f"/frames/attributes {list(attrs.keys())}")
+        expect(attrs["camera_temperature_degC"].shape == (5,), "one temperature per frame")
+        expect(np.allclose(attrs["camera_temperature_degC"][...], [30, 30.5, 31, 31.5, 32]), "temperatures")
+        expect(list(attrs["led_slot"][...]) == [6, 6, 1, 1, 1], "LED slots")
+        expect(attrs["exposure_time_us"].attrs["units"] == b"us", "exposure_time_us units")
+        expect(attrs["exposure_time_us"].attrs["NDAttrName"] == b"ExposureTime", "NDAttrName")
         expect(f["/decisions"][0] == b"sample decision", "/decisions[0]")
         expect(f["/states"][-1]["reason"] == b"done", "/states reason")
-        for name, obj in f.items():
+        def check(name, obj):
             if isinstance(obj, h5py.Dataset):
                 expect("description" in obj.attrs, f"{name} has no description")
+                if obj.dtype.kind in "iuf" and h5py.check_enum_dtype(obj.dtype) is None:
+                    expect("units" in obj.attrs, f"{name} has no units")
+        f.visititems(check)
 
         print(f"{path}: {pix.shape[0]} frames of {h}x{w} uint16, {len(steps)} steps, "
               f"{pairs.shape[0]} pairs, table {f['/table/mean'].shape}, state {f['/states'][-1]['state']}")

@@ -41,13 +41,19 @@ int main(int argc, char** argv) {
     std::uint64_t frame = 0;
     for (std::uint32_t i = 0; i < 2; ++i) {
       for (std::size_t k = 0; k < px.size(); ++k) px[k] = static_cast<std::uint16_t>(100 + i + k);
-      frame = w.appendFrame({.step = 0, .pairIndex = -1, .exposureUs = 1000.0, .dark = true, .cameraFrameId = i}, px) + 1;
+      frame = w.appendFrame({.step = 0, .pairIndex = -1, .exposureUs = 1000.0, .dark = true, .cameraFrameId = i,
+                             .exposureSetUs = 1000.0, .cameraTemperatureC = 30.0 + 0.5 * i, .ledSlot = 6},
+                            px) +
+              1;
     }
     w.appendStep({.step = 0, .pairIndex = -1, .firstFrame = 0, .frameCount = 2});
     for (std::int32_t p = 0; p < 3; ++p) {
       for (std::size_t k = 0; k < px.size(); ++k) px[k] = static_cast<std::uint16_t>(1000 * (p + 1) + static_cast<int>(k));
       const std::uint64_t idx = w.appendFrame(
-          {.step = static_cast<std::uint64_t>(p + 1), .pairIndex = p, .exposureUs = 2000.0, .cameraFrameId = frame}, px);
+          {.step = static_cast<std::uint64_t>(p + 1), .pairIndex = p, .exposureUs = 2000.0, .cameraFrameId = frame,
+           .exposureSetUs = 2000.0, .cameraTemperatureC = 31.0 + 0.5 * p, .illuminationNm = 450.0 + 100 * p,
+           .detectionNm = 500.0 + 100 * p, .ledSlot = 1},
+          px);
       w.appendStep({.step = static_cast<std::uint64_t>(p + 1), .pairIndex = p, .firstFrame = idx, .frameCount = 1,
                     .samples = 7});
       frame = idx + 1;

@@ -46,6 +46,18 @@ public:
 
   /// The sensor's size and exposure range (retried like every call).
   hal::SensorInfo sensorInfo();
+
+  /// What the filters and the wheel say they are at, for the file's per-frame attributes: NaN
+  /// / −1 for a device that is absent or does not answer (a query that fails is not retried and
+  /// faults nothing — the setting it would confirm was already acknowledged).
+  struct ReadBack {
+    double illuminationNm = kUnknown;
+    double detectionNm = kUnknown;
+    int ledSlot = -1;
+  };
+  ReadBack readBack();
+  /// The camera's sensor temperature (NaN when it has none or does not answer; not retried).
+  double cameraTemperatureC();
   /// Where the turntable is known to be (NaN while unknown).
   [[nodiscard]] double atDeg() const { return atDeg_; }
 

@@ -1,23 +1,30 @@
 // session_file.hpp — one capture session as one HDF5 file: a durable journal that viewers can
 // read while capture writes (SWMR), and that a restarted daemon resumes from.
 //
-// Layout (docs/file-format.md is the reference a user reads; this is the contract):
-//   /                      attributes: format "brrdf-session", format_version 1, session_id, name,
-//                          material, software_version, created_utc
+// Layout of format_version 2 (docs/file-format.md is the reference a user reads; this is the
+// contract). Format 1 files (no per-frame attributes, a (P, B) table, integer states) still read.
+//   /                      attributes: format "brrdf-session", format_version 2, session_id, name,
+//                          material, software_version, software_commit, host, created_utc;
+//                          NeXus-style NX_class "NXroot", default "table"
 //   /metadata/plan_json, /metadata/rig_config_toml   scalar strings, written once
 //   /metadata/daemon_config_toml                     scalar string, when the writer had one
 //   /metadata/devices      compound (role, model, serial, firmware, uri), written once
 //   /pairs                 (P, 2) float64 [excitation_nm, emission_nm], attribute units "nm"
 //   /angles_deg            planned turntable angles, float64
-//   /axes/theta_h_deg, /axes/theta_d_deg, /axes/phi_d_deg   bin centres of the table
-//   /frames/pixels         (N, H, W) uint16, unlimited N, chunk (1, H, W), Fletcher32
+//   /axes/theta_h_deg, /axes/theta_d_deg, /axes/phi_d_deg   bin centres of the table, and
+//   /axes/excitation_nm, /axes/emission_nm (P): HDF5 dimension scales of the table's axes
+//   /frames/pixels         (N, H, W) uint16 DN, unlimited N, chunk (1, H, W), Fletcher32
 //                          (+ shuffle + gzip-1, or blosc-lz4 with byte shuffle, when compressed)
 //   /frames/index          (N) compound FrameRecord, unlimited
+//   /frames/attributes/*   (N) one dataset per per-frame attribute, as areaDetector's HDF5 writer
+//                          keeps NDAttributes: exposure read back, camera temperature, both
+//                          filters' wavelengths read back, the LED wheel's slot read back
 //   /steps                 (S) compound StepRecord, unlimited — a step is done iff it is here
-//   /states                (M) compound StateRecord, unlimited — the last one is the state now
+//   /states                (M) compound StateRecord (state: an HDF5 enum of brrdf.v1.SessionState)
 //   /decisions, /notices   (D) fixed-length strings (1024 B), unlimited
-//   /table/mean, /table/variance  (P, B) float32, chunk (1, B); /table/count (P, B) uint32;
-//   /table/state           (P, B) uint8 (0 empty, 1 measured, 2 filled)
+//   /table                 NXdata: mean, variance (P, N, N, N) float32, chunk (1, N, N, N); count
+//                          uint32; state uint8 enum (empty, measured, filled, reconstructed);
+//                          dimensions scaled by /axes/*
 //   /calibration           attributes path, sha256; /calibration/file (bytes) uint8: the calibration
 //                          file the session used, copied in (absent: uncalibrated, root attribute
 //                          calibration = "uncalibrated")
@@ -30,6 +37,7 @@
 
 #include <cstdint>
 #include <filesystem>
+#include <limits>
 #include <memory>
 #include <span>
 #include <stdexcept>
@@ -59,6 +67,8 @@ struct SessionMetadata {
   std::string name;
   std::string material;
   std::string softwareVersion;
+  std::string softwareCommit;    ///< the source commit it was built from ("" unknown)
+  std::string host;              ///< the machine that wrote it ("" unknown)
   std::string createdUtc;        ///< ISO 8601
   std::string planJson;          ///< the brrdf.v1.Plan as protobuf JSON
   std::string rigConfigToml;     ///< the rig config the daemon ran with, verbatim
@@ -99,13 +109,22 @@ struct CreateOptions {
 
 /// One camera frame. Dark frames have dark = true and pairIndex = −1.
 struct FrameRecord {
+  static constexpr double kUnknown = std::numeric_limits<double>::quiet_NaN();
+
   std::uint64_t step = 0;          ///< the step (index into the plan's executable steps) it belongs to
   std::int32_t pairIndex = -1;     ///< row of /pairs, −1 for a dark frame
   double turntableDeg = 0.0;
-  double exposureUs = 0.0;
+  double exposureUs = 0.0;         ///< the exposure the plan asked for
   bool dark = false;
   std::uint64_t cameraFrameId = 0; ///< the camera's own block id
   double rigTimeS = 0.0;           ///< the rig's clock when the frame was read out
+  // Read back from the devices (/frames/attributes; NaN / −1 when a device could not say, and
+  // in format 1 files, which did not record them):
+  double exposureSetUs = kUnknown;        ///< the exposure the camera reports it used
+  double cameraTemperatureC = kUnknown;   ///< sensor temperature when the frame was taken
+  double illuminationNm = kUnknown;       ///< the illumination filter's wavelength
+  double detectionNm = kUnknown;          ///< the detection filter's wavelength
+  std::int32_t ledSlot = -1;              ///< the LED wheel's position (1-based)
 };
 
 /// One completed step; written after its frames and table update are flushed.
@@ -146,6 +165,7 @@ struct PcaRecord {
 /// What a reader (or the resuming writer) finds in a file.
 struct SessionSummary {
   SessionMetadata metadata;
+  int formatVersion = 0;           ///< of the file as it was opened (a writer creates version 2)
   std::vector<StepRecord> steps;
   std::vector<StateRecord> states;
   std::uint64_t frameCount = 0;
