@@ -20,3 +20,20 @@ foreach(brrdfctl_test_class TestCommands TestSessionControl TestAuth TestReconne
     TIMEOUT 600
     ENVIRONMENT "BRRDFCTL=$<TARGET_FILE:brrdfctl>;BRRDFD=$<TARGET_FILE:brrdfd>;BRRDF_SIM=$<TARGET_FILE:brrdf-sim>;BRRDF_MATERIALS_DIR=${PROJECT_SOURCE_DIR}/simulator/materials;BRRDF_PYTHON_STUBS=${PROJECT_BINARY_DIR}/proto/python")
 endforeach()
+
+# docs/file-format.md's numpy recipe against a material's truth: a session file whose table is
+# the exact truth at every bin centre, then the recipe run from the docs on it.
+add_executable(brrdf_write_truth_session write_truth_session.cpp)
+target_link_libraries(brrdf_write_truth_session PRIVATE brrdf::sim brrdf::store brrdf::options)
+target_compile_definitions(brrdf_write_truth_session PRIVATE
+  BRRDF_MATERIALS_DIR="${PROJECT_SOURCE_DIR}/simulator/materials")
+set(truth_session ${CMAKE_CURRENT_BINARY_DIR}/truth_fluorescent_orange.h5)
+set(truth_json ${CMAKE_CURRENT_BINARY_DIR}/truth_fluorescent_orange.json)
+add_test(NAME "client: write a truth session for the numpy recipe"
+         COMMAND brrdf_write_truth_session fluorescent-orange ${truth_session} ${truth_json})
+set_tests_properties("client: write a truth session for the numpy recipe" PROPERTIES FIXTURES_SETUP numpy_recipe)
+add_test(NAME "client: the numpy recipe of docs/file-format.md reads the truth back"
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/check_numpy_recipe.py
+                 ${PROJECT_SOURCE_DIR}/docs/file-format.md ${truth_session} ${truth_json})
+set_tests_properties("client: the numpy recipe of docs/file-format.md reads the truth back" PROPERTIES
+  FIXTURES_REQUIRED numpy_recipe)
