@@ -81,6 +81,7 @@ store::CalibrationRecord recordOf(const RadiometricCalibration& c, const hal::Ca
   r.diagonalNm = c.diagonalNm;
   for (Eigen::Index p = 0; p < c.crosstalk.rows(); ++p)
     for (Eigen::Index j = 0; j < c.crosstalk.cols(); ++j) r.crosstalk.push_back(c.crosstalk(p, j));
+  for (const std::size_t q : c.crosstalkInputs) r.crosstalkInputs.push_back(static_cast<std::int64_t>(q));
   const SampledSpectrum rho = targetReflectanceOf(target);
   for (std::size_t k = 0; k < rho.wavelengthsNm().size(); ++k) r.targetReflectance.emplace_back(rho.wavelengthsNm()[k], rho.values()[k]);
   r.leakage = c.leakage;
@@ -91,8 +92,9 @@ store::CalibrationRecord recordOf(const RadiometricCalibration& c, const hal::Ca
 }
 
 RadiometricCalibration calibrationOf(const store::CalibrationRecord& r) {
-  const std::size_t P = r.excitationNm.size(), J = r.diagonalNm.size();
-  if (r.emissionNm.size() != P || r.scale.size() != P || r.scaleVariance.size() != P || r.crosstalk.size() != P * J)
+  const std::size_t P = r.excitationNm.size();
+  const std::size_t C = r.crosstalkInputs.empty() ? r.diagonalNm.size() : r.crosstalkInputs.size();
+  if (r.emissionNm.size() != P || r.scale.size() != P || r.scaleVariance.size() != P || r.crosstalk.size() != P * C)
     throw InvalidInput("calibration file: " + std::to_string(P) + " pairs but " + std::to_string(r.scale.size()) + " scales and " +
                        std::to_string(r.crosstalk.size()) + " crosstalk entries");
   RadiometricCalibration c;
@@ -107,7 +109,10 @@ RadiometricCalibration calibrationOf(const store::CalibrationRecord& r) {
     c.diagonalPairs.push_back(*d);
   }
   c.crosstalk = Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(
-      r.crosstalk.data(), static_cast<Eigen::Index>(P), static_cast<Eigen::Index>(J));
+      r.crosstalk.data(), static_cast<Eigen::Index>(P), static_cast<Eigen::Index>(C));
+  // Format 1 files read the diagonal pairs (W B⁻¹); format 2 names its inputs.
+  if (r.crosstalkInputs.empty()) c.crosstalkInputs = c.diagonalPairs;
+  for (const std::int64_t q : r.crosstalkInputs) c.crosstalkInputs.push_back(static_cast<std::size_t>(q));
   c.leakage = r.leakage;
   c.nominalLeakage = r.nominalLeakage;
   c.crosstalkResidualSigma = r.crosstalkResidualSigma;

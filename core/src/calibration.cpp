@@ -95,6 +95,30 @@ PairResponseModel pairResponseModel(const PairSet& pairs, const BandSet& bands) 
     m.normalisation(static_cast<Eigen::Index>(p)) = n;
     m.reflected.row(static_cast<Eigen::Index>(p)) = r.transpose() / n;
   }
+  // G: u_ia = ∫ I_i h_a over the excitation grid's hats, v_ob = ∫ D_o h_b over the emission
+  // grid's (each on its own spectrum's knots), one column per off-diagonal pair's node (a, b).
+  const std::vector<double> exNodes = pairs.excitationGrid().wavelengthsNm();
+  const std::vector<double> emNodes = pairs.emissionGrid().wavelengthsNm();
+  const auto hatIntegrals = [](const SampledSpectrum& spectrum, const std::vector<double>& nodes) {
+    const std::span<const double> x = spectrum.wavelengthsNm();
+    const std::vector<double> w = trapezoidWeights(x);
+    Eigen::VectorXd out = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(nodes.size()));
+    for (std::size_t k = 0; k < x.size(); ++k)
+      for (std::size_t a = 0; a < nodes.size(); ++a) out(static_cast<Eigen::Index>(a)) += w[k] * spectrum.values()[k] * hat(nodes, a, x[k]);
+    return out;
+  };
+  std::vector<Eigen::VectorXd> u, v;
+  for (const SampledSpectrum& in : bands.illumination) u.push_back(hatIntegrals(in, exNodes));
+  for (const SampledSpectrum& out : bands.detection) v.push_back(hatIntegrals(out, emNodes));
+  m.offDiagonalPairs = pairs.offDiagonalIndices();
+  m.fluorescent.setZero(P, static_cast<Eigen::Index>(m.offDiagonalPairs.size()));
+  for (std::size_t c = 0; c < m.offDiagonalPairs.size(); ++c) {
+    const PairIndices node = idx[m.offDiagonalPairs[c]];
+    for (std::size_t p = 0; p < pairs.size(); ++p)
+      m.fluorescent(static_cast<Eigen::Index>(p), static_cast<Eigen::Index>(c)) =
+          u[idx[p].excitation](static_cast<Eigen::Index>(node.excitation)) * v[idx[p].emission](static_cast<Eigen::Index>(node.emission)) /
+          m.normalisation(static_cast<Eigen::Index>(p));
+  }
   return m;
 }
 
@@ -168,6 +192,30 @@ Eigen::MatrixXd crosstalkMatrix(const PairResponseModel& m) {
   for (const std::size_t dp : m.diagonalPairs) X.row(static_cast<Eigen::Index>(dp)).setZero();
   return X;
 }
+
+}  // namespace
+
+Eigen::MatrixXd jointCrosstalkMatrix(const PairResponseModel& m) {
+  const Eigen::Index P = m.reflected.rows(), J = m.reflected.cols(), C = m.fluorescent.cols();
+  Eigen::MatrixXd X = Eigen::MatrixXd::Zero(P, P);
+  const auto diagonalOnly = [&] {
+    const Eigen::MatrixXd x = crosstalkMatrix(m);
+    for (Eigen::Index j = 0; j < J; ++j) X.col(static_cast<Eigen::Index>(m.diagonalPairs[static_cast<std::size_t>(j)])) = x.col(j);
+    return X;
+  };
+  if (J + C != P) return diagonalOnly();
+  Eigen::MatrixXd M(P, P);
+  M << m.reflected, m.fluorescent;
+  const Eigen::FullPivLU<Eigen::MatrixXd> lu(M);
+  if (!lu.isInvertible()) return diagonalOnly();
+  // r = (M⁻¹)_top m: the reflectance knots the whole bispectral sample implies.
+  const Eigen::MatrixXd knotsFromAll = lu.inverse().topRows(J);
+  X = m.reflected * knotsFromAll;
+  for (const std::size_t dp : m.diagonalPairs) X.row(static_cast<Eigen::Index>(dp)).setZero();
+  return X;
+}
+
+namespace {
 
 /// Everything the calibration derives at one leakage.
 struct Evaluation {
@@ -285,7 +333,8 @@ RadiometricCalibration fitRadiometricCalibration(const PairSet& pairs, const Ref
   cal.scaleVariance = e.scaleVariance;
   cal.diagonalPairs = e.model.diagonalPairs;
   cal.diagonalNm = e.model.diagonalNm;
-  cal.crosstalk = crosstalkMatrix(e.model);
+  cal.crosstalk = jointCrosstalkMatrix(e.model);
+  for (std::size_t p = 0; p < pairs.size(); ++p) cal.crosstalkInputs.push_back(p);
   cal.leakage = leakage;
   cal.nominalLeakage = nominalLeakage;
   cal.crosstalkPairsUsed = e.used;
@@ -298,29 +347,33 @@ std::size_t correctCrosstalk(const RadiometricCalibration& calibration, std::spa
   if (values.size() != P || variances.size() != P)
     throw InvalidInput("correctCrosstalk: " + std::to_string(values.size()) + " values and " + std::to_string(variances.size()) +
                        " variances for a calibration of " + std::to_string(P) + " pairs");
-  const std::size_t J = calibration.diagonalPairs.size();
-  std::vector<double> f(J), v(J);
-  std::vector<bool> known(J);
-  for (std::size_t j = 0; j < J; ++j) {
-    f[j] = values[calibration.diagonalPairs[j]];
-    v[j] = variances[calibration.diagonalPairs[j]];
-    known[j] = std::isfinite(f[j]);
+  const std::size_t C = calibration.crosstalkInputs.size();
+  if (static_cast<Eigen::Index>(C) != calibration.crosstalk.cols())
+    throw InvalidInput("correctCrosstalk: the crosstalk has " + std::to_string(calibration.crosstalk.cols()) + " columns but " +
+                       std::to_string(C) + " inputs");
+  // The inputs as they were measured: corrected entries must not feed later rows.
+  std::vector<double> f(C), v(C);
+  std::vector<bool> known(C);
+  for (std::size_t c = 0; c < C; ++c) {
+    f[c] = values[calibration.crosstalkInputs[c]];
+    v[c] = variances[calibration.crosstalkInputs[c]];
+    known[c] = std::isfinite(f[c]);
   }
   std::size_t uncorrected = 0;
   for (std::size_t p = 0; p < P; ++p) {
     const auto row = static_cast<Eigen::Index>(p);
     double r = 0.0, rv = 0.0;
     bool ok = true, any = false;
-    for (std::size_t j = 0; j < J; ++j) {
-      const double x = calibration.crosstalk(row, static_cast<Eigen::Index>(j));
+    for (std::size_t c = 0; c < C; ++c) {
+      const double x = calibration.crosstalk(row, static_cast<Eigen::Index>(c));
       if (x == 0.0) continue;
       any = true;
-      if (!known[j]) {
+      if (!known[c]) {
         ok = false;
         break;
       }
-      r += x * f[j];
-      if (std::isfinite(v[j])) rv += x * x * v[j];
+      r += x * f[c];
+      if (std::isfinite(v[c])) rv += x * x * v[c];
     }
     if (!any) continue;
     if (!ok || !std::isfinite(values[p])) {

@@ -14,7 +14,7 @@ namespace {
 using namespace h5;
 
 constexpr const char* kFormat = "brrdf-calibration";
-constexpr int kFormatVersion = 1;
+constexpr int kFormatVersion = 2;  // 2: /crosstalk over every pair (/crosstalk_inputs)
 
 std::vector<double> readDoubles(const Context& ctx, hid_t file, const char* name, std::vector<hsize_t>& dims) {
   Id dset = openDataset(ctx, file, name);
@@ -50,9 +50,13 @@ void writeCalibrationFile(const std::filesystem::path& file, const CalibrationRe
   initHdf5Once();
   const Context ctx{file.string()};
   const std::size_t P = r.excitationNm.size(), J = r.diagonalNm.size();
-  if (r.emissionNm.size() != P || r.scale.size() != P || r.scaleVariance.size() != P || r.crosstalk.size() != P * J || P == 0)
+  const std::size_t C = r.crosstalkInputs.empty() ? J : r.crosstalkInputs.size();
+  if (r.emissionNm.size() != P || r.scale.size() != P || r.scaleVariance.size() != P || r.crosstalk.size() != P * C || P == 0)
     ctx.reject("writing a calibration: " + std::to_string(P) + " pairs, " + std::to_string(r.scale.size()) + " scales, " +
-               std::to_string(r.crosstalk.size()) + " crosstalk entries for " + std::to_string(J) + " diagonal wavelengths");
+               std::to_string(r.crosstalk.size()) + " crosstalk entries for " + std::to_string(C) + " inputs");
+  for (const std::int64_t q : r.crosstalkInputs)
+    if (q < 0 || static_cast<std::size_t>(q) >= P)
+      ctx.reject("writing a calibration: crosstalk input " + std::to_string(q) + " is not a pair row (0…" + std::to_string(P - 1) + ")");
   const std::filesystem::path tmp = file.string() + ".part";
   {
     Id h = ctx.own(H5Fcreate(tmp.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT), H5Fclose, "creating");
@@ -78,8 +82,15 @@ void writeCalibrationFile(const std::filesystem::path& file, const CalibrationRe
     describe(ctx, d.get(), "Variance of s from the reference's noise.", "(DN s^-1 sr)^2");
     d = makeFixed(ctx, f, "/diagonal_nm", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, {J}, r.diagonalNm.data());
     describe(ctx, d.get(), "The diagonal wavelengths the crosstalk correction reads.", "nm");
-    d = makeFixed(ctx, f, "/crosstalk", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, {P, J}, r.crosstalk.data());
-    describe(ctx, d.get(), "f[p] -= sum_j crosstalk[p, j] * f[diagonal j]: the reflected light the filters leak into pair p.", "1");
+    if (!r.crosstalkInputs.empty()) {
+      d = makeFixed(ctx, f, "/crosstalk_inputs", H5T_STD_I64LE, H5T_NATIVE_INT64, {C}, r.crosstalkInputs.data());
+      describe(ctx, d.get(), "The row of /pairs each column of /crosstalk reads.", "1");
+    }
+    d = makeFixed(ctx, f, "/crosstalk", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, {P, C}, r.crosstalk.data());
+    describe(ctx, d.get(),
+             "f[p] -= sum_c crosstalk[p, c] * f[crosstalk_inputs[c]]: the reflected light the filters leak into pair p, "
+             "from the joint solve for reflectance and fluorescence.",
+             "1");
     std::vector<double> rho;
     for (const auto& [nm, v] : r.targetReflectance) rho.push_back(nm), rho.push_back(v);
     d = makeFixed(ctx, f, "/target_reflectance", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, {r.targetReflectance.size(), 2}, rho.data());
@@ -120,7 +131,14 @@ CalibrationRecord readOpen(const Context& ctx, hid_t f) {
   r.scaleVariance = readDoubles(ctx, f, "/scale_variance", dims);
   r.diagonalNm = readDoubles(ctx, f, "/diagonal_nm", dims);
   r.crosstalk = readDoubles(ctx, f, "/crosstalk", dims);
-  if (r.scale.size() != P || r.scaleVariance.size() != P || r.crosstalk.size() != P * r.diagonalNm.size())
+  if (H5Lexists(f, "/crosstalk_inputs", H5P_DEFAULT) > 0) {
+    Id in = openDataset(ctx, f, "/crosstalk_inputs");
+    r.crosstalkInputs = readRows<std::int64_t>(ctx, in.get(), "/crosstalk_inputs", H5T_NATIVE_INT64);
+    for (const std::int64_t q : r.crosstalkInputs)
+      if (q < 0 || static_cast<std::size_t>(q) >= P) ctx.reject("/crosstalk_inputs holds " + std::to_string(q) + ", not a pair row");
+  }
+  const std::size_t C = r.crosstalkInputs.empty() ? r.diagonalNm.size() : r.crosstalkInputs.size();
+  if (r.scale.size() != P || r.scaleVariance.size() != P || r.crosstalk.size() != P * C)
     ctx.reject("/scale, /scale_variance or /crosstalk does not match the " + std::to_string(P) + " pairs");
   const std::vector<double> rho = readDoubles(ctx, f, "/target_reflectance", dims);
   for (std::size_t k = 0; k + 1 < rho.size(); k += 2) r.targetReflectance.emplace_back(rho[k], rho[k + 1]);

@@ -3,7 +3,10 @@
 #include <catch2/catch.hpp>
 
 #include <cmath>
+#include <functional>
 #include <numbers>
+
+#include <Eigen/LU>
 
 #include "brrdf/core/band.hpp"
 #include "brrdf/core/calibration.hpp"
@@ -148,4 +151,93 @@ TEST_CASE("fitRadiometricCalibration names what is wrong with its input", "[cali
   BandSet wrong = gaussianBands(pairs, 1e-4);
   wrong.detection.pop_back();
   CHECK_THROWS_WITH(pairResponseModel(pairs, wrong), Contains("16 detection spectra"));
+}
+
+namespace {
+
+/// A dye's fluorescence through every pair, calibrated: ∫∫ I_i(λ) F(λ, λ') D_o(λ') dλ dλ' / N_p with
+/// F = absorption(λ) · emission(λ') for λ' > λ (2 nm trapezoid: the bands are smooth).
+Eigen::VectorXd fluorescentEntries(const PairSet& pairs, const BandSet& bands, const std::function<double(double)>& absorption,
+                                   const std::function<double(double)>& emission) {
+  const PairResponseModel m = pairResponseModel(pairs, bands);
+  std::vector<double> nm;
+  for (double l = 360.0; l <= 830.0; l += 2.0) nm.push_back(l);
+  Eigen::VectorXd f(static_cast<Eigen::Index>(pairs.size()));
+  for (std::size_t p = 0; p < pairs.size(); ++p) {
+    const auto i = *pairs.excitationGrid().indexOf(pairs[p].excitationNm);
+    const auto o = *pairs.emissionGrid().indexOf(pairs[p].emissionNm);
+    double sum = 0.0;
+    for (std::size_t a = 0; a < nm.size(); ++a) {
+      const double in = bands.illumination[i](nm[a]) * absorption(nm[a]);
+      if (in == 0.0) continue;
+      for (std::size_t b = a + 1; b < nm.size(); ++b) sum += in * emission(nm[b]) * bands.detection[o](nm[b]);
+    }
+    f(static_cast<Eigen::Index>(p)) = sum * 2.0 * 2.0 / m.normalisation(static_cast<Eigen::Index>(p));
+  }
+  return f;
+}
+
+double rms(const Eigen::VectorXd& v) { return std::sqrt(v.squaredNorm() / static_cast<double>(v.size())); }
+
+}  // namespace
+
+TEST_CASE("the joint correction removes a fluorescent paint's reflected leak without taking its fluorescence for reflectance",
+          "[calibration]") {
+  // 5 % leakage: the illumination floor excites the dye at every wavelength below each diagonal
+  // band, so the diagonal pairs carry fluorescence too.
+  const PairSet pairs;
+  const double leakage = 0.05;
+  const BandSet rig = gaussianBands(pairs, leakage);
+  const PairResponseModel model = pairResponseModel(pairs, rig);
+  ReferenceMeasurement ref;
+  ref.mean = (model.normalisation.array() * reflectedEntries(pairs, rig, flat(0.99)).array()).matrix();
+  ref.varianceOfMean = (1e-6 * ref.mean.array().square()).matrix();
+  const RadiometricCalibration cal =
+      fitRadiometricCalibration(pairs, ref, flat(0.99), [&](double l) { return gaussianBands(pairs, l); }, 1e-4);
+  REQUIRE(cal.leakage == Approx(leakage).epsilon(0.01));
+  REQUIRE(cal.crosstalkInputs.size() == pairs.size());
+
+  // An orange paint: reflectance rising to the red, a dye absorbing at 470 nm and emitting at 590.
+  std::vector<double> nm, rho;
+  for (double l = 360; l <= 830; l += 5) nm.push_back(l), rho.push_back(0.08 + 0.7 / (1 + std::exp(-(l - 580) / 15)));
+  const SampledSpectrum orange(nm, rho);
+  const auto absorption = [](double l) { return 0.9 * std::exp(-std::pow((l - 470) / 40, 2)); };
+  const auto emission = [](double l) { return std::exp(-std::pow((l - 590) / 30, 2)) / (30 * std::sqrt(std::numbers::pi)); };
+  const Eigen::VectorXd reflected = reflectedEntries(pairs, rig, orange);
+  const Eigen::VectorXd fluorescent = fluorescentEntries(pairs, rig, absorption, emission);
+  const Eigen::VectorXd measured = reflected + fluorescent;
+
+  // The off-diagonal truth of a corrected table is the fluorescence alone (the diagonal keeps
+  // what it measured, its fluorescence included).
+  const auto offDiagonalError = [&](const Eigen::MatrixXd& X, const std::vector<std::size_t>& inputs) {
+    RadiometricCalibration c = cal;
+    c.crosstalk = X;
+    c.crosstalkInputs = inputs;
+    std::vector<float> values(measured.data(), measured.data() + measured.size()), variances(values.size(), 0.0f);
+    REQUIRE(correctCrosstalk(c, values, variances) == 0);
+    Eigen::VectorXd err(static_cast<Eigen::Index>(pairs.offDiagonalIndices().size()));
+    Eigen::Index k = 0;
+    for (const std::size_t p : pairs.offDiagonalIndices()) err(k++) = double{values[p]} - fluorescent(static_cast<Eigen::Index>(p));
+    for (const std::size_t d : pairs.diagonalIndices()) CHECK(values[d] == static_cast<float>(measured(static_cast<Eigen::Index>(d))));
+    return rms(err);
+  };
+  Eigen::VectorXd offFluorescence(static_cast<Eigen::Index>(pairs.offDiagonalIndices().size()));
+  Eigen::Index k = 0;
+  for (const std::size_t p : pairs.offDiagonalIndices()) offFluorescence(k++) = fluorescent(static_cast<Eigen::Index>(p));
+  const double scale = rms(offFluorescence);
+
+  // The diagonal-only model (format 1 files): ρ from the diagonal alone, X = W B⁻¹.
+  const PairResponseModel fitted = pairResponseModel(pairs, gaussianBands(pairs, cal.leakage));
+  Eigen::MatrixXd B(static_cast<Eigen::Index>(fitted.diagonalPairs.size()), fitted.reflected.cols());
+  for (Eigen::Index j = 0; j < B.rows(); ++j) B.row(j) = fitted.reflected.row(static_cast<Eigen::Index>(fitted.diagonalPairs[static_cast<std::size_t>(j)]));
+  Eigen::MatrixXd diagonalOnly = fitted.reflected * B.inverse();
+  for (const std::size_t d : fitted.diagonalPairs) diagonalOnly.row(static_cast<Eigen::Index>(d)).setZero();
+
+  const double joint = offDiagonalError(cal.crosstalk, cal.crosstalkInputs) / scale;
+  const double legacy = offDiagonalError(diagonalOnly, fitted.diagonalPairs) / scale;
+  const double none = offDiagonalError(Eigen::MatrixXd::Zero(static_cast<Eigen::Index>(pairs.size()), 1), {0}) / scale;
+  INFO("off-diagonal RMS error / RMS fluorescence: joint " << joint << ", diagonal-only " << legacy << ", uncorrected " << none);
+  CHECK(none > 0.3);          // the reflected leak is large at 5 %
+  CHECK(legacy > 3 * joint);  // the diagonal's fluorescence, taken for reflectance, is over-subtracted
+  CHECK(joint < 0.02);
 }

@@ -71,10 +71,38 @@ TEST_CASE("a calibration file round trips exactly", "[store][calibration]") {
   CHECK(back.devices[1].firmware == "0.8");
 }
 
+TEST_CASE("a calibration over every pair (format 2) names its inputs; one without them reads the diagonal pairs", "[store][calibration]") {
+  st::CalibrationRecord r = sample();
+  r.crosstalkInputs = {0, 1, 2};
+  r.crosstalk = {0, 0, 0, 0.0831, -0.002, 0.0042, 0, 0, 0};
+  const fs::path file = freshPath("calibration_joint.h5");
+  st::writeCalibrationFile(file, r);
+  const st::CalibrationRecord back = st::readCalibrationFile(file);
+  CHECK(back.crosstalkInputs == r.crosstalkInputs);
+  CHECK(back.crosstalk == r.crosstalk);
+  const hid_t f = H5Fopen(file.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
+  std::int64_t version = 0;
+  const hid_t a = H5Aopen(f, "format_version", H5P_DEFAULT);
+  H5Aread(a, H5T_NATIVE_INT64, &version);
+  H5Aclose(a);
+  CHECK(version == 2);
+  H5Fclose(f);
+  // Without inputs (what format 1 wrote): (P, J) over the diagonal wavelengths.
+  const fs::path old = freshPath("calibration_diagonal.h5");
+  st::writeCalibrationFile(old, sample());
+  const st::CalibrationRecord diagonal = st::readCalibrationFile(old);
+  CHECK(diagonal.crosstalkInputs.empty());
+  CHECK(diagonal.crosstalk.size() == 6);
+}
+
 TEST_CASE("a calibration file refuses inconsistent input and files that are not calibrations", "[store][calibration]") {
   st::CalibrationRecord r = sample();
   r.crosstalk.pop_back();
-  CHECK_THROWS_WITH(st::writeCalibrationFile(freshPath("bad.h5"), r), Contains("5 crosstalk entries for 2 diagonal wavelengths"));
+  CHECK_THROWS_WITH(st::writeCalibrationFile(freshPath("bad.h5"), r), Contains("5 crosstalk entries for 2 inputs"));
+  r = sample();
+  r.crosstalkInputs = {0, 1, 7};
+  r.crosstalk.assign(9, 0.0);
+  CHECK_THROWS_WITH(st::writeCalibrationFile(freshPath("bad.h5"), r), Contains("crosstalk input 7 is not a pair row"));
   CHECK_THROWS_WITH(st::readCalibrationFile(freshPath("missing.h5")), Contains("no such calibration file"));
   const fs::path notOurs = freshPath("other.h5");
   H5Fclose(H5Fcreate(notOurs.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT));

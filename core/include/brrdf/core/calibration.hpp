@@ -23,6 +23,17 @@
 // R = X f_diag with X = W B⁻¹: the crosstalk matrix the calibration stores. The leakage is the
 // least known part of a filter; the calibration fits it to the Spectralon's off-diagonal
 // entries (which are R_p of a flat ρ) and takes W at the fitted leakage.
+//
+// Fluorescence in the diagonal. With leaky filters the illumination band's floor excites a dye at
+// every shorter wavelength, and its emission inside the detection band lands in the *diagonal*
+// pairs: taken for reflectance, it makes X f_diag over-subtract. The correction therefore solves
+// for ρ jointly with the fluorescence: K(λ, λ') = ρ(λ)/π δ(λ − λ') + Σ_ab F_ab h_a(λ) h_b(λ'),
+// F on hat functions at the grid wavelengths (excitation a, emission b > a: one node per
+// off-diagonal pair), so every pair's calibrated entry is m = W r + G F with
+// G_p,ab = ∫ I_i h_a · ∫ D_o h_b / N_p. [W | G] is square (J knots + one node per off-diagonal
+// pair = P); its inverse's first J rows give r from all of m, and the correction becomes
+// f_p −= Σ_q X_pq f_q with X = W [W | G]⁻¹ restricted to those rows — still one matrix, now over
+// every pair. Without leakage G hardly reaches the diagonal and X reduces to W B⁻¹.
 #pragma once
 
 #include <cstddef>
@@ -49,7 +60,16 @@ struct PairResponseModel {
   /// pair p, per unit of its diagonal entry at λ_j. A diagonal pair's row holds the weights of
   /// its own band average (sums to 1); an off-diagonal pair's row is the crosstalk.
   Eigen::MatrixXd reflected;
+  /// G (pairs × off-diagonal pairs): the entry pair p gets per unit of fluorescence F_ab at the
+  /// node (a, b) of off-diagonal pair c = offDiagonalPairs[column] (the header's model).
+  Eigen::MatrixXd fluorescent;
+  std::vector<std::size_t> offDiagonalPairs;  ///< PairSet order
 };
+
+/// X over every pair (pairs × pairs): the reflected light in each off-diagonal pair from the
+/// joint solve for ρ and the fluorescence (the header's model); diagonal rows 0. Falls back to
+/// W B⁻¹ on the diagonal columns (zero elsewhere) when [W | G] is not square or is singular.
+[[nodiscard]] Eigen::MatrixXd jointCrosstalkMatrix(const PairResponseModel& model);
 
 /// Evaluates N and W on the knots of each illumination spectrum (trapezoid rule; the detection
 /// spectrum and the hat functions are read at those knots, the detection shifted for N). ρ is
@@ -88,8 +108,11 @@ struct RadiometricCalibration {
   Eigen::VectorXd scaleVariance;  ///< variance of s_p from the reference's noise
   std::vector<std::size_t> diagonalPairs;
   std::vector<double> diagonalNm;
-  /// X (pairs × diagonal wavelengths), calibrated units: f_p −= Σ_j X_pj f_j. Diagonal rows 0.
+  /// X (pairs × inputs), calibrated units: f_p −= Σ_c X_pc f_{crosstalkInputs[c]}. Diagonal
+  /// rows 0. The joint model's inputs are every pair; a calibration file of format 1 had the
+  /// diagonal pairs only (W B⁻¹).
   Eigen::MatrixXd crosstalk;
+  std::vector<std::size_t> crosstalkInputs;  ///< the pair index each column of `crosstalk` reads
   double leakage = 0.0;           ///< the filters' out-of-band floor the crosstalk was fitted with
   double nominalLeakage = 0.0;    ///< the rig config's
   /// The reference's off-diagonal entries against the fitted crosstalk: RMS of the residual in
@@ -116,10 +139,10 @@ using NominalBands = std::function<BandSet(double leakage)>;
                                                                const SampledSpectrum& targetReflectance,
                                                                const NominalBands& nominalBands, double nominalLeakage);
 
-/// One bin's calibrated values over every pair, corrected in place: off-diagonal f_p −= Σ_j X_pj
-/// f_j, variance_p += Σ_j X_pj² variance_j (the diagonal's noise carried into the correction).
-/// Entries whose diagonal inputs are not finite (no data) are left as they are and reported in
-/// the return value (the number of pairs that could not be corrected).
+/// One bin's calibrated values over every pair, corrected in place: off-diagonal f_p −= Σ_c X_pc
+/// f_c, variance_p += Σ_c X_pc² variance_c (the inputs' noise carried into the correction).
+/// Entries with an input that is not finite (no data) are left as they are and reported in the
+/// return value (the number of pairs that could not be corrected).
 std::size_t correctCrosstalk(const RadiometricCalibration& calibration, std::span<float> values, std::span<float> variances);
 
 }  // namespace brrdf

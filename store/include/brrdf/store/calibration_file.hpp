@@ -3,14 +3,16 @@
 // uses it.
 //
 // Layout (docs/file-format.md):
-//   /  attributes: format "brrdf-calibration", format_version 1, created_utc, session_id
+//   /  attributes: format "brrdf-calibration", format_version 2, created_utc, session_id
 //      (the calibration session), target_name, software_version, rig_config_sha256,
 //      leakage, nominal_leakage, crosstalk_residual_sigma, crosstalk_pairs_used
 //   /pairs              (P, 2) float64 [excitation_nm, emission_nm]
 //   /scale              (P) float64: table entry (DN/s per unit of the geometric factor) per sr⁻¹
 //   /scale_variance     (P) float64
 //   /diagonal_nm        (J) float64: the diagonal wavelengths the crosstalk reads
-//   /crosstalk          (P, J) float64: f_p −= Σ_j crosstalk[p, j] · f_diag[j]
+//   /crosstalk_inputs   (C) int64: the pair row each column of /crosstalk reads (format 2; format 1
+//                       has none: its columns are the diagonal pairs of /diagonal_nm)
+//   /crosstalk          (P, C) float64: f_p −= Σ_c crosstalk[p, c] · f[crosstalk_inputs[c]]
 //   /target_reflectance (K, 2) float64 [nm, ρ]: the target's certified reflectance
 //   /devices            scalar string: one line per device "role<TAB>model<TAB>serial<TAB>firmware"
 #pragma once
@@ -36,7 +38,10 @@ struct CalibrationRecord {
   std::vector<double> excitationNm, emissionNm;
   std::vector<double> scale, scaleVariance;
   std::vector<double> diagonalNm;
-  std::vector<double> crosstalk;  ///< P × J, row-major
+  std::vector<double> crosstalk;  ///< P × C, row-major
+  /// The pair row each column of `crosstalk` reads (C entries); empty: the diagonal pairs at
+  /// diagonalNm (C = J, a format 1 file).
+  std::vector<std::int64_t> crosstalkInputs;
   std::vector<std::pair<double, double>> targetReflectance;
   double leakage = 0.0, nominalLeakage = 0.0, crosstalkResidualSigma = 0.0;
   std::uint64_t crosstalkPairsUsed = 0;
