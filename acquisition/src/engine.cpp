@@ -389,6 +389,13 @@ struct RunEngine::Run {
 
   /// Measures the table's angle from the merged image of a step at it, once per move until an
   /// image can tell; nothing of the step is stored yet.
+  /// Journals one fit of a geometric check (/checks), whatever it concluded.
+  void recordCheck(store::GeometricCheck check) {
+    if (replaying) return;
+    check.rigTimeS = clock.nowS();
+    writer.appendCheck(check);
+  }
+
   AngleVerdict checkAngle(const ExecStep& step, const HdrImage& hdr) {
     const double tolerance = config.rig.turntable.angleToleranceDeg;
     if (!(tolerance > 0.0)) return AngleVerdict::kVerified;
@@ -408,7 +415,14 @@ struct RunEngine::Run {
       angleCheck.lastReason = "too little of the terminator in view, or too little light on it";
       return AngleVerdict::kUnknown;
     }
+    using Verdict = store::GeometricCheck::Verdict;
+    const auto record = [&](Verdict verdict, double sigma) {
+      recordCheck({.step = step.index, .turntableDeg = step.turntableDeg, .kind = store::GeometricCheck::Kind::kTurntableAngle,
+                   .verdict = verdict, .measuredDeg = e->betaDeg, .errorDeg = e->betaDeg - step.turntableDeg, .sigmaDeg = sigma,
+                   .toleranceDeg = tolerance, .points = e->pixels, .fitQuality = e->reducedChi2});
+    };
     if (e->reducedChi2 > 3.0) {  // the shading model does not describe this image: no evidence either way
+      record(Verdict::kInconclusive, e->sigmaDeg);
       char why[96];
       std::snprintf(why, sizeof why, "the terminator model does not fit the image (χ²/dof = %.1f)", e->reducedChi2);
       angleCheck.lastReason = why;
@@ -427,6 +441,7 @@ struct RunEngine::Run {
     // zone between is inconclusive, and the next image at the angle tries again.
     const double sigma = std::hypot(e->sigmaDeg, kAngleModelFloorDeg);
     const bool beyond = e->atSearchBound ? nominalRejected : nominalRejected && std::abs(error) - 3.0 * sigma > tolerance;
+    record(beyond ? Verdict::kOff : std::abs(error) + 3.0 * sigma > tolerance ? Verdict::kInconclusive : Verdict::kWithin, sigma);
     if (beyond) {
       lastAngleError = measured + ": " + degrees(std::abs(error), 3) + " off, beyond turntable.angle_tolerance_deg = " +
                        degrees(tolerance, 3);
@@ -481,6 +496,14 @@ struct RunEngine::Run {
                   e->edgePoints, e->arcDeg, e->tiltDeg * std::numbers::pi / 180.0 * nominal.sphereRadiusMm, e->lateralOffsetPx,
                   e->depthOffsetMm, e->sigmaDepthMm, e->tiltDeg, e->sigmaTiltDeg);
     const double sigma = e->sigmaTiltDeg;  // with the pixel grid's floor (core/sphere_check.hpp)
+    using Verdict = store::GeometricCheck::Verdict;
+    recordCheck({.step = step.index, .turntableDeg = step.turntableDeg, .kind = store::GeometricCheck::Kind::kSpherePosition,
+                 .verdict = e->tiltDeg - 3.0 * sigma > tolerance   ? Verdict::kOff
+                            : e->tiltDeg + 3.0 * sigma > tolerance ? Verdict::kInconclusive
+                                                                   : Verdict::kWithin,
+                 .measuredDeg = e->tiltDeg, .errorDeg = e->tiltDeg, .sigmaDeg = sigma, .toleranceDeg = tolerance,
+                 .points = e->edgePoints, .fitQuality = e->rmsResidualPx, .lateralOffsetPx = e->lateralOffsetPx,
+                 .depthOffsetMm = e->depthOffsetMm});
     if (e->tiltDeg - 3.0 * sigma > tolerance) {
       throw Fault{"sample", "at " + degrees(step.turntableDeg, 2) + " " + measured + ", beyond geometry.sphere_tolerance_deg = " +
                                 degrees(tolerance, 3) + ": centre the sphere on the turntable axis, or correct the camera's "

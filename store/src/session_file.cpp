@@ -97,6 +97,16 @@ struct StateRow {
   char reason[kTextBytes];
 };
 
+struct CheckRow {
+  std::uint64_t step;
+  double turntableDeg;
+  std::uint8_t kind;
+  std::uint8_t verdict;
+  double measuredDeg, errorDeg, sigmaDeg, toleranceDeg;
+  std::uint64_t points;
+  double fitQuality, lateralOffsetPx, depthOffsetMm, rigTimeS;
+};
+
 struct DeviceRow {
   char role[kDeviceBytes];
   char model[kDeviceBytes];
@@ -134,7 +144,7 @@ Compound makeCompound(const Context& ctx, std::size_t rowSize, const std::vector
 }
 
 struct Types {
-  Compound frame, step, state, device;
+  Compound frame, step, state, device, check;
   Compound stateV1;       ///< format 1's /states: the state as a plain int32
   Id sessionState;        ///< enum over int32: brrdf.v1.SessionState's names and values
   Id binState;            ///< enum over uint8: a table bin's state
@@ -181,6 +191,22 @@ Types makeTypes(const Context& ctx) {
                                            {"DONE", 4}, {"FAILED", 5}, {"CANCELLED", 6}});
   t.binState = makeEnum<std::uint8_t>(ctx, H5T_NATIVE_UINT8,
                                       {{"empty", 0}, {"measured", 1}, {"filled", 2}, {"reconstructed", 3}});
+  Id checkKind = makeEnum<std::uint8_t>(ctx, H5T_NATIVE_UINT8, {{"turntable_angle", 0}, {"sphere_position", 1}});
+  Id checkVerdict = makeEnum<std::uint8_t>(ctx, H5T_NATIVE_UINT8, {{"within", 0}, {"off", 1}, {"inconclusive", 2}});
+  t.check = makeCompound(ctx, sizeof(CheckRow),
+                         {{"step", offsetof(CheckRow, step), H5T_NATIVE_UINT64, H5T_STD_U64LE},
+                          {"turntable_deg", offsetof(CheckRow, turntableDeg), H5T_NATIVE_DOUBLE, H5T_IEEE_F64LE},
+                          {"kind", offsetof(CheckRow, kind), checkKind.get(), checkKind.get()},
+                          {"verdict", offsetof(CheckRow, verdict), checkVerdict.get(), checkVerdict.get()},
+                          {"measured_deg", offsetof(CheckRow, measuredDeg), H5T_NATIVE_DOUBLE, H5T_IEEE_F64LE},
+                          {"error_deg", offsetof(CheckRow, errorDeg), H5T_NATIVE_DOUBLE, H5T_IEEE_F64LE},
+                          {"sigma_deg", offsetof(CheckRow, sigmaDeg), H5T_NATIVE_DOUBLE, H5T_IEEE_F64LE},
+                          {"tolerance_deg", offsetof(CheckRow, toleranceDeg), H5T_NATIVE_DOUBLE, H5T_IEEE_F64LE},
+                          {"points", offsetof(CheckRow, points), H5T_NATIVE_UINT64, H5T_STD_U64LE},
+                          {"fit_quality", offsetof(CheckRow, fitQuality), H5T_NATIVE_DOUBLE, H5T_IEEE_F64LE},
+                          {"lateral_offset_px", offsetof(CheckRow, lateralOffsetPx), H5T_NATIVE_DOUBLE, H5T_IEEE_F64LE},
+                          {"depth_offset_mm", offsetof(CheckRow, depthOffsetMm), H5T_NATIVE_DOUBLE, H5T_IEEE_F64LE},
+                          {"rig_time_s", offsetof(CheckRow, rigTimeS), H5T_NATIVE_DOUBLE, H5T_IEEE_F64LE}});
   t.stateV1 = makeCompound(ctx, sizeof(StateRow),
                            {{"state", offsetof(StateRow, state), H5T_NATIVE_INT32, H5T_STD_I32LE},
                             {"rig_time_s", offsetof(StateRow, rigTimeS), H5T_NATIVE_DOUBLE, H5T_IEEE_F64LE},
@@ -246,6 +272,18 @@ constexpr const char* kPcaBasis = "/pca/basis";
 constexpr const char* kPcaEigenvalues = "/pca/eigenvalues";
 constexpr const char* kPcaSelected = "/pca/selected_pairs";
 constexpr const char* kFrameAttributes = "/frames/attributes";
+constexpr const char* kChecks = "/checks";
+
+CheckRow toRow(const GeometricCheck& c) {
+  return CheckRow{c.step, c.turntableDeg, static_cast<std::uint8_t>(c.kind), static_cast<std::uint8_t>(c.verdict),
+                  c.measuredDeg, c.errorDeg, c.sigmaDeg, c.toleranceDeg, c.points, c.fitQuality, c.lateralOffsetPx,
+                  c.depthOffsetMm, c.rigTimeS};
+}
+GeometricCheck fromRow(const CheckRow& r) {
+  return GeometricCheck{r.step, r.turntableDeg, static_cast<GeometricCheck::Kind>(r.kind),
+                        static_cast<GeometricCheck::Verdict>(r.verdict), r.measuredDeg, r.errorDeg, r.sigmaDeg,
+                        r.toleranceDeg, r.points, r.fitQuality, r.lateralOffsetPx, r.depthOffsetMm, r.rigTimeS};
+}
 
 /// The per-frame attributes (format 2), one 1-D dataset each under /frames/attributes, as
 /// areaDetector's NDFileHDF5 keeps NDAttributes: a row per frame, with the attribute's
@@ -599,6 +637,16 @@ void writeLayout(const Context& ctx, hid_t file, const SessionMetadata& m, const
   describe(ctx,
            makeChunked(ctx, file, kNotices, types.text.get(), {{0}, {unlimited}, {kRecordChunk}, false}).get(),
            "Notices (warnings, operator-relevant events), one UTF-8 line each.");
+  {
+    Id checks = makeChunked(ctx, file, kChecks, types.check.file.get(), {{0}, {unlimited}, {kRecordChunk}, false});
+    describe(ctx, checks.get(),
+             "Every fit of the geometric checks the run engine makes from a step's merged image: the turntable angle from "
+             "the terminator, the sphere's position from its lit outline; with the verdict against the tolerance.");
+    writeStringAttr(ctx, checks.get(), "field_units",
+                    "turntable_deg, measured_deg, error_deg, sigma_deg, tolerance_deg: deg; points: 1; fit_quality: 1 "
+                    "(turntable_angle: chi2/dof) or px (sphere_position: RMS outline residual); lateral_offset_px: px; "
+                    "depth_offset_mm: mm; rig_time_s: s");
+  }
 
   const ChunkedSpec table{{P, N, N, N}, {P, N, N, N}, {1, N, N, N}, false, FrameCompression::kGzip};
   (void)B;
@@ -690,8 +738,10 @@ struct Datasets {
   Id tableMean, tableVariance, tableCount, tableState;
   Id pcaMean, pcaBasis, pcaEigenvalues, pcaSelected;
   std::array<Id, kFrameAttributeSet.size()> frameAttributes;  ///< empty Ids in format 1 files
+  Id checks;                                                   ///< empty in format 1 files
 
   void open(const Context& ctx, hid_t file) {
+    if (H5Lexists(file, kChecks, H5P_DEFAULT) > 0) checks = openDataset(ctx, file, kChecks);
     for (std::size_t i = 0; i < kFrameAttributeSet.size(); ++i)
       if (H5Lexists(file, kFrameAttributes, H5P_DEFAULT) > 0 && H5Lexists(file, kFrameAttributeSet[i].path, H5P_DEFAULT) > 0)
         frameAttributes[i] = openDataset(ctx, file, kFrameAttributeSet[i].path);
@@ -716,6 +766,7 @@ struct Datasets {
                    &tableMean, &notices, &decisions, &states, &steps, &index, &pixels})
       id->reset();
     for (Id& id : frameAttributes) id.reset();
+    checks.reset();
   }
 };
 
@@ -971,6 +1022,7 @@ SessionWriter SessionWriter::salvage(const std::filesystem::path& file, const st
     try {
       for (const std::string& d : reader.decisions()) out.appendDecision(d);
       for (const std::string& n : reader.notices()) out.appendNotice(n);
+      for (const GeometricCheck& c : reader.checks()) out.appendCheck(c);
       const PcaRecord pca = reader.pca();
       if (!pca.basis.empty()) out.writePca(pca);
       for (std::size_t p = 0; p < old.metadata.excitationNm.size(); ++p) out.writeTableSlab(p, reader.tableSlab(p));
@@ -1147,6 +1199,15 @@ void SessionWriter::appendNotice(std::string_view text) {
   h5::copyFixed(text, buf.data(), kTextBytes);
   appendRows(impl_->ctx, impl_->ds.notices.get(), kNotices, impl_->types.text.get(), 1, buf.data());
   impl_->flushFile("appending to /notices");
+}
+
+void SessionWriter::appendCheck(const GeometricCheck& check) {
+  std::lock_guard lock(g_hdf5);
+  Impl& s = *impl_;
+  if (!s.ds.checks.valid()) return;
+  const CheckRow row = toRow(check);
+  appendRows(s.ctx, s.ds.checks.get(), kChecks, s.types.check.mem.get(), 1, &row);
+  s.flushFile("appending to /checks");
 }
 
 void SessionWriter::writePca(const PcaRecord& pca) {
@@ -1379,6 +1440,17 @@ std::vector<std::string> SessionReader::notices() {
   const Impl::CallScope scope(s);
   s.refresh(s.ds.notices, kNotices);
   return readTexts(s.ctx, s.ds.notices.get(), kNotices, s.types.text.get());
+}
+
+std::vector<GeometricCheck> SessionReader::checks() {
+  std::lock_guard lock(g_hdf5);
+  Impl& s = *impl_;
+  const Impl::CallScope scope(s);
+  std::vector<GeometricCheck> out;
+  if (!s.ds.checks.valid()) return out;
+  s.refresh(s.ds.checks, kChecks);
+  for (const CheckRow& r : readRows<CheckRow>(s.ctx, s.ds.checks.get(), kChecks, s.types.check.mem.get())) out.push_back(fromRow(r));
+  return out;
 }
 
 PcaRecord SessionReader::pca() {

@@ -9,6 +9,7 @@
 // the address, and the reconnect then fails with "Address already in use" — not a daemon fault.
 #include <catch2/catch.hpp>
 
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 
@@ -237,6 +238,18 @@ TEST_CASE("fault: turntable slip 0.3 at 60 - the images find it, the turntable i
   for (const v1::Notice& n : done.notices())
     if (n.device() == "turntable") CHECK_THAT(n.message(), Contains("at 60.00°") && Contains("re-homed"));
   CHECK(countNotices(done, v1::Notice::ERROR, "turntable") == 0);
+  // The file's /checks: at 60° the fit that found the slip (off, by the injected 0.3°), then the
+  // one after re-homing (within).
+  using Check = store::GeometricCheck;
+  std::vector<Check> at60;
+  for (const Check& c : store::SessionReader::open(done.file_path()).checks())
+    if (c.kind == Check::Kind::kTurntableAngle && c.turntableDeg == 60.0) at60.push_back(c);
+  REQUIRE(at60.size() >= 2);
+  CHECK(at60.front().verdict == Check::Verdict::kOff);
+  CHECK(std::abs(at60.front().errorDeg) == Approx(0.3).margin(0.05));
+  CHECK(at60.front().toleranceDeg == 0.1);
+  CHECK(at60.back().verdict == Check::Verdict::kWithin);
+  CHECK(std::abs(at60.back().errorDeg) < 0.05);
 }
 
 TEST_CASE("fault: turntable offset 0.3 - the session pauses naming the turntable and a resume completes it", "[daemon][faults][gige]") {
@@ -268,6 +281,17 @@ TEST_CASE("fault: sphere displaced 0.6 mm - the outline finds it, the session pa
     if (std::getenv("BRRDF_TEST_VERBOSE")) std::printf("decision: %s\n", d.c_str());
   }
   CHECK(verified);  // each angle's verdict (within, or not verified) is in the record
+  // The fit that paused it is in the file's /checks, off by about the 0.74° expected.
+  bool off = false;
+  for (const store::GeometricCheck& c : store::SessionReader::open(done.file_path()).checks())
+    if (c.kind == store::GeometricCheck::Kind::kSpherePosition && c.verdict == store::GeometricCheck::Verdict::kOff) {
+      off = true;
+      CHECK(c.turntableDeg == 30.0);
+      CHECK(c.measuredDeg == Approx(0.74).margin(0.2));
+      CHECK(c.points >= 24);
+      CHECK(std::isfinite(c.lateralOffsetPx));
+    }
+  CHECK(off);
 }
 
 TEST_CASE("fault: filter detection fail 1 - the tune is retried with a warning", "[daemon][faults][gige]") {

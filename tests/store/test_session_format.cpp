@@ -161,7 +161,24 @@ TEST_CASE("format 2: a (P, N, N, N) table with dimension scales and NXdata, enum
     w.appendState({.state = 6, .reason = "cancelled"});
   }
   {
+    auto w = st::SessionWriter::resume(file);
+    w.appendCheck({.step = 3, .turntableDeg = 60, .kind = st::GeometricCheck::Kind::kTurntableAngle,
+                   .verdict = st::GeometricCheck::Verdict::kOff, .measuredDeg = 60.31, .errorDeg = 0.31, .sigmaDeg = 0.02,
+                   .toleranceDeg = 0.1, .points = 471, .fitQuality = 1.05, .rigTimeS = 12.5});
+    w.appendCheck({.step = 4, .turntableDeg = 60, .kind = st::GeometricCheck::Kind::kSpherePosition,
+                   .verdict = st::GeometricCheck::Verdict::kWithin, .measuredDeg = 0.01, .errorDeg = 0.01, .sigmaDeg = 0.04,
+                   .toleranceDeg = 0.1, .points = 86, .fitQuality = 0.04, .lateralOffsetPx = 0.02, .depthOffsetMm = 1.5});
+  }
+  {
     st::SessionReader r = st::SessionReader::open(file);
+    const std::vector<st::GeometricCheck> checks = r.checks();
+    REQUIRE(checks.size() == 2);
+    CHECK(checks[0].verdict == st::GeometricCheck::Verdict::kOff);
+    CHECK(checks[0].errorDeg == 0.31);
+    CHECK(checks[0].points == 471);
+    CHECK(std::isnan(checks[0].lateralOffsetPx));
+    CHECK(checks[1].kind == st::GeometricCheck::Kind::kSpherePosition);
+    CHECK(checks[1].depthOffsetMm == 1.5);
     const st::TableSlab back = r.tableSlab(2);
     CHECK(back.mean == slab.mean);
     CHECK(back.state == slab.state);
@@ -229,6 +246,18 @@ TEST_CASE("format 2: a (P, N, N, N) table with dimension scales and NXdata, enum
   H5Tclose(statesType);
   H5Dclose(states);
 
+  {
+    const hid_t checks = H5Dopen2(f.id, "/checks", H5P_DEFAULT);
+    const hid_t type = H5Dget_type(checks);
+    const hid_t verdict = H5Tget_member_type(type, static_cast<unsigned>(H5Tget_member_index(type, "verdict")));
+    const std::uint8_t off = 1;
+    REQUIRE(H5Tenum_nameof(verdict, &off, name, sizeof name) >= 0);
+    CHECK(std::string(name) == "off");
+    H5Tclose(verdict);
+    H5Tclose(type);
+    H5Dclose(checks);
+  }
+
   // Units on every numeric dataset, raw frames included; a description on every dataset.
   std::set<std::string> seen;
   for (const auto& [path, cls] : datasetsOf(f.id)) {
@@ -286,6 +315,7 @@ TEST_CASE("a format 1 file still reads, and resumes as format 1", "[store][forma
     slab.mean.assign(8, 0.125F), slab.variance.assign(8, 0.0F), slab.count.assign(8, 1), slab.state.assign(8, 1);
     w.writeTableSlab(0, slab);
     w.appendState({.state = 2, .reason = "resumed"});
+    w.appendCheck({.step = 2, .turntableDeg = 30});  // format 1 has no /checks: nothing to write to
   }
   st::SessionReader r = st::SessionReader::open(file);
   CHECK(r.summary().formatVersion == 1);
@@ -295,4 +325,5 @@ TEST_CASE("a format 1 file still reads, and resumes as format 1", "[store][forma
   CHECK(std::isnan(r.frameRecords()[2].cameraTemperatureC));  // no place for it in format 1
   CHECK(r.tableSlab(0).mean[5] == 0.125F);
   CHECK(r.tableSlab(1).mean[0] == 0.5F);
+  CHECK(r.checks().empty());
 }

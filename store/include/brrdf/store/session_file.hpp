@@ -22,6 +22,8 @@
 //   /steps                 (S) compound StepRecord, unlimited — a step is done iff it is here
 //   /states                (M) compound StateRecord (state: an HDF5 enum of brrdf.v1.SessionState)
 //   /decisions, /notices   (D) fixed-length strings (1024 B), unlimited
+//   /checks                (G) compound GeometricCheck: every fit of the turntable-angle and
+//                          sphere-position checks, with its verdict (format 2)
 //   /table                 NXdata: mean, variance (P, N, N, N) float32, chunk (1, N, N, N); count
 //                          uint32; state uint8 enum (empty, measured, filled, reconstructed);
 //                          dimensions scaled by /axes/*
@@ -147,6 +149,32 @@ struct StateRecord {
   std::string reason;              ///< ≤ 1023 bytes (longer is cut)
 };
 
+/// One fit of a geometric check the run engine makes from a step's merged image
+/// (docs/calibration.md "Turntable angle", "Sphere position").
+struct GeometricCheck {
+  enum class Kind : std::uint8_t { kTurntableAngle = 0, kSpherePosition = 1 };
+  enum class Verdict : std::uint8_t {
+    kWithin = 0,        ///< within the tolerance by 3σ: verified
+    kOff = 1,           ///< beyond it by 3σ: the engine acted (re-home, or pause)
+    kInconclusive = 2,  ///< neither, or the model did not fit: the next image tries again
+  };
+  std::uint64_t step = 0;          ///< the step whose image it is (that step may have been dropped)
+  double turntableDeg = 0.0;       ///< the commanded angle
+  Kind kind = Kind::kTurntableAngle;
+  Verdict verdict = Verdict::kInconclusive;
+  /// Angle: where the image puts the light (β); sphere: how far the normals the config implies
+  /// are turned (tilt). Degrees.
+  double measuredDeg = 0.0;
+  double errorDeg = 0.0;           ///< angle: β − commanded; sphere: the tilt
+  double sigmaDeg = 0.0;           ///< 1σ with the model's floor
+  double toleranceDeg = 0.0;       ///< the rig config's
+  std::uint64_t points = 0;        ///< terminator pixels, or outline points
+  double fitQuality = 0.0;         ///< angle: χ²/dof; sphere: RMS outline residual, px
+  double lateralOffsetPx = std::numeric_limits<double>::quiet_NaN();  ///< sphere only
+  double depthOffsetMm = std::numeric_limits<double>::quiet_NaN();    ///< sphere only (informative)
+  double rigTimeS = 0.0;
+};
+
 /// One pair's slab of the binned table (B = N³ entries each).
 struct TableSlab {
   std::vector<float> mean;
@@ -209,6 +237,8 @@ public:
   void writeTableSlab(std::size_t pair, const TableSlab& slab);
   void appendState(const StateRecord& record);
   void appendDecision(std::string_view text);
+  /// Appends a geometric check's fit to /checks (a format 1 file resumed has none: ignored).
+  void appendCheck(const GeometricCheck& check);
   void appendNotice(std::string_view text);
   void writePca(const PcaRecord& pca);
 
@@ -246,6 +276,7 @@ public:
   [[nodiscard]] TableSlab tableSlab(std::size_t pair);
   [[nodiscard]] std::vector<std::string> decisions();
   [[nodiscard]] std::vector<std::string> notices();
+  [[nodiscard]] std::vector<GeometricCheck> checks();  ///< empty for format 1 files
   [[nodiscard]] PcaRecord pca();
 
 private:
