@@ -88,6 +88,13 @@ store::CalibrationRecord recordOf(const RadiometricCalibration& c, const hal::Ca
   r.nominalLeakage = c.nominalLeakage;
   r.crosstalkResidualSigma = c.crosstalkResidualSigma;
   r.crosstalkPairsUsed = c.crosstalkPairsUsed;
+  r.flatWidthPx = c.flatWidthPx;
+  r.flatHeightPx = c.flatHeightPx;
+  r.flatField = c.flatField;
+  r.flatPixels = c.flatPixels;
+  r.flatRms = c.flatRms;
+  r.darkOffsetDn = c.darkOffsetDn;
+  r.darkRateDnPerS = c.darkRateDnPerS;
   return r;
 }
 
@@ -117,6 +124,13 @@ RadiometricCalibration calibrationOf(const store::CalibrationRecord& r) {
   c.nominalLeakage = r.nominalLeakage;
   c.crosstalkResidualSigma = r.crosstalkResidualSigma;
   c.crosstalkPairsUsed = r.crosstalkPairsUsed;
+  c.flatWidthPx = r.flatWidthPx;
+  c.flatHeightPx = r.flatHeightPx;
+  c.flatField = r.flatField;
+  c.flatPixels = r.flatPixels;
+  c.flatRms = r.flatRms;
+  c.darkOffsetDn = r.darkOffsetDn;
+  c.darkRateDnPerS = r.darkRateDnPerS;
   return c;
 }
 

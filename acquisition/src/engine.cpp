@@ -277,6 +277,12 @@ struct RunEngine::Run {
     const AngleGeometry& geometry = pipeline->at(step.turntableDeg);
     currentBins = &geometry.bins;
     PairImage image = pipeline->image(step.turntableDeg, pair, hdr);
+    // The calibration target's diagonal images are the camera's per-pixel response (core
+    // FlatFieldAccumulator); replayed steps add theirs again, so a resumed session has them all.
+    if (plan.strategy == Strategy::kCalibration && pairs[pair].excitationNm == pairs[pair].emissionNm) {
+      if (!flatField) flatField.emplace(widthPx, heightPx);
+      flatField->add(pair, image.f, image.variance);
+    }
     const std::uint64_t samples = table.accumulate(pair, geometry.bins.bin, image.f, hdr.flags);
     if (!replaying) writer.writeTableSlab(pair, slabOf(pair));
     return {std::move(image), samples};
@@ -334,7 +340,32 @@ struct RunEngine::Run {
                        .frameCount = static_cast<std::uint32_t>(step.exposuresUs.size()),
                        .rigTimeStartS = startS, .rigTimeEndS = clock.nowS(), .samples = 0});
     darks = std::move(taken);
+    if (!replaying) checkDarkModel();
   }
+
+  /// This session's dark frames against the calibration's dark model: a mean difference of more
+  /// than kDarkDriftDn says the sensor is warmer (or colder) than when it was calibrated, light
+  /// leaks in, or it is another camera — worth knowing before a night of frames.
+  void checkDarkModel() {
+    if (!config.radiometric || config.radiometric->darkOffsetDn.empty()) return;
+    const RadiometricCalibration& cal = *config.radiometric;
+    if (cal.flatWidthPx != widthPx || cal.flatHeightPx != heightPx) return;
+    for (const auto& [us, frame] : darks) {
+      double sum = 0.0;
+      for (std::size_t i = 0; i < frame.size(); ++i)
+        sum += frame[i] - (double{cal.darkOffsetDn[i]} + double{cal.darkRateDnPerS[i]} * us * 1e-6);
+      const double drift = sum / static_cast<double>(frame.size());
+      if (std::abs(drift) > kDarkDriftDn) {
+        char text[256];
+        std::snprintf(text, sizeof text,
+                      "dark frames at %.0f µs average %+.1f DN from the calibration's dark model (more than %.0f DN): the sensor's "
+                      "temperature, a light leak or another camera; the session subtracts its own darks",
+                      us, drift, kDarkDriftDn);
+        notice(Severity::kWarning, "camera", text);
+      }
+    }
+  }
+  static constexpr double kDarkDriftDn = 2.0;
 
   /// The per-frame attributes of the file (areaDetector's NDAttributes): what the camera says
   /// it exposed and its temperature, per frame; what the filters and the wheel said, per step.
@@ -722,6 +753,16 @@ struct RunEngine::Run {
       crosstalkApplies = crosstalkApplies && *c == p;  // the correction reads the calibration's rows
     }
     pipeline->setCalibration([scale = std::move(scale)](std::size_t p) { return scale[p]; });
+    if (!cal.flatField.empty()) {
+      if (cal.flatWidthPx == widthPx && cal.flatHeightPx == heightPx) {
+        pipeline->setFlatField(cal.flatField);
+      } else {
+        notice(Severity::kWarning, "camera", "calibration: its flat field is " + std::to_string(cal.flatWidthPx) + "×" +
+                                                 std::to_string(cal.flatHeightPx) + ", this session's frames are " +
+                                                 std::to_string(widthPx) + "×" + std::to_string(heightPx) +
+                                                 ": not applied (calibrate at this size for a flat-fielded table)");
+      }
+    }
     if (!crosstalkApplies)
       notice(Severity::kWarning, "", "calibration: the plan measures " + std::to_string(pairs.size()) + " of the calibration's " +
                                          std::to_string(cal.excitationNm.size()) +
@@ -763,9 +804,26 @@ struct RunEngine::Run {
     for (std::size_t p : withData) writer.writeTableSlab(p, slabs[p]);
   }
 
+  std::optional<FlatFieldAccumulator> flatField;
+
   /// A CALIBRATION plan's table into the calibration, its figures as a decision.
   std::shared_ptr<const RadiometricCalibration> fitCalibration() {
-    auto cal = std::make_shared<const RadiometricCalibration>(calibrationFromTable(table, pairs, config.rig));
+    RadiometricCalibration fitted = calibrationFromTable(table, pairs, config.rig);
+    if (flatField && !darks.empty()) {
+      const FlatFieldAccumulator::Result flat = flatField->result();
+      std::vector<double> exposures;
+      std::vector<std::vector<std::uint16_t>> frames;
+      for (const auto& [us, frame] : darks) exposures.push_back(us), frames.push_back(frame);
+      DarkModel dark = fitDarkModel(exposures, frames);
+      fitted.flatWidthPx = widthPx, fitted.flatHeightPx = heightPx;
+      fitted.flatField = flat.response, fitted.flatPixels = flat.pixels, fitted.flatRms = flat.rms;
+      fitted.darkOffsetDn = std::move(dark.offsetDn), fitted.darkRateDnPerS = std::move(dark.rateDnPerS);
+      std::ostringstream d;
+      d << "flat field: the camera's response over the " << flat.pixels << " pixels the target lit, " << flat.rms * 100.0
+        << " % RMS; dark model from " << exposures.size() << " exposures";
+      decide(d.str());
+    }
+    auto cal = std::make_shared<const RadiometricCalibration>(std::move(fitted));
     double lo = cal->scale.minCoeff(), hi = cal->scale.maxCoeff();
     std::ostringstream d;
     d << "calibration: " << pairs.size() << " pairs on " << config.rig.calibrationTarget.name << " (ρ "

@@ -71,7 +71,9 @@ PairImage StepPipeline::image(double deg, std::size_t pair, const HdrImage& hdr)
   image.variance.assign(hdr.radianceDnPerS.size(), std::numeric_limits<float>::infinity());
   for (std::size_t i = 0; i < image.f.size(); ++i) {
     if (!(g.geometric[i] > 0)) continue;
-    const double denom = scale * g.geometric[i];
+    const double response = flat_.empty() ? 1.0 : double{flat_[i]};
+    if (!(response > 0)) continue;  // a dead pixel
+    const double denom = scale * g.geometric[i] * response;
     image.f[i] = static_cast<float>(hdr.radianceDnPerS[i] / denom);
     // A clipped pixel's value is only a lower bound: unusable. A pixel below the noise floor is
     // a dim measurement with a large variance — the weights say how little it counts.

@@ -386,4 +386,82 @@ std::size_t correctCrosstalk(const RadiometricCalibration& calibration, std::spa
   return uncorrected;
 }
 
+FlatFieldAccumulator::FlatFieldAccumulator(int widthPx, int heightPx)
+    : widthPx_(widthPx), heightPx_(heightPx),
+      sumWeighted_(static_cast<std::size_t>(widthPx) * static_cast<std::size_t>(heightPx), 0.0),
+      sumWeights_(sumWeighted_.size(), 0.0) {
+  if (widthPx < 1 || heightPx < 1) throw InvalidInput("FlatFieldAccumulator: the size must be positive");
+}
+
+void FlatFieldAccumulator::add(std::size_t pair, std::span<const float> f, std::span<const float> variance) {
+  if (f.size() != sumWeighted_.size() || variance.size() != f.size())
+    throw InvalidInput("FlatFieldAccumulator: an image of " + std::to_string(f.size()) + " pixels, expected " +
+                       std::to_string(sumWeighted_.size()));
+  std::vector<float> valid;
+  for (std::size_t i = 0; i < f.size(); ++i)
+    if (f[i] > 0.0f && std::isfinite(f[i]) && std::isfinite(variance[i])) valid.push_back(f[i]);
+  auto known = std::find_if(pairLevel_.begin(), pairLevel_.end(), [&](const auto& l) { return l.first == pair; });
+  if (known == pairLevel_.end()) {
+    if (valid.size() < 16) return;  // too little of the target lit to set the pair's level
+    std::nth_element(valid.begin(), valid.begin() + static_cast<std::ptrdiff_t>(valid.size() / 2), valid.end());
+    pairLevel_.emplace_back(pair, double{valid[valid.size() / 2]});
+    known = pairLevel_.end() - 1;
+  }
+  const double median = known->second;
+  for (std::size_t i = 0; i < f.size(); ++i) {
+    if (!(f[i] > 0.0f && std::isfinite(f[i]) && std::isfinite(variance[i]) && variance[i] > 0.0f)) continue;
+    const double r = double{f[i]} / median, var = double{variance[i]} / (median * median);
+    if (r > 3.0) continue;  // a hot pixel or a reflection: not the target's response
+    sumWeighted_[i] += r / var;
+    sumWeights_[i] += 1.0 / var;
+  }
+}
+
+FlatFieldAccumulator::Result FlatFieldAccumulator::result() const {
+  Result out;
+  out.response.assign(sumWeighted_.size(), 1.0f);
+  double sum = 0.0;
+  for (std::size_t i = 0; i < sumWeighted_.size(); ++i)
+    if (sumWeights_[i] > 0.0) sum += sumWeighted_[i] / sumWeights_[i], ++out.pixels;
+  if (out.pixels == 0) return out;
+  const double mean = sum / static_cast<double>(out.pixels);
+  double ss = 0.0;
+  for (std::size_t i = 0; i < sumWeighted_.size(); ++i) {
+    if (!(sumWeights_[i] > 0.0)) continue;
+    const double r = sumWeighted_[i] / sumWeights_[i] / mean;
+    out.response[i] = static_cast<float>(r);
+    ss += (r - 1.0) * (r - 1.0);
+  }
+  out.rms = std::sqrt(ss / static_cast<double>(out.pixels));
+  return out;
+}
+
+DarkModel fitDarkModel(std::span<const double> exposuresUs, std::span<const std::vector<std::uint16_t>> frames) {
+  if (exposuresUs.size() != frames.size() || frames.empty())
+    throw InvalidInput("fitDarkModel: " + std::to_string(exposuresUs.size()) + " exposures for " + std::to_string(frames.size()) + " frames");
+  const std::size_t n = frames.front().size();
+  for (const auto& f : frames)
+    if (f.size() != n) throw InvalidInput("fitDarkModel: dark frames of different sizes");
+  DarkModel m;
+  m.offsetDn.resize(n);
+  m.rateDnPerS.resize(n);
+  double tMean = 0.0;
+  for (const double us : exposuresUs) tMean += us * 1e-6;
+  tMean /= static_cast<double>(exposuresUs.size());
+  double tVar = 0.0;
+  for (const double us : exposuresUs) tVar += (us * 1e-6 - tMean) * (us * 1e-6 - tMean);
+  for (std::size_t i = 0; i < n; ++i) {
+    double vMean = 0.0;
+    for (const auto& f : frames) vMean += f[i];
+    vMean /= static_cast<double>(frames.size());
+    double cov = 0.0;
+    if (tVar > 0.0)
+      for (std::size_t k = 0; k < frames.size(); ++k) cov += (exposuresUs[k] * 1e-6 - tMean) * (frames[k][i] - vMean);
+    const double rate = tVar > 0.0 ? cov / tVar : 0.0;
+    m.rateDnPerS[i] = static_cast<float>(rate);
+    m.offsetDn[i] = static_cast<float>(vMean - rate * tMean);
+  }
+  return m;
+}
+
 }  // namespace brrdf

@@ -226,6 +226,8 @@ SimRigConfig parseSimRigConfig(std::string_view text, std::string_view sourceNam
   cam.read("full_well_electrons", c.sensor.fullWellElectrons);
   cam.read("black_level_dn", c.sensor.blackLevelDn);
   cam.read("readout_s", c.sensor.readoutS);
+  cam.read("prnu_rms", c.sensor.prnuRms);
+  cam.read("vignetting_at_corner", c.sensor.vignettingAtCorner);
   cam.readSpectrum("quantum_efficiency", c.sensor.quantumEfficiency);
   cam.refuseUnknownKeys();
   // The image is the sensor: intrinsics follow its size, and the focal length scales with the

@@ -72,6 +72,29 @@ double poisson(Rng& rng, double mean) {
 
 }  // namespace
 
+double SensorConfig::responseAt(int x, int y) const {
+  double gain = 1.0;
+  if (prnuRms > 0.0) {
+    // A fixed normal deviate per pixel: splitmix64 of (pixel, seed), Box–Muller.
+    auto mix = [](std::uint64_t z) {
+      z += 0x9e3779b97f4a7c15ull;
+      z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ull;
+      z = (z ^ (z >> 27)) * 0x94d049bb133111ebull;
+      return z ^ (z >> 31);
+    };
+    const std::uint64_t h = mix(prnuSeed ^ mix((static_cast<std::uint64_t>(y) << 32) | static_cast<std::uint32_t>(x)));
+    const double u1 = (static_cast<double>(h >> 11) + 0.5) * 0x1.0p-53;
+    const double u2 = static_cast<double>(mix(h) >> 11) * 0x1.0p-53;
+    gain += prnuRms * std::sqrt(-2.0 * std::log(u1)) * std::cos(2.0 * 3.14159265358979323846 * u2);
+  }
+  if (vignettingAtCorner > 0.0) {
+    const double cx = 0.5 * (widthPx - 1), cy = 0.5 * (heightPx - 1);
+    const double r2 = ((x - cx) * (x - cx) + (y - cy) * (y - cy)) / (cx * cx + cy * cy);
+    gain *= 1.0 - vignettingAtCorner * r2;
+  }
+  return gain;
+}
+
 SensorNoiseModel SensorConfig::noiseModel() const {
   SensorNoiseModel m;
   m.conversionGainDnPerElectron = conversionGainDnPerElectron;
@@ -91,6 +114,8 @@ void SensorConfig::validate() const {
   if (!(fullWellElectrons > 0)) fail("fullWellElectrons must be > 0");
   if (blackLevelDn < 0 || blackLevelDn > 4096) fail("blackLevelDn must lie in [0, 4096]");
   if (readoutS < 0) fail("readoutS must be ≥ 0");
+  if (!(prnuRms >= 0 && prnuRms <= 0.2)) fail("prnuRms must lie in [0, 0.2]");
+  if (!(vignettingAtCorner >= 0 && vignettingAtCorner < 1)) fail("vignettingAtCorner must lie in [0, 1)");
   for (double qe : quantumEfficiency.values())
     if (qe < 0 || qe > 1) fail("quantumEfficiency values must lie in [0, 1]");
 }
@@ -112,8 +137,13 @@ void exposeFrame(std::span<const float> signalElectronsPerS, double exposureS,
   NormalSource normal{rng};
   const double k = sensor.conversionGainDnPerElectron;
   const double dark = sensor.darkCurrentEPerS * exposureS;
+  const bool uniform = sensor.prnuRms == 0.0 && sensor.vignettingAtCorner == 0.0;
+  const auto w = static_cast<std::size_t>(sensor.widthPx);
   for (std::size_t i = 0; i < n; ++i) {
-    const double mean = std::max(0.0, double{signalElectronsPerS[i]}) * exposureS + dark;
+    const double signal = std::max(0.0, double{signalElectronsPerS[i]});
+    const double response =
+        uniform || signal == 0.0 ? 1.0 : sensor.responseAt(static_cast<int>(i % w), static_cast<int>(i / w));
+    const double mean = signal * response * exposureS + dark;
     double electrons = mean < kExactPoissonBelow
                            ? poisson(rng, mean)
                            : std::max(0.0, mean + std::sqrt(mean) * normal.next());

@@ -95,6 +95,24 @@ void writeCalibrationFile(const std::filesystem::path& file, const CalibrationRe
     for (const auto& [nm, v] : r.targetReflectance) rho.push_back(nm), rho.push_back(v);
     d = makeFixed(ctx, f, "/target_reflectance", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, {r.targetReflectance.size(), 2}, rho.data());
     describe(ctx, d.get(), "The calibration target's certified reflectance [nm, rho].", "nm, 1");
+    const std::size_t pixels = static_cast<std::size_t>(r.flatWidthPx) * static_cast<std::size_t>(std::max(r.flatHeightPx, 0));
+    const std::vector<hsize_t> image{static_cast<hsize_t>(r.flatHeightPx), static_cast<hsize_t>(r.flatWidthPx)};
+    if (!r.flatField.empty()) {
+      if (r.flatField.size() != pixels || r.darkOffsetDn.size() != pixels || r.darkRateDnPerS.size() != pixels)
+        ctx.reject("writing a calibration: flat field and dark maps must each hold " + std::to_string(r.flatWidthPx) + " × " +
+                   std::to_string(r.flatHeightPx) + " values");
+      d = makeFixed(ctx, f, "/flat_field", H5T_IEEE_F32LE, H5T_NATIVE_FLOAT, image, r.flatField.data());
+      describe(ctx, d.get(),
+               "The camera's relative response per pixel (PRNU, vignetting), from the target's images: mean 1 over the pixels "
+               "measured, 1 elsewhere. A session divides each pixel's rate by it.",
+               "1");
+      writeIntAttr(ctx, d.get(), "pixels", static_cast<std::int64_t>(r.flatPixels));
+      writeDoubleAttr(ctx, d.get(), "rms", r.flatRms);
+      d = makeFixed(ctx, f, "/dark_offset_dn", H5T_IEEE_F32LE, H5T_NATIVE_FLOAT, image, r.darkOffsetDn.data());
+      describe(ctx, d.get(), "Dark model: the dark frame at zero exposure, per pixel (black level and bias pattern).", "DN");
+      d = makeFixed(ctx, f, "/dark_rate_dn_per_s", H5T_IEEE_F32LE, H5T_NATIVE_FLOAT, image, r.darkRateDnPerS.data());
+      describe(ctx, d.get(), "Dark model: the dark signal's growth with exposure, per pixel (dark current, hot pixels).", "DN/s");
+    }
     Id s = makeScalarString(ctx, f, "/devices", devicesText(r.devices));
     describe(ctx, s.get(), "The devices of the calibration session: role, model, serial, firmware (tab-separated lines).");
     ctx.check(H5Fflush(f, H5F_SCOPE_GLOBAL), "flushing");
@@ -143,6 +161,24 @@ CalibrationRecord readOpen(const Context& ctx, hid_t f) {
   const std::vector<double> rho = readDoubles(ctx, f, "/target_reflectance", dims);
   for (std::size_t k = 0; k + 1 < rho.size(); k += 2) r.targetReflectance.emplace_back(rho[k], rho[k + 1]);
   r.devices = devicesFrom(readScalarString(ctx, f, "/devices"));
+  if (H5Lexists(f, "/flat_field", H5P_DEFAULT) > 0) {
+    const auto readImage = [&](const char* name) {
+      Id dset = openDataset(ctx, f, name);
+      dims = extent(ctx, dset.get(), name);
+      if (dims.size() != 2) ctx.reject(std::string(name) + " must be (H, W)");
+      return readRows<float>(ctx, dset.get(), name, H5T_NATIVE_FLOAT);
+    };
+    r.flatField = readImage("/flat_field");
+    r.flatHeightPx = static_cast<int>(dims[0]);
+    r.flatWidthPx = static_cast<int>(dims[1]);
+    Id flat = openDataset(ctx, f, "/flat_field");
+    r.flatPixels = static_cast<std::uint64_t>(readIntAttr(ctx, flat.get(), "pixels"));
+    r.flatRms = readOptionalDoubleAttr(ctx, flat.get(), "rms", 0.0);
+    r.darkOffsetDn = readImage("/dark_offset_dn");
+    r.darkRateDnPerS = readImage("/dark_rate_dn_per_s");
+    if (r.darkOffsetDn.size() != r.flatField.size() || r.darkRateDnPerS.size() != r.flatField.size())
+      ctx.reject("/dark_offset_dn or /dark_rate_dn_per_s is not the size of /flat_field");
+  }
   return r;
 }
 

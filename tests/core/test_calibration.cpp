@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <functional>
+#include <limits>
 #include <numbers>
 
 #include <Eigen/LU>
@@ -240,4 +241,58 @@ TEST_CASE("the joint correction removes a fluorescent paint's reflected leak wit
   CHECK(none > 0.3);          // the reflected leak is large at 5 %
   CHECK(legacy > 3 * joint);  // the diagonal's fluorescence, taken for reflectance, is over-subtracted
   CHECK(joint < 0.02);
+}
+
+TEST_CASE("the flat field from a Lambertian target's images is the camera's response; the dark model its dark frames",
+          "[calibration]") {
+  // A 40 × 30 camera whose pixels respond 1 + 0.03 sin(x) cos(y) and fall off to the right; two
+  // pairs of their own levels, three angles that each light another part of the sphere.
+  const int w = 40, h = 30;
+  const auto response = [](int x, int y) { return (1.0 + 0.03 * std::sin(0.7 * x) * std::cos(0.5 * y)) * (1.0 - 0.004 * x); };
+  FlatFieldAccumulator flat(w, h);
+  std::uint64_t state = 12345;
+  const auto noise = [&] {  // uniform in ±0.001
+    state = state * 6364136223846793005ull + 1442695040888963407ull;
+    return (static_cast<double>(state >> 11) * 0x1.0p-53 - 0.5) * 0.002;
+  };
+  for (int angle = 0; angle < 3; ++angle)
+    for (std::size_t pair = 0; pair < 2; ++pair) {
+      std::vector<float> f(w * h, 0.0f), var(w * h, std::numeric_limits<float>::infinity());
+      const double level = 0.3 + 0.2 * static_cast<double>(pair);
+      for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x)
+          if (x >= 8 * angle && x < 8 * angle + 22 && y > 2) {  // the lit part moves with the angle
+            f[y * w + x] = static_cast<float>(level * response(x, y) * (1.0 + noise()));
+            var[y * w + x] = static_cast<float>(std::pow(0.001 * level, 2));
+          }
+      flat.add(pair, f, var);
+    }
+  const FlatFieldAccumulator::Result r = flat.result();
+  CHECK(r.pixels == static_cast<std::size_t>(38 * (h - 3)));
+  CHECK(r.response[0] == 1.0f);  // never lit
+  double worst = 0, mean = 0;
+  for (int y = 3; y < h; ++y)
+    for (int x = 0; x < 38; ++x) mean += response(x, y);
+  mean /= static_cast<double>(r.pixels);
+  for (int y = 3; y < h; ++y)
+    for (int x = 0; x < 38; ++x) worst = std::max(worst, std::abs(r.response[y * w + x] - response(x, y) / mean));
+  INFO("worst pixel " << worst << ", rms " << r.rms);
+  CHECK(worst < 0.002);  // the falloff across angles kept: one level per pair, not per image
+  CHECK(r.rms > 0.03);
+
+  // Dark frames 100 + 0.5 t·(1 + pixel index / 100) DN at 1, 4 and 16 s.
+  const std::vector<double> exposures{1e6, 4e6, 16e6};
+  std::vector<std::vector<std::uint16_t>> frames;
+  for (const double us : exposures) {
+    std::vector<std::uint16_t> frame(200);
+    for (std::size_t i = 0; i < frame.size(); ++i)
+      frame[i] = static_cast<std::uint16_t>(std::lround(100.0 + 0.5 * (1.0 + static_cast<double>(i) / 100.0) * us * 1e-6));
+    frames.push_back(frame);
+  }
+  const DarkModel dark = fitDarkModel(exposures, frames);
+  CHECK(dark.offsetDn[150] == Approx(100.0).margin(0.5));
+  CHECK(dark.rateDnPerS[150] == Approx(1.25).margin(0.05));
+  CHECK(dark.rateDnPerS[0] == Approx(0.5).margin(0.05));
+  const std::vector<double> one{1e6};
+  CHECK_THROWS_WITH(fitDarkModel(one, frames), Contains("1 exposures for 3 frames"));
 }

@@ -87,6 +87,25 @@ TEST_CASE("a calibration over every pair (format 2) names its inputs; one withou
   H5Aclose(a);
   CHECK(version == 2);
   H5Fclose(f);
+  // The camera maps: flat field and dark model, (H, W) each.
+  r.flatWidthPx = 3, r.flatHeightPx = 2;
+  r.flatField = {1.01f, 0.99f, 1.0f, 0.98f, 1.02f, 1.0f};
+  r.flatPixels = 4, r.flatRms = 0.014;
+  r.darkOffsetDn = {100, 101, 99, 100, 100.5f, 100};
+  r.darkRateDnPerS = {0.5f, 0.5f, 7.0f, 0.5f, 0.5f, 0.5f};
+  const fs::path maps = freshPath("calibration_maps.h5");
+  st::writeCalibrationFile(maps, r);
+  const st::CalibrationRecord withMaps = st::readCalibrationFile(maps);
+  CHECK(withMaps.flatWidthPx == 3);
+  CHECK(withMaps.flatHeightPx == 2);
+  CHECK(withMaps.flatField == r.flatField);
+  CHECK(withMaps.flatPixels == 4);
+  CHECK(withMaps.flatRms == 0.014);
+  CHECK(withMaps.darkOffsetDn == r.darkOffsetDn);
+  CHECK(withMaps.darkRateDnPerS == r.darkRateDnPerS);
+  r.darkRateDnPerS.pop_back();
+  CHECK_THROWS_WITH(st::writeCalibrationFile(freshPath("bad_maps.h5"), r), Contains("must each hold 3 × 2 values"));
+  CHECK(back.flatField.empty());  // not measured: no maps
   // Without inputs (what format 1 wrote): (P, J) over the diagonal wavelengths.
   const fs::path old = freshPath("calibration_diagonal.h5");
   st::writeCalibrationFile(old, sample());

@@ -32,7 +32,9 @@ bool decided(const study::EveryPairCapture& c, const std::string& prefix) {
 
 TEST_CASE("a Spectralon calibration makes tables in sr⁻¹: the Spectralon itself, another seed, and a fluorescent paint",
           "[study][engine][calibration]") {
-  const sim::SimRigConfig rig = study::calibrationCheckRig(1e-3);  // the filters leak 1e-3; the rig config says 1e-4
+  // The filters leak 1e-3 (the rig config says 1e-4); the sensor's pixels differ by 1 % RMS and
+  // the lens loses 6 % at the corners: the flat field must take both out.
+  const sim::SimRigConfig rig = study::calibrationCheckRig(1e-3, 0.01, 0.06);
   const sim::Material spectralon = sim::loadMaterial("spectralon");
   const study::EveryPairCapture calibration = study::captureEveryPair(acq::Strategy::kCalibration, spectralon, rig, 1, nullptr, 1e-4);
   REQUIRE(calibration.calibration);
@@ -41,6 +43,31 @@ TEST_CASE("a Spectralon calibration makes tables in sr⁻¹: the Spectralon itse
   CHECK(cal->leakage == Approx(1e-3).epsilon(0.2));
   CHECK(cal->nominalLeakage == 1e-4);
   CHECK(decided(calibration, "calibration: 170 pairs on spectralon"));
+  CHECK(decided(calibration, "flat field:"));
+  // The flat field against the sensor's own response over the pixels it measured (both at mean 1).
+  {
+    REQUIRE(cal->flatWidthPx == 85);
+    REQUIRE(cal->flatField.size() == 85u * 64u);
+    double sum = 0, n = 0;
+    for (int y = 0; y < 64; ++y)
+      for (int x = 0; x < 85; ++x)
+        if (cal->flatField[static_cast<std::size_t>(y * 85 + x)] != 1.0f) sum += rig.sensor.responseAt(x, y), ++n;
+    double se = 0;
+    for (int y = 0; y < 64; ++y)
+      for (int x = 0; x < 85; ++x) {
+        const float flat = cal->flatField[static_cast<std::size_t>(y * 85 + x)];
+        if (flat != 1.0f) se += std::pow(flat - rig.sensor.responseAt(x, y) / (sum / n), 2);
+      }
+    INFO("flat field over " << cal->flatPixels << " pixels, " << cal->flatRms << " RMS; RMS error against the sensor "
+                            << std::sqrt(se / n));
+    CHECK(cal->flatPixels > 1000);
+    CHECK(cal->flatRms > 0.01);                 // it sees the sensor's non-uniformity…
+    CHECK(std::sqrt(se / n) < 0.3 * cal->flatRms);  // …and measures it
+    REQUIRE(cal->darkOffsetDn.size() == cal->flatField.size());
+    std::vector<float> offset = cal->darkOffsetDn;
+    std::nth_element(offset.begin(), offset.begin() + static_cast<std::ptrdiff_t>(offset.size() / 2), offset.end());
+    CHECK(offset[offset.size() / 2] == Approx(rig.sensor.blackLevelDn).margin(1.0));
+  }
 
   const study::EveryPairCapture check = study::captureEveryPair(acq::Strategy::kFull, spectralon, rig, 2, cal, 1e-4);
   const study::TableError s = study::tableError(check, spectralon, rig);
@@ -92,4 +119,23 @@ TEST_CASE("deploy/rig/sim.toml states the simulator's transmission curves", "[st
   for (std::size_t i = 0; i < stated.illumination.size(); ++i) CHECK(same(stated.illumination[i], real.illumination[i]));
   for (std::size_t o = 0; o < stated.detection.size(); ++o) CHECK(same(stated.detection[o], real.detection[o]));
   CHECK(acq::targetReflectanceOf(rig->calibrationTarget)(560) == 0.99);
+}
+
+// Not in ctest (hidden tag): the same calibration with the flat field and without it, for the
+// figures in docs/calibration.md. ./brrdf_study_tests "[.figures][flat]" -s
+TEST_CASE("figures: a Spectralon check with and without the flat field", "[.figures][flat]") {
+  const sim::SimRigConfig rig = study::calibrationCheckRig(1e-3, 0.01, 0.06);
+  const sim::Material spectralon = sim::loadMaterial("spectralon");
+  const auto cal = study::captureEveryPair(acq::Strategy::kCalibration, spectralon, rig, 1, nullptr, 1e-4).calibration;
+  REQUIRE(cal);
+  auto noFlat = std::make_shared<RadiometricCalibration>(*cal);
+  noFlat->flatField.clear();
+  for (const auto& [label, c] : {std::pair<const char*, std::shared_ptr<const RadiometricCalibration>>{"with the flat field", cal},
+                                 {"without it", noFlat}}) {
+    const study::TableError s = study::tableError(study::captureEveryPair(acq::Strategy::kFull, spectralon, rig, 2, c, 1e-4), spectralon, rig);
+    std::printf("Spectralon seed 2 %s: diagonal worst bin %.4f, rel RMSE %.5f\n", label, s.worstDiagonal, s.relRmse);
+    const sim::Material orange = sim::loadMaterial("fluorescent-orange");
+    const study::TableError o = study::tableError(study::captureEveryPair(acq::Strategy::kFull, orange, rig, 3, c, 1e-4), orange, rig);
+    std::printf("fluorescent-orange seed 3 %s: rel RMSE %.5f\n", label, o.relRmse);
+  }
 }

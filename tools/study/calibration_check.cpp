@@ -78,10 +78,12 @@ TableError tableError(const EveryPairCapture& c, const sim::Material& material, 
   return e;
 }
 
-sim::SimRigConfig calibrationCheckRig(double leakage) {
+sim::SimRigConfig calibrationCheckRig(double leakage, double prnuRms, double vignettingAtCorner) {
   sim::SimRigConfig rig = sim::SimRigConfig::defaults().withResolution(85, 64);
   rig.illuminationFilter.leakage = leakage;
   rig.detectionFilter.leakage = leakage;
+  rig.sensor.prnuRms = prnuRms;
+  rig.sensor.vignettingAtCorner = vignettingAtCorner;
   return rig;
 }
 

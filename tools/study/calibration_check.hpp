@@ -53,7 +53,8 @@ struct TableError {
                                     sim::TruthCrosstalk truth = sim::TruthCrosstalk::kCrosstalkRemoved);
 
 /// The rig of the calibration checks: 85×64 px (the sensor's aspect, so the principal point is
-/// at the image centre where the engine assumes it) with both filters leaking `leakage`.
-[[nodiscard]] sim::SimRigConfig calibrationCheckRig(double leakage);
+/// at the image centre where the engine assumes it) with both filters leaking `leakage`, and the
+/// sensor's response non-uniformity and the lens' vignetting (sim::SensorConfig).
+[[nodiscard]] sim::SimRigConfig calibrationCheckRig(double leakage, double prnuRms = 0.0, double vignettingAtCorner = 0.0);
 
 }  // namespace brrdf::study

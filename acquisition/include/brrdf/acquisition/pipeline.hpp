@@ -49,6 +49,9 @@ public:
                const SensorNoiseModel& noise);
 
   void setCalibration(CalibrationHook hook) { calibration_ = std::move(hook); }
+  /// The camera's relative response per pixel (the calibration's flat field; row-major at this
+  /// pipeline's size): each pixel's rate is divided by it. Empty: none (every pixel 1).
+  void setFlatField(std::vector<float> response) { flat_ = std::move(response); }
 
   /// The rig config's geometry at turntable angle `deg`, at this camera's size (cameraFor).
   [[nodiscard]] RigGeometry rigAt(double deg) const;
@@ -73,6 +76,7 @@ private:
   AngularBinning binning_;
   SensorNoiseModel noise_;
   CalibrationHook calibration_;
+  std::vector<float> flat_;
   AngleGeometry view_;  // the angle last used: steps come angle by angle
 };
 

@@ -120,6 +120,17 @@ struct RadiometricCalibration {
   double crosstalkResidualSigma = 0.0;
   std::size_t crosstalkPairsUsed = 0;
 
+  // The camera's per-pixel response and dark signal, at flatWidthPx × flatHeightPx (empty when
+  // the calibration did not measure them):
+  int flatWidthPx = 0, flatHeightPx = 0;
+  /// Relative response per pixel (mean 1 over the pixels measured; 1 where no sample fell): a
+  /// session divides each pixel's rate by it before binning (FlatFieldAccumulator).
+  std::vector<float> flatField;
+  std::size_t flatPixels = 0;         ///< pixels the flat field was measured at
+  double flatRms = 0.0;               ///< RMS of (flat − 1) over them
+  /// Dark model: frame = offset + rate · t per pixel (DN, DN/s), fitted to the dark series.
+  std::vector<float> darkOffsetDn, darkRateDnPerS;
+
   /// The row of pair (λi, λo) (within 1e-6 nm), or nullopt when the calibration did not measure it.
   [[nodiscard]] std::optional<std::size_t> pairIndex(double excitationNm, double emissionNm) const;
 };
@@ -138,6 +149,43 @@ using NominalBands = std::function<BandSet(double leakage)>;
 [[nodiscard]] RadiometricCalibration fitRadiometricCalibration(const PairSet& pairs, const ReferenceMeasurement& reference,
                                                                const SampledSpectrum& targetReflectance,
                                                                const NominalBands& nominalBands, double nominalLeakage);
+
+/// The flat field from a Lambertian target: a pair's image rate / geometric factor is one value
+/// c_p — the same at every angle — times the camera's per-pixel response (PRNU, vignetting, dust)
+/// on every pixel the pipeline bins. So each pair's images are divided by one number, the median
+/// of its first image (the first angle lights the same pixels for every pair), and every angle
+/// then adds the response of the pixels it lights, on one common scale. Over all the steps the
+/// inverse-variance mean gives it wherever the sphere is seen; renormalised to mean 1 over those
+/// pixels, the calibration's per-pair scale keeps the rest. (Dividing each image by its own
+/// median would not do: the median of the response over the lit part differs from angle to
+/// angle under vignetting.) Not a diffuser flat field: a target that is not Lambertian at
+/// grazing angles puts that into the limb's pixels.
+class FlatFieldAccumulator {
+public:
+  FlatFieldAccumulator(int widthPx, int heightPx);
+  /// Adds one step's image of pair `pair` (f per pixel, its variance; non-positive or
+  /// non-finite = no sample).
+  void add(std::size_t pair, std::span<const float> f, std::span<const float> variance);
+  /// The response per pixel (1 where nothing was added), its RMS about 1 and the pixels measured.
+  struct Result {
+    std::vector<float> response;
+    std::size_t pixels = 0;
+    double rms = 0.0;
+  };
+  [[nodiscard]] Result result() const;
+
+private:
+  int widthPx_, heightPx_;
+  std::vector<double> sumWeighted_, sumWeights_;
+  std::vector<std::pair<std::size_t, double>> pairLevel_;  ///< c_p up to the first angle's mean response
+};
+
+/// Per-pixel least squares of dark frames against their exposure: frame = offset + rate · t. One
+/// exposure gives rate 0 and the frame as the offset. Throws InvalidInput on frames of another size.
+struct DarkModel {
+  std::vector<float> offsetDn, rateDnPerS;
+};
+[[nodiscard]] DarkModel fitDarkModel(std::span<const double> exposuresUs, std::span<const std::vector<std::uint16_t>> frames);
 
 /// One bin's calibrated values over every pair, corrected in place: off-diagonal f_p −= Σ_c X_pc
 /// f_c, variance_p += Σ_c X_pc² variance_c (the inputs' noise carried into the correction).

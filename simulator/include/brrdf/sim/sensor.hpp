@@ -23,12 +23,22 @@ struct SensorConfig {
   double fullWellElectrons = 240000.0;
   double blackLevelDn = 100.0;
   double readoutS = 0.35;                     ///< frame readout time (rig time)
+  /// Pixel response non-uniformity: each pixel's gain is 1 + prnuRms · z with z a fixed N(0, 1)
+  /// per pixel (a hash of the pixel and prnuSeed: the same pattern in every frame and run).
+  /// Off by default; a real CCD has 0.5–2 %.
+  double prnuRms = 0.0;
+  std::uint64_t prnuSeed = 0x5eed0f1a7f1e1dull;
+  /// The lens' relative illumination falloff at the sensor's corner: gain × (1 − v (r/r_corner)²)
+  /// with r from the image centre. Off by default; a lens wide open loses 5–30 %.
+  double vignettingAtCorner = 0.0;
   /// Quantum efficiency vs wavelength (a front-illuminated CCD: low in the blue and UV).
   SampledSpectrum quantumEfficiency;
 
   /// The merge-side noise model matching this sensor: the read noise includes the 1/12 DN² of
   /// quantization, and the saturation threshold sits 5 % below full well (hdr.hpp explains).
   [[nodiscard]] SensorNoiseModel noiseModel() const;
+  /// The relative response of pixel (x, y): PRNU × vignetting (1 everywhere when both are off).
+  [[nodiscard]] double responseAt(int x, int y) const;
   /// Throws std::invalid_argument naming the field for a non-physical value.
   void validate() const;
   /// The default QE curve (peak 0.6 near 550 nm, 0.25 at 400 nm, 0.1 at 360 nm).

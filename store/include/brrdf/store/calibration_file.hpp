@@ -14,6 +14,9 @@
 //                       has none: its columns are the diagonal pairs of /diagonal_nm)
 //   /crosstalk          (P, C) float64: f_p −= Σ_c crosstalk[p, c] · f[crosstalk_inputs[c]]
 //   /target_reflectance (K, 2) float64 [nm, ρ]: the target's certified reflectance
+//   /flat_field         (H, W) float32: the camera's relative response per pixel (format 2, when
+//                       measured), attributes pixels, rms
+//   /dark_offset_dn, /dark_rate_dn_per_s (H, W) float32: dark frame = offset + rate · t (format 2)
 //   /devices            scalar string: one line per device "role<TAB>model<TAB>serial<TAB>firmware"
 #pragma once
 
@@ -43,6 +46,11 @@ struct CalibrationRecord {
   /// diagonalNm (C = J, a format 1 file).
   std::vector<std::int64_t> crosstalkInputs;
   std::vector<std::pair<double, double>> targetReflectance;
+  int flatWidthPx = 0, flatHeightPx = 0;  ///< of the three maps below (all empty: not measured)
+  std::vector<float> flatField;           ///< H × W row-major, mean 1 over the pixels measured
+  std::uint64_t flatPixels = 0;
+  double flatRms = 0.0;
+  std::vector<float> darkOffsetDn, darkRateDnPerS;  ///< H × W each
   double leakage = 0.0, nominalLeakage = 0.0, crosstalkResidualSigma = 0.0;
   std::uint64_t crosstalkPairsUsed = 0;
 };
