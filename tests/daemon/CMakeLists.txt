@@ -12,8 +12,8 @@ target_compile_definitions(test_daemon PRIVATE
   BRRDF_TEST_PYTHON="/usr/bin/python3")
 add_dependencies(test_daemon brrdfd brrdf_python_stubs)
 # Cases that serve a GigE camera hold the "gige" lock (one camera per address on a host).
-catch_discover_tests(test_daemon TEST_SPEC "~[gige]" TEST_PREFIX "daemon: " PROPERTIES TIMEOUT 300)
-catch_discover_tests(test_daemon TEST_SPEC "[gige]~[whole-plan]" TEST_PREFIX "daemon: " PROPERTIES TIMEOUT 300 RESOURCE_LOCK gige)
+catch_discover_tests(test_daemon TEST_SPEC "~[gige]~[.]" TEST_PREFIX "daemon: " PROPERTIES TIMEOUT 300)
+catch_discover_tests(test_daemon TEST_SPEC "[gige]~[whole-plan]~[.]" TEST_PREFIX "daemon: " PROPERTIES TIMEOUT 300 RESOURCE_LOCK gige)
 # Whole adaptive plans run twice (OURS against FULL, in-process against brrdfd): minutes in a
 # Debug + ASan build, where Eigen runs unoptimized.
-catch_discover_tests(test_daemon TEST_SPEC "[whole-plan]" TEST_PREFIX "daemon: " PROPERTIES TIMEOUT 1500 RESOURCE_LOCK gige)
+catch_discover_tests(test_daemon TEST_SPEC "[whole-plan]~[.]" TEST_PREFIX "daemon: " PROPERTIES TIMEOUT 1500 RESOURCE_LOCK gige)

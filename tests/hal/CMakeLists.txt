@@ -10,8 +10,8 @@ target_compile_definitions(brrdf_hal_tests PRIVATE
   BRRDF_TEST_PYTHON="/usr/bin/python3"
   BRRDF_TEST_TOOLS_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
 # As in tests/sim: cases that open a GigE camera hold the "gige" lock (one camera per address).
-catch_discover_tests(brrdf_hal_tests TEST_SPEC "~[gige]~[usb]" TEST_PREFIX "hal: " PROPERTIES TIMEOUT 300)
-catch_discover_tests(brrdf_hal_tests TEST_SPEC "[gige]~[usb]" TEST_PREFIX "hal: "
+catch_discover_tests(brrdf_hal_tests TEST_SPEC "~[gige]~[usb]~[.]" TEST_PREFIX "hal: " PROPERTIES TIMEOUT 300)
+catch_discover_tests(brrdf_hal_tests TEST_SPEC "[gige]~[usb]~[.]" TEST_PREFIX "hal: "
                      PROPERTIES TIMEOUT 300 RESOURCE_LOCK gige)
 target_include_directories(brrdf_hal_tests PRIVATE ${PROJECT_SOURCE_DIR}/tests/support)
 

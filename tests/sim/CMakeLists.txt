@@ -11,6 +11,6 @@ target_compile_definitions(brrdf_sim_tests PRIVATE
   BRRDF_MATERIALS_DIR="${PROJECT_SOURCE_DIR}/simulator/materials")
 # Tests that open a GigE camera on 127.0.0.1 hold the resource "gige": GVCP binds UDP 3956 on the
 # address, so there is one camera per IP on a host and such tests must not run in parallel.
-catch_discover_tests(brrdf_sim_tests TEST_SPEC "~[gige]" TEST_PREFIX "sim: " PROPERTIES TIMEOUT 300)
-catch_discover_tests(brrdf_sim_tests TEST_SPEC "[gige]" TEST_PREFIX "sim: "
+catch_discover_tests(brrdf_sim_tests TEST_SPEC "~[gige]~[.]" TEST_PREFIX "sim: " PROPERTIES TIMEOUT 300)
+catch_discover_tests(brrdf_sim_tests TEST_SPEC "[gige]~[.]" TEST_PREFIX "sim: "
                      PROPERTIES TIMEOUT 300 RESOURCE_LOCK gige)

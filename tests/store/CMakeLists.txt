@@ -14,8 +14,8 @@ set(store_blosc_env "")
 if(BRRDF_SANITIZE)
   set(store_blosc_env ENVIRONMENT "ASAN_OPTIONS=detect_leaks=0:abort_on_error=1")
 endif()
-catch_discover_tests(brrdf_store_tests TEST_SPEC "~[blosc]" TEST_PREFIX "store: " PROPERTIES TIMEOUT 300)
-catch_discover_tests(brrdf_store_tests TEST_SPEC "[blosc]" TEST_PREFIX "store: " PROPERTIES TIMEOUT 300 ${store_blosc_env})
+catch_discover_tests(brrdf_store_tests TEST_SPEC "~[blosc]~[.]" TEST_PREFIX "store: " PROPERTIES TIMEOUT 300)
+catch_discover_tests(brrdf_store_tests TEST_SPEC "[blosc]~[.]" TEST_PREFIX "store: " PROPERTIES TIMEOUT 300 ${store_blosc_env})
 
 # A file written by the library, opened by h5py (what a user without our code has).
 add_executable(brrdf_store_write_sample write_sample.cpp)

@@ -5,9 +5,11 @@ add_executable(brrdf_study_tests ${study_test_sources})
 target_link_libraries(brrdf_study_tests PRIVATE brrdf_study brrdf_catch_main brrdf::options)
 target_compile_definitions(brrdf_study_tests PRIVATE BRRDF_REPO_DIR="${PROJECT_SOURCE_DIR}")
 # The in-process engine runs whole plans ([engine]): too long for a Debug + ASan build, where the
-# daemon suite's in-process identity case covers the same code.
+# daemon suite's in-process identity case covers the same code. A TEST_SPEC with only negations
+# would also list Catch's hidden tests ([.figures]: runs for docs' figures, minutes each), so
+# every spec here and in the other test folders excludes [.] explicitly.
 if(BRRDF_SANITIZE)
-  catch_discover_tests(brrdf_study_tests TEST_SPEC "~[engine]" TEST_PREFIX "study: " PROPERTIES TIMEOUT 600)
+  catch_discover_tests(brrdf_study_tests TEST_SPEC "~[engine]~[.]" TEST_PREFIX "study: " PROPERTIES TIMEOUT 600)
 else()
   catch_discover_tests(brrdf_study_tests TEST_PREFIX "study: " PROPERTIES TIMEOUT 600)
 endif()

@@ -122,8 +122,8 @@ TEST_CASE("deploy/rig/sim.toml states the simulator's transmission curves", "[st
 }
 
 // Not in ctest (hidden tag): the same calibration with the flat field and without it, for the
-// figures in docs/calibration.md. ./brrdf_study_tests "[.figures][flat]" -s
-TEST_CASE("figures: a Spectralon check with and without the flat field", "[.figures][flat]") {
+// figures in docs/calibration.md. ./brrdf_study_tests "[flat]" -s
+TEST_CASE("figures: a Spectralon check with and without the flat field", "[.figures][flat][engine]") {
   const sim::SimRigConfig rig = study::calibrationCheckRig(1e-3, 0.01, 0.06);
   const sim::Material spectralon = sim::loadMaterial("spectralon");
   const auto cal = study::captureEveryPair(acq::Strategy::kCalibration, spectralon, rig, 1, nullptr, 1e-4).calibration;
