@@ -232,7 +232,7 @@ std::array<double, 3> meanLitColour(const fs::path& png) {
 
 }  // namespace
 
-TEST_CASE("report: exact truth × per-pair scale is recovered; perturbed reconstructed bins give their error",
+TEST_CASE("report: exact truth × per-pair scale is recovered, perturbed reconstructed bins give their error",
           "[report]") {
   const fs::path dir = freshDir("accuracy");
   SampleSpec spec;
@@ -408,7 +408,7 @@ TEST_CASE("report: the folder holds index.html, report.json and every PNG, with 
   CHECK(json.find("inf") == std::string::npos);
 }
 
-TEST_CASE("report: no reconstructed bins give null, not NaN; a non-simulator session has no accuracy",
+TEST_CASE("report: no reconstructed bins give null, not NaN, a non-simulator session has no accuracy",
           "[report]") {
   const fs::path dir = freshDir("nulls");
   SampleSpec spec;

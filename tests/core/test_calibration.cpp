@@ -56,7 +56,7 @@ Eigen::VectorXd reflectedEntries(const PairSet& pairs, const BandSet& bands, con
 
 }  // namespace
 
-TEST_CASE("pairResponseModel: a diagonal row averages its own band; leak-free distant pairs see nothing", "[calibration]") {
+TEST_CASE("pairResponseModel: a diagonal row averages its own band, leak-free distant pairs see nothing", "[calibration]") {
   const PairSet pairs;
   const PairResponseModel m = pairResponseModel(pairs, gaussianBands(pairs, 0.0));
   REQUIRE(m.diagonalNm.size() == 17);
@@ -243,7 +243,7 @@ TEST_CASE("the joint correction removes a fluorescent paint's reflected leak wit
   CHECK(joint < 0.02);
 }
 
-TEST_CASE("the flat field from a Lambertian target's images is the camera's response; the dark model its dark frames",
+TEST_CASE("the flat field from a Lambertian target's images is the camera's response, the dark model its dark frames",
           "[calibration]") {
   // A 40 × 30 camera whose pixels respond 1 + 0.03 sin(x) cos(y) and fall off to the right; two
   // pairs of their own levels, three angles that each light another part of the sphere.

@@ -185,7 +185,7 @@ TEST_CASE("sphere view: unit normals facing the camera, mask area π r²", "[geo
   CHECK(view.normal[0].isZero());
 }
 
-TEST_CASE("sphere view: small β keeps ωi ≈ ωo at the centre; β = 90° lights half the disc",
+TEST_CASE("sphere view: small β keeps ωi ≈ ωo at the centre, β = 90° lights half the disc",
           "[geometry]") {
   const RigGeometry rig0 = RigGeometry::defaultRig(0.0);
   const double full = static_cast<double>(maskCount(computeSphereView(rig0)));

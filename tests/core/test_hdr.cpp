@@ -125,7 +125,7 @@ TEST_CASE("a single exposure reproduces (v − d)/t and the noise model's varian
   CHECK(hdr.varianceDn2PerS2[0] == Approx((0.5 * 1000 + 0.5 * 100 + 18.0) / (0.002 * 0.002)).epsilon(1e-5));
 }
 
-TEST_CASE("saturated exposures are excluded; clipped everywhere is flagged", "[hdr]") {
+TEST_CASE("saturated exposures are excluded, clipped everywhere is flagged", "[hdr]") {
   SensorNoiseModel noise;
   noise.saturationDn = 60000;
   HdrMerger merger(3, 1, noise);

@@ -250,7 +250,7 @@ TEST_CASE("θh uses the square-root mapping", "[rusinkiewicz]") {
   CHECK(bins.binIndex({0.3, 0.4, 0.5}) != bins.binIndex({0.3, 0.4, 0.5 + kPi}));
 }
 
-TEST_CASE("bin centres map back to their bins; indices and coordinates round-trip",
+TEST_CASE("bin centres map back to their bins, indices and coordinates round-trip",
           "[rusinkiewicz]") {
   for (const int n : {32, 64}) {
     const AngularBinning bins(n);

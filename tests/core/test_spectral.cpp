@@ -22,7 +22,7 @@ TEST_CASE("default pair set is the paper's 170 pairs, 17 diagonal", "[spectral]"
   for (const WavelengthPair& p : pairs.pairs()) CHECK(p.emissionNm >= p.excitationNm);
 }
 
-TEST_CASE("pair index and pair round-trip; impossible pairs have no index", "[spectral]") {
+TEST_CASE("pair index and pair round-trip, impossible pairs have no index", "[spectral]") {
   const PairSet pairs;
   std::set<std::pair<double, double>> seen;
   for (std::size_t k = 0; k < pairs.size(); ++k) {

@@ -59,7 +59,12 @@ std::vector<std::pair<double, double>> pairMeans(store::SessionReader& full, sto
 }  // namespace
 
 TEST_CASE("a PCA-steered plan: basis, decisions, k pairs elsewhere, reconstruction close to FULL", "[daemon][adaptive][gige]") {
-  DaemonFixture f("adaptive", "", 200, "fluorescent-yellow");
+  // A stepped rig clock: the two plans' rig times are the devices' alone, however long the
+  // engine thinks (a scaled clock books think time as idle rig time, and a Debug + ASan build's
+  // image checks and PCA think for seconds a step).
+  sim::SimRigOptions options = smallSimOptions();
+  options.clockMode = sim::ClockMode::kStepped;
+  DaemonFixture f("adaptive", options, "fluorescent-yellow");
   Clients& c = *f.clients;
   const v1::Session steered = runToEnd(c, adaptivePlan(v1::Plan::PCA_STEERED, 4));
   INFO(steered.state_reason());

@@ -328,7 +328,7 @@ TEST_CASE("auth: config errors name the key and the file", "[daemon][auth]") {
         "<dir>/cert.pem: listen.tls_cert names no PEM certificate (-----BEGIN CERTIFICATE-----)");
 }
 
-TEST_CASE("auth: TLS on the TCP port with a self-signed certificate; the unix socket stays plaintext", "[daemon][auth][tls]") {
+TEST_CASE("auth: TLS on the TCP port with a self-signed certificate, the unix socket stays plaintext", "[daemon][auth][tls]") {
   AuthDaemon d("auth-tls");
   makeCertificate(d.dir.path, "a");
   makeCertificate(d.dir.path, "b");

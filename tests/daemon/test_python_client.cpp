@@ -11,7 +11,7 @@ using namespace brrdf;
 using namespace brrdf::test;
 using Catch::Matchers::Contains;
 
-TEST_CASE("a Python client drives a capture; h5py reads the file during and after", "[daemon][python][gige]") {
+TEST_CASE("a Python client drives a capture, h5py reads the file during and after", "[daemon][python][gige]") {
   DaemonFixture f("python", "", 30);
   const std::string command = std::string(BRRDF_TEST_PYTHON) + " " + BRRDF_PYTHON_CLIENT + " --stubs " + BRRDF_PYTHON_STUBS +
                               " --address " + f.daemon->addresses().front() +

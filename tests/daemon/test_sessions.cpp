@@ -429,7 +429,9 @@ TEST_CASE("health and reflection are served beside brrdf.v1", "[daemon][gige]") 
 }
 
 TEST_CASE("a METERED plan takes only the exposures each step needs, metered on the previous angle", "[daemon][metered][gige]") {
-  DaemonFixture f("metered");
+  sim::SimRigOptions options = smallSimOptions();
+  options.clockMode = sim::ClockMode::kStepped;  // rig time compared with the estimate: the devices' alone
+  DaemonFixture f("metered", options, "spectralon");
   Clients& c = *f.clients;
   const std::vector<double> ladder{1000, 4000, 16000, 64000, 256000, 1024000};
   v1::Plan plan = smallFullPlan({30, 50, 70}, ladder);

@@ -209,7 +209,7 @@ TEST_CASE("calls before initialise() are refused, naming the role", "[hal][insta
   CHECK(turntable.stats().retries == 0);
 }
 
-TEST_CASE("initialise() opens once, caches range and slots; shutdown() closes", "[hal][instance]") {
+TEST_CASE("initialise() opens once, caches range and slots, shutdown() closes", "[hal][instance]") {
   auto s = std::make_shared<Script>();
   TunableFilterInstance filter("detection filter", factoryFor<FakeFilter, TunableFilter>(s));
   REQUIRE(filter.initialise().ok());

@@ -92,7 +92,7 @@ TEST_CASE("FW102C: out-of-range slots never reach the wire", "[hal][fw102c]") {
   CHECK(link->written.empty());
 }
 
-TEST_CASE("FW102C: command errors, garbage, truncated, wrong-echo and late replies; the next call recovers",
+TEST_CASE("FW102C: command errors, garbage, truncated, wrong-echo and late replies, the next call recovers",
           "[hal][fw102c]") {
   ScriptedDeviceLink* link = nullptr;
   auto w = openScripted(link);

@@ -67,7 +67,7 @@ TEST_CASE("a rig config opens all four simulated devices and probes them", "[hal
 }
 
 // [gige]: Rig::open still tries gige://127.0.0.1 — it must not grab another test's camera.
-TEST_CASE("a device that does not answer is named; the others still open", "[hal][rig][gige]") {
+TEST_CASE("a device that does not answer is named, the others still open", "[hal][rig][gige]") {
   sim::SimRigOptions options = simOptions();
   options.serveCamera = false;
   sim::SimRig simulator(sim::loadMaterial("spectralon", BRRDF_MATERIALS_DIR), options);

@@ -134,7 +134,7 @@ TEST_CASE("VariSpec: out-of-range requests never reach the wire", "[hal][varispe
   CHECK(link->writes == 0);
 }
 
-TEST_CASE("VariSpec: garbage, truncated, wrong-echo and late replies are named; the next call recovers", "[hal][varispec]") {
+TEST_CASE("VariSpec: garbage, truncated, wrong-echo and late replies are named, the next call recovers", "[hal][varispec]") {
   ScriptedDeviceLink* link = nullptr;
   auto f = openScripted(link);
 

@@ -110,7 +110,7 @@ TEST_CASE("one TCP client at a time, like a serial line", "[sim][ascii]") {
   CHECK(readLike(second.get(), "speed?\r1\r> ") == "speed?\r1\r> ");
 }
 
-TEST_CASE("stop() returns promptly while a reply is deferred; a stall never prompts",
+TEST_CASE("stop() returns promptly while a reply is deferred, a stall never prompts",
           "[sim][ascii]") {
   VirtualClock clock(1.0);  // a real-time 1.5 s move
   Fw102c wheel(clock, Fw102cConfig{});

@@ -346,7 +346,7 @@ TEST_CASE("late frames arrive after the injected delay", "[sim][gige]") {
   CHECK(SteadyClock::now() - t1 < 400ms);
 }
 
-TEST_CASE("disconnect: the client sees errors and timeouts; after reconnect a new client works",
+TEST_CASE("disconnect: the client sees errors and timeouts, after reconnect a new client works",
           "[sim][gige]") {
   RecordingRenderer renderer;
   GigeCamera cam(smallCamera(), renderer.fn());

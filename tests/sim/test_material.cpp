@@ -270,7 +270,7 @@ exponent = 1.5
   }
 }
 
-TEST_CASE("directional albedo is at most 1 for every material; Spectralon's is 0.99",
+TEST_CASE("directional albedo is at most 1 for every material, Spectralon's is 0.99",
           "[sim][material]") {
   for (const std::string& name : listMaterials(kLibrary)) {
     INFO(name);
@@ -336,7 +336,7 @@ TEST_CASE("fluorescent energy: photon yield, Stokes factor, energy albedo", "[si
   CHECK(energy > photons * lambdaI / 700.0);
 }
 
-TEST_CASE("no reradiation to shorter wavelengths; emission shape independent of excitation",
+TEST_CASE("no reradiation to shorter wavelengths, emission shape independent of excitation",
           "[sim][material]") {
   for (const std::string name : {"fluorescent-yellow", "white-paper", "pink", "speckled"}) {
     INFO(name);
@@ -361,7 +361,7 @@ TEST_CASE("no reradiation to shorter wavelengths; emission shape independent of 
   }
 }
 
-TEST_CASE("reflection is reciprocal; fluorescence and the speckle mix are not", "[sim][material]") {
+TEST_CASE("reflection is reciprocal, fluorescence and the speckle mix are not", "[sim][material]") {
   std::mt19937 rng(7);
   std::uniform_real_distribution<double> theta(0.0, 1.5), phi(0.0, 2 * kPi);
   for (const std::string& name : listMaterials(kLibrary)) {

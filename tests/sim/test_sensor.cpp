@@ -65,7 +65,7 @@ TEST_CASE("low signals are Poisson: variance equals mean in electrons", "[sim][s
   CHECK(double(zeros) / nd == Approx(std::exp(-3.0)).epsilon(0.05));  // P(0) of Poisson(3)
 }
 
-TEST_CASE("full well and the ADC clip; frames are deterministic under a seed", "[sim][sensor]") {
+TEST_CASE("full well and the ADC clip, frames are deterministic under a seed", "[sim][sensor]") {
   const SensorConfig sensor = smallSensor();
   const std::size_t n = 100000;
   const std::vector<float> bright(n, 1.0e9f);

@@ -9,7 +9,7 @@
 
 using namespace brrdf::sim;
 
-TEST_CASE("the sensor's response: PRNU of the stated RMS, fixed per pixel; vignetting down to 1 − v at the corners", "[sensor]") {
+TEST_CASE("the sensor's response: PRNU of the stated RMS, fixed per pixel, vignetting down to 1 − v at the corners", "[sensor]") {
   SensorConfig s;
   s.widthPx = 200, s.heightPx = 150;
   CHECK(s.responseAt(17, 33) == 1.0);  // off by default

@@ -119,7 +119,7 @@ TEST_CASE("bad operation data raises an operation data error", "[sim][turntable]
   CHECK_FALSE(table.moveAbsolute(90.0, 1000.0, 20.0, 20.0));  // over maxSpeedDegS
 }
 
-TEST_CASE("stop decelerates short of the target; an alarm freezes the stage", "[sim][turntable]") {
+TEST_CASE("stop decelerates short of the target, an alarm freezes the stage", "[sim][turntable]") {
   VirtualClock clock(100.0);
   Turntable table(clock, TurntableConfig{});
   REQUIRE(table.moveAbsolute(160.0, 2.0, 20.0, 5.0));  // 80 s of rig time

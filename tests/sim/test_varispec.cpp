@@ -123,7 +123,7 @@ TEST_CASE("malformed commands latch an error and never crash", "[sim][varispec]"
   CHECK(f.wavelengthNm() == 550.0);
 }
 
-TEST_CASE("! and @ act mid-line; ESC discards a partial line; chunking does not matter",
+TEST_CASE("! and @ act mid-line, ESC discards a partial line, chunking does not matter",
           "[sim][varispec]") {
   VirtualClock clock(10.0);
   VariSpec f(clock, VariSpecConfig{});

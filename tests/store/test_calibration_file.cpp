@@ -71,7 +71,7 @@ TEST_CASE("a calibration file round trips exactly", "[store][calibration]") {
   CHECK(back.devices[1].firmware == "0.8");
 }
 
-TEST_CASE("a calibration over every pair (format 2) names its inputs; one without them reads the diagonal pairs", "[store][calibration]") {
+TEST_CASE("a calibration over every pair (format 2) names its inputs, one without them reads the diagonal pairs", "[store][calibration]") {
   st::CalibrationRecord r = sample();
   r.crosstalkInputs = {0, 1, 2};
   r.crosstalk = {0, 0, 0, 0.0831, -0.002, 0.0042, 0, 0, 0};

@@ -347,7 +347,7 @@ TEST_CASE("writePca replaces the previous PCA, also with fewer components, while
   CHECK(p.selectedPairs == smaller.selectedPairs);
 }
 
-TEST_CASE("frames carry Fletcher32; the gzip variant adds shuffle + deflate and round trips", "[store]") {
+TEST_CASE("frames carry Fletcher32, the gzip variant adds shuffle + deflate and round trips", "[store]") {
   const fs::path plain = freshPath("plain.h5");
   const fs::path packed = freshPath("packed.h5");
   {

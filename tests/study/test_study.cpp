@@ -227,7 +227,7 @@ TEST_CASE("The paper's plans on the simulator's clock: ~45 h of exposure in full
   CHECK(ratio < 9.0);
 }
 
-TEST_CASE("the engine in-process: PCA_STEERED_METERED is the paper's model with metered brackets; OURS is cheaper than both",
+TEST_CASE("the engine in-process: PCA_STEERED_METERED is the paper's model with metered brackets, OURS is cheaper than both",
           "[study][engine]") {
   const sim::Material material = sim::loadMaterial("fluorescent-orange");
   StudyRig rig(material, small());
