@@ -377,9 +377,10 @@ struct RunEngine::Run {
     rec.ledSlot = readBack.ledSlot;
   }
 
-  /// Exposes a bracket of `exposures` into `merger`, each frame journalled as it arrives.
-  void expose(const ExecStep& step, const std::vector<double>& exposures, HdrMerger& merger) {
-    const DeviceSequencer::ReadBack readBack = devices.readBack();
+  /// Exposes a bracket of `exposures` into `merger`, each frame journalled as it arrives with
+  /// what the devices said after the step's pair was selected (`readBack`).
+  void expose(const ExecStep& step, const std::vector<double>& exposures, HdrMerger& merger,
+              const DeviceSequencer::ReadBack& readBack) {
     for (double us : exposures) {
       checkStop();
       auto dark = darks.find(us);
@@ -418,8 +419,6 @@ struct RunEngine::Run {
     return text;
   }
 
-  /// Measures the table's angle from the merged image of a step at it, once per move until an
-  /// image can tell; nothing of the step is stored yet.
   /// Journals one fit of a geometric check (/checks), whatever it concluded.
   void recordCheck(store::GeometricCheck check) {
     if (replaying) return;
@@ -427,6 +426,8 @@ struct RunEngine::Run {
     writer.appendCheck(check);
   }
 
+  /// Measures the table's angle from the merged image of a step at it, once per move until an
+  /// image can tell; nothing of the step is stored yet.
   AngleVerdict checkAngle(const ExecStep& step, const HdrImage& hdr) {
     const double tolerance = config.rig.turntable.angleToleranceDeg;
     if (!(tolerance > 0.0)) return AngleVerdict::kVerified;
@@ -472,13 +473,14 @@ struct RunEngine::Run {
     // zone between is inconclusive, and the next image at the angle tries again.
     const double sigma = std::hypot(e->sigmaDeg, kAngleModelFloorDeg);
     const bool beyond = e->atSearchBound ? nominalRejected : nominalRejected && std::abs(error) - 3.0 * sigma > tolerance;
-    record(beyond ? Verdict::kOff : std::abs(error) + 3.0 * sigma > tolerance ? Verdict::kInconclusive : Verdict::kWithin, sigma);
-    if (beyond) {
+    const Verdict verdict = beyond ? Verdict::kOff : std::abs(error) + 3.0 * sigma > tolerance ? Verdict::kInconclusive : Verdict::kWithin;
+    record(verdict, sigma);
+    if (verdict == Verdict::kOff) {
       lastAngleError = measured + ": " + degrees(std::abs(error), 3) + " off, beyond turntable.angle_tolerance_deg = " +
                        degrees(tolerance, 3);
       return AngleVerdict::kOff;
     }
-    if (std::abs(error) + 3.0 * sigma > tolerance) {
+    if (verdict == Verdict::kInconclusive) {
       angleCheck.lastReason = measured + ", not within " + degrees(tolerance, 3) + " by 3σ (σ with the model's " +
                               degrees(kAngleModelFloorDeg, 2) + " floor)";
       return AngleVerdict::kUnknown;
@@ -528,14 +530,15 @@ struct RunEngine::Run {
                   e->depthOffsetMm, e->sigmaDepthMm, e->tiltDeg, e->sigmaTiltDeg);
     const double sigma = e->sigmaTiltDeg;  // with the pixel grid's floor (core/sphere_check.hpp)
     using Verdict = store::GeometricCheck::Verdict;
-    recordCheck({.step = step.index, .turntableDeg = step.turntableDeg, .kind = store::GeometricCheck::Kind::kSpherePosition,
-                 .verdict = e->tiltDeg - 3.0 * sigma > tolerance   ? Verdict::kOff
+    const Verdict verdict = e->tiltDeg - 3.0 * sigma > tolerance   ? Verdict::kOff
                             : e->tiltDeg + 3.0 * sigma > tolerance ? Verdict::kInconclusive
-                                                                   : Verdict::kWithin,
+                                                                   : Verdict::kWithin;
+    recordCheck({.step = step.index, .turntableDeg = step.turntableDeg, .kind = store::GeometricCheck::Kind::kSpherePosition,
+                 .verdict = verdict,
                  .measuredDeg = e->tiltDeg, .errorDeg = e->tiltDeg, .sigmaDeg = sigma, .toleranceDeg = tolerance,
                  .points = e->edgePoints, .fitQuality = e->rmsResidualPx, .lateralOffsetPx = e->lateralOffsetPx,
                  .depthOffsetMm = e->depthOffsetMm});
-    if (e->tiltDeg - 3.0 * sigma > tolerance) {
+    if (verdict == Verdict::kOff) {
       throw Fault{"sample", "at " + degrees(step.turntableDeg, 2) + " " + measured + ", beyond geometry.sphere_tolerance_deg = " +
                                 degrees(tolerance, 3) + ": centre the sphere on the turntable axis, or correct the camera's "
                                 "principal_x_px / principal_y_px / focal_px, then resume (sphere_tolerance_deg = 0 measures "
@@ -544,7 +547,7 @@ struct RunEngine::Run {
                                                                        " steps stored at this angle before an image could tell are suspect"
                                                                  : "")};
     }
-    if (e->tiltDeg + 3.0 * sigma > tolerance) {
+    if (verdict == Verdict::kInconclusive) {
       sphereCheck.lastReason = std::string(measured) + ", not within " + degrees(tolerance, 3) + " by 3σ";
       return;
     }
@@ -561,15 +564,16 @@ struct RunEngine::Run {
     for (;;) {
       devices.moveTo(step.turntableDeg);
       devices.selectPair(pairs[static_cast<std::size_t>(step.pairIndex)]);
+      const DeviceSequencer::ReadBack readBack = devices.readBack();  // once per step: nothing moves within it
       taken = strategy->firstExposures(step, darkRateDnPerS());
       HdrMerger merger(widthPx, heightPx, config.noise);
-      expose(step, taken, merger);
+      expose(step, taken, merger, readBack);
       hdr = merger.result();
       // Closed loop: what the merge still misses, measured within the step.
       for (;;) {
         const std::vector<double> more = strategy->moreExposures(step, taken, hdr, pipeline->at(step.turntableDeg));
         if (more.empty()) break;
-        expose(step, more, merger);
+        expose(step, more, merger, readBack);
         taken.insert(taken.end(), more.begin(), more.end());
         hdr = merger.result();
       }
