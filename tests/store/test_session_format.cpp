@@ -76,6 +76,21 @@ std::string stringAttr(hid_t obj, const char* name) {
   return out.substr(0, out.find('\0'));
 }
 
+/// The name a dataset's enum type (or its compound `field`'s, when not null) gives `value`;
+/// "<not an enum>" when the type is none.
+template <typename T>
+std::string enumName(hid_t file, const char* path, const char* field, T value) {
+  const hid_t d = H5Dopen2(file, path, H5P_DEFAULT);
+  const hid_t type = H5Dget_type(d);
+  const hid_t e = field ? H5Tget_member_type(type, static_cast<unsigned>(H5Tget_member_index(type, field))) : H5Tcopy(type);
+  char name[32] = {};
+  const bool isEnum = H5Tget_class(e) == H5T_ENUM && H5Tenum_nameof(e, &value, name, sizeof name) >= 0;
+  H5Tclose(e);
+  H5Tclose(type);
+  H5Dclose(d);
+  return isEnum ? std::string(name) : "<not an enum>";
+}
+
 /// Every dataset of the file, by path, with its type class.
 std::vector<std::pair<std::string, H5T_class_t>> datasetsOf(hid_t file) {
   std::vector<std::pair<std::string, H5T_class_t>> out;
@@ -226,37 +241,9 @@ TEST_CASE("format 2: a (P, N, N, N) table with dimension scales and NXdata, enum
   H5Dclose(mean);
 
   // Enums: the names a reader sees.
-  const hid_t state = H5Dopen2(f.id, "/table/state", H5P_DEFAULT);
-  const hid_t stateType = H5Dget_type(state);
-  REQUIRE(H5Tget_class(stateType) == H5T_ENUM);
-  char name[32] = {};
-  const std::uint8_t reconstructed = 3;
-  REQUIRE(H5Tenum_nameof(stateType, &reconstructed, name, sizeof name) >= 0);
-  CHECK(std::string(name) == "reconstructed");
-  H5Tclose(stateType);
-  H5Dclose(state);
-  const hid_t states = H5Dopen2(f.id, "/states", H5P_DEFAULT);
-  const hid_t statesType = H5Dget_type(states);
-  const hid_t field = H5Tget_member_type(statesType, static_cast<unsigned>(H5Tget_member_index(statesType, "state")));
-  REQUIRE(H5Tget_class(field) == H5T_ENUM);
-  const std::int32_t cancelled = 6;
-  REQUIRE(H5Tenum_nameof(field, &cancelled, name, sizeof name) >= 0);
-  CHECK(std::string(name) == "CANCELLED");
-  H5Tclose(field);
-  H5Tclose(statesType);
-  H5Dclose(states);
-
-  {
-    const hid_t checks = H5Dopen2(f.id, "/checks", H5P_DEFAULT);
-    const hid_t type = H5Dget_type(checks);
-    const hid_t verdict = H5Tget_member_type(type, static_cast<unsigned>(H5Tget_member_index(type, "verdict")));
-    const std::uint8_t off = 1;
-    REQUIRE(H5Tenum_nameof(verdict, &off, name, sizeof name) >= 0);
-    CHECK(std::string(name) == "off");
-    H5Tclose(verdict);
-    H5Tclose(type);
-    H5Dclose(checks);
-  }
+  CHECK(enumName(f.id, "/table/state", nullptr, std::uint8_t{3}) == "reconstructed");
+  CHECK(enumName(f.id, "/states", "state", std::int32_t{6}) == "CANCELLED");
+  CHECK(enumName(f.id, "/checks", "verdict", std::uint8_t{1}) == "off");
 
   // Units on every numeric dataset, raw frames included; a description on every dataset.
   std::set<std::string> seen;
