@@ -7,6 +7,8 @@
 #include <numbers>
 #include <string>
 #include <vector>
+#include <cstdio>
+#include <cstdlib>
 
 #include <Eigen/Dense>
 
@@ -65,6 +67,13 @@ double goldenMinimumOf(F&& f, double lo, double hi, double tolerance) {
   return 0.5 * (lo + hi);
 }
 
+/// A Gauss–Newton step in the light's pose and the pose's covariance (TerminatorModel::poseNormal).
+struct PoseNormal {
+  bool ok = false;
+  Eigen::Vector3d step = Eigen::Vector3d::Zero();
+  Eigen::Matrix3d covariance = Eigen::Matrix3d::Zero();
+};
+
 class TerminatorModel {
 public:
   TerminatorModel(const RigGeometry& rig, std::vector<BandPixel> pixels) : rig_(rig), pixels_(std::move(pixels)) {}
@@ -93,6 +102,21 @@ public:
     return out;
   }
 
+  /// The light where the rig config has it, turned to β.
+  [[nodiscard]] Eigen::Vector3d lightAtBeta(double betaDeg) const {
+    RigGeometry rig = rig_;
+    rig.betaDeg = betaDeg;
+    return rig.lightPositionMm();
+  }
+  /// The light at pose (β, elevation, cap angle asin(r / distance)), degrees.
+  [[nodiscard]] Eigen::Vector3d lightAtPose(const Eigen::Vector3d& pose) const {
+    RigGeometry rig = rig_;
+    rig.betaDeg = pose[0];
+    rig.lightElevationDeg = pose[1];
+    rig.lightDistanceMm = rig.sphereRadiusMm / std::sin(pose[2] * std::numbers::pi / 180.0);
+    return rig.lightPositionMm();
+  }
+
   /// The model at β with the coat index profiled out (golden section over kCoatMin…kCoatMax).
   [[nodiscard]] Fit at(double betaDeg) const {
     double coat = 1.5;
@@ -104,11 +128,12 @@ public:
   }
 
   /// Linear least squares of the model at β and coat index n; χ² and the coefficients.
-  [[nodiscard]] Fit atCoat(double betaDeg, double coat) const {
-    RigGeometry rig = rig_;
-    rig.betaDeg = betaDeg;
-    const Eigen::Vector3d light = rig.lightPositionMm();
-    const double d0Squared = (light - rig.sphereCentreMm).squaredNorm();
+  [[nodiscard]] Fit atCoat(double betaDeg, double coat) const { return atLight(lightAtBeta(betaDeg), coat); }
+
+  /// The same with the light at `light` (camera frame, mm).
+  [[nodiscard]] Fit atLight(const Eigen::Vector3d& light, double coat) const {
+    // d₀ is the config's: a constant factor, which the linear coefficients take up.
+    const double d0Squared = rig_.lightDistanceMm * rig_.lightDistanceMm;
     Fit fit;
     Eigen::Matrix<double, kLinear, 1> rhs = Eigen::Matrix<double, kLinear, 1>::Zero();
     double yy = 0.0;
@@ -127,12 +152,47 @@ public:
     return fit;
   }
 
+  /// The Gauss–Newton step in the pose at `pose` (the coefficients solved with it, then
+  /// eliminated) and the pose's covariance (the inverse of the Schur complement).
+  [[nodiscard]] PoseNormal poseNormal(const Eigen::Vector3d& pose, double coat) const {
+    constexpr int kPose = 3, kAll = kLinear + kPose;
+    const double h = 0.01;  // deg, the central differences' step
+    const Fit fit = atLight(lightAtPose(pose), coat);
+    const double d0Squared = rig_.lightDistanceMm * rig_.lightDistanceMm;
+    std::array<Eigen::Vector3d, 2 * kPose> shifted;
+    for (int j = 0; j < kPose; ++j) {
+      Eigen::Vector3d e = Eigen::Vector3d::Zero();
+      e[j] = h;
+      shifted[static_cast<std::size_t>(2 * j)] = lightAtPose(pose + e);
+      shifted[static_cast<std::size_t>(2 * j + 1)] = lightAtPose(pose - e);
+    }
+    const Eigen::Vector3d light = lightAtPose(pose);
+    Eigen::Matrix<double, kAll, kAll> m = Eigen::Matrix<double, kAll, kAll>::Zero();
+    Eigen::Matrix<double, kAll, 1> rhs = Eigen::Matrix<double, kAll, 1>::Zero();
+    Eigen::Matrix<double, kAll, 1> row;
+    for (const BandPixel& p : pixels_) {
+      row.head<kLinear>() = basis(p, light, d0Squared, coat);
+      for (int j = 0; j < kPose; ++j)
+        row[kLinear + j] = (basis(p, shifted[static_cast<std::size_t>(2 * j)], d0Squared, coat) -
+                            basis(p, shifted[static_cast<std::size_t>(2 * j + 1)], d0Squared, coat)).dot(fit.a) / (2.0 * h);
+      const double r = p.rate - row.head<kLinear>().dot(fit.a);
+      m.noalias() += p.weight * row * row.transpose();
+      rhs.noalias() += p.weight * r * row;
+    }
+    if (!tail_) m(kTail, kTail) = 1.0;  // the unused term, as in atLight
+    PoseNormal out;
+    const Eigen::LDLT<Eigen::Matrix<double, kAll, kAll>> ldlt(m);
+    if (ldlt.info() != Eigen::Success || !ldlt.isPositive()) return out;
+    out.step = ldlt.solve(rhs).tail<kPose>();
+    out.covariance = ldlt.solve(Eigen::Matrix<double, kAll, kAll>::Identity()).bottomRightCorner<kPose, kPose>();
+    out.ok = out.step.allFinite() && out.covariance.allFinite() && out.covariance.diagonal().minCoeff() > 0.0;
+    return out;
+  }
+
   /// Normalised residuals at β with coefficients a.
   [[nodiscard]] std::vector<double> residuals(double betaDeg, const Fit& fit) const {
-    RigGeometry rig = rig_;
-    rig.betaDeg = betaDeg;
-    const Eigen::Vector3d light = rig.lightPositionMm();
-    const double d0Squared = (light - rig.sphereCentreMm).squaredNorm();
+    const Eigen::Vector3d light = lightAtBeta(betaDeg);
+    const double d0Squared = rig_.lightDistanceMm * rig_.lightDistanceMm;
     std::vector<double> z;
     z.reserve(pixels_.size());
     for (const BandPixel& p : pixels_)
@@ -247,21 +307,27 @@ std::optional<TurntableAngleEstimate> fitOnce(TerminatorModel& model, const RigG
   return e;
 }
 
-}  // namespace
+/// β fitted to an image as the turntable check does it, and the model it was fitted with (its
+/// pixels without the outliers, the tail term decided): the start of the light-position fit.
+struct BetaFit {
+  TerminatorModel model;
+  std::optional<TurntableAngleEstimate> estimate;
+  double betaHat = 0.0;
+};
 
-std::optional<TurntableAngleEstimate> estimateTurntableAngle(const RigGeometry& nominal, std::span<const float> rate,
-                                                             std::span<const float> variance,
-                                                             const TurntableAngleOptions& options) {
+BetaFit fitBeta(const RigGeometry& nominal, std::span<const float> rate, std::span<const float> variance,
+                const TurntableAngleOptions& options, const char* what) {
   nominal.validate();
   const std::size_t size = static_cast<std::size_t>(nominal.camera.widthPx) * static_cast<std::size_t>(nominal.camera.heightPx);
   if (rate.size() != size || variance.size() != size)
-    throw InvalidInput("turntable angle check: image has " + std::to_string(rate.size()) + " pixels and variance " +
+    throw InvalidInput(std::string(what) + ": image has " + std::to_string(rate.size()) + " pixels and variance " +
                        std::to_string(variance.size()) + ", the camera " + std::to_string(size));
   if (!(options.searchHalfWidthDeg > 0.0) || !(options.bandCos > 0.0) || options.bandCos >= 1.0)
-    throw InvalidInput("turntable angle check: search half-width and band must be positive (band < 1)");
+    throw InvalidInput(std::string(what) + ": search half-width and band must be positive (band < 1)");
   std::size_t lit = 0, unlit = 0;
-  TerminatorModel model(nominal, bandPixels(nominal, rate, variance, options, lit, unlit));
-  if (lit < options.minPixelsPerSide || unlit < options.minPixelsPerSide) return std::nullopt;
+  BetaFit out{TerminatorModel(nominal, bandPixels(nominal, rate, variance, options, lit, unlit)), std::nullopt, nominal.betaDeg};
+  if (lit < options.minPixelsPerSide || unlit < options.minPixelsPerSide) return out;
+  TerminatorModel& model = out.model;
   // Model no more than the image needs: the highlight's tail term only when it explains the band
   // better by Δχ² > 25 (5σ), scaled by the misfit that remains with it — a free term the image does
   // not need only trades off against β.
@@ -275,8 +341,9 @@ std::optional<TurntableAngleEstimate> estimateTurntableAngle(const RigGeometry& 
                                                    25.0 * std::max(1.0, tailed->reducedChi2));
   if (tailNeeded) first = tailed, betaHat = betaTail;
   model.useTail(tailNeeded);
-  if (!first) return std::nullopt;
+  if (!first) return out;
   first->highlightTail = tailNeeded;
+  out.betaHat = betaHat;
   // Once more without outliers: a speck of another material, a highlight reaching into the band.
   const std::vector<double> z = model.residuals(betaHat, model.at(betaHat));
   const double cut = 6.0 * std::sqrt(std::max(1.0, first->reducedChi2));
@@ -284,11 +351,85 @@ std::optional<TurntableAngleEstimate> estimateTurntableAngle(const RigGeometry& 
   std::size_t kept = 0;
   for (std::size_t i = 0; i < pixels.size(); ++i)
     if (std::abs(z[i]) <= cut) pixels[kept++] = pixels[i];
-  if (kept == pixels.size()) return first;
+  if (kept == pixels.size()) {
+    out.estimate = first;
+    return out;
+  }
   pixels.resize(kept);
-  std::optional<TurntableAngleEstimate> refit = fitOnce(model, nominal, options, betaHat);
-  if (refit) refit->highlightTail = tailNeeded;
-  return refit;
+  out.estimate = fitOnce(model, nominal, options, out.betaHat);
+  if (out.estimate) out.estimate->highlightTail = tailNeeded;
+  return out;
+}
+
+constexpr double kDegToRad = std::numbers::pi / 180.0;
+
+}  // namespace
+
+std::optional<TurntableAngleEstimate> estimateTurntableAngle(const RigGeometry& nominal, std::span<const float> rate,
+                                                             std::span<const float> variance,
+                                                             const TurntableAngleOptions& options) {
+  return fitBeta(nominal, rate, variance, options, "turntable angle check").estimate;
+}
+
+double terminatorCapDeg(double sphereRadiusMm, double lightDistanceMm) {
+  return std::asin(sphereRadiusMm / lightDistanceMm) / kDegToRad;
+}
+
+std::optional<LightPositionEstimate> estimateLightPosition(const RigGeometry& nominal, std::span<const float> rate,
+                                                           std::span<const float> variance, const TurntableAngleOptions& options) {
+  BetaFit start = fitBeta(nominal, rate, variance, options, "light position check");
+  if (!start.estimate || start.estimate->atSearchBound) return std::nullopt;
+  TerminatorModel& model = start.model;
+  // The coat index as the β fit profiled it: it shapes the shading, not where the shadow line is.
+  const double coat = model.at(start.betaHat).coat;
+  const auto chi2 = [&](const Eigen::Vector3d& pose) { return model.atLight(model.lightAtPose(pose), coat).chi2; };
+  const double capNominal = terminatorCapDeg(nominal.sphereRadiusMm, nominal.lightDistanceMm);
+  Eigen::Vector3d pose(start.betaHat, nominal.lightElevationDeg, capNominal);
+  // Gauss–Newton over the pose and the linear coefficients together (the model's derivatives in
+  // the pose by central differences per pixel), the pose's step and covariance from the Schur
+  // complement of the coefficients: β and the cap angle both move the shadow line sideways, so χ²
+  // has a long valley along which a Hessian from differences of χ² is mostly noise.
+  PoseNormal normal;
+  double value = chi2(pose);
+  bool converged = false;
+  for (int iteration = 0; iteration < 20 && !converged; ++iteration) {
+    normal = model.poseNormal(pose, coat);
+    if (!normal.ok) return std::nullopt;
+    Eigen::Vector3d step = normal.step;
+    const double longest = step.cwiseAbs().maxCoeff();
+    if (longest > 0.5) step *= 0.5 / longest;  // a trust region: the band was chosen at the nominal pose
+    double next = chi2(pose + step);
+    for (int k = 0; k < 8 && next > value; ++k) step *= 0.5, next = chi2(pose + step);
+    if (next > value) {  // no step lowers χ²: at the optimum within the differences' resolution
+      converged = step.cwiseAbs().maxCoeff() < 1e-3;
+      break;
+    }
+    pose += step, value = next;
+    converged = step.cwiseAbs().maxCoeff() < 1e-4;
+    if (std::abs(pose[1] - nominal.lightElevationDeg) > options.searchHalfWidthDeg ||
+        std::abs(pose[0] - nominal.betaDeg) > options.searchHalfWidthDeg || pose[2] <= 0.01 || pose[2] >= 30.0)
+      return std::nullopt;  // beyond what the band about the nominal terminator can show
+  }
+  if (!converged) return std::nullopt;
+  normal = model.poseNormal(pose, coat);
+  if (!normal.ok) return std::nullopt;
+  const double dof = static_cast<double>(model.pixels().size()) - (kLinear + 3);
+  if (dof <= 0.0) return std::nullopt;
+  LightPositionEstimate e;
+  e.pixels = model.pixels().size();
+  e.reducedChi2 = value / dof;
+  e.highlightTail = start.estimate->highlightTail;
+  const Eigen::Matrix3d covariance = normal.covariance * std::max(1.0, e.reducedChi2);
+  e.betaDeg = pose[0], e.elevationDeg = pose[1], e.capDeg = pose[2];
+  e.sigmaBetaDeg = std::sqrt(covariance(0, 0));
+  e.sigmaElevationDeg = std::sqrt(covariance(1, 1));
+  e.sigmaCapDeg = std::sqrt(covariance(2, 2));
+  e.correlationElevationCap = covariance(1, 2) / (e.sigmaElevationDeg * e.sigmaCapDeg);
+  const double cap = pose[2] * kDegToRad;
+  e.distanceMm = nominal.sphereRadiusMm / std::sin(cap);
+  e.sigmaDistanceMm = nominal.sphereRadiusMm * std::cos(cap) / (std::sin(cap) * std::sin(cap)) * e.sigmaCapDeg * kDegToRad;
+  if (!std::isfinite(e.sigmaElevationDeg) || !std::isfinite(e.sigmaCapDeg)) return std::nullopt;
+  return e;
 }
 
 }  // namespace brrdf

@@ -1,6 +1,8 @@
 // test_turntable_check.cpp — the turntable angle from the terminator: recovered on synthetic images of known β, refused
 // where the image cannot tell.
 #include <cmath>
+#include <cstdio>
+#include <utility>
 #include <random>
 #include <vector>
 
@@ -25,10 +27,17 @@ struct NoisyImage {
 
 /// A sphere of a non-Lambertian material (brighter towards grazing view, not in the fit's model)
 /// lit at `trueBetaDeg`, with shot and read noise of one `exposureS` exposure.
+NoisyImage renderTruth(const RigGeometry& truth, double peakRate, std::uint32_t seed, double exposureS = 0.5);
+
 NoisyImage render(const RigGeometry& rig, double trueBetaDeg, double peakRate, std::uint32_t seed,
                   double exposureS = 0.5) {
   RigGeometry truth = rig;
   truth.betaDeg = trueBetaDeg;
+  return renderTruth(truth, peakRate, seed, exposureS);
+}
+
+/// The same of a rig whose light stands at `truth`'s position.
+NoisyImage renderTruth(const RigGeometry& truth, double peakRate, std::uint32_t seed, double exposureS) {
   const SphereView view = computeSphereView(truth);
   const std::vector<float> g = computeGeometricFactor(truth, view, 0.0);
   std::mt19937 rng(seed);
@@ -109,4 +118,88 @@ TEST_CASE("turntable angle: no estimate where the image cannot tell", "[turntabl
     CHECK_THROWS_AS(estimateTurntableAngle(rig, small, small), InvalidInput);
     CHECK_THROWS_WITH(estimateTurntableAngle(rig, small, small), Catch::Contains("48960"));
   }
+}
+
+namespace {
+
+RigGeometry withLight(RigGeometry rig, double elevationDeg, double distanceMm) {
+  rig.lightElevationDeg = elevationDeg;
+  rig.lightDistanceMm = distanceMm;
+  return rig;
+}
+
+}  // namespace
+
+TEST_CASE("light position: the rig config's light reads as configured, within its σ", "[light_check]") {
+  const double cap = terminatorCapDeg(40.0, 1500.0);
+  CHECK(cap == Approx(std::asin(40.0 / 1500.0) * 180.0 / std::acos(-1.0)));
+  for (const double beta : {50.0, 90.0, 130.0}) {
+    const RigGeometry rig = reducedRig(beta);
+    const NoisyImage img = render(rig, beta, 1e4, static_cast<std::uint32_t>(beta) + 100);
+    const auto e = estimateLightPosition(rig, img.rate, img.variance);
+    INFO("β = " << beta);
+    REQUIRE(e.has_value());
+    CHECK(e->sigmaElevationDeg < 0.02);
+    CHECK(e->sigmaCapDeg < 0.15);
+    CHECK(std::abs(e->elevationDeg) < 4.0 * e->sigmaElevationDeg);
+    CHECK(std::abs(e->capDeg - cap) < 4.0 * e->sigmaCapDeg);
+    CHECK(std::abs(e->betaDeg - beta) < 4.0 * e->sigmaBetaDeg);
+    CHECK(e->distanceMm == Approx(40.0 / std::sin(e->capDeg * std::acos(-1.0) / 180.0)));
+    CHECK(e->reducedChi2 < 1.2);
+  }
+}
+
+TEST_CASE("light position: a lamp raised by 0.5° is measured to 0.03°", "[light_check]") {
+  for (const double beta : {50.0, 110.0}) {
+    const RigGeometry rig = reducedRig(beta);
+    const NoisyImage img = renderTruth(withLight(rig, 0.5, 1500.0), 1e4, static_cast<std::uint32_t>(beta) + 200);
+    const auto e = estimateLightPosition(rig, img.rate, img.variance);
+    INFO("β = " << beta);
+    REQUIRE(e.has_value());
+    CHECK(std::abs(e->elevationDeg - 0.5) < 0.03);
+    CHECK(e->elevationDeg > 10.0 * e->sigmaElevationDeg);
+  }
+}
+
+TEST_CASE("light position: a lamp at 1000 mm instead of 1500 mm is found by combining the angles", "[light_check]") {
+  // One image measures the cap angle to ~0.05° (it trades off against β); seven together tell
+  // 2.29° (1000 mm) from the config's 1.53°, and put it within their combined σ.
+  double weight = 0.0, sum = 0.0;
+  for (const double beta : {30.0, 50.0, 70.0, 90.0, 110.0, 130.0, 150.0}) {
+    const RigGeometry rig = reducedRig(beta);
+    const NoisyImage img = renderTruth(withLight(rig, 0.0, 1000.0), 1e4, static_cast<std::uint32_t>(beta) + 300);
+    const auto e = estimateLightPosition(rig, img.rate, img.variance);
+    INFO("β = " << beta);
+    REQUIRE(e.has_value());
+    CHECK(std::abs(e->elevationDeg) < 4.0 * e->sigmaElevationDeg);
+    const double w = 1.0 / (e->sigmaCapDeg * e->sigmaCapDeg);
+    weight += w, sum += w * e->capDeg;
+  }
+  const double cap = sum / weight, sigma = 1.0 / std::sqrt(weight);
+  CHECK(sigma < 0.03);
+  CHECK(std::abs(cap - terminatorCapDeg(40.0, 1000.0)) < 4.0 * sigma);
+  CHECK(cap - terminatorCapDeg(40.0, 1500.0) > 10.0 * sigma);
+}
+
+TEST_CASE("light position: no estimate where the terminator is not in view", "[light_check]") {
+  const RigGeometry rig = reducedRig(5.0);
+  const NoisyImage img = render(rig, 5.0, 1e4, 1);
+  CHECK_FALSE(estimateLightPosition(rig, img.rate, img.variance).has_value());
+  const std::vector<float> small(100, 0.0f);
+  CHECK_THROWS_WITH(estimateLightPosition(reducedRig(50.0), small, small), Catch::Contains("light position check"));
+}
+
+TEST_CASE("light position: figures", "[.figures][light_check]") {
+  for (const double beta : {30.0, 50.0, 70.0, 90.0, 110.0, 130.0, 150.0})
+    for (const auto& [elev, dist] : {std::pair{0.0, 1500.0}, std::pair{0.5, 1500.0}, std::pair{0.0, 1000.0}}) {
+      const RigGeometry rig = reducedRig(beta);
+      RigGeometry truth = rig;
+      truth.lightElevationDeg = elev, truth.lightDistanceMm = dist;
+      const NoisyImage img = renderTruth(truth, 1e4, static_cast<std::uint32_t>(beta + dist), 0.5);
+      const auto e = estimateLightPosition(rig, img.rate, img.variance);
+      if (!e) { std::printf("β %5.1f e %.2f L %.0f: none\n", beta, elev, dist); continue; }
+      std::printf("β %5.1f e %.2f L %.0f: β %.3f±%.3f e %.3f±%.3f cap %.3f±%.3f (true %.3f) L %.0f±%.0f ρ %.2f χ² %.2f px %zu\n", beta, elev, dist,
+                  e->betaDeg, e->sigmaBetaDeg, e->elevationDeg, e->sigmaElevationDeg, e->capDeg, e->sigmaCapDeg,
+                  terminatorCapDeg(rig.sphereRadiusMm, dist), e->distanceMm, e->sigmaDistanceMm, e->correlationElevationCap, e->reducedChi2, e->pixels);
+    }
 }

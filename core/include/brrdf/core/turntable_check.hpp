@@ -5,6 +5,11 @@
 // outline stays put and only the shading changes. Near the terminator every material's radiance
 // goes to zero with cosθi, whatever its BRDF, so the line where it reaches zero is a
 // material-independent ruler for β. docs/calibration.md, "Turntable angle".
+//
+// The same line tells where the light stands above the turntable plane and how far: raising
+// the light tilts the line, bringing it nearer moves the line towards the lit side (the shadow
+// of a point light is a small circle, n·u = r / L, not a great circle). docs/calibration.md,
+// "Light position".
 #pragma once
 
 #include <cstddef>
@@ -63,5 +68,36 @@ struct TurntableAngleEstimate {
                                                                            std::span<const float> rate,
                                                                            std::span<const float> variance,
                                                                            const TurntableAngleOptions& options = {});
+
+/// The shadow line's cap angle asin(r / L) in degrees: how far towards the light a light at
+/// distance L moves the terminator from the great circle. A change of it is the largest change
+/// in the incident direction the distance makes anywhere on the sphere (at the terminator).
+[[nodiscard]] double terminatorCapDeg(double sphereRadiusMm, double lightDistanceMm);
+
+struct LightPositionEstimate {
+  double betaDeg = 0.0;            ///< the light's azimuth (the turntable angle)
+  double elevationDeg = 0.0;       ///< above the turntable plane, as RigGeometry::lightElevationDeg
+  double distanceMm = 0.0;         ///< from the sphere centre
+  double capDeg = 0.0;             ///< terminatorCapDeg of distanceMm: what the image measures
+  double sigmaBetaDeg = 0.0, sigmaElevationDeg = 0.0, sigmaCapDeg = 0.0, sigmaDistanceMm = 0.0;  ///< 1σ, marginal
+  double correlationElevationCap = 0.0;
+  std::size_t pixels = 0;          ///< band pixels used
+  double reducedChi2 = 0.0;        ///< χ²/dof at the optimum
+  bool highlightTail = false;      ///< the model needed the highlight-tail term
+};
+
+/// Fits the light's azimuth, elevation and distance jointly to one merged image, by the
+/// terminator model of estimateTurntableAngle (the same pixels, coat index and tail term, from a
+/// β-only fit first), then Newton's method on χ² over (β, elevation, cap angle) with the
+/// covariance from its Hessian, inflated by √(χ²/dof) when > 1. One image measures the elevation
+/// to a few hundredths of a degree at β ≈ 90° and the cap angle only to about a tenth (it is
+/// nearly degenerate with β; docs/calibration.md): combine many images. nullopt where
+/// estimateTurntableAngle has none or stops at its bound, when the fit leaves the search window
+/// (nominal ± searchHalfWidthDeg in β and elevation, cap 0.01…30°) or does not converge. Throws
+/// as estimateTurntableAngle does.
+[[nodiscard]] std::optional<LightPositionEstimate> estimateLightPosition(const RigGeometry& nominal,
+                                                                         std::span<const float> rate,
+                                                                         std::span<const float> variance,
+                                                                         const TurntableAngleOptions& options = {});
 
 }  // namespace brrdf
