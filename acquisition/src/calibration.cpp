@@ -2,6 +2,7 @@
 #include "brrdf/acquisition/calibration.hpp"
 
 #include <cmath>
+#include <numbers>
 #include <optional>
 #include <string>
 
@@ -95,6 +96,13 @@ store::CalibrationRecord recordOf(const RadiometricCalibration& c, const hal::Ca
   r.flatRms = c.flatRms;
   r.darkOffsetDn = c.darkOffsetDn;
   r.darkRateDnPerS = c.darkRateDnPerS;
+  if (const std::optional<LightPositionSummary>& l = c.lightPosition) {
+    r.lightPosition = store::LightPositionRecord{
+        .images = l->images, .angles = l->angles, .elevationDeg = l->elevationDeg, .elevationSigmaDeg = l->sigmaElevationDeg,
+        .distanceMm = l->distanceMm, .distanceSigmaMm = l->sigmaDistanceMm, .capDeg = l->capDeg, .capSigmaDeg = l->sigmaCapDeg,
+        .configuredElevationDeg = l->configuredElevationDeg, .configuredDistanceMm = l->configuredDistanceMm,
+        .toleranceDeg = l->toleranceDeg, .elevationVerdict = verdictName(l->elevation), .distanceVerdict = verdictName(l->distance)};
+  }
   return r;
 }
 
@@ -131,6 +139,22 @@ RadiometricCalibration calibrationOf(const store::CalibrationRecord& r) {
   c.flatRms = r.flatRms;
   c.darkOffsetDn = r.darkOffsetDn;
   c.darkRateDnPerS = r.darkRateDnPerS;
+  if (const std::optional<store::LightPositionRecord>& l = r.lightPosition) {
+    const auto verdict = [](const std::string& name) {
+      return name == "within" ? CheckVerdict::kWithin : name == "off" ? CheckVerdict::kOff : CheckVerdict::kInconclusive;
+    };
+    LightPositionSummary s;
+    s.images = l->images, s.angles = l->angles;
+    s.elevationDeg = l->elevationDeg, s.sigmaElevationDeg = l->elevationSigmaDeg;
+    s.capDeg = l->capDeg, s.sigmaCapDeg = l->capSigmaDeg;
+    s.distanceMm = l->distanceMm, s.sigmaDistanceMm = l->distanceSigmaMm;
+    s.configuredElevationDeg = l->configuredElevationDeg, s.configuredDistanceMm = l->configuredDistanceMm;
+    // The sphere's radius is in the record only as distance · sin(cap).
+    s.configuredCapDeg = terminatorCapDeg(l->distanceMm * std::sin(l->capDeg * std::numbers::pi / 180.0), l->configuredDistanceMm);
+    s.toleranceDeg = l->toleranceDeg;
+    s.elevation = verdict(l->elevationVerdict), s.distance = verdict(l->distanceVerdict);
+    c.lightPosition = s;
+  }
   return c;
 }
 

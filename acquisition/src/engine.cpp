@@ -530,9 +530,7 @@ struct RunEngine::Run {
                   e->depthOffsetMm, e->sigmaDepthMm, e->tiltDeg, e->sigmaTiltDeg);
     const double sigma = e->sigmaTiltDeg;  // with the pixel grid's floor (core/sphere_check.hpp)
     using Verdict = store::GeometricCheck::Verdict;
-    const Verdict verdict = e->tiltDeg - 3.0 * sigma > tolerance   ? Verdict::kOff
-                            : e->tiltDeg + 3.0 * sigma > tolerance ? Verdict::kInconclusive
-                                                                   : Verdict::kWithin;
+    const Verdict verdict = stored(verdictOf(e->tiltDeg, sigma, tolerance));
     recordCheck({.step = step.index, .turntableDeg = step.turntableDeg, .kind = store::GeometricCheck::Kind::kSpherePosition,
                  .verdict = verdict,
                  .measuredDeg = e->tiltDeg, .errorDeg = e->tiltDeg, .sigmaDeg = sigma, .toleranceDeg = tolerance,
@@ -553,6 +551,94 @@ struct RunEngine::Run {
     }
     sphereCheck.settled = true;
     decide("sphere at " + degrees(step.turntableDeg, 2) + ": " + measured + ", within " + degrees(tolerance, 3));
+  }
+
+  static store::GeometricCheck::Verdict stored(CheckVerdict v) {
+    using Verdict = store::GeometricCheck::Verdict;
+    return v == CheckVerdict::kWithin ? Verdict::kWithin : v == CheckVerdict::kOff ? Verdict::kOff : Verdict::kInconclusive;
+  }
+
+  // --- the light-position check (CALIBRATION plans; rig config geometry.light_tolerance_deg) ----
+
+  /// Images fitted per angle: each costs ~0.2 s at 255×192, and the elevation is known to
+  /// ~0.01° after a few.
+  static constexpr int kMaxLightFitsPerAngle = 4;
+  std::optional<LightPositionAccumulator> lightPosition;
+  std::map<double, int> lightFits;
+
+  /// Fits where the light stands to a CALIBRATION plan's diagonal image (the target's brightest,
+  /// its shading the model's simplest), journals the fit, and adds it to the session's figure.
+  void measureLight(const ExecStep& step, const HdrImage& hdr) {
+    const hal::GeometrySection& g = config.rig.geometry;
+    const WavelengthPair& pair = pairs[static_cast<std::size_t>(step.pairIndex)];
+    if (plan.strategy != Strategy::kCalibration || !(g.lightToleranceDeg > 0.0) || pair.excitationNm != pair.emissionNm) return;
+    int& fits = lightFits[step.turntableDeg];
+    if (fits >= kMaxLightFitsPerAngle) return;
+    const RigGeometry nominal = pipeline->rigAt(step.turntableDeg);
+    const std::optional<LightPositionEstimate> e = estimateLightPosition(nominal, hdr.radianceDnPerS, hdr.varianceDn2PerS2);
+    if (!e || e->reducedChi2 > 3.0) return;  // the shading model does not describe this image
+    ++fits;
+    if (!lightPosition) lightPosition.emplace(g.lightElevationDeg, g.lightDistanceMm, g.sphereRadiusMm, g.lightToleranceDeg);
+    lightPosition->add(step.turntableDeg, *e);
+    const double capConfigured = terminatorCapDeg(g.sphereRadiusMm, g.lightDistanceMm);
+    const double sigmaE = std::hypot(e->sigmaElevationDeg, LightPositionAccumulator::kElevationFloorDeg);
+    const double sigmaC = std::hypot(e->sigmaCapDeg, LightPositionAccumulator::kCapFloorDeg);
+    const double errorE = e->elevationDeg - g.lightElevationDeg, errorC = e->capDeg - capConfigured;
+    using Kind = store::GeometricCheck::Kind;
+    recordCheck({.step = step.index, .turntableDeg = step.turntableDeg, .kind = Kind::kLightElevation,
+                 .verdict = stored(verdictOf(errorE, sigmaE, g.lightToleranceDeg)), .measuredDeg = e->elevationDeg,
+                 .errorDeg = errorE, .sigmaDeg = sigmaE, .toleranceDeg = g.lightToleranceDeg, .points = e->pixels,
+                 .fitQuality = e->reducedChi2});
+    recordCheck({.step = step.index, .turntableDeg = step.turntableDeg, .kind = Kind::kLightDistance,
+                 .verdict = stored(verdictOf(errorC, sigmaC, g.lightToleranceDeg)), .measuredDeg = e->capDeg,
+                 .errorDeg = errorC, .sigmaDeg = sigmaC, .toleranceDeg = g.lightToleranceDeg, .points = e->pixels,
+                 .fitQuality = e->reducedChi2, .depthOffsetMm = e->distanceMm - g.lightDistanceMm});
+  }
+
+  /// The session's figure for the light: journalled (turntable_deg NaN), said, and a warning
+  /// naming the config key when it is off. nullopt when no image could tell.
+  std::optional<LightPositionSummary> concludeLight() {
+    if (!lightPosition) {
+      if (plan.strategy == Strategy::kCalibration && config.rig.geometry.lightToleranceDeg > 0.0)
+        decide("light position: not measured — no diagonal image showed enough of the terminator (it is behind the rim at small angles)");
+      return std::nullopt;
+    }
+    const std::optional<LightPositionSummary> r = lightPosition->result();
+    if (!r) return r;
+    using Kind = store::GeometricCheck::Kind;
+    const std::uint64_t last = steps.empty() ? 0 : steps.back().index;
+    const double all = std::numeric_limits<double>::quiet_NaN();
+    recordCheck({.step = last, .turntableDeg = all, .kind = Kind::kLightElevation, .verdict = stored(r->elevation),
+                 .measuredDeg = r->elevationDeg, .errorDeg = r->elevationDeg - r->configuredElevationDeg,
+                 .sigmaDeg = r->sigmaElevationDeg, .toleranceDeg = r->toleranceDeg, .points = r->images});
+    recordCheck({.step = last, .turntableDeg = all, .kind = Kind::kLightDistance, .verdict = stored(r->distance),
+                 .measuredDeg = r->capDeg, .errorDeg = r->capDeg - r->configuredCapDeg, .sigmaDeg = r->sigmaCapDeg,
+                 .toleranceDeg = r->toleranceDeg, .points = r->images, .depthOffsetMm = r->distanceMm - r->configuredDistanceMm});
+    char text[512];
+    std::snprintf(text, sizeof text,
+                  "light position: %zu images at %zu angles put the light at elevation %.3f° ± %.3f° (rig config "
+                  "light_elevation_deg = %.3f°: %s) and %.0f ± %.0f mm from the sphere (light_distance_mm = %.0f: its largest "
+                  "effect on the incident direction %.3f° ± %.3f°, %s), tolerance %.3f°",
+                  r->images, r->angles, r->elevationDeg, r->sigmaElevationDeg, r->configuredElevationDeg, verdictName(r->elevation),
+                  r->distanceMm, r->sigmaDistanceMm, r->configuredDistanceMm, r->capDeg - r->configuredCapDeg, r->sigmaCapDeg,
+                  verdictName(r->distance), r->toleranceDeg);
+    decide(text);
+    if (r->elevation == CheckVerdict::kOff || r->distance == CheckVerdict::kOff) {
+      std::string fix;
+      if (r->elevation == CheckVerdict::kOff)
+        fix += "light_elevation_deg = " + degrees(r->elevationDeg, 2) + " measured, " + degrees(r->configuredElevationDeg, 2) + " configured";
+      if (r->distance == CheckVerdict::kOff) {
+        char d[160];
+        std::snprintf(d, sizeof d, "%slight_distance_mm = %.0f ± %.0f measured, %.0f configured", fix.empty() ? "" : "; ",
+                      r->distanceMm, r->sigmaDistanceMm, r->configuredDistanceMm);
+        fix += d;
+      }
+      notice(Severity::kWarning, "light",
+             "the light does not stand where the rig config has it (" + fix + ", beyond geometry.light_tolerance_deg = " +
+                 degrees(r->toleranceDeg, 3) + " by 3σ): the table's directions are off by as much; measure the lamp's "
+                 "position, correct [geometry] in the rig config and calibrate again");
+    }
+    return r;
   }
 
   void runMeasureStep(std::size_t i) {
@@ -597,6 +683,7 @@ struct RunEngine::Run {
       angleCheck.reHomed = true;
       first = writer.summary().frameCount;
     }
+    measureLight(step, hdr);
     const auto [image, samples] = binStep(i, hdr);
     if (listener.measured) listener.measured(step, image);
     writer.appendStep({.step = step.index, .pairIndex = step.pairIndex, .turntableDeg = step.turntableDeg,
@@ -827,6 +914,7 @@ struct RunEngine::Run {
         << " % RMS; dark model from " << exposures.size() << " exposures";
       decide(d.str());
     }
+    fitted.lightPosition = concludeLight();
     auto cal = std::make_shared<const RadiometricCalibration>(std::move(fitted));
     double lo = cal->scale.minCoeff(), hi = cal->scale.maxCoeff();
     std::ostringstream d;

@@ -432,4 +432,60 @@ std::optional<LightPositionEstimate> estimateLightPosition(const RigGeometry& no
   return e;
 }
 
+CheckVerdict verdictOf(double errorDeg, double sigmaDeg, double toleranceDeg) {
+  const double e = std::abs(errorDeg);
+  if (e - 3.0 * sigmaDeg > toleranceDeg) return CheckVerdict::kOff;
+  if (e + 3.0 * sigmaDeg > toleranceDeg || !std::isfinite(e + sigmaDeg)) return CheckVerdict::kInconclusive;
+  return CheckVerdict::kWithin;
+}
+
+const char* verdictName(CheckVerdict v) {
+  switch (v) {
+    case CheckVerdict::kWithin: return "within";
+    case CheckVerdict::kOff: return "off";
+    case CheckVerdict::kInconclusive: break;
+  }
+  return "inconclusive";
+}
+
+LightPositionAccumulator::LightPositionAccumulator(double configuredElevationDeg, double configuredDistanceMm, double sphereRadiusMm,
+                                                   double toleranceDeg)
+    : elevation_(configuredElevationDeg), distance_(configuredDistanceMm), radius_(sphereRadiusMm), tolerance_(toleranceDeg) {
+  if (!(sphereRadiusMm > 0.0) || !(configuredDistanceMm > sphereRadiusMm) || !(std::abs(configuredElevationDeg) < 90.0) ||
+      !(toleranceDeg >= 0.0))
+    throw InvalidInput("light position check: the configured light (elevation " + std::to_string(configuredElevationDeg) + "°, " +
+                       std::to_string(configuredDistanceMm) + " mm from a " + std::to_string(sphereRadiusMm) +
+                       " mm sphere) or the tolerance " + std::to_string(toleranceDeg) + "° is not physical");
+}
+
+void LightPositionAccumulator::add(double turntableDeg, const LightPositionEstimate& e) {
+  if (!(e.sigmaElevationDeg > 0.0) || !(e.sigmaCapDeg > 0.0) || !std::isfinite(e.elevationDeg + e.capDeg)) return;
+  Sums& s = perAngle_[turntableDeg];
+  const double wE = 1.0 / (e.sigmaElevationDeg * e.sigmaElevationDeg), wC = 1.0 / (e.sigmaCapDeg * e.sigmaCapDeg);
+  s.wE += wE, s.wEx += wE * e.elevationDeg, s.wC += wC, s.wCx += wC * e.capDeg;
+  ++images_;
+}
+
+std::optional<LightPositionSummary> LightPositionAccumulator::result() const {
+  if (perAngle_.empty()) return std::nullopt;
+  double wE = 0, wEx = 0, wC = 0, wCx = 0;
+  for (const auto& [deg, s] : perAngle_) {
+    const double vE = 1.0 / s.wE + kElevationFloorDeg * kElevationFloorDeg, vC = 1.0 / s.wC + kCapFloorDeg * kCapFloorDeg;
+    wE += 1.0 / vE, wEx += s.wEx / s.wE / vE, wC += 1.0 / vC, wCx += s.wCx / s.wC / vC;
+  }
+  LightPositionSummary r;
+  r.images = images_, r.angles = perAngle_.size();
+  r.elevationDeg = wEx / wE, r.sigmaElevationDeg = 1.0 / std::sqrt(wE);
+  r.capDeg = wCx / wC, r.sigmaCapDeg = 1.0 / std::sqrt(wC);
+  const double cap = r.capDeg * kDegToRad;
+  r.distanceMm = cap > 0.0 ? radius_ / std::sin(cap) : std::numeric_limits<double>::infinity();
+  r.sigmaDistanceMm = radius_ * std::cos(cap) / (std::sin(cap) * std::sin(cap)) * r.sigmaCapDeg * kDegToRad;
+  r.configuredElevationDeg = elevation_, r.configuredDistanceMm = distance_;
+  r.configuredCapDeg = terminatorCapDeg(radius_, distance_);
+  r.toleranceDeg = tolerance_;
+  r.elevation = verdictOf(r.elevationDeg - elevation_, r.sigmaElevationDeg, tolerance_);
+  r.distance = verdictOf(r.capDeg - r.configuredCapDeg, r.sigmaCapDeg, tolerance_);
+  return r;
+}
+
 }  // namespace brrdf

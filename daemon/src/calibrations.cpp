@@ -78,6 +78,19 @@ std::vector<std::string> calibrationWarnings(const store::CalibrationRecord& rec
   if (record.rigConfigSha256 != digest)
     out.push_back("calibration " + record.sessionId + " was made with another rig config (SHA-256 " + record.rigConfigSha256.substr(0, 12) +
                   "…, this daemon's is " + digest.substr(0, 12) + "…): calibrate again after changing the rig");
+  // The calibration found the light elsewhere than its rig config said: until the config is
+  // corrected (another digest, warned above) and the rig calibrated again, directions are off.
+  if (const std::optional<store::LightPositionRecord>& l = record.lightPosition;
+      l && record.rigConfigSha256 == digest && (l->elevationVerdict == "off" || l->distanceVerdict == "off")) {
+    char text[320];
+    std::snprintf(text, sizeof text,
+                  "calibration %s found the light at elevation %.2f° ± %.2f° and %.0f ± %.0f mm from the sphere, the rig config "
+                  "(unchanged since) says %.2f° and %.0f mm: the table's incident directions are off by as much — correct "
+                  "[geometry] light_elevation_deg / light_distance_mm and calibrate again",
+                  record.sessionId.c_str(), l->elevationDeg, l->elevationSigmaDeg, l->distanceMm, l->distanceSigmaMm,
+                  l->configuredElevationDeg, l->configuredDistanceMm);
+    out.push_back(text);
+  }
   for (const store::DeviceRecord& then : record.devices) {
     const store::DeviceRecord* now = role(devices, then.role);
     if (now && now->serial != then.serial)

@@ -138,6 +138,7 @@ Result<RigConfig> parseRigConfig(std::string_view text, std::string_view sourceN
     g.number("principal_x_px", c.geometry.principalXPx, -1e5, 1e5);
     g.number("principal_y_px", c.geometry.principalYPx, -1e5, 1e5);
     g.number("sphere_tolerance_deg", c.geometry.sphereToleranceDeg, 0, 10);
+    g.number("light_tolerance_deg", c.geometry.lightToleranceDeg, 0, 10);
     g.refuseUnknownKeys();
     if (!(c.geometry.cameraDistanceMm > c.geometry.sphereRadiusMm)) g.fail("camera_distance_mm", "must exceed the sphere radius");
     if (!(c.geometry.lightDistanceMm > c.geometry.sphereRadiusMm)) g.fail("light_distance_mm", "must exceed the sphere radius");

@@ -3,6 +3,7 @@
 
 #include <hdf5.h>
 
+#include <limits>
 #include <sstream>
 #include <system_error>
 
@@ -113,6 +114,28 @@ void writeCalibrationFile(const std::filesystem::path& file, const CalibrationRe
       d = makeFixed(ctx, f, "/dark_rate_dn_per_s", H5T_IEEE_F32LE, H5T_NATIVE_FLOAT, image, r.darkRateDnPerS.data());
       describe(ctx, d.get(), "Dark model: the dark signal's growth with exposure, per pixel (dark current, hot pixels).", "DN/s");
     }
+    if (r.lightPosition) {
+      const LightPositionRecord& l = *r.lightPosition;
+      Id g = makeGroup(ctx, f, "/light_position");
+      writeStringAttr(ctx, g.get(), "description",
+                      "Where the calibration's images put the light (the terminator fit per image, combined over the angles), "
+                      "against the rig config's [geometry] light_elevation_deg and light_distance_mm. cap_deg = asin(r / distance): "
+                      "its error is the largest error in the incident direction the distance makes on the sphere.");
+      writeStringAttr(ctx, g.get(), "units", "elevation, cap, tolerance: deg; distance: mm; images, angles: 1");
+      writeIntAttr(ctx, g.get(), "images", static_cast<std::int64_t>(l.images));
+      writeIntAttr(ctx, g.get(), "angles", static_cast<std::int64_t>(l.angles));
+      writeDoubleAttr(ctx, g.get(), "elevation_deg", l.elevationDeg);
+      writeDoubleAttr(ctx, g.get(), "elevation_sigma_deg", l.elevationSigmaDeg);
+      writeDoubleAttr(ctx, g.get(), "distance_mm", l.distanceMm);
+      writeDoubleAttr(ctx, g.get(), "distance_sigma_mm", l.distanceSigmaMm);
+      writeDoubleAttr(ctx, g.get(), "cap_deg", l.capDeg);
+      writeDoubleAttr(ctx, g.get(), "cap_sigma_deg", l.capSigmaDeg);
+      writeDoubleAttr(ctx, g.get(), "configured_elevation_deg", l.configuredElevationDeg);
+      writeDoubleAttr(ctx, g.get(), "configured_distance_mm", l.configuredDistanceMm);
+      writeDoubleAttr(ctx, g.get(), "tolerance_deg", l.toleranceDeg);
+      writeStringAttr(ctx, g.get(), "elevation_verdict", l.elevationVerdict);
+      writeStringAttr(ctx, g.get(), "distance_verdict", l.distanceVerdict);
+    }
     Id s = makeScalarString(ctx, f, "/devices", devicesText(r.devices));
     describe(ctx, s.get(), "The devices of the calibration session: role, model, serial, firmware (tab-separated lines).");
     ctx.check(H5Fflush(f, H5F_SCOPE_GLOBAL), "flushing");
@@ -161,6 +184,25 @@ CalibrationRecord readOpen(const Context& ctx, hid_t f) {
   const std::vector<double> rho = readDoubles(ctx, f, "/target_reflectance", dims);
   for (std::size_t k = 0; k + 1 < rho.size(); k += 2) r.targetReflectance.emplace_back(rho[k], rho[k + 1]);
   r.devices = devicesFrom(readScalarString(ctx, f, "/devices"));
+  if (H5Lexists(f, "/light_position", H5P_DEFAULT) > 0) {
+    Id g = ctx.own(H5Gopen2(f, "/light_position", H5P_DEFAULT), H5Gclose, "opening /light_position");
+    LightPositionRecord l;
+    l.images = static_cast<std::uint64_t>(readIntAttr(ctx, g.get(), "images"));
+    l.angles = static_cast<std::uint64_t>(readIntAttr(ctx, g.get(), "angles"));
+    const double nan = std::numeric_limits<double>::quiet_NaN();
+    l.elevationDeg = readOptionalDoubleAttr(ctx, g.get(), "elevation_deg", nan);
+    l.elevationSigmaDeg = readOptionalDoubleAttr(ctx, g.get(), "elevation_sigma_deg", nan);
+    l.distanceMm = readOptionalDoubleAttr(ctx, g.get(), "distance_mm", nan);
+    l.distanceSigmaMm = readOptionalDoubleAttr(ctx, g.get(), "distance_sigma_mm", nan);
+    l.capDeg = readOptionalDoubleAttr(ctx, g.get(), "cap_deg", nan);
+    l.capSigmaDeg = readOptionalDoubleAttr(ctx, g.get(), "cap_sigma_deg", nan);
+    l.configuredElevationDeg = readOptionalDoubleAttr(ctx, g.get(), "configured_elevation_deg", nan);
+    l.configuredDistanceMm = readOptionalDoubleAttr(ctx, g.get(), "configured_distance_mm", nan);
+    l.toleranceDeg = readOptionalDoubleAttr(ctx, g.get(), "tolerance_deg", nan);
+    l.elevationVerdict = readStringAttr(ctx, g.get(), "elevation_verdict");
+    l.distanceVerdict = readStringAttr(ctx, g.get(), "distance_verdict");
+    r.lightPosition = l;
+  }
   if (H5Lexists(f, "/flat_field", H5P_DEFAULT) > 0) {
     const auto readImage = [&](const char* name) {
       Id dset = openDataset(ctx, f, name);

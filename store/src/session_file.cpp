@@ -191,7 +191,7 @@ Types makeTypes(const Context& ctx) {
                                            {"DONE", 4}, {"FAILED", 5}, {"CANCELLED", 6}});
   t.binState = makeEnum<std::uint8_t>(ctx, H5T_NATIVE_UINT8,
                                       {{"empty", 0}, {"measured", 1}, {"filled", 2}, {"reconstructed", 3}});
-  Id checkKind = makeEnum<std::uint8_t>(ctx, H5T_NATIVE_UINT8, {{"turntable_angle", 0}, {"sphere_position", 1}});
+  Id checkKind = makeEnum<std::uint8_t>(ctx, H5T_NATIVE_UINT8, {{"turntable_angle", 0}, {"sphere_position", 1}, {"light_elevation", 2}, {"light_distance", 3}});
   Id checkVerdict = makeEnum<std::uint8_t>(ctx, H5T_NATIVE_UINT8, {{"within", 0}, {"off", 1}, {"inconclusive", 2}});
   t.check = makeCompound(ctx, sizeof(CheckRow),
                          {{"step", offsetof(CheckRow, step), H5T_NATIVE_UINT64, H5T_STD_U64LE},
@@ -641,11 +641,14 @@ void writeLayout(const Context& ctx, hid_t file, const SessionMetadata& m, const
     Id checks = makeChunked(ctx, file, kChecks, types.check.file.get(), {{0}, {unlimited}, {kRecordChunk}, false});
     describe(ctx, checks.get(),
              "Every fit of the geometric checks the run engine makes from a step's merged image: the turntable angle from "
-             "the terminator, the sphere's position from its lit outline; with the verdict against the tolerance.");
+             "the terminator, the sphere's position from its lit outline, and in a CALIBRATION plan the light's elevation "
+             "and distance from the terminator (per image, then over all angles with turntable_deg NaN); with the verdict "
+             "against the tolerance.");
     writeStringAttr(ctx, checks.get(), "field_units",
                     "turntable_deg, measured_deg, error_deg, sigma_deg, tolerance_deg: deg; points: 1; fit_quality: 1 "
-                    "(turntable_angle: chi2/dof) or px (sphere_position: RMS outline residual); lateral_offset_px: px; "
-                    "depth_offset_mm: mm; rig_time_s: s");
+                    "(turntable_angle, light_*: chi2/dof) or px (sphere_position: RMS outline residual); lateral_offset_px: px; "
+                    "depth_offset_mm: mm (sphere_position: along the line of sight; light_distance: measured - configured "
+                    "distance); rig_time_s: s");
   }
 
   const ChunkedSpec table{{P, N, N, N}, {P, N, N, N}, {1, N, N, N}, false, FrameCompression::kGzip};

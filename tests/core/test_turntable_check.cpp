@@ -2,6 +2,7 @@
 // where the image cannot tell.
 #include <cmath>
 #include <cstdio>
+#include <string>
 #include <utility>
 #include <random>
 #include <vector>
@@ -187,6 +188,38 @@ TEST_CASE("light position: no estimate where the terminator is not in view", "[l
   CHECK_FALSE(estimateLightPosition(rig, img.rate, img.variance).has_value());
   const std::vector<float> small(100, 0.0f);
   CHECK_THROWS_WITH(estimateLightPosition(reducedRig(50.0), small, small), Catch::Contains("light position check"));
+}
+
+TEST_CASE("light position: fits combine per angle with the model's floor, and the verdict is by 3σ", "[light_check]") {
+  CHECK(verdictOf(0.5, 0.01, 0.1) == CheckVerdict::kOff);
+  CHECK(verdictOf(-0.5, 0.01, 0.1) == CheckVerdict::kOff);
+  CHECK(verdictOf(0.05, 0.01, 0.1) == CheckVerdict::kWithin);
+  CHECK(verdictOf(0.05, 0.03, 0.1) == CheckVerdict::kInconclusive);
+  CHECK(verdictOf(0.0, INFINITY, 0.1) == CheckVerdict::kInconclusive);
+  CHECK(std::string(verdictName(CheckVerdict::kOff)) == "off");
+  LightPositionAccumulator acc(0.0, 1500.0, 40.0, 0.1);
+  CHECK_FALSE(acc.result().has_value());
+  LightPositionEstimate e;
+  e.elevationDeg = 0.2, e.sigmaElevationDeg = 0.01, e.capDeg = 1.6, e.sigmaCapDeg = 0.05;
+  // Four images at one angle: their σ shrinks by 2, the floor stays.
+  for (int k = 0; k < 4; ++k) acc.add(90.0, e);
+  auto r = acc.result();
+  REQUIRE(r.has_value());
+  CHECK(r->images == 4);
+  CHECK(r->angles == 1);
+  CHECK(r->elevationDeg == Approx(0.2));
+  CHECK(r->sigmaElevationDeg == Approx(std::hypot(0.005, LightPositionAccumulator::kElevationFloorDeg)));
+  CHECK(r->sigmaCapDeg == Approx(std::hypot(0.025, LightPositionAccumulator::kCapFloorDeg)));
+  CHECK(r->elevation == CheckVerdict::kOff);        // 0.2 ± 0.011 against 0.1
+  CHECK(r->distance == CheckVerdict::kInconclusive);  // 0.072 ± 0.039 off in cap angle
+  CHECK(r->configuredCapDeg == Approx(terminatorCapDeg(40.0, 1500.0)));
+  CHECK(r->distanceMm == Approx(40.0 / std::sin(1.6 * std::acos(-1.0) / 180.0)));
+  // A second angle agreeing: the floor averages down across angles.
+  for (int k = 0; k < 4; ++k) acc.add(50.0, e);
+  r = acc.result();
+  CHECK(r->angles == 2);
+  CHECK(r->sigmaElevationDeg == Approx(std::hypot(0.005, LightPositionAccumulator::kElevationFloorDeg) / std::sqrt(2.0)));
+  CHECK_THROWS_AS(LightPositionAccumulator(0.0, 30.0, 40.0, 0.1), InvalidInput);
 }
 
 TEST_CASE("light position: figures", "[.figures][light_check]") {

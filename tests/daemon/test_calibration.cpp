@@ -155,6 +155,100 @@ TEST_CASE("calibrationWarnings: age, rig config digest and device serials, each 
   REQUIRE(rig.size() == 1);
   CHECK_THAT(rig[0], Catch::Matchers::Contains(r.rigConfigSha256.substr(0, 12)));
   CHECK_THAT(rig[0], Catch::Matchers::Contains(daemon::sha256Hex(rigToml + "# moved\n").substr(0, 12)));
+  // The calibration found the light off, and the rig config is the same: both positions.
+  store::CalibrationRecord moved = r;
+  moved.lightPosition = store::LightPositionRecord{.images = 9, .angles = 3, .elevationDeg = 0.5, .elevationSigmaDeg = 0.006,
+                                                   .distanceMm = 997, .distanceSigmaMm = 8, .capDeg = 2.3, .capSigmaDeg = 0.02,
+                                                   .configuredElevationDeg = 0, .configuredDistanceMm = 1500, .toleranceDeg = 0.1,
+                                                   .elevationVerdict = "off", .distanceVerdict = "off"};
+  const std::vector<std::string> light = daemon::calibrationWarnings(moved, rigToml, same, 30, "2026-12-02T09:00:00Z");
+  REQUIRE(light.size() == 1);
+  CHECK_THAT(light[0], Catch::Matchers::Contains("found the light at elevation 0.50° ± 0.01° and 997 ± 8 mm") &&
+                           Catch::Matchers::Contains("says 0.00° and 1500 mm"));
+  moved.lightPosition->elevationVerdict = moved.lightPosition->distanceVerdict = "within";
+  CHECK(daemon::calibrationWarnings(moved, rigToml, same, 30, "2026-12-02T09:00:00Z").empty());
   // SHA-256 itself: the standard test vector.
   CHECK(daemon::sha256Hex(std::string("abc")) == "ba7816bf8f01cfea414140de5dae2223b00361a396177a9cb410ff61f20015ad");
+}
+
+namespace {
+
+/// A CALIBRATION plan at 50/90/130° (three diagonal pairs each) on a simulator whose lamp stands
+/// at `elevationDeg`, `distanceMm`; the rig config says 0°, 1500 mm.
+struct LightRun {
+  v1::Session session;
+  store::CalibrationRecord record;
+  std::vector<store::GeometricCheck> checks;
+};
+
+LightRun calibrateWithLampAt(const std::string& name, double elevationDeg, double distanceMm) {
+  sim::SimRigOptions options = smallSimOptions();
+  options.config = sim::SimRigConfig::defaults().withResolution(170, 128);
+  options.config.geometry.lightElevationDeg = elevationDeg;
+  options.config.geometry.lightDistanceMm = distanceMm;
+  options.clockMode = sim::ClockMode::kStepped;
+  DaemonFixture f(name, options, "spectralon");
+  v1::Plan plan = smallFullPlan({50, 90, 130}, {2000, 16000, 128000, 1024000});
+  plan.set_strategy(v1::Plan::CALIBRATION);
+  plan.set_uncalibrated(false);
+  LightRun run;
+  run.session = runToEnd(*f.clients, plan, "calibration");
+  run.record = store::readCalibrationFile(f.dir / "sessions" / "calibrations" / (run.session.id() + ".h5"));
+  store::SessionReader r = store::SessionReader::open(run.session.file_path());
+  run.checks = r.checks();
+  return run;
+}
+
+}  // namespace
+
+TEST_CASE("a CALIBRATION plan measures where the light stands, and warns naming the key when the lamp moved", "[daemon][gige][calibration]") {
+  using Kind = store::GeometricCheck::Kind;
+  using Verdict = store::GeometricCheck::Verdict;
+  SECTION("the lamp where the rig config has it: within, no warning") {
+    const LightRun run = calibrateWithLampAt("light-clean", 0.0, 1500.0);
+    CHECK(hasDecision(run.session, "light position: "));
+    for (const v1::Notice& n : run.session.notices()) CHECK(n.message().find("the light does not stand") == std::string::npos);
+    REQUIRE(run.record.lightPosition.has_value());
+    const store::LightPositionRecord& l = *run.record.lightPosition;
+    INFO("elevation " << l.elevationDeg << " ± " << l.elevationSigmaDeg << ", distance " << l.distanceMm << " ± " << l.distanceSigmaMm
+                      << ", cap " << l.capDeg << " ± " << l.capSigmaDeg << " over " << l.images << " images");
+    CHECK(l.angles == 3);
+    CHECK(l.images >= 6);
+    CHECK(l.elevationVerdict == "within");
+    CHECK(l.distanceVerdict != "off");
+    CHECK(std::abs(l.elevationDeg) < 4.0 * l.elevationSigmaDeg);
+    CHECK(std::abs(l.distanceMm - 1500.0) < 4.0 * l.distanceSigmaMm);
+    CHECK(l.configuredDistanceMm == 1500.0);
+    // /checks: a row per image and kind, and the combined rows with turntable_deg NaN.
+    std::size_t perImage = 0, combined = 0;
+    for (const store::GeometricCheck& c : run.checks) {
+      if (c.kind != Kind::kLightElevation && c.kind != Kind::kLightDistance) continue;
+      (std::isnan(c.turntableDeg) ? combined : perImage) += 1;
+      CHECK(c.verdict != Verdict::kOff);
+    }
+    CHECK(perImage == 2 * l.images);
+    CHECK(combined == 2);
+  }
+  SECTION("the lamp 0.5° higher and at 1000 mm: both off, measured, and a warning naming both keys") {
+    const LightRun run = calibrateWithLampAt("light-moved", 0.5, 1000.0);
+    REQUIRE(run.record.lightPosition.has_value());
+    const store::LightPositionRecord& l = *run.record.lightPosition;
+    INFO("elevation " << l.elevationDeg << " ± " << l.elevationSigmaDeg << ", distance " << l.distanceMm << " ± " << l.distanceSigmaMm);
+    CHECK(l.elevationVerdict == "off");
+    CHECK(l.distanceVerdict == "off");
+    CHECK(std::abs(l.elevationDeg - 0.5) < 0.05);
+    CHECK(std::abs(l.distanceMm - 1000.0) < 100.0);
+    bool warned = false;
+    for (const v1::Notice& n : run.session.notices())
+      if (n.severity() == v1::Notice::WARNING && n.message().find("the light does not stand") != std::string::npos) {
+        warned = true;
+        CHECK_THAT(n.message(), Catch::Contains("light_elevation_deg = 0.5") && Catch::Contains("light_distance_mm = ") &&
+                                    Catch::Contains("light_tolerance_deg"));
+      }
+    CHECK(warned);
+    bool combinedOff = false;
+    for (const store::GeometricCheck& c : run.checks)
+      if (c.kind == Kind::kLightElevation && std::isnan(c.turntableDeg)) combinedOff = c.verdict == Verdict::kOff;
+    CHECK(combinedOff);
+  }
 }

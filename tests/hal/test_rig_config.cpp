@@ -80,7 +80,7 @@ TEST_CASE("[geometry]: intrinsics at the sensor's size and the sphere check's to
   CHECK(defaults->geometry.sphereToleranceDeg == 0.1);
   const Result<RigConfig> c = parseRigConfig(
       "[geometry]\nfocal_px = 10000\nsensor_width_px = 1360\nsensor_height_px = 1024\nprincipal_x_px = 681.5\n"
-      "principal_y_px = 510.25\nsphere_tolerance_deg = 0\n",
+      "principal_y_px = 510.25\nsphere_tolerance_deg = 0\nlight_tolerance_deg = 0.25\n",
       "rig.toml");
   INFO((c.ok() ? std::string() : c.error().what()));
   REQUIRE(c.ok());
@@ -89,12 +89,17 @@ TEST_CASE("[geometry]: intrinsics at the sensor's size and the sphere check's to
   CHECK(c->geometry.principalXPx == 681.5);
   CHECK(c->geometry.principalYPx == 510.25);
   CHECK(c->geometry.sphereToleranceDeg == 0.0);
+  CHECK(defaults->geometry.lightToleranceDeg == 0.1);
+  CHECK(c->geometry.lightToleranceDeg == 0.25);
   const Result<RigConfig> bad = parseRigConfig("[geometry]\nsensor_width_px = -5\n", "rig.toml");
   REQUIRE_FALSE(bad.ok());
   CHECK_THAT(bad.error().what(), Contains("geometry.sensor_width_px: = -5"));
   const Result<RigConfig> badTolerance = parseRigConfig("[geometry]\nsphere_tolerance_deg = 30\n", "rig.toml");
   REQUIRE_FALSE(badTolerance.ok());
   CHECK_THAT(badTolerance.error().what(), Contains("geometry.sphere_tolerance_deg"));
+  const Result<RigConfig> badLight = parseRigConfig("[geometry]\nlight_tolerance_deg = -1\n", "rig.toml");
+  REQUIRE_FALSE(badLight.ok());
+  CHECK_THAT(badLight.error().what(), Contains("geometry.light_tolerance_deg"));
 }
 
 TEST_CASE("the example rig config of docs/hardware.md parses", "[hal][rig-config]") {

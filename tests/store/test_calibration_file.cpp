@@ -106,6 +106,25 @@ TEST_CASE("a calibration over every pair (format 2) names its inputs, one withou
   r.darkRateDnPerS.pop_back();
   CHECK_THROWS_WITH(st::writeCalibrationFile(freshPath("bad_maps.h5"), r), Contains("must each hold 3 × 2 values"));
   CHECK(back.flatField.empty());  // not measured: no maps
+  CHECK_FALSE(back.lightPosition.has_value());
+  // Where the calibration's images put the light.
+  r.darkRateDnPerS.push_back(0.5f);
+  r.lightPosition = st::LightPositionRecord{.images = 9, .angles = 3, .elevationDeg = 0.499, .elevationSigmaDeg = 0.006,
+                                            .distanceMm = 996.9, .distanceSigmaMm = 7.6, .capDeg = 2.30, .capSigmaDeg = 0.018,
+                                            .configuredElevationDeg = 0.0, .configuredDistanceMm = 1500.0, .toleranceDeg = 0.1,
+                                            .elevationVerdict = "off", .distanceVerdict = "inconclusive"};
+  const fs::path light = freshPath("calibration_light.h5");
+  st::writeCalibrationFile(light, r);
+  const st::CalibrationRecord withLight = st::readCalibrationFile(light);
+  REQUIRE(withLight.lightPosition.has_value());
+  CHECK(withLight.lightPosition->images == 9);
+  CHECK(withLight.lightPosition->angles == 3);
+  CHECK(withLight.lightPosition->elevationDeg == 0.499);
+  CHECK(withLight.lightPosition->distanceSigmaMm == 7.6);
+  CHECK(withLight.lightPosition->capDeg == 2.30);
+  CHECK(withLight.lightPosition->configuredDistanceMm == 1500.0);
+  CHECK(withLight.lightPosition->elevationVerdict == "off");
+  CHECK(withLight.lightPosition->distanceVerdict == "inconclusive");
   // Without inputs (what format 1 wrote): (P, J) over the diagonal wavelengths.
   const fs::path old = freshPath("calibration_diagonal.h5");
   st::writeCalibrationFile(old, sample());

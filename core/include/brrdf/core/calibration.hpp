@@ -48,6 +48,7 @@
 
 #include "brrdf/core/band.hpp"
 #include "brrdf/core/spectral.hpp"
+#include "brrdf/core/turntable_check.hpp"
 
 namespace brrdf {
 
@@ -130,6 +131,8 @@ struct RadiometricCalibration {
   double flatRms = 0.0;               ///< RMS of (flat − 1) over them
   /// Dark model: frame = offset + rate · t per pixel (DN, DN/s), fitted to the dark series.
   std::vector<float> darkOffsetDn, darkRateDnPerS;
+  /// Where the calibration's images put the light, against the rig config (nullopt: not measured).
+  std::optional<LightPositionSummary> lightPosition;
 
   /// The row of pair (λi, λo) (within 1e-6 nm), or nullopt when the calibration did not measure it.
   [[nodiscard]] std::optional<std::size_t> pairIndex(double excitationNm, double emissionNm) const;

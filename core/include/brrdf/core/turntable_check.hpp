@@ -13,6 +13,7 @@
 #pragma once
 
 #include <cstddef>
+#include <map>
 #include <optional>
 #include <span>
 
@@ -99,5 +100,51 @@ struct LightPositionEstimate {
                                                                          std::span<const float> rate,
                                                                          std::span<const float> variance,
                                                                          const TurntableAngleOptions& options = {});
+
+/// A geometric check's verdict against its tolerance, by 3σ either way.
+enum class CheckVerdict { kWithin, kOff, kInconclusive };
+/// kOff when |error| − 3σ > tolerance, kWithin when |error| + 3σ ≤ tolerance, else kInconclusive.
+[[nodiscard]] CheckVerdict verdictOf(double errorDeg, double sigmaDeg, double toleranceDeg);
+[[nodiscard]] const char* verdictName(CheckVerdict v);  ///< "within", "off", "inconclusive"
+
+/// The light's elevation and distance over a calibration's images, against the rig config's.
+struct LightPositionSummary {
+  std::size_t images = 0, angles = 0;
+  double elevationDeg = 0.0, sigmaElevationDeg = 0.0;
+  double capDeg = 0.0, sigmaCapDeg = 0.0;          ///< terminatorCapDeg of the distance
+  double distanceMm = 0.0, sigmaDistanceMm = 0.0;
+  double configuredElevationDeg = 0.0, configuredDistanceMm = 0.0, configuredCapDeg = 0.0;
+  double toleranceDeg = 0.0;
+  /// Elevation: its error against the tolerance; distance: its cap angle's error — the largest
+  /// error in the incident direction the distance makes on the sphere — against the same.
+  CheckVerdict elevation = CheckVerdict::kInconclusive, distance = CheckVerdict::kInconclusive;
+};
+
+/// Combines estimateLightPosition's fits: per turntable angle the inverse-variance mean, its
+/// variance with the model's floor added (images at one angle share the model's error there), then
+/// the inverse-variance mean over the angles.
+class LightPositionAccumulator {
+public:
+  /// What the model may be off by at one angle beyond the fits' σ. On synthetic images of known
+  /// light position (test_turntable_check.cpp, 21 fits) the errors were consistent with σ alone
+  /// (RMS 0.006° and 0.05° at σ ≈ 0.008° and 0.05°); the floors are an allowance of about one
+  /// image's σ at 255×192 for what those images lack (a real body's shading), set, not tuned.
+  static constexpr double kElevationFloorDeg = 0.01, kCapFloorDeg = 0.03;
+
+  /// Throws InvalidInput for a non-physical configured light or a negative tolerance.
+  LightPositionAccumulator(double configuredElevationDeg, double configuredDistanceMm, double sphereRadiusMm, double toleranceDeg);
+  void add(double turntableDeg, const LightPositionEstimate& estimate);
+  [[nodiscard]] std::size_t images() const { return images_; }
+  /// nullopt before the first add.
+  [[nodiscard]] std::optional<LightPositionSummary> result() const;
+
+private:
+  struct Sums {
+    double wE = 0, wEx = 0, wC = 0, wCx = 0;
+  };
+  double elevation_, distance_, radius_, tolerance_;
+  std::size_t images_ = 0;
+  std::map<double, Sums> perAngle_;
+};
 
 }  // namespace brrdf

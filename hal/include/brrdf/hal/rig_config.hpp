@@ -73,6 +73,10 @@ struct GeometrySection {
   /// outline, core/sphere_check.hpp); when the per-pixel normals the config implies are turned
   /// by more than this from the measured ones the session pauses. 0 turns the check off.
   double sphereToleranceDeg = 0.1;
+  /// A CALIBRATION plan measures where the light stands from the terminator in its diagonal
+  /// images (core/turntable_check.hpp); an elevation, or a distance whose largest effect on the
+  /// incident direction, off from this config by more than this is a warning. 0 turns it off.
+  double lightToleranceDeg = 0.1;
 };
 
 /// A spectrum as a table of [nm, value] rows (ascending nm).

@@ -17,11 +17,16 @@
 //   /flat_field         (H, W) float32: the camera's relative response per pixel (format 2, when
 //                       measured), attributes pixels, rms
 //   /dark_offset_dn, /dark_rate_dn_per_s (H, W) float32: dark frame = offset + rate · t (format 2)
+//   /light_position     group (absent: not measured), attributes: images, angles, elevation_deg,
+//                       elevation_sigma_deg, distance_mm, distance_sigma_mm, cap_deg, cap_sigma_deg,
+//                       configured_elevation_deg, configured_distance_mm, tolerance_deg,
+//                       elevation_verdict, distance_verdict ("within" / "off" / "inconclusive")
 //   /devices            scalar string: one line per device "role<TAB>model<TAB>serial<TAB>firmware"
 #pragma once
 
 #include <cstdint>
 #include <filesystem>
+#include <optional>
 #include <span>
 #include <string>
 #include <utility>
@@ -30,6 +35,14 @@
 #include "brrdf/store/session_file.hpp"
 
 namespace brrdf::store {
+
+/// Where the calibration's images put the light, against the rig config (core LightPositionSummary).
+struct LightPositionRecord {
+  std::uint64_t images = 0, angles = 0;
+  double elevationDeg = 0.0, elevationSigmaDeg = 0.0, distanceMm = 0.0, distanceSigmaMm = 0.0, capDeg = 0.0, capSigmaDeg = 0.0;
+  double configuredElevationDeg = 0.0, configuredDistanceMm = 0.0, toleranceDeg = 0.0;
+  std::string elevationVerdict, distanceVerdict;  ///< "within", "off", "inconclusive"
+};
 
 struct CalibrationRecord {
   std::string createdUtc;
@@ -53,6 +66,7 @@ struct CalibrationRecord {
   std::vector<float> darkOffsetDn, darkRateDnPerS;  ///< H × W each
   double leakage = 0.0, nominalLeakage = 0.0, crosstalkResidualSigma = 0.0;
   std::uint64_t crosstalkPairsUsed = 0;
+  std::optional<LightPositionRecord> lightPosition;  ///< nullopt: not measured
 };
 
 /// Writes `record` to a new file (replacing `file`: written to a temporary name, then renamed,

@@ -152,7 +152,9 @@ struct StateRecord {
 /// One fit of a geometric check the run engine makes from a step's merged image
 /// (docs/calibration.md "Turntable angle", "Sphere position").
 struct GeometricCheck {
-  enum class Kind : std::uint8_t { kTurntableAngle = 0, kSpherePosition = 1 };
+  /// Light elevation / distance: a CALIBRATION plan's fits of where the light stands (one row per
+  /// image, and a last row over all its angles with turntable_deg NaN).
+  enum class Kind : std::uint8_t { kTurntableAngle = 0, kSpherePosition = 1, kLightElevation = 2, kLightDistance = 3 };
   enum class Verdict : std::uint8_t {
     kWithin = 0,        ///< within the tolerance by 3σ: verified
     kOff = 1,           ///< beyond it by 3σ: the engine acted (re-home, or pause)
@@ -163,7 +165,8 @@ struct GeometricCheck {
   Kind kind = Kind::kTurntableAngle;
   Verdict verdict = Verdict::kInconclusive;
   /// Angle: where the image puts the light (β); sphere: how far the normals the config implies
-  /// are turned (tilt). Degrees.
+  /// are turned (tilt); light elevation: the elevation; light distance: the terminator's cap
+  /// angle asin(r / distance) (its error is the largest direction error the distance makes). Degrees.
   double measuredDeg = 0.0;
   double errorDeg = 0.0;           ///< angle: β − commanded; sphere: the tilt
   double sigmaDeg = 0.0;           ///< 1σ with the model's floor
@@ -171,7 +174,8 @@ struct GeometricCheck {
   std::uint64_t points = 0;        ///< terminator pixels, or outline points
   double fitQuality = 0.0;         ///< angle: χ²/dof; sphere: RMS outline residual, px
   double lateralOffsetPx = std::numeric_limits<double>::quiet_NaN();  ///< sphere only
-  double depthOffsetMm = std::numeric_limits<double>::quiet_NaN();    ///< sphere only (informative)
+  /// Sphere: along the line of sight (informative); light distance: measured − configured distance.
+  double depthOffsetMm = std::numeric_limits<double>::quiet_NaN();
   double rigTimeS = 0.0;
 };
 
