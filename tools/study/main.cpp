@@ -9,10 +9,12 @@
 #include <functional>
 #include <iomanip>
 #include <iostream>
+#include <limits>
 #include <regex>
 #include <sstream>
 #include <string>
 #include <tuple>
+#include <utility>
 #include <vector>
 
 #include <CLI/CLI.hpp>
@@ -60,6 +62,7 @@ struct Settings {
   bool sweeps = true;
   bool plots = true;
   bool calibrationSweep = false;
+  int calibrationSweepSeeds = 1;
   bool angleCheck = false;
   int angleCheckSeeds = 20;
   int angleCheckFirstSeed = 1;
@@ -68,34 +71,86 @@ struct Settings {
   OursOptions ours;
 };
 
+/// Two-sided 95 % quantile of Student's t with `dof` degrees of freedom (1…30; the normal's beyond).
+double studentT95(int dof) {
+  static constexpr double table[] = {12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228,
+                                     2.201, 2.179, 2.160, 2.145, 2.131, 2.120, 2.110, 2.101, 2.093, 2.086,
+                                     2.080, 2.074, 2.069, 2.064, 2.060, 2.056, 2.052, 2.048, 2.045, 2.042};
+  return dof < 1 ? std::numeric_limits<double>::quiet_NaN() : dof <= 30 ? table[dof - 1] : 1.960;
+}
+
+/// "mean ± half-width of the 95 % t-interval" of `values` ("mean" alone for one value).
+std::string meanInterval(const std::vector<double>& values, double scale, int decimals) {
+  double mean = 0.0;
+  for (double v : values) mean += v;
+  mean /= static_cast<double>(values.size());
+  char text[64];
+  if (values.size() < 2) {
+    std::snprintf(text, sizeof text, "%.*f", decimals, mean * scale);
+    return text;
+  }
+  double ss = 0.0;
+  for (double v : values) ss += (v - mean) * (v - mean);
+  const double sd = std::sqrt(ss / static_cast<double>(values.size() - 1));
+  const double half = studentT95(static_cast<int>(values.size()) - 1) * sd / std::sqrt(static_cast<double>(values.size()));
+  std::snprintf(text, sizeof text, "%.*f ± %.*f", decimals, mean * scale, decimals, half * scale);
+  return text;
+}
+
 /// Calibrate → capture → compare at each filter leakage (docs/calibration.md): the rig config
-/// states 1e-4 throughout; the simulated filters leak 0 … 5 %. Per leakage: the calibration's
-/// fitted leakage; the Spectralon (another seed) after its own calibration; fluorescent-orange
-/// corrected for crosstalk, and with the scale only (crosstalk not removed), both against the
-/// truth with the leaked reflection removed.
-int runCalibrationSweep(const fs::path& out) {
+/// states 1e-4 throughout; the simulated filters leak 0 … 5 %. Per leakage and seed set k (the
+/// calibration on seed 1 + 3k, the checks on 2 + 3k and 3 + 3k): the calibration's fitted
+/// leakage; the Spectralon after its own calibration; fluorescent-orange corrected for
+/// crosstalk, and with the scale only (crosstalk not removed), both against the truth with the
+/// leaked reflection removed. With several seed sets, each leakage's mean ± 95 % t-interval.
+int runCalibrationSweep(const fs::path& out, int seedSets) {
   namespace acq = brrdf::acquisition;
   fs::create_directories(out);
   Csv csv(out / "calibration_sweep.csv",
-          "leakage,fitted_leakage,spectralon_worst_diagonal,spectralon_offdiag_z_rms,orange_rel_rmse,orange_offdiag_rel,"
+          "leakage,seed_set,fitted_leakage,spectralon_worst_diagonal,spectralon_offdiag_z_rms,orange_rel_rmse,orange_offdiag_rel,"
           "orange_rel_rmse_scale_only,orange_offdiag_rel_scale_only");
   const sim::Material spectralon = sim::loadMaterial("spectralon"), orange = sim::loadMaterial("fluorescent-orange");
-  std::printf("%-9s %-10s %-12s %-10s %-12s %-12s %-14s %-14s\n", "leakage", "fitted", "spec diag", "spec z", "orange rmse",
+  std::printf("%-9s %-4s %-10s %-12s %-10s %-12s %-12s %-14s %-14s\n", "leakage", "set", "fitted", "spec diag", "spec z", "orange rmse",
               "orange off", "scale-only rmse", "scale-only off");
+  struct Figures {
+    std::vector<double> spectralonWorst, spectralonZ, orangeRmse, scaleOnlyRmse;
+  };
+  std::vector<std::pair<double, Figures>> summary;
   for (const double leakage : {0.0, 1e-4, 1e-3, 1e-2, 5e-2}) {
     const sim::SimRigConfig rig = calibrationCheckRig(leakage);
-    const EveryPairCapture cal = captureEveryPair(acq::Strategy::kCalibration, spectralon, rig, 1, nullptr, 1e-4);
-    const TableError s = tableError(captureEveryPair(acq::Strategy::kFull, spectralon, rig, 2, cal.calibration, 1e-4), spectralon, rig);
-    const TableError o = tableError(captureEveryPair(acq::Strategy::kFull, orange, rig, 3, cal.calibration, 1e-4), orange, rig);
-    auto scaleOnly = std::make_shared<RadiometricCalibration>(*cal.calibration);
-    scaleOnly->crosstalk.setZero();
-    const TableError u = tableError(captureEveryPair(acq::Strategy::kFull, orange, rig, 3, scaleOnly, 1e-4), orange, rig);
-    csv.row(leakage, cal.calibration->leakage, s.worstDiagonal, s.offDiagonalZ, o.relRmse, o.offDiagonalRmsRel, u.relRmse,
-            u.offDiagonalRmsRel);
-    std::printf("%-9.4g %-10.4g %-12.5f %-10.3f %-12.5f %-12.5f %-14.5f %-14.5f\n", leakage, cal.calibration->leakage, s.worstDiagonal,
-                s.offDiagonalZ, o.relRmse, o.offDiagonalRmsRel, u.relRmse, u.offDiagonalRmsRel);
-    std::fflush(stdout);
+    Figures figures;
+    for (int k = 0; k < seedSets; ++k) {
+      const std::uint64_t base = 3 * static_cast<std::uint64_t>(k);
+      const EveryPairCapture cal = captureEveryPair(acq::Strategy::kCalibration, spectralon, rig, base + 1, nullptr, 1e-4);
+      const TableError s =
+          tableError(captureEveryPair(acq::Strategy::kFull, spectralon, rig, base + 2, cal.calibration, 1e-4), spectralon, rig);
+      const TableError o = tableError(captureEveryPair(acq::Strategy::kFull, orange, rig, base + 3, cal.calibration, 1e-4), orange, rig);
+      auto scaleOnly = std::make_shared<RadiometricCalibration>(*cal.calibration);
+      scaleOnly->crosstalk.setZero();
+      const TableError u = tableError(captureEveryPair(acq::Strategy::kFull, orange, rig, base + 3, scaleOnly, 1e-4), orange, rig);
+      csv.row(leakage, k, cal.calibration->leakage, s.worstDiagonal, s.offDiagonalZ, o.relRmse, o.offDiagonalRmsRel, u.relRmse,
+              u.offDiagonalRmsRel);
+      std::printf("%-9.4g %-4d %-10.4g %-12.5f %-10.3f %-12.5f %-12.5f %-14.5f %-14.5f\n", leakage, k, cal.calibration->leakage,
+                  s.worstDiagonal, s.offDiagonalZ, o.relRmse, o.offDiagonalRmsRel, u.relRmse, u.offDiagonalRmsRel);
+      std::fflush(stdout);
+      figures.spectralonWorst.push_back(s.worstDiagonal), figures.spectralonZ.push_back(s.offDiagonalZ);
+      figures.orangeRmse.push_back(o.relRmse), figures.scaleOnlyRmse.push_back(u.relRmse);
+    }
+    summary.emplace_back(leakage, std::move(figures));
   }
+  std::printf("\nover %d seed set(s), mean ± 95 %% t-interval (percent; z dimensionless):\n", seedSets);
+  std::printf("%-9s %-18s %-14s %-18s %-18s\n", "leakage", "spec worst diag %", "spec z", "orange rmse %", "scale-only rmse %");
+  for (const auto& [leakage, f] : summary)
+    std::printf("%-9.4g %-18s %-14s %-18s %-18s\n", leakage, meanInterval(f.spectralonWorst, 100.0, 3).c_str(),
+                meanInterval(f.spectralonZ, 1.0, 2).c_str(), meanInterval(f.orangeRmse, 100.0, 3).c_str(),
+                meanInterval(f.scaleOnlyRmse, 100.0, 1).c_str());
+  // The slope of the corrected error in leakage between 1 % and 5 %, per seed set: points per 1 %.
+  std::vector<double> slopes;
+  for (int k = 0; k < seedSets; ++k)
+    slopes.push_back((summary[4].second.orangeRmse[static_cast<std::size_t>(k)] - summary[3].second.orangeRmse[static_cast<std::size_t>(k)]) *
+                     100.0 / 4.0);
+  std::printf("orange corrected rel. RMSE slope 1 → 5 %% leakage: %s percentage points per 1 %% of leakage\n",
+              meanInterval(slopes, 1.0, 4).c_str());
   return 0;
 }
 
@@ -466,6 +521,10 @@ int main(int argc, char** argv) try {
   app.add_flag("--calibration-sweep", settings.calibrationSweep,
                "only the calibration check: calibrate on the Spectralon and capture fluorescent-orange at filter leakage "
                "0 … 5 % (calibration_sweep.csv)");
+  app.add_option("--calibration-sweep-seeds", settings.calibrationSweepSeeds,
+                 "seed sets of --calibration-sweep (set k: calibration seed 1 + 3k, checks 2 + 3k and 3 + 3k)")
+      ->check(CLI::Range(1, 30))
+      ->capture_default_str();
   app.add_flag("--angle-check", settings.angleCheck,
                "only the turntable-angle check: clean runs and runs with a 0.3° slip at 50° over --angle-check-seeds "
                "seeds, a persistent offset and backlash (angle_check.csv)");
@@ -476,7 +535,7 @@ int main(int argc, char** argv) try {
   app.add_option("--angle-check-angles", settings.angleCheckAngles,
                  "the plan's angles of --angle-check (default 20,50,80,120; the slip is injected at 50°)")->delimiter(',');
   CLI11_PARSE(app, argc, argv);
-  if (settings.calibrationSweep) return runCalibrationSweep(settings.out);
+  if (settings.calibrationSweep) return runCalibrationSweep(settings.out, settings.calibrationSweepSeeds);
   if (settings.angleCheck) return runAngleCheckStudy(settings.out, settings.angleCheckSeeds, settings.angleCheckFirstSeed, settings.angleCheckMaterial,
                                                         settings.angleCheckAngles);
 
