@@ -3,7 +3,9 @@
 // says so); a CALIBRATION plan on the Spectralon
 // writes a calibration file; the next session references it (path, SHA-256, a copy) and its
 // table is in sr⁻¹ (the Spectralon's diagonal at ρ/π with no fitted scale); a daemon with
-// another rig config warns about the calibration naming both digests.
+// another rig config warns about the calibration naming both digests, and one made long ago with
+// another camera warns with both dates and both serials; a CALIBRATION plan measures where the
+// light stands and warns naming the config keys when the lamp moved.
 #include <catch2/catch.hpp>
 
 #include <cmath>
@@ -127,6 +129,19 @@ TEST_CASE("brrdfd calibrates on the Spectralon, and the next session's table is 
   v1::Session now;
   REQUIRE(f.clients->getSession(changed.id(), now).ok());
   CHECK(hasNotice(now, "was made with another rig config (SHA-256 " + record.rigConfigSha256.substr(0, 12)));
+
+  // A calibration made long ago with another camera (its file doctored so, the newest by name):
+  // the session runs with it and warns about both, naming both sides.
+  store::CalibrationRecord old = record;
+  old.createdUtc = "2026-01-05T08:00:00Z";
+  for (store::DeviceRecord& d : old.devices)
+    if (d.role == "camera") d.serial = "CAM-RETIRED-7";
+  store::writeCalibrationFile(f.dir / "sessions" / "calibrations" / "99991231-235959-9999.h5", old);
+  const v1::Session aged = f.clients->create(capture, "aged", &status);
+  REQUIRE(status.ok());
+  REQUIRE(f.clients->getSession(aged.id(), now).ok());
+  CHECK(hasNotice(now, "days old (made 2026-01-05T08:00:00Z"));
+  CHECK(hasNotice(now, "camera serial \"CAM-RETIRED-7\", the rig now has \"BRRDF-SIM-0001\""));
 }
 
 TEST_CASE("calibrationWarnings: age, rig config digest and device serials, each naming both sides", "[daemon][calibration]") {
