@@ -21,6 +21,20 @@ endif()
 
 include(cmake/BrrdfOptions.cmake)
 
+# brrdf::build_info — the version and the source commit (regenerated at every build, rewritten
+# only when they change: cmake/build_info.cmake) that every binary answers --version with and
+# every session file records.
+set(BRRDF_BUILD_INFO_HEADER ${CMAKE_BINARY_DIR}/generated/brrdf_build_info.hpp)
+add_custom_target(brrdf_build_info_header
+  COMMAND ${CMAKE_COMMAND} -DSRC=${PROJECT_SOURCE_DIR} -DOUT=${BRRDF_BUILD_INFO_HEADER} -DVERSION=${PROJECT_VERSION}
+          -P ${PROJECT_SOURCE_DIR}/cmake/build_info.cmake
+  BYPRODUCTS ${BRRDF_BUILD_INFO_HEADER}
+  COMMENT "brrdf: version and source commit")
+add_library(brrdf_build_info INTERFACE)
+add_library(brrdf::build_info ALIAS brrdf_build_info)
+target_include_directories(brrdf_build_info INTERFACE ${CMAKE_BINARY_DIR}/generated)
+add_dependencies(brrdf_build_info brrdf_build_info_header)
+
 add_subdirectory(core)
 add_subdirectory(store)
 add_subdirectory(simulator)

@@ -15,9 +15,8 @@ target_link_libraries(brrdf_client
   PUBLIC brrdf::core brrdf::store brrdf::sim brrdf::proto gRPC::grpc++ brrdf::options
   PRIVATE PNG::PNG tomlplusplus::tomlplusplus OpenSSL::Crypto)
 target_compile_definitions(brrdf_client PRIVATE
-  BRRDF_VERSION="${PROJECT_VERSION}"
   BRRDF_DEFAULT_MATERIALS_DIR="${PROJECT_SOURCE_DIR}/simulator/materials")
 brrdf_optimize(brrdf_client)
 
 add_executable(brrdfctl app/main.cpp)
-target_link_libraries(brrdfctl PRIVATE brrdf::client CLI11::CLI11 brrdf::options)
+target_link_libraries(brrdfctl PRIVATE brrdf::client CLI11::CLI11 brrdf::options brrdf::build_info)

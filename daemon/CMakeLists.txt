@@ -14,17 +14,8 @@ add_library(brrdf::daemon ALIAS brrdf_daemon)
 target_include_directories(brrdf_daemon PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(brrdf_daemon
   PUBLIC brrdf::acquisition brrdf::core brrdf::hal brrdf::store brrdf::proto gRPC::grpc++_reflection brrdf::options
-  PRIVATE spdlog::spdlog tomlplusplus::tomlplusplus OpenSSL::Crypto Threads::Threads)
-target_compile_definitions(brrdf_daemon PRIVATE BRRDF_VERSION="${PROJECT_VERSION}")
-# The source commit every session file records (software_commit), regenerated at each build.
-set(brrdf_build_info ${CMAKE_CURRENT_BINARY_DIR}/generated/brrdf_build_info.hpp)
-add_custom_target(brrdf_build_info
-  COMMAND ${CMAKE_COMMAND} -DSRC=${PROJECT_SOURCE_DIR} -DOUT=${brrdf_build_info} -P ${PROJECT_SOURCE_DIR}/cmake/build_info.cmake
-  BYPRODUCTS ${brrdf_build_info}
-  COMMENT "brrdf: source commit")
-add_dependencies(brrdf_daemon brrdf_build_info)
-target_include_directories(brrdf_daemon PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/generated)
+  PRIVATE spdlog::spdlog tomlplusplus::tomlplusplus OpenSSL::Crypto Threads::Threads brrdf::build_info)
 brrdf_optimize(brrdf_daemon)
 
 add_executable(brrdfd app/main.cpp)
-target_link_libraries(brrdfd PRIVATE brrdf::daemon spdlog::spdlog CLI11::CLI11 brrdf::options)
+target_link_libraries(brrdfd PRIVATE brrdf::daemon spdlog::spdlog CLI11::CLI11 brrdf::options brrdf::build_info)

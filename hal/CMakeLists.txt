@@ -27,4 +27,4 @@ target_link_libraries(brrdf_hal
 
 # brrdf-hal-probe RIG.toml — what each configured device says it is, and whether it answers.
 add_executable(brrdf-hal-probe app/probe.cpp)
-target_link_libraries(brrdf-hal-probe PRIVATE brrdf::hal brrdf::options)
+target_link_libraries(brrdf-hal-probe PRIVATE brrdf::hal brrdf::options brrdf::build_info)

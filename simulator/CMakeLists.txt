@@ -46,4 +46,4 @@ target_compile_definitions(brrdf_sim PRIVATE
 
 add_executable(brrdf-sim app/main.cpp)
 find_package(CLI11 REQUIRED)
-target_link_libraries(brrdf-sim PRIVATE brrdf::sim spdlog::spdlog CLI11::CLI11 brrdf::options)
+target_link_libraries(brrdf-sim PRIVATE brrdf::sim spdlog::spdlog CLI11::CLI11 brrdf::options brrdf::build_info)

@@ -15,3 +15,14 @@ add_subdirectory(proto)
 add_subdirectory(daemon)
 add_subdirectory(store)
 add_subdirectory(client)
+
+# Every binary answers --version with the project's version and the commit it was built from.
+foreach(binary brrdfd brrdfctl brrdf-sim brrdf-hal-probe brrdf-campaign brrdf-study)
+  add_test(NAME "build: ${binary} --version names the version and the commit" COMMAND $<TARGET_FILE:${binary}> --version)
+  set_tests_properties("build: ${binary} --version names the version and the commit" PROPERTIES
+    PASS_REGULAR_EXPRESSION "^${binary} ${PROJECT_VERSION} \\(commit ([0-9a-f]+(-dirty)?|unknown)\\)")
+endforeach()
+# An unknown command is named, with and without global options before it (exit code 2: usage).
+add_test(NAME "client: brrdfctl names an unknown command" COMMAND $<TARGET_FILE:brrdfctl> --server 127.0.0.1:1 bogus)
+set_tests_properties("client: brrdfctl names an unknown command" PROPERTIES
+  PASS_REGULAR_EXPRESSION "brrdfctl: unknown command 'bogus'")

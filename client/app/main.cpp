@@ -10,6 +10,7 @@
 #include "brrdf/client/commands.hpp"
 #include "brrdf/client/output.hpp"
 #include "brrdf/client/settings.hpp"
+#include "brrdf_build_info.hpp"
 
 using namespace brrdf::client;
 
@@ -36,6 +37,7 @@ int main(int argc, char** argv) {
                "Server, token and TLS come from flags, then the environment (BRRDF_SERVER, BRRDF_TOKEN, BRRDF_TLS_CA),\n"
                "then ~/.config/brrdf/brrdfctl.toml. Exit codes: docs/brrdfctl.md."};
   app.require_subcommand(1);
+  app.set_version_flag("--version", "brrdfctl " BRRDF_VERSION " (commit " BRRDF_COMMIT ")");
   app.fallthrough();  // global options may follow the command
   SettingFlags sf;
   bool json = false, noProgress = false;
@@ -153,10 +155,14 @@ int main(int argc, char** argv) {
     // The documented error shape (docs/brrdfctl.md, Output): "brrdfctl: …" and "  try: …".
     const auto parsed = app.get_subcommands();
     const std::string hint = parsed.empty() ? "brrdfctl --help" : "brrdfctl " + parsed.back()->get_name() + " --help";
-    std::fprintf(stderr, "brrdfctl: %s\n  try: %s\n", e.what(), hint.c_str());
+    // No command recognised but a word left over: name it (CLI11 only says one is required).
+    std::string message = e.what();
+    if (const std::vector<std::string> left = app.remaining(); parsed.empty() && !left.empty() && left.front().rfind('-', 0) != 0)
+      message = "unknown command '" + left.front() + "' (the commands: brrdfctl --help)";
+    std::fprintf(stderr, "brrdfctl: %s\n  try: %s\n", message.c_str(), hint.c_str());
     if (json)
       std::printf("%s\n", JsonObject().raw("error", JsonObject().text("code", "USAGE").integer("exit_code", kExitUsage)
-                                                        .text("message", e.what()).text("hint", hint).str()).str().c_str());
+                                                        .text("message", message).text("hint", hint).str()).str().c_str());
     return kExitUsage;
   }
 

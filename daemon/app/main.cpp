@@ -8,6 +8,7 @@
 
 #include "brrdf/daemon/config.hpp"
 #include "brrdf/daemon/services.hpp"
+#include "brrdf_build_info.hpp"
 
 namespace {
 volatile std::sig_atomic_t stopSignal = 0;
@@ -16,6 +17,7 @@ void onSignal(int signal) { stopSignal = signal; }
 
 int main(int argc, char** argv) {
   CLI::App app{"brrdfd — the brrdf capture daemon: serves brrdf.v1 (gRPC) for the rig in --config"};
+  app.set_version_flag("--version", "brrdfd " BRRDF_VERSION " (commit " BRRDF_COMMIT ")");
   std::string configPath;
   std::string listenTcp;
   bool printConfig = false;

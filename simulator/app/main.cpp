@@ -14,6 +14,7 @@
 #include "brrdf/sim/material_file.hpp"
 #include "brrdf/sim/rig.hpp"
 #include "brrdf/sim/rig_config.hpp"
+#include "brrdf_build_info.hpp"
 
 namespace {
 volatile std::sig_atomic_t stopRequested = 0;
@@ -25,6 +26,7 @@ int main(int argc, char** argv) try {
                "Modbus TCP/RTU turntable, two VariSpec-style filters and an FW102C-style LED wheel\n"
                "(TCP and ptys), a GigE Vision camera on 127.0.0.1, and a control socket for status\n"
                "and faults."};
+  app.set_version_flag("--version", "brrdf-sim " BRRDF_VERSION " (commit " BRRDF_COMMIT ")");
   std::string materialName = "spectralon";
   std::string rigFile;
   std::filesystem::path materialsDir = brrdf::sim::defaultMaterialsDir();

@@ -4,5 +4,5 @@
 # RMSE of the reconstructed bins), the per-pair scale fitted on the measured bins.
 find_package(CLI11 REQUIRED)
 add_executable(brrdf-campaign main.cpp)
-target_link_libraries(brrdf-campaign PRIVATE brrdf::store brrdf::sim_model brrdf::core CLI11::CLI11 brrdf::options)
+target_link_libraries(brrdf-campaign PRIVATE brrdf::store brrdf::sim_model brrdf::core CLI11::CLI11 brrdf::options brrdf::build_info)
 brrdf_optimize(brrdf-campaign)

@@ -65,6 +65,7 @@
 #include "brrdf/sim/render.hpp"
 #include "brrdf/sim/rig_config.hpp"
 #include "brrdf/store/session_file.hpp"
+#include "brrdf_build_info.hpp"
 
 namespace {
 
@@ -458,6 +459,7 @@ SessionScore scoreSession(const std::string& label, const fs::path& file, const 
 int main(int argc, char** argv) try {
   CLI::App app{"brrdf-campaign — checks a campaign's inputs and scores its sessions against the "
                "simulator's ground truth (deploy/run-campaign.sh, docs/campaign.md)"};
+  app.set_version_flag("--version", "brrdf-campaign " BRRDF_VERSION " (commit " BRRDF_COMMIT ")");
   app.require_subcommand(1);
   std::string material, simRig;
   CLI::App* check = app.add_subcommand("check", "load the material and the simulator rig config as brrdf-sim "

@@ -9,7 +9,7 @@ brrdf_optimize(brrdf_study)
 
 find_package(CLI11 REQUIRED)
 add_executable(brrdf-study main.cpp)
-target_link_libraries(brrdf-study PRIVATE brrdf_study CLI11::CLI11 brrdf::options)
+target_link_libraries(brrdf-study PRIVATE brrdf_study CLI11::CLI11 brrdf::options brrdf::build_info)
 target_compile_definitions(brrdf-study PRIVATE
   BRRDF_STUDY_PLOT_SCRIPT="${CMAKE_CURRENT_SOURCE_DIR}/plot_study.py")
 brrdf_optimize(brrdf-study)

@@ -20,6 +20,7 @@
 #include <CLI/CLI.hpp>
 
 #include "brrdf/sim/material_file.hpp"
+#include "brrdf_build_info.hpp"
 #include "angle_check.hpp"
 #include "calibration_check.hpp"
 #include "study.hpp"
@@ -501,6 +502,7 @@ void runSweeps(const Settings& settings, const StudyConditions& base, const Stud
 int main(int argc, char** argv) try {
   Settings settings;
   CLI::App app{"brrdf-study: the PCA-steered acquisition study on the simulator (docs/study.md)"};
+  app.set_version_flag("--version", "brrdf-study " BRRDF_VERSION " (commit " BRRDF_COMMIT ")");
   app.add_option("--out", settings.out, "report folder")->capture_default_str();
   app.add_flag("--full", settings.full, "the published run: 256×192 px, every fluorescent material, "
                                         "6 evaluation angles, full sweeps");
