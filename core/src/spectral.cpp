@@ -49,6 +49,9 @@ double WavelengthGrid::at(std::size_t i) const {
 std::optional<std::size_t> WavelengthGrid::indexOf(double wavelengthNm) const {
   const double pos = (wavelengthNm - firstNm_) / stepNm_;
   const double whole = std::round(pos);
+  // NaN and ±inf compare false with everything: without this they passed both range tests and
+  // became an index (a NaN pair once read past the end of the pair table).
+  if (!std::isfinite(whole)) return std::nullopt;
   if (whole < 0.0 || whole > static_cast<double>(count_ - 1)) return std::nullopt;
   if (std::abs(pos - whole) * stepNm_ > kGridToleranceNm) return std::nullopt;
   return static_cast<std::size_t>(whole);

@@ -18,6 +18,13 @@ ApiError deviceError(const hal::Error& e) {
   return {code, e.what()};
 }
 
+bool devicesChanged(const std::vector<DeviceStatusInfo>& now, const std::vector<DeviceStatusInfo>& before) {
+  if (now.size() != before.size()) return true;
+  for (std::size_t i = 0; i < now.size(); ++i)
+    if (now[i].connected != before[i].connected || now[i].error != before[i].error) return true;
+  return false;
+}
+
 }  // namespace
 
 RigHost::RigHost(const DaemonConfig& config) : config_(config) {
@@ -90,21 +97,30 @@ void RigHost::poll() {
     hal::Result<hal::TurntableState> st = t->state();
     if (st.ok()) {
       s.turntableDeg = st->positionDeg, s.turntableMoving = st->moving, s.turntableHomed = st->ready;
-      if (st->alarmCode != 0) s.devices[0].error = "alarm code 0x" + std::to_string(st->alarmCode);
+      if (st->alarmCode != 0) s.devices[0].error = "alarm code 0x" + std::to_string(st->alarmCode);  // it answers: connected
     } else {
       s.devices[0].error = st.error().what();
+      s.devices[0].connected = false;  // opened once, but not answering now
     }
   }
   for (int k = 0; k < 2; ++k)
     if (hal::TunableFilter* f = k == 0 ? rig_->illuminationFilter() : rig_->detectionFilter()) {
       hal::Result<double> nm = f->wavelengthNm();
-      if (nm.ok()) (k == 0 ? s.illuminationNm : s.detectionNm) = nm.value();
-      else s.devices[static_cast<std::size_t>(1 + k)].error = nm.error().what();
+      if (nm.ok()) {
+        (k == 0 ? s.illuminationNm : s.detectionNm) = nm.value();
+      } else {
+        s.devices[static_cast<std::size_t>(1 + k)].error = nm.error().what();
+        s.devices[static_cast<std::size_t>(1 + k)].connected = false;
+      }
     }
   if (hal::LedWheel* w = rig_->ledWheel()) {
     hal::Result<int> slot = w->position();
-    if (slot.ok()) s.ledWheelSlot = slot.value();
-    else s.devices[3].error = slot.error().what();
+    if (slot.ok()) {
+      s.ledWheelSlot = slot.value();
+    } else {
+      s.devices[3].error = slot.error().what();
+      s.devices[3].connected = false;
+    }
   }
   s.rigTimeS = rigTimeS();
   s.lock = lock_.holder();
@@ -113,7 +129,8 @@ void RigHost::poll() {
   const bool changed = s.turntableDeg != status_.turntableDeg || s.turntableMoving != status_.turntableMoving ||
                        s.illuminationNm != status_.illuminationNm || s.detectionNm != status_.detectionNm ||
                        s.ledWheelSlot != status_.ledWheelSlot || s.lock.leaseId != status_.lock.leaseId ||
-                       s.runningSessionId != status_.runningSessionId || s.devices.size() != status_.devices.size();
+                       s.runningSessionId != status_.runningSessionId || s.devices.size() != status_.devices.size() ||
+                       devicesChanged(s.devices, status_.devices);  // a watcher sees a device go and come back
   s.version = status_.version + (changed ? 1 : 0);
   status_ = std::move(s);
   if (changed) statusChanged_.notify_all();

@@ -335,6 +335,9 @@ struct Daemon::Services {
       if (const auto* error = std::get_if<ApiError>(&session)) return toStatus(*error);
       const SessionInfo& info = std::get<SessionInfo>(session);
       const PairSet pairs = pairSetOf(info.plan.grid);
+      if (!std::isfinite(r->pair().excitation_nm()) || !std::isfinite(r->pair().emission_nm()))
+        return invalid("pair", "(" + std::to_string(r->pair().excitation_nm()) + ", " + std::to_string(r->pair().emission_nm()) +
+                                   ") nm: both wavelengths must be finite");
       const std::optional<std::size_t> pair = pairs.indexOf(r->pair().excitation_nm(), r->pair().emission_nm());
       if (!pair) return invalid("pair", "(" + std::to_string(r->pair().excitation_nm()) + ", " + std::to_string(r->pair().emission_nm()) +
                                             ") nm is not a pair of the session's grid");

@@ -34,6 +34,9 @@ TEST_CASE("pair index and pair round-trip, impossible pairs have no index", "[sp
   CHECK_FALSE(pairs.indexOf(500, 480).has_value());  // would gain energy
   CHECK_FALSE(pairs.indexOf(390, 400).has_value());  // off the excitation grid
   CHECK_FALSE(pairs.indexOf(380, 380).has_value());  // 380 nm is not a detection band
+  CHECK_FALSE(pairs.indexOf(std::nan(""), std::nan("")).has_value());  // not a wavelength at all
+  CHECK_FALSE(pairs.indexOf(400, INFINITY).has_value());
+  CHECK_FALSE(pairs.indexOf(-INFINITY, 400).has_value());
   CHECK_THROWS_AS(pairs.at(170), InvalidInput);
 }
 

@@ -367,3 +367,36 @@ TEST_CASE("fault: disk below storage.min_free_mb - the session pauses naming the
   CHECK(done.progress().steps_done() == 13);
   checkCompleteFile(done.file_path());
 }
+
+TEST_CASE("rig status: a device that stops answering reads disconnected with its error, and connected again after", "[daemon][faults][gige]") {
+  DaemonFixture f("status-disconnect");
+  Clients& c = *f.clients;
+  const auto turntable = [&] {
+    grpc::ClientContext context;
+    v1::RigStatus status;
+    REQUIRE(c.rig->GetStatus(&context, v1::GetStatusRequest(), &status).ok());
+    for (const v1::DeviceStatus& d : status.devices())
+      if (d.name() == "turntable") return d;
+    FAIL("no turntable in the rig status");
+    return v1::DeviceStatus();
+  };
+  const auto waitFor = [&](const std::function<bool(const v1::DeviceStatus&)>& done) {
+    v1::DeviceStatus d = turntable();
+    for (int i = 0; i < 150 && !done(d); ++i) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(100));
+      d = turntable();
+    }
+    return d;
+  };
+  CHECK(turntable().connected());
+  REQUIRE(f.sim.control("fault modbus drop 1000").rfind("ok", 0) == 0);
+  // Connected and an error together was the bug: an error from the live poll means not connected.
+  const v1::DeviceStatus down = waitFor([](const v1::DeviceStatus& d) { return !d.error().empty(); });
+  INFO("error: " << down.error());
+  CHECK_FALSE(down.error().empty());
+  CHECK_FALSE(down.connected());
+  REQUIRE(f.sim.control("fault clear").rfind("ok", 0) == 0);
+  const v1::DeviceStatus up = waitFor([](const v1::DeviceStatus& d) { return d.connected() && d.error().empty(); });
+  CHECK(up.connected());
+  CHECK(up.error().empty());
+}

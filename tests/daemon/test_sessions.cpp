@@ -343,6 +343,12 @@ TEST_CASE("malformed requests are refused with INVALID_ARGUMENT naming the field
     slice.mutable_pair()->set_emission_nm(400);  // λo < λi does not exist
     v1::TableSlice out;
     expectInvalid(c.data->GetTableSlice(&sliceContext, slice, &out), "pair");
+    grpc::ClientContext nanContext;
+    slice.mutable_pair()->set_excitation_nm(std::nan(""));
+    slice.mutable_pair()->set_emission_nm(std::nan(""));
+    const grpc::Status nan = c.data->GetTableSlice(&nanContext, slice, &out);
+    expectInvalid(nan, "pair");
+    CHECK_THAT(nan.error_message(), Catch::Contains("finite"));
   }
   {
     grpc::ClientContext context;
