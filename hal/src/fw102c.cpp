@@ -148,6 +148,10 @@ Result<std::unique_ptr<Fw102cWheel>> Fw102cWheel::open(std::unique_ptr<ByteLink>
   impl->options = options;
   Impl& d = *impl;
 
+  // Whatever another program left half-typed in the wheel's line buffer would prefix our first
+  // command ("Command error"): a lone CR ends that line; its answer is discarded.
+  if (Status s = d.link->write("\r"); !s) return Error{s.error().code, d.device, s.error().message};
+  d.resync();
   Result<std::string> idn = d.query("*idn?");
   if (!idn) return idn.error();
   const std::string& text = idn.value();

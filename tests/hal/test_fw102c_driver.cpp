@@ -27,6 +27,7 @@ Fw102cOptions quick() {
 std::unique_ptr<Fw102cWheel> openScripted(ScriptedDeviceLink*& raw) {
   auto link = std::make_unique<ScriptedDeviceLink>();
   raw = link.get();
+  raw->script("\rCommand error CMD_NOT_DEFINED\r> ");  // the line flush at open
   raw->script("*idn?\rTHORLABS FW102C/FW212C Filter Wheel version 1.04\r> ");
   raw->script("pcount?\r6\r> ");
   Result<std::unique_ptr<Fw102cWheel>> w = Fw102cWheel::open(std::move(link), quick());
@@ -83,6 +84,24 @@ TEST_CASE("FW102C driver against the simulator over TCP and a pty", "[hal][fw102
     REQUIRE(w.select(2, 3000ms).ok());
     CHECK(w.position().value() == 2);
   }
+}
+
+TEST_CASE("FW102C: garbage another program left in the wheel's line does not break open", "[hal][fw102c]") {
+  const bool pty = GENERATE(false, true);
+  CAPTURE(pty);
+  brrdf::sim::VirtualClock clock(1000.0);
+  brrdf::sim::Fw102c wheel(clock);
+  (void)wheel.engine()("\x07xq;pos");  // half a line, no CR: the wheel keeps it
+  brrdf::sim::AsciiServer server(clock, wheel.engine(), brrdf::sim::AsciiServerOptions{"wheel", !pty, 0, pty, {}});
+  const std::string uri = pty ? "tty://" + server.ptySlavePath() + "?baud=115200"
+                              : "tcp://127.0.0.1:" + std::to_string(server.tcpPort());
+  Result<std::unique_ptr<ByteLink>> link = openByteLink(parseDeviceUri(uri).value());
+  REQUIRE(link.ok());
+  Result<std::unique_ptr<Fw102cWheel>> opened = Fw102cWheel::open(std::move(link).value(), quick());
+  INFO((opened.ok() ? std::string() : opened.error().message));
+  REQUIRE(opened.ok());
+  CHECK(opened.value()->slotCount() == 6);
+  CHECK(opened.value()->position().value() == 1);
 }
 
 TEST_CASE("FW102C: out-of-range slots never reach the wire", "[hal][fw102c]") {
