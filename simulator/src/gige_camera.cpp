@@ -52,6 +52,9 @@ constexpr guint32 kRegSensorHeight = ARV_FAKE_CAMERA_REGISTER_SENSOR_HEIGHT;
 constexpr guint32 kRegPixelFormat = ARV_FAKE_CAMERA_REGISTER_PIXEL_FORMAT;
 constexpr guint32 kRegTriggerSource = ARV_FAKE_CAMERA_REGISTER_TRIGGER_SOURCE;
 constexpr guint32 kRegTemperature = 0x140;  // IEEE float, big-endian
+constexpr guint32 kRegExposureUs = ARV_FAKE_CAMERA_REGISTER_EXPOSURE_TIME_US;
+/// ExposureTime's range in the GenICam file (Min / Max): what the camera accepts.
+constexpr guint32 kMinExposureUs = 10, kMaxExposureUs = 60'000'000;
 
 // The camera's settings — what survives a link loss. Not the acquisition command, the
 // software-trigger latch, or the bootstrap control/stream channel registers: those belong to
@@ -167,13 +170,32 @@ struct GigeCamera::Impl {
 
   std::vector<std::uint16_t> scratch;  // Mono8 conversion; only the Aravis thread touches it
 
+  /// The exposure register as the camera enforces its range: a client that writes the register
+  /// raw (GVCP WRITEREG bypasses the GenICam Min/Max) gets the nearest value the camera can do —
+  /// negative values (as int32) and zero the shortest — and reads it back.
+  guint32 exposureInRange(guint32 raw) {
+    const auto asSigned = static_cast<std::int32_t>(raw);
+    const guint32 used = asSigned < static_cast<std::int32_t>(kMinExposureUs) ? kMinExposureUs
+                         : raw > kMaxExposureUs                              ? kMaxExposureUs
+                                                                             : raw;
+    if (used != raw) {
+      spdlog::warn("sim camera: exposure register {} ({} as signed) is outside {}…{} µs; exposing {} µs and reading that back",
+                   raw, asSigned, kMinExposureUs, kMaxExposureUs, used);
+      std::lock_guard lock(gvMutex);
+      if (ArvGvFakeCamera* camera = gv.load())
+        arv_fake_camera_write_register(arv_gv_fake_camera_get_fake_camera(camera), kRegExposureUs, used);
+    }
+    return used;
+  }
+
   static void fillPattern(ArvBuffer* buffer, void* self, guint32 exposureUs, guint32 gain,
                           ArvPixelFormat format) {
     static_cast<Impl*>(self)->fill(buffer, exposureUs, gain, format);
   }
 
   /// Thread context: the fake camera's thread, between the trigger and the GVSP send.
-  void fill(ArvBuffer* buffer, guint32 exposureUs, guint32 /*gain*/, ArvPixelFormat format) {
+  void fill(ArvBuffer* buffer, guint32 exposureRegister, guint32 /*gain*/, ArvPixelFormat format) {
+    const guint32 exposureUs = exposureInRange(exposureRegister);
     const FrameRequest request{arv_buffer_get_image_width(buffer), arv_buffer_get_image_height(buffer),
                                static_cast<double>(exposureUs), exposed.fetch_add(1)};
     const auto nPixels = static_cast<std::size_t>(request.widthPx) * static_cast<std::size_t>(request.heightPx);

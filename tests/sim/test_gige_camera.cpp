@@ -248,6 +248,41 @@ TEST_CASE("a software-triggered Mono16 frame carries the renderer's pixels for t
   requireFrameMatches(*second, renderer, 1'000'000.0, before + 1);
 }
 
+TEST_CASE("an exposure register written out of range is exposed as the nearest the camera can do, and read back so", "[sim][gige]") {
+  RecordingRenderer renderer;
+  GigeCamera cam(smallCamera(), renderer.fn());
+  Client client(cam.address());
+  REQUIRE(client.isController());
+  client.set("PixelFormat", "Mono16");
+  client.set("TriggerMode", "On");
+  client.set("TriggerSource", "Software");
+  client.start();
+  ArvDevice* device = arv_camera_get_device(client.camera());
+  const auto rawWrite = [&](guint32 value) {
+    GError* error = nullptr;
+    arv_device_write_register(device, ARV_FAKE_CAMERA_REGISTER_EXPOSURE_TIME_US, value, &error);
+    INFO(takeError(error));
+    REQUIRE(error == nullptr);
+  };
+  // GVCP WRITEREG bypasses the GenICam file's Min/Max: −5 as an int32 was exposed as 4.29e9 µs.
+  const std::uint64_t before = cam.framesExposed();
+  rawWrite(static_cast<guint32>(-5));
+  REQUIRE(client.trigger());
+  const auto shortest = client.pop(2s);
+  REQUIRE(shortest.has_value());
+  requireFrameMatches(*shortest, renderer, 10.0, before);
+  double readBack = 0.0;
+  REQUIRE(client.readExposureUs(readBack));
+  CHECK(readBack == 10.0);
+  rawWrite(100'000'000u);  // 100 s, beyond the 60 s maximum
+  REQUIRE(client.trigger());
+  const auto longest = client.pop(2s);
+  REQUIRE(longest.has_value());
+  requireFrameMatches(*longest, renderer, 60'000'000.0, before + 1);
+  REQUIRE(client.readExposureUs(readBack));
+  CHECK(readBack == 60'000'000.0);
+}
+
 TEST_CASE("free-run acquisition renders every frame period without triggers", "[sim][gige]") {
   RecordingRenderer renderer;
   GigeCamera cam(smallCamera(), renderer.fn());
