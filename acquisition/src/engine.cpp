@@ -892,7 +892,25 @@ struct RunEngine::Run {
       if (binsLeft > 0) d << ", " << binsLeft << " left as measured (a diagonal pair had no value there)";
       decide(d.str());
     }
+    if (config.radiometric) addScaleUncertainty(slabs, withData);
     for (std::size_t p : withData) writer.writeTableSlab(p, slabs[p]);
+  }
+
+  /// The calibration's own uncertainty into every bin's variance: f = m / s, so f² (σ_s / s)² is
+  /// added — common to every bin of the pair (it does not shrink with the bin's samples).
+  void addScaleUncertainty(std::vector<store::TableSlab>& slabs, const std::vector<std::size_t>& withData) const {
+    const RadiometricCalibration& cal = *config.radiometric;
+    for (const std::size_t p : withData) {
+      const std::optional<std::size_t> row = cal.pairIndex(pairs[p].excitationNm, pairs[p].emissionNm);
+      if (!row) continue;
+      const double s = cal.scale(static_cast<Eigen::Index>(*row)), varS = cal.scaleVariance(static_cast<Eigen::Index>(*row));
+      if (!(s > 0.0) || !(varS > 0.0)) continue;
+      const double relative = varS / (s * s);
+      store::TableSlab& slab = slabs[p];
+      for (std::size_t b = 0; b < slab.mean.size(); ++b)
+        if (std::isfinite(slab.mean[b]) && std::isfinite(slab.variance[b]))
+          slab.variance[b] = static_cast<float>(slab.variance[b] + double{slab.mean[b]} * slab.mean[b] * relative);
+    }
   }
 
   std::optional<FlatFieldAccumulator> flatField;

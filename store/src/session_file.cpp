@@ -663,7 +663,11 @@ void writeLayout(const Context& ctx, hid_t file, const SessionMetadata& m, const
                         "merged dark-subtracted radiance / (cos theta_i * (d0/d)^2), uncalibrated (f up to a per-pair scale).",
            calibrated ? "sr^-1" : "DN/s");
   describe(ctx, makeChunked(ctx, file, kTableVariance, H5T_IEEE_F32LE, table).get(),
-           "Per pair and bin, the sample variance.", calibrated ? "sr^-2" : "(DN/s)^2");
+           calibrated ? "Per pair and bin, the sample variance; when the session is done, plus mean^2 * (sigma_s / s)^2, the "
+                        "calibration's scale uncertainty (common to the pair's bins), and for a corrected off-diagonal entry "
+                        "the crosstalk's share of the diagonal's variance."
+                      : "Per pair and bin, the sample variance.",
+           calibrated ? "sr^-2" : "(DN/s)^2");
   describe(ctx, makeChunked(ctx, file, kTableCount, H5T_STD_U32LE, table).get(),
            "Per pair and bin, the number of samples.", "1");
   describe(ctx, makeChunked(ctx, file, kTableState, types.binState.get(), table).get(),

@@ -142,6 +142,27 @@ TEST_CASE("brrdfd calibrates on the Spectralon, and the next session's table is 
   REQUIRE(f.clients->getSession(aged.id(), now).ok());
   CHECK(hasNotice(now, "days old (made 2026-01-05T08:00:00Z"));
   CHECK(hasNotice(now, "camera serial \"CAM-RETIRED-7\", the rig now has \"BRRDF-SIM-0001\""));
+
+  // The calibration's own uncertainty reaches the table's variance: with σ_s / s = 10 % (a
+  // doctored file) every measured bin's variance is at least (0.1 f)², far above its noise.
+  store::CalibrationRecord uncertain = record;
+  for (std::size_t p = 0; p < uncertain.scale.size(); ++p) uncertain.scaleVariance[p] = 0.01 * uncertain.scale[p] * uncertain.scale[p];
+  store::writeCalibrationFile(f.dir / "sessions" / "calibrations" / "99991231-235959-99999.h5", uncertain);
+  const v1::Session wide = runToEnd(*f.clients, capture, "uncertain");
+  store::SessionReader w = store::SessionReader::open(wide.file_path());
+  std::size_t checked = 0;
+  for (std::size_t p = 0; p < meta.excitationNm.size(); ++p) {
+    if (meta.excitationNm[p] != meta.emissionNm[p]) continue;
+    const store::TableSlab slab = w.tableSlab(p);
+    const store::TableSlab tight = r.tableSlab(p);  // the same capture with the real calibration
+    for (std::size_t b = 0; b < slab.mean.size(); ++b) {
+      if (slab.state[b] != 1 || slab.count[b] < 8) continue;
+      CHECK(slab.variance[b] >= 0.0099 * slab.mean[b] * slab.mean[b]);
+      CHECK(tight.variance[b] < 0.001 * tight.mean[b] * tight.mean[b]);
+      ++checked;
+    }
+  }
+  CHECK(checked > 20);
 }
 
 TEST_CASE("calibrationWarnings: age, rig config digest and device serials, each naming both sides", "[daemon][calibration]") {
