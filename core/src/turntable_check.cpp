@@ -4,11 +4,10 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <limits>
 #include <numbers>
 #include <string>
 #include <vector>
-#include <cstdio>
-#include <cstdlib>
 
 #include <Eigen/Dense>
 
