@@ -616,10 +616,11 @@ struct RunEngine::Run {
                  .toleranceDeg = r->toleranceDeg, .points = r->images, .depthOffsetMm = r->distanceMm - r->configuredDistanceMm});
     char text[512];
     std::snprintf(text, sizeof text,
-                  "light position: %zu images at %zu angles put the light at elevation %.3f° ± %.3f° (rig config "
+                  "light position: %zu image%s at %zu angle%s put the light at elevation %.3f° ± %.3f° (rig config "
                   "light_elevation_deg = %.3f°: %s) and %.0f ± %.0f mm from the sphere (light_distance_mm = %.0f: its largest "
                   "effect on the incident direction %.3f° ± %.3f°, %s), tolerance %.3f°",
-                  r->images, r->angles, r->elevationDeg, r->sigmaElevationDeg, r->configuredElevationDeg, verdictName(r->elevation),
+                  r->images, r->images == 1 ? "" : "s", r->angles, r->angles == 1 ? "" : "s", r->elevationDeg,
+                  r->sigmaElevationDeg, r->configuredElevationDeg, verdictName(r->elevation),
                   r->distanceMm, r->sigmaDistanceMm, r->configuredDistanceMm, r->capDeg - r->configuredCapDeg, r->sigmaCapDeg,
                   verdictName(r->distance), r->toleranceDeg);
     decide(text);
