@@ -37,6 +37,18 @@ std::unique_ptr<Fw102cWheel> openScripted(ScriptedDeviceLink*& raw) {
   return std::move(w).value();
 }
 
+/// Where brrdf-sim's wheel server is, over TCP or its pty.
+std::string uriOf(const brrdf::sim::AsciiServer& server, bool pty) {
+  return pty ? "tty://" + server.ptySlavePath() + "?baud=115200" : "tcp://127.0.0.1:" + std::to_string(server.tcpPort());
+}
+
+/// The driver opened on the byte link at `uri`.
+Result<std::unique_ptr<Fw102cWheel>> openOver(const std::string& uri) {
+  Result<std::unique_ptr<ByteLink>> link = openByteLink(parseDeviceUri(uri).value());
+  REQUIRE(link.ok());
+  return Fw102cWheel::open(std::move(link).value(), quick());
+}
+
 }  // namespace
 
 TEST_CASE("FW102C driver against the simulator over TCP and a pty", "[hal][fw102c]") {
@@ -45,11 +57,8 @@ TEST_CASE("FW102C driver against the simulator over TCP and a pty", "[hal][fw102
   brrdf::sim::VirtualClock clock(1000.0);
   brrdf::sim::Fw102c wheel(clock);
   brrdf::sim::AsciiServer server(clock, wheel.engine(), brrdf::sim::AsciiServerOptions{"wheel", !pty, 0, pty, {}});
-  const std::string uri = pty ? "tty://" + server.ptySlavePath() + "?baud=115200"
-                              : "tcp://127.0.0.1:" + std::to_string(server.tcpPort());
-  Result<std::unique_ptr<ByteLink>> link = openByteLink(parseDeviceUri(uri).value());
-  REQUIRE(link.ok());
-  Result<std::unique_ptr<Fw102cWheel>> opened = Fw102cWheel::open(std::move(link).value(), quick());
+  const std::string uri = uriOf(server, pty);
+  Result<std::unique_ptr<Fw102cWheel>> opened = openOver(uri);
   REQUIRE(opened.ok());
   Fw102cWheel& w = *opened.value();
 
@@ -93,11 +102,8 @@ TEST_CASE("FW102C: garbage another program left in the wheel's line does not bre
   brrdf::sim::Fw102c wheel(clock);
   (void)wheel.engine()("\x07xq;pos");  // half a line, no CR: the wheel keeps it
   brrdf::sim::AsciiServer server(clock, wheel.engine(), brrdf::sim::AsciiServerOptions{"wheel", !pty, 0, pty, {}});
-  const std::string uri = pty ? "tty://" + server.ptySlavePath() + "?baud=115200"
-                              : "tcp://127.0.0.1:" + std::to_string(server.tcpPort());
-  Result<std::unique_ptr<ByteLink>> link = openByteLink(parseDeviceUri(uri).value());
-  REQUIRE(link.ok());
-  Result<std::unique_ptr<Fw102cWheel>> opened = Fw102cWheel::open(std::move(link).value(), quick());
+  const std::string uri = uriOf(server, pty);
+  Result<std::unique_ptr<Fw102cWheel>> opened = openOver(uri);
   INFO((opened.ok() ? std::string() : opened.error().message));
   REQUIRE(opened.ok());
   CHECK(opened.value()->slotCount() == 6);
