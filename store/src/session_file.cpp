@@ -651,7 +651,11 @@ void writeLayout(const Context& ctx, hid_t file, const SessionMetadata& m, const
                     "distance); rig_time_s: s");
   }
 
-  const ChunkedSpec table{{P, N, N, N}, {P, N, N, N}, {1, N, N, N}, false, FrameCompression::kGzip};
+  // Not compressed: the engine rewrites a pair's slab after every step of it, and a rewritten
+  // compressed chunk of another size gets new space the file never gets back (~0.4 GB per
+  // paper-length file when these were deflated, for a table of 72 MB raw that deflate shrank
+  // by ~1.3×). An unfiltered chunk is rewritten in place; a pair never written takes no space.
+  const ChunkedSpec table{{P, N, N, N}, {P, N, N, N}, {1, N, N, N}, false, FrameCompression::kNone};
   (void)B;
   const bool calibrated = !m.calibrationPath.empty();
   describe(ctx, makeChunked(ctx, file, kTableMean, H5T_IEEE_F32LE, table).get(),

@@ -331,6 +331,46 @@ TEST_CASE("a writer without a daemon config writes no /metadata/daemon_config_to
   CHECK(st::SessionReader::open(file).summary().metadata.rigConfigToml == m.rigConfigToml);
 }
 
+TEST_CASE("rewriting every pair's table slab after each step wastes no file space", "[store]") {
+  // The engine rewrites a pair's /table slab after every step of it (a paper-scale OURS plan:
+  // ~3 000 rewrites). A chunk that changes size on each rewrite (a compressed one) gets new
+  // space each time, which the file never gets back: ~0.4 GB per paper-length file. Written
+  // once vs 40 times with changing values, the two files must be the same size to 2 %.
+  st::SessionMetadata m = metadata();
+  m.tableResolution = 16;
+  m.excitationNm.assign(8, 500.0);
+  m.emissionNm.assign(8, 500.0);
+  const std::size_t B = 16 * 16 * 16;
+  auto slabOf = [&](std::uint32_t round) {
+    st::TableSlab slab;
+    std::uint64_t x = 0x9E3779B97F4A7C15ULL * (round + 1);
+    for (std::size_t i = 0; i < B; ++i) {
+      x ^= x << 13, x ^= x >> 7, x ^= x << 17;  // noise: its compressed size changes every round
+      slab.mean.push_back(static_cast<float>(x % 100000) * 1e-3F);
+      slab.variance.push_back(static_cast<float>((x >> 20) % 1000) * 1e-6F);
+      slab.count.push_back(static_cast<std::uint32_t>(round + (x >> 40) % 3));
+      slab.state.push_back(1);
+    }
+    return slab;
+  };
+  auto write = [&](const fs::path& file, std::uint32_t rounds) {
+    auto w = st::SessionWriter::create(file, m);
+    writeStep(w, 0, -1, 2, true);
+    for (std::uint32_t r = 0; r < rounds; ++r) {
+      writeStep(w, r + 1, static_cast<std::int32_t>(r % 8), 1, true);
+      for (std::size_t p = 0; p < 8; ++p) w.writeTableSlab(p, slabOf(r));
+    }
+  };
+  const fs::path once = freshPath("table-once.h5");
+  const fs::path often = freshPath("table-often.h5");
+  write(once, 1);
+  write(often, 40);
+  const auto onceBytes = static_cast<double>(fs::file_size(once));
+  const auto oftenBytes = static_cast<double>(fs::file_size(often));
+  INFO("written once: " << onceBytes << " bytes, 40 times: " << oftenBytes << " bytes");
+  CHECK(oftenBytes < 1.02 * onceBytes + 64 * 1024);  // + the 39 extra steps' frames and records
+}
+
 TEST_CASE("writePca replaces the previous PCA, also with fewer components, while SWMR writing", "[store]") {
   const fs::path file = freshPath("pca.h5");
   auto w = st::SessionWriter::create(file, metadata());
@@ -359,7 +399,8 @@ TEST_CASE("frames carry Fletcher32, the gzip variant adds shuffle + deflate and 
   CHECK(filtersOf(plain, "/frames/pixels") == std::vector<H5Z_filter_t>{H5Z_FILTER_FLETCHER32});
   CHECK(filtersOf(packed, "/frames/pixels") ==
         std::vector<H5Z_filter_t>{H5Z_FILTER_SHUFFLE, H5Z_FILTER_DEFLATE, H5Z_FILTER_FLETCHER32});
-  CHECK(filtersOf(packed, "/table/mean") == std::vector<H5Z_filter_t>{H5Z_FILTER_SHUFFLE, H5Z_FILTER_DEFLATE});
+  // The table is never filtered (rewritten in place after every step), whatever the frames use.
+  CHECK(filtersOf(packed, "/table/mean").empty());
   auto r = st::SessionReader::open(packed);
   for (std::uint64_t i = 0; i < 3; ++i) CHECK(r.framePixels(i) == framePixels(i));
 }
@@ -371,8 +412,7 @@ TEST_CASE("the blosc variant carries filter 32001 (lz4, byte shuffle) + Fletcher
     writeStep(w, 0, 1, 3, true);
   }
   CHECK(filtersOf(packed, "/frames/pixels") == std::vector<H5Z_filter_t>{kBloscFilter, H5Z_FILTER_FLETCHER32});
-  // The table keeps shuffle + gzip whatever the frames use.
-  CHECK(filtersOf(packed, "/table/mean") == std::vector<H5Z_filter_t>{H5Z_FILTER_SHUFFLE, H5Z_FILTER_DEFLATE});
+  CHECK(filtersOf(packed, "/table/mean").empty());
   const std::vector<unsigned> cd = filterValues(packed, "/frames/pixels", 0);
   REQUIRE(cd.size() == 7);
   CHECK(cd[2] == 2);                 // bytes per element (set_local)
