@@ -14,8 +14,6 @@ target_include_directories(brrdf_client PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/inclu
 target_link_libraries(brrdf_client
   PUBLIC brrdf::core brrdf::store brrdf::sim brrdf::proto gRPC::grpc++ brrdf::options
   PRIVATE PNG::PNG tomlplusplus::tomlplusplus OpenSSL::Crypto)
-target_compile_definitions(brrdf_client PRIVATE
-  BRRDF_DEFAULT_MATERIALS_DIR="${PROJECT_SOURCE_DIR}/simulator/materials")
 brrdf_optimize(brrdf_client)
 
 add_executable(brrdfctl app/main.cpp)

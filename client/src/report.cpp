@@ -59,14 +59,6 @@ constexpr std::uint8_t kStateEmpty = 0, kStateMeasured = 1, kStateFilled = 2, kS
 constexpr Rgb kNoPairColour{28, 28, 28};
 constexpr Rgb kNoDataColour{120, 120, 120};
 
-fs::path defaultMaterialsDir() {
-#ifdef BRRDF_DEFAULT_MATERIALS_DIR
-  return fs::path(BRRDF_DEFAULT_MATERIALS_DIR);
-#else
-  return sim::defaultMaterialsDir();
-#endif
-}
-
 // ---------------------------------------------------------------------------------------------
 // Formatting
 
@@ -516,7 +508,7 @@ ReportResult writeReport(const std::filesystem::path& sessionFile, const std::fi
   ReportResult result;
   result.folder = folder;
   result.index = folder / "index.html";
-  const fs::path materialsDir = options.materialsDir.empty() ? defaultMaterialsDir() : options.materialsDir;
+  const fs::path materialsDir = options.materialsDir.empty() ? sim::defaultMaterialsDir() : options.materialsDir;
 
   // --- ground truth ---------------------------------------------------------------------------
   const bool simulator = isSimulatorSession(m);

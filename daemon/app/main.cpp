@@ -7,6 +7,7 @@
 #include <spdlog/spdlog.h>
 
 #include "brrdf/daemon/config.hpp"
+#include "brrdf/daemon/service_manager.hpp"
 #include "brrdf/daemon/services.hpp"
 #include "brrdf_build_info.hpp"
 
@@ -34,8 +35,11 @@ int main(int argc, char** argv) {
     return 2;
   }
   if (!listenTcp.empty()) config.listenTcp = listenTcp;
+  if (brrdf::daemon::stderrIsJournal())  // under systemd: entries with fields, stamped by the journal
+    spdlog::set_default_logger(std::make_shared<spdlog::logger>("brrdfd", brrdf::daemon::makeJournalSink("brrdfd")));
+  else  // UTC with its zone: a log read beside a session file (UTC) or from another site lines up
+    spdlog::set_pattern("%Y-%m-%dT%H:%M:%S.%eZ %^%l%$ %v", spdlog::pattern_time_type::utc);
   spdlog::set_level(spdlog::level::from_str(config.logLevel));
-  spdlog::set_pattern("%Y-%m-%dT%H:%M:%S.%e %^%l%$ %v");
   if (printConfig) {
     std::printf("rig config %s, storage %s, listen %s and unix:%s, table %u³\n", config.rigConfigPath.c_str(),
                 config.storageDir.c_str(), config.listenTcp.c_str(), config.listenUnix.c_str(), config.tableResolution);
@@ -52,15 +56,24 @@ int main(int argc, char** argv) {
   }
   std::signal(SIGINT, onSignal);
   std::signal(SIGTERM, onSignal);
+  brrdf::daemon::ServiceManager serviceManager;
   try {
+    serviceManager.status("opening the rig and the storage folder " + config.storageDir.string());
     brrdf::daemon::Daemon daemon(config);
     for (const std::string& a : daemon.addresses()) spdlog::info("listening on {}", a);
     std::printf("brrdfd: listening on");
     for (const std::string& a : daemon.addresses()) std::printf(" %s", a.c_str());
     std::printf("\n");
     std::fflush(stdout);
-    while (stopSignal == 0) std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    std::string listening = "listening on";
+    for (const std::string& a : daemon.addresses()) listening += " " + a;
+    serviceManager.ready(listening);
+    while (stopSignal == 0) {
+      serviceManager.keepAlive();
+      std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    }
     spdlog::info("signal {}: stopping (a running session resumes at the next start)", static_cast<int>(stopSignal));
+    serviceManager.stopping("stopping: a running session resumes at the next start");
     daemon.shutdown();
   } catch (const std::exception& e) {
     spdlog::critical("{}", e.what());

@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdlib>
 #include <memory>
 #include <fstream>
 #include <set>
@@ -162,9 +163,17 @@ DaemonConfig parseDaemonConfig(std::string_view text, const std::filesystem::pat
   DaemonConfig c;
   Section top(&root, "", name);
   const std::filesystem::path base = file.has_parent_path() ? file.parent_path() : std::filesystem::path(".");
+  // "~/…" is the user's home (a desk or lab-PC config keeps its sessions outside any build tree);
+  // any other relative path is relative to this file.
   const auto relative = [&](const std::string& p) {
-    const std::filesystem::path path(p);
-    return path.is_absolute() ? path : base / path;
+    if (p == "~" || p.starts_with("~/")) {
+      const char* home = std::getenv("HOME");
+      if (home == nullptr || *home == '\0')
+        throw ConfigError(file.string() + ": \"" + p + "\" starts with ~ but HOME is not set (give an absolute path)");
+      return std::filesystem::path(home) / p.substr(std::min<std::size_t>(2, p.size()));
+    }
+    const std::filesystem::path given(p);
+    return given.is_absolute() ? given : base / given;
   };
 
   Section rig = top.child("rig");

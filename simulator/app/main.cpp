@@ -59,6 +59,7 @@ int main(int argc, char** argv) try {
   app.add_option("--log-level", logLevel, "trace, debug, info, warn, error")->capture_default_str();
   CLI11_PARSE(app, argc, argv);
   spdlog::set_level(spdlog::level::from_str(logLevel));
+  spdlog::set_pattern("%Y-%m-%dT%H:%M:%S.%eZ %^%l%$ %v", spdlog::pattern_time_type::utc);  // UTC, with its zone
 
   if (listMaterials) {
     for (const std::string& name : brrdf::sim::listMaterials(materialsDir)) std::cout << name << "\n";

@@ -5,6 +5,7 @@
 #include <cctype>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <fstream>
 #include <map>
 #include <optional>
@@ -413,7 +414,16 @@ private:
 
 }  // namespace
 
-std::filesystem::path defaultMaterialsDir() { return BRRDF_MATERIALS_DIR; }
+std::filesystem::path defaultMaterialsDir() {
+  if (const char* env = std::getenv("BRRDF_MATERIALS_DIR"); env != nullptr && *env != '\0') return env;
+  std::error_code error;
+  const std::filesystem::path exe = std::filesystem::read_symlink("/proc/self/exe", error);
+  if (!error) {
+    const std::filesystem::path installed = exe.parent_path().parent_path() / "share" / "brrdf" / "materials";
+    if (std::filesystem::is_directory(installed, error)) return installed;
+  }
+  return BRRDF_MATERIALS_DIR;
+}
 
 Material parseMaterial(std::string_view toml, std::string_view sourceName,
                        const std::filesystem::path& libraryDir) {

@@ -7,6 +7,7 @@ target_link_libraries(test_daemon PRIVATE brrdf::daemon brrdf::sim brrdf_study b
 target_compile_definitions(test_daemon PRIVATE
   BRRDF_MATERIALS_DIR="${PROJECT_SOURCE_DIR}/simulator/materials"
   BRRDF_BRRDFD="$<TARGET_FILE:brrdfd>"
+  BRRDF_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
   BRRDF_PYTHON_STUBS="${PROJECT_BINARY_DIR}/proto/python"
   BRRDF_PYTHON_CLIENT="${PROJECT_SOURCE_DIR}/client/python/brrdf_capture.py"
   BRRDF_TEST_PYTHON="/usr/bin/python3")

@@ -10,7 +10,9 @@
 
 namespace brrdf::sim {
 
-/// The shipped library, simulator/materials of the source tree (BRRDF_MATERIALS_DIR at build time).
+/// The shipped material library: $BRRDF_MATERIALS_DIR if set; else <the binary's folder>/
+/// ../share/brrdf/materials when that exists (an installed brrdf: /usr/share/brrdf/materials);
+/// else simulator/materials of the source tree the binary was built from (a build tree).
 [[nodiscard]] std::filesystem::path defaultMaterialsDir();
 
 /// Parses and validates a material from TOML text. `sourceName` is the name errors carry (a
