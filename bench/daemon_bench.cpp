@@ -172,7 +172,7 @@ StoreFigure benchAppend(const std::filesystem::path& parent, store::FrameCompres
 
 /// The same append with the HDF5 C API, timed per call: H5Dset_extent + H5Dwrite (filters:
 /// Fletcher32, shuffle + gzip or blosc), H5Dflush, H5Fflush — where an append's time goes. Same layout
-/// (chunk (1, H, W), latest format, SWMR write) as store/src/session_file.cpp.
+/// (chunk (1, H, W), latest format, SWMR write) as store/src/session_layout.cpp.
 struct Breakdown {
   double writeMs = 0, dflushMs = 0, fflushMs = 0, rawWriteMs = 0, rawSyncMs = 0;
 };
@@ -191,7 +191,7 @@ Breakdown breakdownAppend(const std::filesystem::path& parent, store::FrameCompr
   H5Pset_chunk(dcpl, 3, chunk);
   if (compression == store::FrameCompression::kGzip) H5Pset_shuffle(dcpl), H5Pset_deflate(dcpl, 1);
   if (compression == store::FrameCompression::kBlosc) {
-    const unsigned cd[7] = {0, 0, 0, 0, 5, 1, 1};  // as session_file.cpp: clevel 5, byte shuffle, lz4
+    const unsigned cd[7] = {0, 0, 0, 0, 5, 1, 1};  // as session_layout.cpp: clevel 5, byte shuffle, lz4
     H5Pset_filter(dcpl, 32001, H5Z_FLAG_OPTIONAL, 7, cd);
   }
   H5Pset_fletcher32(dcpl);

@@ -8,7 +8,10 @@ find_package(HDF5 REQUIRED COMPONENTS C HL)
 set_target_properties(HDF5::HDF5 PROPERTIES IMPORTED_GLOBAL TRUE)
 
 add_library(brrdf_store STATIC
-  src/session_file.cpp
+  src/session_layout.cpp
+  src/session_writer.cpp
+  src/session_reader.cpp
+  src/session_salvage.cpp
   src/calibration_file.cpp
 )
 add_library(brrdf::store ALIAS brrdf_store)

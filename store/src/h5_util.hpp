@@ -1,5 +1,5 @@
 // h5_util.hpp — small RAII and error helpers over the HDF5 C API, private to brrdf::store.
-// Every function here must be called with the module's HDF5 mutex held (see session_file.cpp).
+// Every function here must be called with the module's HDF5 mutex held (see session_process.hpp).
 #pragma once
 
 #include <hdf5.h>
@@ -123,7 +123,7 @@ inline std::string fromFixed(const char* data, std::size_t size) {
 
 // ---- attributes and small datasets (shared by the session and the calibration file) -----------
 
-/// The one process-wide lock every HDF5 call of brrdf::store holds (session_file.cpp).
+/// The one process-wide lock every HDF5 call of brrdf::store holds (session_process.hpp: g_hdf5).
 std::mutex& hdf5Mutex();
 /// Turns HDF5's own error printing off (errors become StoreError); call under hdf5Mutex().
 void initHdf5Once();
