@@ -20,6 +20,10 @@ if(CCACHE_PROGRAM)
 endif()
 
 include(cmake/BrrdfOptions.cmake)
+# An installed brrdf is a system service (units, /etc/brrdf, /var/lib/brrdf): /usr unless told.
+if(CMAKE_INSTALL_PREFIX_INITIALIZED_TO_DEFAULT)
+  set(CMAKE_INSTALL_PREFIX /usr CACHE PATH "Install prefix" FORCE)
+endif()
 
 # brrdf::build_info — the version and the source commit (regenerated at every build, rewritten
 # only when they change: cmake/build_info.cmake) that every binary answers --version with and
@@ -46,6 +50,7 @@ add_subdirectory(client)
 add_subdirectory(tools/demo)
 add_subdirectory(tools/study)
 add_subdirectory(tools/campaign)
+include(cmake/install.cmake)
 if(BRRDF_BUILD_BENCH)
   add_subdirectory(bench)
 endif()

@@ -20,6 +20,8 @@ packages=(
   libpng-dev libopenexr-dev
   # tests and benchmarks
   catch2 libbenchmark-dev umockdev libumockdev-dev tmux
+  # service and package: sd_notify / journal, man pages from --help, completion, unit checks
+  libsystemd-dev help2man bash-completion systemd dpkg-dev
   # TLS: libssl for the daemon and client, the openssl tool for the tests' certificates
   libssl-dev openssl
   # Python side: scripting, independent Modbus peer, charts, reading results

@@ -2,7 +2,8 @@
 """brrdf_capture.py — drive one capture on brrdfd from Python, over the brrdf.v1 gRPC API.
 
 The stubs are generated from proto/ by Debian's grpc_python_plugin (the build puts them in
-build/proto/python; pass that folder as --stubs). Debian's python3-grpcio / python3-protobuf /
+build/proto/python; pass that folder as --stubs; the brrdf package installs them as the Python
+package brrdf.v1 and this script as brrdf-capture). Debian's python3-grpcio / python3-protobuf /
 python3-h5py belong to /usr/bin/python3, hence the shebang.
 
     /usr/bin/python3 client/python/brrdf_capture.py --stubs build/proto/python \
@@ -22,7 +23,8 @@ import time
 
 def parse_args(argv):
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    p.add_argument("--stubs", required=True, help="folder with the generated brrdf/v1/*_pb2*.py")
+    p.add_argument("--stubs", help="folder with the generated brrdf/v1/*_pb2*.py (default: the installed "
+                   "brrdf package, /usr/lib/python3/dist-packages/brrdf)")
     p.add_argument("--address", default=os.environ.get("BRRDF_SERVER", "127.0.0.1:50151"),
                    help="brrdfd's address (host:port or unix:PATH; default $BRRDF_SERVER)")
     p.add_argument("--token", default=os.environ.get("BRRDF_TOKEN", ""),
@@ -82,7 +84,8 @@ class _Details:
 
 def main(argv):
     args = parse_args(argv)
-    sys.path.insert(0, args.stubs)
+    if args.stubs:
+        sys.path.insert(0, args.stubs)
     import grpc
     import h5py
     from brrdf.v1 import plan_pb2, plan_pb2_grpc, session_pb2, session_pb2_grpc, types_pb2
