@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # run-tests.sh — the README's second command: install every dependency, build, run all tests,
-# then build again under AddressSanitizer + UndefinedBehaviorSanitizer and run them once more.
+# build the Debian package, install it and run the service from it against the simulator, then
+# build again under AddressSanitizer + UndefinedBehaviorSanitizer and run the tests once more.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -11,6 +12,9 @@ echo "== release build + tests (build/)"
 cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo
 cmake --build build -j "$jobs"
 ctest --test-dir build --output-on-failure -j "$jobs"
+
+echo "== Debian package: build, install, run the service from the installed files (deploy/test-package.sh)"
+./deploy/test-package.sh build
 
 echo "== ASan + UBSan build + tests (build-sanitize/)"
 cmake -S . -B build-sanitize -G Ninja -DCMAKE_BUILD_TYPE=Debug -DBRRDF_SANITIZE=ON \

@@ -15,6 +15,7 @@ add_subdirectory(proto)
 add_subdirectory(daemon)
 add_subdirectory(store)
 add_subdirectory(client)
+add_subdirectory(deploy)
 
 # Every binary answers --version with the project's version and the commit it was built from.
 foreach(binary brrdfd brrdfctl brrdf-sim brrdf-hal-probe brrdf-campaign brrdf-study)

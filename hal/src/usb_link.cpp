@@ -203,7 +203,7 @@ Result<std::unique_ptr<ByteLink>> openFtdiLink(const UsbLinkOptions& o) {
     return fail(ErrorCode::kDisconnected, "no FTDI device " + deviceWords(o) + " on the USB bus (plugged in? lsusb)");
   if (r == -8)
     return fail(ErrorCode::kIo, "cannot open " + deviceWords(o) +
-                                    " (permissions: install deploy/udev rule, check group plugdev)");
+                                    " (permissions: the udev rule deploy/udev/60-brrdf.rules gives FTDI adapters to group plugdev; is the user in it?)");
   if (r == -5)
     return fail(ErrorCode::kIo, "cannot claim " + deviceWords(o) + " (another program holds it?)");
   if (r < 0) return fail(ErrorCode::kIo, "opening " + deviceWords(o) + " failed (" + std::to_string(r) + ")");
@@ -260,7 +260,7 @@ Result<std::unique_ptr<ByteLink>> openCdcAcmLink(const UsbLinkOptions& o) {
   libusb_free_device_list(list, 1);
   if (h == nullptr) {
     if (sawPermission)
-      return fail(ErrorCode::kIo, "cannot open " + deviceWords(o) + " (permissions: install deploy/udev rule)");
+      return fail(ErrorCode::kIo, "cannot open " + deviceWords(o) + " (permissions: a udev rule giving the device to group plugdev, deploy/udev/60-brrdf.rules)");
     return fail(ErrorCode::kDisconnected, "no USB device " + deviceWords(o) + " on the bus (plugged in? lsusb)");
   }
 
