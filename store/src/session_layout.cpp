@@ -121,6 +121,15 @@ Types makeTypes(const Context& ctx) {
                           {"rig_time_s", offsetof(StateRow, rigTimeS), H5T_NATIVE_DOUBLE, H5T_IEEE_F64LE},
                           {"unix_time_s", offsetof(StateRow, unixTimeS), H5T_NATIVE_DOUBLE, H5T_IEEE_F64LE},
                           {"reason", offsetof(StateRow, reason), t.text.get(), t.text.get()}});
+  Id auditName = h5::fixedString(ctx, kAuditNameBytes);
+  t.audit = makeCompound(ctx, sizeof(AuditRow),
+                         {{"unix_time_s", offsetof(AuditRow, unixTimeS), H5T_NATIVE_DOUBLE, H5T_IEEE_F64LE},
+                          {"rig_time_s", offsetof(AuditRow, rigTimeS), H5T_NATIVE_DOUBLE, H5T_IEEE_F64LE},
+                          {"token_name", offsetof(AuditRow, tokenName), auditName.get(), auditName.get()},
+                          {"role", offsetof(AuditRow, role), auditName.get(), auditName.get()},
+                          {"peer", offsetof(AuditRow, peer), auditName.get(), auditName.get()},
+                          {"action", offsetof(AuditRow, action), auditName.get(), auditName.get()},
+                          {"detail", offsetof(AuditRow, detail), t.text.get(), t.text.get()}});
   t.device = makeCompound(ctx, sizeof(DeviceRow),
                           {{"role", offsetof(DeviceRow, role), deviceText.get(), deviceText.get()},
                            {"model", offsetof(DeviceRow, model), deviceText.get(), deviceText.get()},
@@ -234,7 +243,6 @@ void writeLayout(const Context& ctx, hid_t file, const SessionMetadata& m, const
                  const Types& types) {
   const auto P = static_cast<hsize_t>(m.excitationNm.size());
   const auto N = static_cast<hsize_t>(m.tableResolution);
-  const auto B = static_cast<hsize_t>(binCount(m.tableResolution));
   const auto H = static_cast<hsize_t>(m.frameHeightPx);
   const auto W = static_cast<hsize_t>(m.frameWidthPx);
   const hsize_t unlimited = H5S_UNLIMITED;
@@ -392,12 +400,20 @@ void writeLayout(const Context& ctx, hid_t file, const SessionMetadata& m, const
                     "distance); rig_time_s: s");
   }
 
+  {
+    Id audit = makeChunked(ctx, file, kAudit, types.audit.file.get(), {{0}, {unlimited}, {kRecordChunk}, false});
+    describe(ctx, audit.get(),
+             "Every state-changing API call brrdfd took for this session (create, start, pause, resume, cancel): when, the "
+             "caller's token name and role ([auth]; empty name when brrdfd has no [auth]), its address, the call, and the "
+             "reason given.");
+    writeStringAttr(ctx, audit.get(), "field_units", "unix_time_s: s since 1970-01-01T00:00:00Z; rig_time_s: s");
+  }
+
   // Not compressed: the engine rewrites a pair's slab after every step of it, and a rewritten
   // compressed chunk of another size gets new space the file never gets back (~0.4 GB per
   // paper-length file when these were deflated, for a table of 72 MB raw that deflate shrank
   // by ~1.3×). An unfiltered chunk is rewritten in place; a pair never written takes no space.
   const ChunkedSpec table{{P, N, N, N}, {P, N, N, N}, {1, N, N, N}, false, FrameCompression::kNone};
-  (void)B;
   const bool calibrated = !m.calibrationPath.empty();
   describe(ctx, makeChunked(ctx, file, kTableMean, H5T_IEEE_F32LE, table).get(),
            calibrated ? "Per pair (row) and Rusinkiewicz bin (column = (i_theta_h * N + i_theta_d) * N + i_phi_d), the mean sample: "

@@ -69,6 +69,18 @@ struct CheckRow {
   double fitQuality, lateralOffsetPx, depthOffsetMm, rigTimeS;
 };
 
+constexpr std::size_t kAuditNameBytes = 128;  ///< token name, role, peer, action of /audit
+
+struct AuditRow {
+  double unixTimeS;
+  double rigTimeS;
+  char tokenName[kAuditNameBytes];
+  char role[kAuditNameBytes];
+  char peer[kAuditNameBytes];
+  char action[kAuditNameBytes];
+  char detail[kTextBytes];
+};
+
 struct DeviceRow {
   char role[kDeviceBytes];
   char model[kDeviceBytes];
@@ -84,7 +96,7 @@ struct Compound {
 };
 
 struct Types {
-  Compound frame, step, state, device, check;
+  Compound frame, step, state, device, check, audit;
   Compound stateV1;       ///< format 1's /states: the state as a plain int32
   Id sessionState;        ///< enum over int32: brrdf.v1.SessionState's names and values
   Id binState;            ///< enum over uint8: a table bin's state
@@ -140,6 +152,7 @@ constexpr const char* kPcaEigenvalues = "/pca/eigenvalues";
 constexpr const char* kPcaSelected = "/pca/selected_pairs";
 constexpr const char* kFrameAttributes = "/frames/attributes";
 constexpr const char* kChecks = "/checks";
+constexpr const char* kAudit = "/audit";
 
 inline CheckRow toRow(const GeometricCheck& c) {
   return CheckRow{c.step, c.turntableDeg, static_cast<std::uint8_t>(c.kind), static_cast<std::uint8_t>(c.verdict),
@@ -150,6 +163,22 @@ inline GeometricCheck fromRow(const CheckRow& r) {
   return GeometricCheck{r.step, r.turntableDeg, static_cast<GeometricCheck::Kind>(r.kind),
                         static_cast<GeometricCheck::Verdict>(r.verdict), r.measuredDeg, r.errorDeg, r.sigmaDeg,
                         r.toleranceDeg, r.points, r.fitQuality, r.lateralOffsetPx, r.depthOffsetMm, r.rigTimeS};
+}
+inline AuditRow toRow(const AuditRecord& r) {
+  AuditRow row{};
+  row.unixTimeS = r.unixTimeS;
+  row.rigTimeS = r.rigTimeS;
+  h5::copyFixed(r.tokenName, row.tokenName, kAuditNameBytes);
+  h5::copyFixed(r.role, row.role, kAuditNameBytes);
+  h5::copyFixed(r.peer, row.peer, kAuditNameBytes);
+  h5::copyFixed(r.action, row.action, kAuditNameBytes);
+  h5::copyFixed(r.detail, row.detail, kTextBytes);
+  return row;
+}
+inline AuditRecord fromRow(const AuditRow& r) {
+  return AuditRecord{r.unixTimeS, r.rigTimeS, h5::fromFixed(r.tokenName, kAuditNameBytes), h5::fromFixed(r.role, kAuditNameBytes),
+                     h5::fromFixed(r.peer, kAuditNameBytes), h5::fromFixed(r.action, kAuditNameBytes),
+                     h5::fromFixed(r.detail, kTextBytes)};
 }
 
 /// The per-frame attributes (format 2), one 1-D dataset each under /frames/attributes, as
@@ -226,9 +255,11 @@ struct Datasets {
   Id pcaMean, pcaBasis, pcaEigenvalues, pcaSelected;
   std::array<Id, kFrameAttributeSet.size()> frameAttributes;  ///< empty Ids in format 1 files
   Id checks;                                                   ///< empty in format 1 files
+  Id audit;                                                    ///< empty in files written before it
 
   void open(const Context& ctx, hid_t file) {
     if (H5Lexists(file, kChecks, H5P_DEFAULT) > 0) checks = openDataset(ctx, file, kChecks);
+    if (H5Lexists(file, kAudit, H5P_DEFAULT) > 0) audit = openDataset(ctx, file, kAudit);
     for (std::size_t i = 0; i < kFrameAttributeSet.size(); ++i)
       if (H5Lexists(file, kFrameAttributes, H5P_DEFAULT) > 0 && H5Lexists(file, kFrameAttributeSet[i].path, H5P_DEFAULT) > 0)
         frameAttributes[i] = openDataset(ctx, file, kFrameAttributeSet[i].path);
@@ -254,6 +285,7 @@ struct Datasets {
       id->reset();
     for (Id& id : frameAttributes) id.reset();
     checks.reset();
+    audit.reset();
   }
 };
 

@@ -191,6 +191,17 @@ std::vector<std::string> SessionReader::notices() {
   return readTexts(s.ctx, s.ds.notices.get(), kNotices, s.types.text.get());
 }
 
+std::vector<AuditRecord> SessionReader::audit() {
+  std::lock_guard lock(g_hdf5);
+  Impl& s = *impl_;
+  const Impl::CallScope scope(s);
+  std::vector<AuditRecord> out;
+  if (!s.ds.audit.valid()) return out;
+  s.refresh(s.ds.audit, kAudit);
+  for (const AuditRow& r : readRows<AuditRow>(s.ctx, s.ds.audit.get(), kAudit, s.types.audit.mem.get())) out.push_back(fromRow(r));
+  return out;
+}
+
 std::vector<GeometricCheck> SessionReader::checks() {
   std::lock_guard lock(g_hdf5);
   Impl& s = *impl_;

@@ -138,6 +138,7 @@ SessionWriter SessionWriter::salvage(const std::filesystem::path& file, const st
       for (const std::string& d : reader.decisions()) out.appendDecision(d);
       for (const std::string& n : reader.notices()) out.appendNotice(n);
       for (const GeometricCheck& c : reader.checks()) out.appendCheck(c);
+      for (const AuditRecord& a : reader.audit()) out.appendAudit(a);
       const PcaRecord pca = reader.pca();
       if (!pca.basis.empty()) out.writePca(pca);
       for (std::size_t p = 0; p < old.metadata.excitationNm.size(); ++p) out.writeTableSlab(p, reader.tableSlab(p));

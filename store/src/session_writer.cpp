@@ -236,6 +236,15 @@ void SessionWriter::appendCheck(const GeometricCheck& check) {
   s.flushFile("appending to /checks");
 }
 
+void SessionWriter::appendAudit(const AuditRecord& record) {
+  std::lock_guard lock(g_hdf5);
+  Impl& s = *impl_;
+  if (!s.ds.audit.valid()) return;
+  const AuditRow row = toRow(record);
+  appendRows(s.ctx, s.ds.audit.get(), kAudit, s.types.audit.mem.get(), 1, &row);
+  s.flushFile("appending to /audit");
+}
+
 void SessionWriter::writePca(const PcaRecord& pca) {
   std::lock_guard lock(g_hdf5);
   Impl& s = *impl_;

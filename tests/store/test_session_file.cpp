@@ -371,6 +371,28 @@ TEST_CASE("rewriting every pair's table slab after each step wastes no file spac
   CHECK(oftenBytes < 1.02 * onceBytes + 64 * 1024);  // + the 39 extra steps' frames and records
 }
 
+TEST_CASE("/audit round trips: who changed the session, from where, and why", "[store]") {
+  const fs::path file = freshPath("audit.h5");
+  const std::string longDetail(3000, 'r');
+  {
+    auto w = st::SessionWriter::create(file, metadata());
+    w.appendAudit({1.7e9, 0.0, "anna", "operator", "ipv4:127.0.0.1:41234", "CreateSession", "name \"night 1\""});
+    w.appendAudit({1.7e9 + 5, 2.5, "", "admin", "unix:/var/lib/brrdf/sessions/brrdfd.sock", "PauseSession", longDetail});
+  }
+  auto r = st::SessionReader::open(file);
+  const std::vector<st::AuditRecord> audit = r.audit();
+  REQUIRE(audit.size() == 2);
+  CHECK(audit[0].unixTimeS == 1.7e9);
+  CHECK(audit[0].tokenName == "anna");
+  CHECK(audit[0].role == "operator");
+  CHECK(audit[0].peer == "ipv4:127.0.0.1:41234");
+  CHECK(audit[0].action == "CreateSession");
+  CHECK(audit[0].detail == "name \"night 1\"");
+  CHECK(audit[1].rigTimeS == 2.5);
+  CHECK(audit[1].tokenName.empty());
+  CHECK(audit[1].detail == longDetail.substr(0, 1023));  // cut to the field, never overflowing it
+}
+
 TEST_CASE("writePca replaces the previous PCA, also with fewer components, while SWMR writing", "[store]") {
   const fs::path file = freshPath("pca.h5");
   auto w = st::SessionWriter::create(file, metadata());

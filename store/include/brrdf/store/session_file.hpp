@@ -179,6 +179,18 @@ struct GeometricCheck {
   double rigTimeS = 0.0;
 };
 
+/// Who changed the session and how (an audited API call): every state-changing call brrdfd
+/// takes for a session, with the caller's token name, role and address, and why.
+struct AuditRecord {
+  double unixTimeS = 0.0;
+  double rigTimeS = 0.0;
+  std::string tokenName;           ///< the [auth] token's name ("" when brrdfd has no [auth])
+  std::string role;                ///< observer | operator | admin
+  std::string peer;                ///< gRPC's peer: ipv4:127.0.0.1:41234, unix:…
+  std::string action;              ///< CreateSession, StartSession, PauseSession, ResumeSession, CancelSession
+  std::string detail;              ///< the reason given, or what the call asked for (≤ 1023 bytes)
+};
+
 /// One pair's slab of the binned table (B = N³ entries each).
 struct TableSlab {
   std::vector<float> mean;
@@ -244,6 +256,8 @@ public:
   /// Appends a geometric check's fit to /checks (a format 1 file resumed has none: ignored).
   void appendCheck(const GeometricCheck& check);
   void appendNotice(std::string_view text);
+  /// Appends to /audit (files written before it existed have none: ignored).
+  void appendAudit(const AuditRecord& record);
   void writePca(const PcaRecord& pca);
 
   /// Drops the frames appended after the last recorded step (a step interrupted by a pause or
@@ -281,6 +295,7 @@ public:
   [[nodiscard]] std::vector<std::string> decisions();
   [[nodiscard]] std::vector<std::string> notices();
   [[nodiscard]] std::vector<GeometricCheck> checks();  ///< empty for format 1 files
+  [[nodiscard]] std::vector<AuditRecord> audit();      ///< empty for files written before /audit
   [[nodiscard]] PcaRecord pca();
 
 private:
