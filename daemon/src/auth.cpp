@@ -26,52 +26,83 @@ std::optional<std::string_view> bearerToken(std::string_view value) {
 
 }  // namespace
 
-TokenAuth::TokenAuth(const std::vector<AuthToken>& tokens, std::filesystem::path tokenFile) : tokenFile_(std::move(tokenFile)) {
-  for (const AuthToken& t : tokens) tokens_.push_back({t.name, sha256(t.token)});
+TokenAuth::TokenAuth(const std::vector<AuthToken>& tokens, std::filesystem::path tokenFile)
+    : tokens_(tokens), tokenFile_(std::move(tokenFile)) {}
+
+bool TokenAuth::enabled() const {
+  std::shared_lock lock(tokensMutex_);
+  return !tokens_.empty();
 }
 
-std::variant<std::string, ApiError> TokenAuth::identify(const std::multimap<grpc::string_ref, grpc::string_ref>& metadata) const {
+void TokenAuth::replace(const std::vector<AuthToken>& tokens, std::filesystem::path tokenFile) {
+  std::unique_lock lock(tokensMutex_);
+  tokens_ = tokens;
+  tokenFile_ = std::move(tokenFile);
+}
+
+std::variant<Caller, ApiError> TokenAuth::identify(const std::multimap<grpc::string_ref, grpc::string_ref>& metadata) const {
+  std::shared_lock lock(tokensMutex_);
   bool sentBearer = false;
-  const Entry* match = nullptr;
+  const AuthToken* match = nullptr;
   const auto [first, last] = metadata.equal_range("authorization");
   for (auto it = first; it != last; ++it) {
     const std::optional<std::string_view> token = bearerToken(std::string_view(it->second.data(), it->second.size()));
     if (!token) continue;
     sentBearer = true;
     const std::array<unsigned char, 32> digest = sha256(*token);
-    for (const Entry& e : tokens_)  // every entry, no early exit: the time says nothing about which
+    for (const AuthToken& e : tokens_)  // every entry, no early exit: the time says nothing about which
       if (CRYPTO_memcmp(e.sha256.data(), digest.data(), digest.size()) == 0 && !match) match = &e;
   }
-  if (match) return match->name;
+  if (match) return Caller{match->name, match->role, ""};
   if (!sentBearer)
     return ApiError{ApiCode::kUnauthenticated,
                     "this brrdfd needs a token: send `authorization: Bearer <token>` (brrdfctl --token / BRRDF_TOKEN)"};
   return ApiError{ApiCode::kUnauthenticated, "the token sent is not one of brrdfd's tokens (" + tokenFile_.string() + ")"};
 }
 
-std::optional<ApiError> TokenAuth::check(const grpc::ServerContext& context, std::string_view service, std::string_view method) {
-  if (!enabled()) return std::nullopt;
-  std::variant<std::string, ApiError> who = identify(context.client_metadata());
-  if (const auto* name = std::get_if<std::string>(&who)) {
-    spdlog::debug("{}/{} from {} with the token \"{}\"", service, method, context.peer(), *name);
-    return std::nullopt;
+std::variant<Caller, ApiError> TokenAuth::check(const grpc::ServerContext& context, std::string_view service,
+                                                std::string_view method) {
+  const std::string fullMethod = std::string(service) + "/" + std::string(method);
+  const std::optional<Role> needed = requiredRole(fullMethod);
+  if (!needed) {  // fail closed: a method nobody gave a role
+    ApiError error{ApiCode::kPermissionDenied, fullMethod + " has no role in brrdfd's table (daemon/src/roles.cpp)"};
+    logRefusal(context, service, method, error);
+    return error;
   }
-  ApiError error = std::get<ApiError>(std::move(who));
+  if (!enabled()) return Caller{"", Role::kAdmin, context.peer()};
+  std::variant<Caller, ApiError> who = identify(context.client_metadata());
+  if (auto* caller = std::get_if<Caller>(&who)) {
+    caller->peer = context.peer();
+    if (caller->role < *needed) {
+      ApiError error{ApiCode::kPermissionDenied, fullMethod + " needs the role " + std::string(roleName(*needed)) +
+                                                     "; the token \"" + caller->tokenName + "\" has the role " +
+                                                     std::string(roleName(caller->role))};
+      logRefusal(context, service, method, error);
+      return error;
+    }
+    spdlog::debug("{} from {} with the token \"{}\" ({})", fullMethod, context.peer(), caller->tokenName, roleName(caller->role));
+    return who;
+  }
+  logRefusal(context, service, method, std::get<ApiError>(who));
+  return who;
+}
+
+void TokenAuth::logRefusal(const grpc::ServerContext& context, std::string_view service, std::string_view method,
+                           const ApiError& error) {
   // The message names what was missing and the token file, never the token: safe to log.
   std::lock_guard lock(logMutex_);
   const auto now = std::chrono::steady_clock::now();
   if (lastLog_ != std::chrono::steady_clock::time_point{} && now - lastLog_ < std::chrono::seconds(1)) {
     ++unlogged_;
-  } else {
-    if (unlogged_ == 0)
-      spdlog::warn("refused {}/{} from {}: {}", service, method, context.peer(), error.message);
-    else
-      spdlog::warn("refused {}/{} from {}: {} ({} more refused since the last warning)", service, method, context.peer(),
-                   error.message, unlogged_);
-    lastLog_ = now;
-    unlogged_ = 0;
+    return;
   }
-  return error;
+  if (unlogged_ == 0)
+    spdlog::warn("refused {}/{} from {}: {}", service, method, context.peer(), error.message);
+  else
+    spdlog::warn("refused {}/{} from {}: {} ({} more refused since the last warning)", service, method, context.peer(),
+                 error.message, unlogged_);
+  lastLog_ = now;
+  unlogged_ = 0;
 }
 
 }  // namespace brrdf::daemon

@@ -1,10 +1,13 @@
 // config.cpp — the strict reader of brrdfd.toml.
 #include "brrdf/daemon/config.hpp"
 
+#include "brrdf/daemon/digest.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <cstdlib>
 #include <memory>
+#include <optional>
 #include <fstream>
 #include <set>
 #include <sstream>
@@ -118,6 +121,29 @@ void checkTlsPair(const DaemonConfig& c) {
 
 }  // namespace
 
+namespace {
+
+/// "sha256:" + 64 hex digits → the digest; nullopt for anything else.
+std::optional<std::array<unsigned char, 32>> digestWord(std::string_view word) {
+  constexpr std::string_view kPrefix = "sha256:";
+  if (!word.starts_with(kPrefix) || word.size() != kPrefix.size() + 64) return std::nullopt;
+  std::array<unsigned char, 32> out{};
+  auto nibble = [](char c) -> int {
+    if (c >= '0' && c <= '9') return c - '0';
+    if (c >= 'a' && c <= 'f') return c - 'a' + 10;
+    if (c >= 'A' && c <= 'F') return c - 'A' + 10;
+    return -1;
+  };
+  for (std::size_t i = 0; i < 32; ++i) {
+    const int hi = nibble(word[kPrefix.size() + 2 * i]), lo = nibble(word[kPrefix.size() + 2 * i + 1]);
+    if (hi < 0 || lo < 0) return std::nullopt;
+    out[i] = static_cast<unsigned char>(hi * 16 + lo);
+  }
+  return out;
+}
+
+}  // namespace
+
 std::vector<AuthToken> parseTokenFile(std::string_view text, const std::filesystem::path& file) {
   const std::string name = file.string();
   std::vector<AuthToken> tokens;
@@ -130,23 +156,40 @@ std::vector<AuthToken> parseTokenFile(std::string_view text, const std::filesyst
     for (std::string w; split >> w;) words.push_back(w);
     if (words.empty() || words.front().front() == '#') continue;
     const std::string at = name + ":" + std::to_string(number) + ": ";
-    if (words.size() > 2)
-      throw ConfigError(at + std::to_string(words.size()) + " words: a token line is \"name token\" or \"token\"");
-    AuthToken t{words.size() == 2 ? words.front() : "line " + std::to_string(number), words.back()};
-    if (!printableAscii(t.token))
-      throw ConfigError(at + "the token has a character that is not printable ASCII (metadata cannot carry it)");
-    if (t.token.size() < 16)
-      throw ConfigError(at + "the token has " + std::to_string(t.token.size()) +
-                        " characters; at least 16 are needed (e.g. openssl rand -hex 32)");
+    if (words.size() > 3)
+      throw ConfigError(at + std::to_string(words.size()) +
+                        " words: a token line is \"name role token\", \"name token\" or \"token\"");
+    AuthToken t;
+    t.name = words.size() >= 2 ? words.front() : "line " + std::to_string(number);
+    if (words.size() == 3) {
+      const std::optional<Role> role = roleFromName(words[1]);
+      if (!role) throw ConfigError(at + "the role \"" + words[1] + "\" is not observer, operator or admin");
+      t.role = *role;
+      t.roleGiven = true;
+    }
+    const std::string& token = words.back();
+    if (const auto digest = digestWord(token)) {
+      t.sha256 = *digest;
+    } else {
+      if (token.starts_with("sha256:"))
+        throw ConfigError(at + "a stored digest is sha256: and 64 hex digits (as brrdfd token create writes it)");
+      if (!printableAscii(token))
+        throw ConfigError(at + "the token has a character that is not printable ASCII (metadata cannot carry it)");
+      if (token.size() < 16)
+        throw ConfigError(at + "the token has " + std::to_string(token.size()) +
+                          " characters; at least 16 are needed (e.g. brrdfd token create, or openssl rand -hex 32)");
+      t.sha256 = sha256(token);
+    }
     if (!std::all_of(t.name.begin(), t.name.end(), [](char ch) { return static_cast<unsigned char>(ch) >= 0x20 && ch != 0x7f; }))
       throw ConfigError(at + "the name has a control character");
     for (std::size_t i = 0; i < tokens.size(); ++i)
-      if (tokens[i].token == t.token) throw ConfigError(at + "the same token as line " + std::to_string(lines[i]));
+      if (tokens[i].sha256 == t.sha256) throw ConfigError(at + "the same token as line " + std::to_string(lines[i]));
     tokens.push_back(std::move(t));
     lines.push_back(number);
   }
   if (tokens.empty())
-    throw ConfigError(name + ": no tokens in the file named by auth.token_file (one a line: \"name token\" or \"token\"; # comments)");
+    throw ConfigError(name + ": no tokens in the file named by auth.token_file (one a line: \"name role token\", "
+                             "\"name token\" or \"token\"; # comments)");
   return tokens;
 }
 

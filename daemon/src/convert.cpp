@@ -14,6 +14,7 @@ grpc::Status toStatus(const ApiError& error) {
     case ApiCode::kUnavailable: return {grpc::StatusCode::UNAVAILABLE, error.message};
     case ApiCode::kResourceExhausted: return {grpc::StatusCode::RESOURCE_EXHAUSTED, error.message};
     case ApiCode::kUnauthenticated: return {grpc::StatusCode::UNAUTHENTICATED, error.message};
+    case ApiCode::kPermissionDenied: return {grpc::StatusCode::PERMISSION_DENIED, error.message};
     case ApiCode::kInternal: break;
   }
   return {grpc::StatusCode::INTERNAL, error.message};

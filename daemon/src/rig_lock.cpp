@@ -27,11 +27,12 @@ void RigLock::expireLocked(Clock::time_point now) {
   }
 }
 
-std::optional<std::string> RigLock::acquire(const std::string& clientName, double leaseS) {
+std::optional<std::string> RigLock::acquire(const std::string& clientName, double leaseS, std::string* broken) {
   std::lock_guard lock(mutex_);
   const Clock::time_point now = Clock::now();
   expireLocked(now);
-  if (!leaseId_.empty()) return std::nullopt;
+  if (!leaseId_.empty() && broken == nullptr) return std::nullopt;
+  if (!leaseId_.empty()) *broken = clientName_;
   leaseId_ = randomLeaseId(++issued_);
   clientName_ = clientName;
   expires_ = now + seconds(leaseS);

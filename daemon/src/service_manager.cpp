@@ -28,7 +28,7 @@ void notify(std::string_view fields, std::string_view status) {
   std::string message(fields);
   if (!status.empty()) {
     const std::string_view first = status.substr(0, status.find('\n'));
-    message += "\nSTATUS=" + std::string(first);
+    message += (message.empty() ? "STATUS=" : "\nSTATUS=") + std::string(first);
   }
   (void)sd_notify(0, message.c_str());  // a lost notification must not stop the daemon
 }
@@ -83,6 +83,7 @@ ServiceManager::ServiceManager() {
 
 void ServiceManager::ready(std::string_view status) const { notify("READY=1", status); }
 void ServiceManager::status(std::string_view status) const { notify("", status); }
+void ServiceManager::reloading() const { notify("RELOADING=1", "reloading the tokens"); }
 void ServiceManager::stopping(std::string_view status) const { notify("STOPPING=1", status); }
 
 void ServiceManager::keepAlive() {

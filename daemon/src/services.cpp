@@ -84,12 +84,18 @@ struct Daemon::Services {
   TokenAuth auth;
 
   /// The first line of every brrdf.v1 handler: refused (UNAUTHENTICATED) without one of the
-  /// [auth] tokens; always OK when none is configured. Health and reflection are not checked.
+  /// [auth] tokens, PERMISSION_DENIED when the token's role is below the method's (roles.cpp);
+  /// without [auth] every caller is an admin. Health and reflection are not checked. `caller`
+  /// (when given) is who called, for the audit.
   template <typename Grpc>
-  Status authorize(const ServerContext* context, const char* method) {
-    if (std::optional<ApiError> refused = auth.check(*context, Grpc::service_full_name(), method)) return toStatus(*refused);
+  Status authorize(const ServerContext* context, const char* method, Caller* caller = nullptr) {
+    std::variant<Caller, ApiError> who = auth.check(*context, Grpc::service_full_name(), method);
+    if (const auto* refused = std::get_if<ApiError>(&who)) return toStatus(*refused);
+    if (caller) *caller = std::get<Caller>(std::move(who));
     return Status::OK;
   }
+  /// A state-changing call on the rig, in the log with who made it (sessions also in their file).
+  static void audit(const Caller& caller, const std::string& what) { spdlog::info("audit: {} by {}", what, caller.describe()); }
 
   // --- Rig ---------------------------------------------------------------------------------------
   class RigService final : public v1::Rig::Service {
@@ -122,17 +128,24 @@ struct Daemon::Services {
       return Status::OK;
     }
     Status AcquireLock(ServerContext* context, const v1::AcquireLockRequest* r, v1::AcquireLockResponse* out) override {
-      if (Status s = s_.authorize<v1::Rig>(context, __func__); !s.ok()) return s;
+      Caller caller;
+      if (Status s = s_.authorize<v1::Rig>(context, __func__, &caller); !s.ok()) return s;
       if (r->client_name().empty() || r->client_name().size() > 64 || !printable(r->client_name()))
         return invalid("client_name", "must be 1…64 printable characters");
       if (Status s = checkLease(r->lease_s()); !s.ok()) return s;
-      std::optional<std::string> lease = s_.rig.lock().acquire(r->client_name(), r->lease_s());
+      if (r->break_lock() && caller.role < Role::kAdmin)
+        return toStatus(ApiError{ApiCode::kPermissionDenied, "brrdf.v1.Rig/AcquireLock with break_lock needs the role admin; the token \"" +
+                                                                 caller.tokenName + "\" has the role " + std::string(roleName(caller.role))});
+      std::string broken;
+      std::optional<std::string> lease = s_.rig.lock().acquire(r->client_name(), r->lease_s(), r->break_lock() ? &broken : nullptr);
       if (!lease) {
         const LockInfo h = s_.rig.lock().holder();
         return toStatus(ApiError{ApiCode::kFailedPrecondition, "the rig lock is held by \"" + h.clientName + "\" for another " +
                                                                    std::to_string(h.expiresInS) + " s unless renewed"});
       }
-      spdlog::info("rig lock acquired by \"{}\" for {} s", r->client_name(), r->lease_s());
+      if (!broken.empty())
+        spdlog::warn("audit: the rig lock of \"{}\" broken by {}", broken, caller.describe());
+      audit(caller, "rig lock acquired as \"" + r->client_name() + "\" for " + std::to_string(r->lease_s()) + " s");
       out->set_lease_id(*lease);
       out->set_lease_s(r->lease_s());
       return Status::OK;
@@ -146,32 +159,44 @@ struct Daemon::Services {
       return Status::OK;
     }
     Status ReleaseLock(ServerContext* context, const v1::ReleaseLockRequest* r, v1::ReleaseLockResponse*) override {
-      if (Status s = s_.authorize<v1::Rig>(context, __func__); !s.ok()) return s;
+      Caller caller;
+      if (Status s = s_.authorize<v1::Rig>(context, __func__, &caller); !s.ok()) return s;
       if (r->lease_id().empty()) return invalid("lease_id", "is empty");
       if (!s_.rig.lock().release(r->lease_id())) return notHolder(r->lease_id());
+      audit(caller, "rig lock released");
       return Status::OK;
     }
     Status Home(ServerContext* context, const v1::HomeRequest* r, v1::RigStatus* out) override {
-      if (Status s = s_.authorize<v1::Rig>(context, __func__); !s.ok()) return s;
+      Caller caller;
+      if (Status s = s_.authorize<v1::Rig>(context, __func__, &caller); !s.ok()) return s;
+      audit(caller, "Home");
       return answer(s_.rig.home(r->lease_id()), out, [](const RigStatusInfo& s, v1::RigStatus& o) { toProto(s, o); });
     }
     Status Move(ServerContext* context, const v1::MoveRequest* r, v1::RigStatus* out) override {
-      if (Status s = s_.authorize<v1::Rig>(context, __func__); !s.ok()) return s;
+      Caller caller;
+      if (Status s = s_.authorize<v1::Rig>(context, __func__, &caller); !s.ok()) return s;
+      audit(caller, "Move to " + std::to_string(r->turntable_deg()) + "°");
       return answer(s_.rig.move(r->lease_id(), r->turntable_deg()), out, [](const RigStatusInfo& s, v1::RigStatus& o) { toProto(s, o); });
     }
     Status TuneFilters(ServerContext* context, const v1::TuneFiltersRequest* r, v1::RigStatus* out) override {
-      if (Status s = s_.authorize<v1::Rig>(context, __func__); !s.ok()) return s;
+      Caller caller;
+      if (Status s = s_.authorize<v1::Rig>(context, __func__, &caller); !s.ok()) return s;
       if (r->illumination_nm() == 0 && r->detection_nm() == 0)
         return invalid("illumination_nm", "and detection_nm are both 0: nothing to tune");
+      audit(caller, "TuneFilters " + std::to_string(r->illumination_nm()) + " / " + std::to_string(r->detection_nm()) + " nm");
       return answer(s_.rig.tune(r->lease_id(), r->illumination_nm(), r->detection_nm()), out,
                     [](const RigStatusInfo& s, v1::RigStatus& o) { toProto(s, o); });
     }
     Status SelectLed(ServerContext* context, const v1::SelectLedRequest* r, v1::RigStatus* out) override {
-      if (Status s = s_.authorize<v1::Rig>(context, __func__); !s.ok()) return s;
+      Caller caller;
+      if (Status s = s_.authorize<v1::Rig>(context, __func__, &caller); !s.ok()) return s;
+      audit(caller, "SelectLed slot " + std::to_string(r->slot()));
       return answer(s_.rig.selectLed(r->lease_id(), r->slot()), out, [](const RigStatusInfo& s, v1::RigStatus& o) { toProto(s, o); });
     }
     Status SnapFrame(ServerContext* context, const v1::SnapFrameRequest* r, grpc::ServerWriter<v1::FrameChunk>* writer) override {
-      if (Status s = s_.authorize<v1::Rig>(context, __func__); !s.ok()) return s;
+      Caller caller;
+      if (Status s = s_.authorize<v1::Rig>(context, __func__, &caller); !s.ok()) return s;
+      audit(caller, "SnapFrame");
       ApiResult<hal::Frame> frame = s_.rig.snap(r->lease_id(), r->exposure_us(), r->dark());
       if (const auto* error = std::get_if<ApiError>(&frame)) return toStatus(*error);
       return writeFrame(std::get<hal::Frame>(frame), writer);
@@ -233,7 +258,8 @@ struct Daemon::Services {
   public:
     explicit SessionService(Services& s) : s_(s) {}
     Status CreateSession(ServerContext* context, const v1::CreateSessionRequest* r, v1::Session* out) override {
-      if (Status s = s_.authorize<v1::Sessions>(context, __func__); !s.ok()) return s;
+      Caller caller;
+      if (Status s = s_.authorize<v1::Sessions>(context, __func__, &caller); !s.ok()) return s;
       if (r->name().empty() || r->name().size() > 128 || !printable(r->name())) return invalid("name", "must be 1…128 printable characters");
       if (r->material().size() > 128 || !printable(r->material())) return invalid("material", "must be 0…128 printable characters");
       if (!r->has_plan()) return invalid("plan", "is missing");
@@ -242,26 +268,30 @@ struct Daemon::Services {
       if (plan.tableResolution == 0) plan.tableResolution = s_.config.tableResolution;
       v1::Plan stored;
       toProto(plan, stored);
-      return answer(s_.sessions.create(r->name(), r->material(), plan, planToJson(stored)), out,
+      return answer(s_.sessions.create(r->name(), r->material(), plan, planToJson(stored), caller), out,
                     [](const SessionInfo& s, v1::Session& o) { toProto(s, o); });
     }
     Status StartSession(ServerContext* context, const v1::SessionRequest* r, v1::Session* out) override {
-      if (Status s = s_.authorize<v1::Sessions>(context, __func__); !s.ok()) return s;
-      return call(r->id(), out, [&] { return s_.sessions.start(r->id()); });
+      Caller caller;
+      if (Status s = s_.authorize<v1::Sessions>(context, __func__, &caller); !s.ok()) return s;
+      return call(r->id(), out, [&] { return s_.sessions.start(r->id(), caller); });
     }
     Status PauseSession(ServerContext* context, const v1::SessionRequest* r, v1::Session* out) override {
-      if (Status s = s_.authorize<v1::Sessions>(context, __func__); !s.ok()) return s;
+      Caller caller;
+      if (Status s = s_.authorize<v1::Sessions>(context, __func__, &caller); !s.ok()) return s;
       if (r->reason().size() > 512) return invalid("reason", "must be at most 512 characters (it is recorded in the file)");
-      return call(r->id(), out, [&] { return s_.sessions.pause(r->id(), r->reason()); });
+      return call(r->id(), out, [&] { return s_.sessions.pause(r->id(), r->reason(), caller); });
     }
     Status ResumeSession(ServerContext* context, const v1::SessionRequest* r, v1::Session* out) override {
-      if (Status s = s_.authorize<v1::Sessions>(context, __func__); !s.ok()) return s;
-      return call(r->id(), out, [&] { return s_.sessions.resume(r->id()); });
+      Caller caller;
+      if (Status s = s_.authorize<v1::Sessions>(context, __func__, &caller); !s.ok()) return s;
+      return call(r->id(), out, [&] { return s_.sessions.resume(r->id(), caller); });
     }
     Status CancelSession(ServerContext* context, const v1::CancelSessionRequest* r, v1::Session* out) override {
-      if (Status s = s_.authorize<v1::Sessions>(context, __func__); !s.ok()) return s;
+      Caller caller;
+      if (Status s = s_.authorize<v1::Sessions>(context, __func__, &caller); !s.ok()) return s;
       if (r->reason().empty() || r->reason().size() > 512) return invalid("reason", "must be 1…512 characters (it is recorded in the file)");
-      return call(r->id(), out, [&] { return s_.sessions.cancel(r->id(), r->reason()); });
+      return call(r->id(), out, [&] { return s_.sessions.cancel(r->id(), r->reason(), caller); });
     }
     Status GetSession(ServerContext* context, const v1::SessionRequest* r, v1::Session* out) override {
       if (Status s = s_.authorize<v1::Sessions>(context, __func__); !s.ok()) return s;
@@ -493,6 +523,17 @@ Daemon::~Daemon() { shutdown(); }
 
 void Daemon::wait() {
   if (server_) server_->Wait();
+}
+
+void Daemon::reloadTokens(const std::vector<AuthToken>& tokens, const std::filesystem::path& tokenFile) {
+  if (tokens.empty() != !config_.auth())
+    throw ConfigError(std::string("[auth] was ") + (config_.auth() ? "on" : "off") + " at start and would be " +
+                      (tokens.empty() ? "off" : "on") + ": turning auth on or off needs a restart (the tokens stay as they were)");
+  services_->auth.replace(tokens, tokenFile);
+  std::size_t byRole[3] = {0, 0, 0};
+  for (const AuthToken& t : tokens) ++byRole[static_cast<int>(t.role)];
+  spdlog::info("tokens reloaded from {}: {} ({} observer, {} operator, {} admin)", tokenFile.string(), tokens.size(), byRole[0],
+               byRole[1], byRole[2]);
 }
 
 void Daemon::shutdown() {

@@ -137,6 +137,19 @@ void SessionManager::addNotice(Entry& e, const NoticeEvent& n) {
   publish(e, std::move(ev));
 }
 
+void SessionManager::audit(Entry& e, const Caller& by, const char* action, const std::string& detail) {
+  if (by.peer.empty()) return;  // the daemon itself
+  spdlog::info("audit: session {}: {} by {}{}{}", e.info.id, action, by.describe(), detail.empty() ? "" : ": ", detail);
+  try {
+    openWriter(e);
+    e.writer->appendAudit({.unixTimeS = unixNow(), .rigTimeS = rig_.rigTimeS(), .tokenName = by.tokenName,
+                           .role = std::string(roleName(by.role)), .peer = by.peer, .action = action, .detail = detail});
+  } catch (const std::exception& ex) {
+    // The call itself goes on: the log above has it, and a store fault shows in the session.
+    spdlog::error("session {}: cannot write its /audit row: {}", e.info.id, ex.what());
+  }
+}
+
 void SessionManager::transition(Entry& e, SessionState to, const std::string& reason) {
   const double rigTime = rig_.rigTimeS();
   openWriter(e);
@@ -254,7 +267,7 @@ void SessionManager::loadExisting() {
 }
 
 ApiResult<SessionInfo> SessionManager::create(const std::string& name, const std::string& material, const PlanSpec& plan,
-                                              const std::string& planJson) {
+                                              const std::string& planJson, const Caller& by) {
   hal::Rig& rig = rig_.rigUnsafe();
   if (!rig.camera()) return ApiError{ApiCode::kUnavailable, "camera: not connected; a session needs its frame size"};
   hal::Result<hal::SensorInfo> sensor = rig.camera()->sensorInfo();
@@ -352,6 +365,7 @@ ApiResult<SessionInfo> SessionManager::create(const std::string& name, const std
   std::lock_guard lock(mutex_);
   Entry* raw = e.get();
   entries_[info.id] = std::move(e);
+  audit(*raw, by, "CreateSession", "\"" + name + "\", material \"" + material + "\", " + std::to_string(raw->info.progress.stepsTotal) + " steps");
   SessionEvent ev;
   ev.kind = SessionEvent::Kind::kSnapshot;
   ev.snapshot = std::make_shared<const SessionInfo>(raw->info);
@@ -454,7 +468,7 @@ void SessionManager::keepCalibration(Entry& e, const RadiometricCalibration& cal
   spdlog::info("session {}: calibration written to {}", e.info.id, file.string());
 }
 
-ApiResult<SessionInfo> SessionManager::start(const std::string& id) {
+ApiResult<SessionInfo> SessionManager::start(const std::string& id, const Caller& by) {
   std::lock_guard lock(mutex_);
   auto found = find(id);
   if (auto* err = std::get_if<ApiError>(&found)) return *err;
@@ -462,11 +476,12 @@ ApiResult<SessionInfo> SessionManager::start(const std::string& id) {
   if (e.info.state != SessionState::kCreated) return wrongState(id, e.info.state, "only a created session can be started (a paused one is resumed)");
   auto claimed = rig_.claimForSession(id);
   if (auto* err = std::get_if<ApiError>(&claimed)) return *err;
+  audit(e, by, "StartSession", "");
   launch(e, false);
   return e.info;
 }
 
-ApiResult<SessionInfo> SessionManager::resume(const std::string& id) {
+ApiResult<SessionInfo> SessionManager::resume(const std::string& id, const Caller& by) {
   std::lock_guard lock(mutex_);
   auto found = find(id);
   if (auto* err = std::get_if<ApiError>(&found)) return *err;
@@ -474,16 +489,18 @@ ApiResult<SessionInfo> SessionManager::resume(const std::string& id) {
   if (e.info.state != SessionState::kPaused) return wrongState(id, e.info.state, "only a paused session can be resumed");
   auto claimed = rig_.claimForSession(id);
   if (auto* err = std::get_if<ApiError>(&claimed)) return *err;
+  audit(e, by, "ResumeSession", "");
   launch(e, true);
   return e.info;
 }
 
-ApiResult<SessionInfo> SessionManager::pause(const std::string& id, const std::string& reason) {
+ApiResult<SessionInfo> SessionManager::pause(const std::string& id, const std::string& reason, const Caller& by) {
   std::unique_lock lock(mutex_);
   auto found = find(id);
   if (auto* err = std::get_if<ApiError>(&found)) return *err;
   Entry& e = *std::get<Entry*>(found);
   if (e.info.state != SessionState::kRunning) return wrongState(id, e.info.state, "only a running session can be paused");
+  audit(e, by, "PauseSession", reason);
   e.pauseReason = reason;
   e.control.pause = true;
   // The engine stops before its next frame; wait a little so the answer usually says "paused".
@@ -491,12 +508,13 @@ ApiResult<SessionInfo> SessionManager::pause(const std::string& id, const std::s
   return e.info;
 }
 
-ApiResult<SessionInfo> SessionManager::cancel(const std::string& id, const std::string& reason) {
+ApiResult<SessionInfo> SessionManager::cancel(const std::string& id, const std::string& reason, const Caller& by) {
   std::unique_lock lock(mutex_);
   auto found = find(id);
   if (auto* err = std::get_if<ApiError>(&found)) return *err;
   Entry& e = *std::get<Entry*>(found);
   if (isTerminal(e.info.state)) return wrongState(id, e.info.state, "it has already ended");
+  audit(e, by, "CancelSession", reason);
   if (e.info.state == SessionState::kRunning && running_ == &e) {
     e.cancelReason = reason;
     e.control.cancel = true;

@@ -11,6 +11,7 @@
 #include <google/protobuf/descriptor.h>
 #include <grpcpp/generic/generic_stub.h>
 
+#include "brrdf/daemon/digest.hpp"
 #include "daemon_fixture.hpp"
 
 using namespace brrdf;
@@ -279,9 +280,11 @@ TEST_CASE("auth: the token file's lines", "[daemon][auth]") {
   const std::vector<daemon::AuthToken> tokens = daemon::parseTokenFile(tokenFileText(), "tokens.txt");
   REQUIRE(tokens.size() == 2);
   CHECK(tokens[0].name == "anna");
-  CHECK(tokens[0].token == kToken);
+  CHECK(tokens[0].sha256 == daemon::sha256(kToken));
+  CHECK(tokens[0].role == daemon::Role::kAdmin);  // no role on its line: admin, as before roles
+  CHECK_FALSE(tokens[0].roleGiven);
   CHECK(tokens[1].name == "line 5");
-  CHECK(tokens[1].token == kOtherToken);
+  CHECK(tokens[1].sha256 == daemon::sha256(kOtherToken));
 
   const auto error = [](const std::string& text) {
     try {
@@ -292,12 +295,25 @@ TEST_CASE("auth: the token file's lines", "[daemon][auth]") {
     return std::string();
   };
   CHECK(error("# only a comment\n\n") ==
-        "/etc/brrdf/tokens.txt: no tokens in the file named by auth.token_file (one a line: \"name token\" or \"token\"; # comments)");
+        "/etc/brrdf/tokens.txt: no tokens in the file named by auth.token_file (one a line: \"name role token\", "
+        "\"name token\" or \"token\"; # comments)");
   CHECK(error("") == error("\n"));
   CHECK(error("anna " + kToken + "\nbob short-secret\n") ==
-        "/etc/brrdf/tokens.txt:2: the token has 12 characters; at least 16 are needed (e.g. openssl rand -hex 32)");
+        "/etc/brrdf/tokens.txt:2: the token has 12 characters; at least 16 are needed (e.g. brrdfd token create, or openssl rand -hex 32)");
   CHECK_THAT(error("\nbob short-secret\n"), !Contains("short-secret"));
-  CHECK(error("anna " + kToken + " laptop\n") == "/etc/brrdf/tokens.txt:1: 3 words: a token line is \"name token\" or \"token\"");
+  CHECK(error("anna operator " + kToken + " laptop\n") ==
+        "/etc/brrdf/tokens.txt:1: 4 words: a token line is \"name role token\", \"name token\" or \"token\"");
+  CHECK(error("anna root " + kToken + "\n") == "/etc/brrdf/tokens.txt:1: the role \"root\" is not observer, operator or admin");
+  CHECK(error("anna operator sha256:00ff\n") ==
+        "/etc/brrdf/tokens.txt:1: a stored digest is sha256: and 64 hex digits (as brrdfd token create writes it)");
+  // A digest line is the same token as the secret it is the digest of.
+  CHECK(error("a " + kToken + "\nb observer sha256:" + daemon::sha256Hex(kToken) + "\n") == "/etc/brrdf/tokens.txt:2: the same token as line 1");
+  const std::vector<daemon::AuthToken> roles = daemon::parseTokenFile(
+      "olga observer " + kToken + "\nrig operator sha256:" + daemon::sha256Hex(kOtherToken) + "\n", "t");
+  REQUIRE(roles.size() == 2);
+  CHECK(roles[0].role == daemon::Role::kObserver);
+  CHECK(roles[1].role == daemon::Role::kOperator);
+  CHECK(roles[1].sha256 == daemon::sha256(kOtherToken));
   CHECK(error("a " + kToken + "\nb " + kToken + "\n") == "/etc/brrdf/tokens.txt:2: the same token as line 1");
   CHECK(error("anna " + kToken + "\x01\n") ==
         "/etc/brrdf/tokens.txt:1: the token has a character that is not printable ASCII (metadata cannot carry it)");
@@ -309,9 +325,10 @@ TEST_CASE("auth: config errors name the key and the file", "[daemon][auth]") {
   CHECK(configError(authDaemonToml("[auth]\ntoken_file = \"missing.txt\"\n")) ==
         "<dir>/missing.txt: cannot read the token file named by auth.token_file");
   CHECK(configError(authDaemonToml("[auth]\ntoken_file = \"tokens.txt\"\n"), {{"tokens.txt", "\n# none\n"}}) ==
-        "<dir>/tokens.txt: no tokens in the file named by auth.token_file (one a line: \"name token\" or \"token\"; # comments)");
+        "<dir>/tokens.txt: no tokens in the file named by auth.token_file (one a line: \"name role token\", \"name token\" or "
+        "\"token\"; # comments)");
   CHECK(configError(authDaemonToml("[auth]\ntoken_file = \"tokens.txt\"\n"), {{"tokens.txt", "# ok\nanna 0123456789abcde\n"}}) ==
-        "<dir>/tokens.txt:2: the token has 15 characters; at least 16 are needed (e.g. openssl rand -hex 32)");
+        "<dir>/tokens.txt:2: the token has 15 characters; at least 16 are needed (e.g. brrdfd token create, or openssl rand -hex 32)");
   CHECK(configError(authDaemonToml("[auth]\n")) ==
         "<dir>/brrdfd.toml: auth.token_file is required in [auth]: the file of tokens, one a line (no [auth]: no token needed)");
   CHECK(configError(authDaemonToml("[auth]\ntoken_file = \"tokens.txt\"\ntokens = [\"x\"]\n"), {{"tokens.txt", tokens}}) ==

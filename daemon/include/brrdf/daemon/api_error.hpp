@@ -7,6 +7,7 @@
 namespace brrdf::daemon {
 
 enum class ApiCode { kInvalidArgument, kNotFound, kFailedPrecondition, kAlreadyExists, kUnavailable, kResourceExhausted, kUnauthenticated,
+                     kPermissionDenied,
                      kInternal };
 
 struct ApiError {

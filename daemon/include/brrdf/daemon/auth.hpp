@@ -1,6 +1,7 @@
-// auth.hpp — the bearer tokens of [auth] token_file: which brrdf.v1 call may go on. The tokens
-// are compared in constant time and never logged nor echoed; grpc.health.v1 and reflection are
-// not checked (load balancers and monitoring call them without a token).
+// auth.hpp — the bearer tokens of [auth] token_file: who calls, and whether their role may make
+// the call (roles.hpp). The tokens are kept as SHA-256 digests, compared in constant time and
+// never logged nor echoed; grpc.health.v1 and reflection are not checked (load balancers and
+// monitoring call them without a token). The tokens can be replaced while serving (SIGHUP).
 #pragma once
 
 #include <array>
@@ -8,6 +9,7 @@
 #include <filesystem>
 #include <map>
 #include <mutex>
+#include <shared_mutex>
 #include <optional>
 #include <string>
 #include <string_view>
@@ -27,22 +29,29 @@ public:
   /// `tokens` empty: every call goes on (no [auth] in brrdfd.toml).
   TokenAuth(const std::vector<AuthToken>& tokens, std::filesystem::path tokenFile);
 
-  [[nodiscard]] bool enabled() const { return !tokens_.empty(); }
+  [[nodiscard]] bool enabled() const;
 
-  /// The name of the token in `metadata`'s `authorization: Bearer <token>`, or the
+  /// The token's name and role in `metadata`'s `authorization: Bearer <token>`, or the
   /// UNAUTHENTICATED error that says what is missing (naming the token file, not the token).
-  [[nodiscard]] std::variant<std::string, ApiError> identify(const std::multimap<grpc::string_ref, grpc::string_ref>& metadata) const;
+  /// The Caller's peer is left empty.
+  [[nodiscard]] std::variant<Caller, ApiError> identify(const std::multimap<grpc::string_ref, grpc::string_ref>& metadata) const;
 
-  /// identify() for a call of `service`/`method`; a refusal is logged (warn, at most one line a
-  /// second, with the peer and the method). nullopt: the call may go on.
-  [[nodiscard]] std::optional<ApiError> check(const grpc::ServerContext& context, std::string_view service, std::string_view method);
+  /// identify() and the role check for a call of `service`/`method`: UNAUTHENTICATED without a
+  /// known token, PERMISSION_DENIED naming the role needed and the token's. A refusal is logged
+  /// (warn, at most one line a second, with the peer and the method). Without [auth] every
+  /// caller is an admin named "".
+  [[nodiscard]] std::variant<Caller, ApiError> check(const grpc::ServerContext& context, std::string_view service,
+                                                     std::string_view method);
+
+  /// New tokens for every later call (SIGHUP); calls under way finish with the old ones.
+  /// Turning auth on or off this way is refused by the caller (a restart does that).
+  void replace(const std::vector<AuthToken>& tokens, std::filesystem::path tokenFile);
 
 private:
-  struct Entry {
-    std::string name;
-    std::array<unsigned char, 32> sha256;  ///< the token's digest: compared in constant time whatever the length
-  };
-  std::vector<Entry> tokens_;
+  void logRefusal(const grpc::ServerContext& context, std::string_view service, std::string_view method, const ApiError& error);
+
+  mutable std::shared_mutex tokensMutex_;
+  std::vector<AuthToken> tokens_;
   std::filesystem::path tokenFile_;
   std::mutex logMutex_;
   std::chrono::steady_clock::time_point lastLog_{};

@@ -2,6 +2,7 @@
 // the camera's noise model and the rig-time model the estimates use.
 #pragma once
 
+#include <array>
 #include <chrono>
 #include <filesystem>
 #include <string>
@@ -12,6 +13,7 @@
 #include "brrdf/acquisition/engine_config.hpp"
 #include "brrdf/acquisition/plan.hpp"
 #include "brrdf/hal/rig_config.hpp"
+#include "brrdf/daemon/roles.hpp"
 #include "brrdf/store/session_file.hpp"
 
 namespace brrdf::daemon {
@@ -19,10 +21,15 @@ namespace brrdf::daemon {
 // The daemon drives the acquisition library; its names are the daemon's vocabulary too.
 using namespace brrdf::acquisition;  // NOLINT(google-build-using-namespace)
 
-/// One line of [auth] token_file: `name token` or `token` (then the name is "line N").
+/// One line of [auth] token_file: `name role token`, `name token` or `token` (then the name is
+/// "line N"; without a role the token is an admin, as every token was before roles). The token
+/// is either the secret itself (≥ 16 printable ASCII characters, no spaces) or `sha256:<hex>`,
+/// its digest, which is what `brrdfd token create` writes: the file then holds no secret.
 struct AuthToken {
-  std::string name;   ///< for the log; never the token
-  std::string token;  ///< ≥ 16 printable ASCII characters, no spaces
+  std::string name;  ///< for the log and the audit; never the token
+  Role role = Role::kAdmin;
+  std::array<unsigned char, 32> sha256{};  ///< of the token: all that is kept, compared in constant time
+  bool roleGiven = false;                  ///< the line named its role
 };
 
 /// brrdfd.toml: the engine's part (rig, sensor, timing, retries, table resolution, free-disk
@@ -61,8 +68,19 @@ public:
 /// keys are refused.
 [[nodiscard]] DaemonConfig parseDaemonConfig(std::string_view toml, const std::filesystem::path& file);
 [[nodiscard]] DaemonConfig loadDaemonConfig(const std::filesystem::path& file);
-/// The tokens of an [auth] token_file's text: one a line, `name token` or `token`; blank lines
-/// and `#` comments skipped. Throws ConfigError naming `file` and the line (never the token).
+/// The tokens of an [auth] token_file's text: one a line, `name role token`, `name token` or
+/// `token`; blank lines and `#` comments skipped. Throws ConfigError naming `file` and the line
+/// (never the token).
 [[nodiscard]] std::vector<AuthToken> parseTokenFile(std::string_view text, const std::filesystem::path& file);
+/// Only the token file of brrdfd.toml's [auth] (what SIGHUP reloads); empty when it has no [auth].
+[[nodiscard]] std::vector<AuthToken> loadTokens(const std::filesystem::path& daemonConfigFile, std::filesystem::path& tokenFile);
+
+/// `brrdfd token …` on the rig PC: a new random token for `name` with `role`, appended to `file`
+/// (created 0600 if absent) as `name role sha256:<digest>`; returns the token, which is shown
+/// once and stored nowhere. Throws ConfigError for a bad or taken name.
+[[nodiscard]] std::string createToken(const std::filesystem::path& file, const std::string& name, Role role);
+/// Removes every line of `name` from `file` (comments and the others kept; replaced atomically).
+/// Returns how many lines were removed.
+std::size_t revokeToken(const std::filesystem::path& file, const std::string& name);
 
 }  // namespace brrdf::daemon

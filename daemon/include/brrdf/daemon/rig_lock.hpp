@@ -20,7 +20,8 @@ public:
   using Clock = std::chrono::steady_clock;
 
   /// The lease id, or nullopt when someone else holds an unexpired lease (see holder()).
-  std::optional<std::string> acquire(const std::string& clientName, double leaseS);
+  /// With `broken` given, a lock someone else holds is taken from them and their name put there.
+  std::optional<std::string> acquire(const std::string& clientName, double leaseS, std::string* broken = nullptr);
   /// False when `leaseId` is not the current lease (expired, released or never issued).
   bool renew(const std::string& leaseId, double leaseS);
   bool release(const std::string& leaseId);

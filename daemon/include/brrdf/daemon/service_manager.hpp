@@ -20,6 +20,8 @@ public:
   /// READY=1 with a STATUS line: the addresses are bound and the storage folder is loaded.
   void ready(std::string_view status) const;
   void status(std::string_view status) const;
+  /// RELOADING=1 (SIGHUP): systemd waits for the next ready().
+  void reloading() const;
   /// STOPPING=1: systemd then waits for the exit instead of counting it as a crash.
   void stopping(std::string_view status) const;
   /// WATCHDOG=1 when half the watchdog interval has passed since the last ping (call often).

@@ -26,6 +26,10 @@ public:
   void wait();
   /// Stops serving; a running session is left "running" in its file and resumes at the next start.
   void shutdown();
+  /// Replaces the [auth] tokens for every later call (SIGHUP: the token file re-read); sessions,
+  /// watchers and calls under way go on. Throws ConfigError when it would turn auth on or off
+  /// (a restart does that) — the old tokens then stay.
+  void reloadTokens(const std::vector<AuthToken>& tokens, const std::filesystem::path& tokenFile);
 
   RigHost& rig() { return *rig_; }
   SessionManager& sessions() { return *sessions_; }

@@ -65,12 +65,14 @@ public:
   /// Scans the storage folder; resumes sessions a crash interrupted (auto_resume).
   void loadExisting();
 
+  /// `by`: who asked (an API call), recorded in the session file's /audit and the log once the
+  /// request is accepted; the default (no peer) is the daemon itself and is not audited.
   ApiResult<SessionInfo> create(const std::string& name, const std::string& material, const PlanSpec& plan,
-                                const std::string& planJson);
-  ApiResult<SessionInfo> start(const std::string& id);
-  ApiResult<SessionInfo> pause(const std::string& id, const std::string& reason = "");
-  ApiResult<SessionInfo> resume(const std::string& id);
-  ApiResult<SessionInfo> cancel(const std::string& id, const std::string& reason);
+                                const std::string& planJson, const Caller& by = {});
+  ApiResult<SessionInfo> start(const std::string& id, const Caller& by = {});
+  ApiResult<SessionInfo> pause(const std::string& id, const std::string& reason = "", const Caller& by = {});
+  ApiResult<SessionInfo> resume(const std::string& id, const Caller& by = {});
+  ApiResult<SessionInfo> cancel(const std::string& id, const std::string& reason, const Caller& by = {});
   ApiResult<SessionInfo> get(const std::string& id);
   std::vector<SessionInfo> list(const std::vector<SessionState>& states);
 
@@ -92,6 +94,7 @@ private:
   ApiResult<Entry*> find(const std::string& id);
   void transition(Entry& e, SessionState to, const std::string& reason);  // journal + event; entry locked by caller
   void openWriter(Entry& e);  // resumes the session's file if it is closed; entry locked by caller
+  void audit(Entry& e, const Caller& by, const char* action, const std::string& detail);  // locked by caller
   void addNotice(Entry& e, const NoticeEvent& n);  // kept (the last kMaxNotices) and published; locked by caller
   void publish(Entry& e, SessionEvent event);
   void launch(Entry& e, bool resuming);
