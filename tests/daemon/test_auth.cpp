@@ -7,6 +7,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <mutex>
+#include <set>
 
 #include <google/protobuf/descriptor.h>
 #include <grpcpp/generic/generic_stub.h>
@@ -409,4 +410,198 @@ TEST_CASE("auth: brrdfd --check-config says whether auth and TLS are on", "[daem
   CHECK_THAT(on, Contains("TLS: on for tcp 127.0.0.1:0"));
   CHECK_THAT(on, !Contains(kToken));
   CHECK_THAT(on, !Contains(kOtherToken));
+}
+
+// ---- roles -------------------------------------------------------------------------------------
+
+namespace {
+
+const std::string kObserverToken = "0b5e7e70-0123456789abcdef-olga";
+const std::string kOperatorToken = "09e7a70e-0123456789abcdef-otto";
+const std::string kAdminToken = "ad417000-0123456789abcdef-ada";
+
+std::string roleTokenFile() {
+  return "olga observer " + kObserverToken + "\notto operator sha256:" + daemon::sha256Hex(kOperatorToken) + "\nada admin " +
+         kAdminToken + "\n";
+}
+
+grpc::Status acquireLock(const std::shared_ptr<grpc::Channel>& channel, const std::string& token, const std::string& name,
+                         bool breakLock, std::string* lease = nullptr) {
+  grpc::ClientContext context;
+  withDeadline(context, 5);
+  context.AddMetadata("authorization", "Bearer " + token);
+  v1::AcquireLockRequest r;
+  r.set_client_name(name);
+  r.set_lease_s(60);
+  r.set_break_lock(breakLock);
+  v1::AcquireLockResponse out;
+  const grpc::Status s = v1::Rig::NewStub(channel)->AcquireLock(&context, r, &out);
+  if (lease) *lease = out.lease_id();
+  return s;
+}
+
+}  // namespace
+
+TEST_CASE("roles: every brrdf.v1 RPC has a role, and the table names only RPCs that exist", "[daemon][auth][roles]") {
+  const google::protobuf::DescriptorPool* pool = google::protobuf::DescriptorPool::generated_pool();
+  std::set<std::string> methods;
+  for (const char* service : {"brrdf.v1.Rig", "brrdf.v1.Plans", "brrdf.v1.Sessions", "brrdf.v1.Data"}) {
+    const google::protobuf::ServiceDescriptor* d = pool->FindServiceByName(service);
+    REQUIRE(d != nullptr);
+    for (int i = 0; i < d->method_count(); ++i) methods.insert(d->full_name() + "/" + d->method(i)->name());
+  }
+  std::set<std::string> table;
+  for (const auto& [method, role] : daemon::roleTable()) table.insert(std::string(method));
+  CHECK(methods == table);
+  CHECK(daemon::requiredRole("brrdf.v1.Rig/GetStatus") == daemon::Role::kObserver);
+  CHECK(daemon::requiredRole("brrdf.v1.Rig/Move") == daemon::Role::kOperator);
+  CHECK_FALSE(daemon::requiredRole("brrdf.v1.Rig/Teleport").has_value());
+}
+
+TEST_CASE("roles: each token may make exactly the calls of its role, a refusal names the role needed", "[daemon][auth][roles]") {
+  AuthDaemon d("roles");
+  writeText(d.dir.path / "tokens.txt", roleTokenFile());
+  d.start("[auth]\ntoken_file = \"tokens.txt\"\n");
+  const auto channel = grpc::CreateChannel(d.tcp(), grpc::InsecureChannelCredentials());
+
+  for (const auto& [method, needed] : daemon::roleTable()) {
+    for (const auto& [token, role] : {std::pair{kObserverToken, daemon::Role::kObserver}, std::pair{kOperatorToken, daemon::Role::kOperator},
+                                      std::pair{kAdminToken, daemon::Role::kAdmin}}) {
+      INFO(method << " with the " << daemon::roleName(role) << " token");
+      const grpc::Status s = genericCall(channel, "/" + std::string(method), "Bearer " + token, nullptr, 2);
+      CHECK(s.error_code() != grpc::StatusCode::UNAUTHENTICATED);
+      if (role < needed) {
+        CHECK(s.error_code() == grpc::StatusCode::PERMISSION_DENIED);
+        CHECK(s.error_message() == std::string(method) + " needs the role " + std::string(daemon::roleName(needed)) +
+                                       "; the token \"olga\" has the role observer");
+      } else {
+        CHECK(s.error_code() != grpc::StatusCode::PERMISSION_DENIED);  // it got to the handler (empty request: its own answer)
+      }
+    }
+  }
+
+  SECTION("breaking another client's lock is the admin's") {
+    std::string lease;
+    REQUIRE(acquireLock(channel, kOperatorToken, "otto's script", false, &lease).ok());
+    const grpc::Status taken = acquireLock(channel, kOperatorToken, "another script", false);
+    CHECK(taken.error_code() == grpc::StatusCode::FAILED_PRECONDITION);
+    const grpc::Status refused = acquireLock(channel, kOperatorToken, "otto again", true);
+    CHECK(refused.error_code() == grpc::StatusCode::PERMISSION_DENIED);
+    CHECK(refused.error_message() == "brrdf.v1.Rig/AcquireLock with break_lock needs the role admin; the token \"otto\" has the role operator");
+    std::string adminLease;
+    REQUIRE(acquireLock(channel, kAdminToken, "ada at the rig", true, &adminLease).ok());
+    CHECK(adminLease != lease);
+    CHECK(d.daemon->rig().lock().holder().clientName == "ada at the rig");
+  }
+}
+
+TEST_CASE("roles: SIGHUP's reload takes new tokens for later calls, a bad file keeps the old ones", "[daemon][auth][roles]") {
+  AuthDaemon d("reload");
+  writeText(d.dir.path / "tokens.txt", roleTokenFile());
+  d.start("[auth]\ntoken_file = \"tokens.txt\"\n");
+  const auto channel = grpc::CreateChannel(d.tcp(), grpc::InsecureChannelCredentials());
+  CHECK(getStatus(channel, "Bearer " + kObserverToken).ok());
+
+  // brrdfd token revoke / create, as on the rig PC, then the reload SIGHUP does.
+  CHECK(daemon::revokeToken(d.dir.path / "tokens.txt", "olga") == 1);
+  const std::string fresh = daemon::createToken(d.dir.path / "tokens.txt", "nina", daemon::Role::kObserver);
+  CHECK(fresh.size() == 64);
+  CHECK(readText(d.dir.path / "tokens.txt").find(fresh) == std::string::npos);  // only its digest is stored
+  CHECK_THROWS_WITH(daemon::createToken(d.dir.path / "tokens.txt", "nina", daemon::Role::kAdmin),
+                    Contains("already has a token named \"nina\""));
+  std::filesystem::path file;
+  d.daemon->reloadTokens(daemon::loadTokens(d.dir.path / "brrdfd.toml", file), file);
+  CHECK(getStatus(channel, "Bearer " + kObserverToken).error_code() == grpc::StatusCode::UNAUTHENTICATED);
+  CHECK(getStatus(channel, "Bearer " + fresh).ok());
+  CHECK(getStatus(channel, "Bearer " + kOperatorToken).ok());  // the others unchanged
+
+  // Revoking every token would turn auth off: refused, the tokens stay.
+  for (const char* name : {"otto", "ada", "nina"}) CHECK(daemon::revokeToken(d.dir.path / "tokens.txt", name) == 1);
+  CHECK_THROWS(daemon::loadTokens(d.dir.path / "brrdfd.toml", file));  // "no tokens in the file"
+  CHECK_THROWS_WITH(d.daemon->reloadTokens({}, file), Contains("turning auth on or off needs a restart"));
+  CHECK(getStatus(channel, "Bearer " + fresh).ok());
+}
+
+TEST_CASE("audit: who created, started, paused, resumed and cancelled a session is in its file", "[daemon][auth][gige]") {
+  TempDir tokens("audit-tokens");
+  writeText(tokens.path / "tokens.txt", roleTokenFile());
+  sim::SimRigOptions options = smallSimOptions(50);
+  DaemonFixture f("audit", options, "spectralon",
+                  "[auth]\ntoken_file = \"" + (tokens.path / "tokens.txt").string() + "\"\n");
+  const auto channel = grpc::CreateChannel(f.daemon->addresses().front(), grpc::InsecureChannelCredentials());
+  auto sessions = v1::Sessions::NewStub(channel);
+  auto as = [](grpc::ClientContext& context, const std::string& token) { context.AddMetadata("authorization", "Bearer " + token); };
+
+  v1::Plan plan = smallFullPlan({30, 60, 90});
+  plan.set_uncalibrated(true);
+  grpc::ClientContext createContext;
+  as(createContext, kOperatorToken);
+  v1::CreateSessionRequest create;
+  create.set_name("audited night");
+  create.set_material("spectralon");
+  *create.mutable_plan() = plan;
+  v1::Session session;
+  REQUIRE(sessions->CreateSession(&createContext, create, &session).ok());
+  const std::string id = session.id();
+  // An observer may not start it, and that leaves no row.
+  {
+    grpc::ClientContext context;
+    as(context, kObserverToken);
+    v1::SessionRequest r;
+    r.set_id(id);
+    CHECK(sessions->StartSession(&context, r, &session).error_code() == grpc::StatusCode::PERMISSION_DENIED);
+  }
+  auto call = [&](auto method, const std::string& token, const std::string& reason = "") {
+    grpc::ClientContext context;
+    as(context, token);
+    v1::SessionRequest r;
+    r.set_id(id);
+    r.set_reason(reason);
+    return ((*sessions).*method)(&context, r, &session);
+  };
+  auto waitFor = [&](v1::SessionState state) {  // as the observer: GetSession is an observer's call
+    v1::Session s;
+    for (int i = 0; i < 1000 && s.state() != state; ++i) {
+      grpc::ClientContext context;
+      as(context, kObserverToken);
+      v1::SessionRequest r;
+      r.set_id(id);
+      (void)sessions->GetSession(&context, r, &s);
+      if (s.state() != state) std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+    return s;
+  };
+  REQUIRE(call(&v1::Sessions::Stub::StartSession, kOperatorToken).ok());
+  REQUIRE(call(&v1::Sessions::Stub::PauseSession, kOperatorToken, "lamp check").ok());
+  REQUIRE(waitFor(v1::PAUSED).state() == v1::PAUSED);
+  REQUIRE(call(&v1::Sessions::Stub::ResumeSession, kAdminToken).ok());
+  {
+    grpc::ClientContext context;
+    as(context, kAdminToken);
+    v1::CancelSessionRequest r;
+    r.set_id(id);
+    r.set_reason("wrong sample on the turntable");
+    REQUIRE(sessions->CancelSession(&context, r, &session).ok());
+  }
+  const v1::Session ended = waitFor(v1::CANCELLED);
+  REQUIRE(ended.state() == v1::CANCELLED);
+
+  auto reader = store::SessionReader::open(ended.file_path());
+  const std::vector<store::AuditRecord> audit = reader.audit();
+  REQUIRE(audit.size() == 5);
+  const std::vector<std::tuple<std::string, std::string, std::string>> expected{
+      {"CreateSession", "otto", "operator"}, {"StartSession", "otto", "operator"}, {"PauseSession", "otto", "operator"},
+      {"ResumeSession", "ada", "admin"},     {"CancelSession", "ada", "admin"}};
+  for (std::size_t i = 0; i < audit.size(); ++i) {
+    INFO("row " << i);
+    CHECK(audit[i].action == std::get<0>(expected[i]));
+    CHECK(audit[i].tokenName == std::get<1>(expected[i]));
+    CHECK(audit[i].role == std::get<2>(expected[i]));
+    CHECK_THAT(audit[i].peer, Catch::Matchers::StartsWith("ipv4:127.0.0.1:"));
+    CHECK(audit[i].unixTimeS > 1.7e9);
+    if (i > 0) CHECK(audit[i].unixTimeS >= audit[i - 1].unixTimeS);
+  }
+  CHECK_THAT(audit[0].detail, Contains("\"audited night\""));
+  CHECK(audit[2].detail == "lamp check");
+  CHECK(audit[4].detail == "wrong sample on the turntable");
 }

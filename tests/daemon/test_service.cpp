@@ -126,7 +126,7 @@ TEST_CASE("service: ready, status, stopping and the watchdog reach NOTIFY_SOCKET
   std::filesystem::remove_all(dir);
 }
 
-TEST_CASE("service: brrdfd started as systemd would says READY once it listens, STOPPING on SIGTERM, logs in UTC",
+TEST_CASE("service: brrdfd started as systemd would says READY once it listens, reloads on SIGHUP, STOPPING on SIGTERM, logs in UTC",
           "[daemon][service]") {
   const auto dir = freshDir("brrdfd-notify");
   NotifySocket socket(dir);
@@ -149,6 +149,11 @@ TEST_CASE("service: brrdfd started as systemd would says READY once it listens, 
   for (int i = 0; i < 10 && ready.find("READY=1") == std::string::npos; ++i) ready = socket.next(30);
   CHECK_THAT(ready, Contains("READY=1\nSTATUS=listening on 127.0.0.1:"));
   CHECK_THAT(ready, Contains("unix:" + (dir / "sessions" / "brrdfd.sock").string()));
+  // SIGHUP (systemctl reload) re-reads the tokens and keeps serving: RELOADING, then READY again.
+  REQUIRE(::kill(pid, SIGHUP) == 0);
+  CHECK(socket.next(30) == "RELOADING=1\nSTATUS=reloading the tokens");
+  CHECK_THAT(socket.next(30), Contains("READY=1\nSTATUS=listening on 127.0.0.1:"));
+  CHECK(::waitpid(pid, nullptr, WNOHANG) == 0);  // still running
   REQUIRE(::kill(pid, SIGTERM) == 0);
   std::string stopping;
   for (int i = 0; i < 10 && stopping.find("STOPPING=1") == std::string::npos; ++i) stopping = socket.next(30);
