@@ -50,6 +50,7 @@ cleanup() {
   [ -z "$sim_pid" ] || kill "$sim_pid" 2>/dev/null || true
   [ -z "$listener_pid" ] || kill "$listener_pid" 2>/dev/null || true
   wait 2>/dev/null || true
+  $SUDO rm -rf "$work"
 }
 trap cleanup EXIT
 
