@@ -64,6 +64,8 @@ int main(int argc, char** argv) {
   auto* lock = app.add_subcommand("lock", "take the rig lock for manual control");
   double leaseS = 300;
   lock->add_option("--lease-s", leaseS, "lease (1…600 s); each manual command renews it")->capture_default_str();
+  bool breakLock = false;
+  lock->add_flag("--break", breakLock, "take the lock from whoever holds it (a token of role admin; audited)");
   auto* unlock = app.add_subcommand("unlock", "release the rig lock");
   auto* home = app.add_subcommand("home", "home the turntable (needs the lock)");
   auto* move = app.add_subcommand("move", "turn to β (needs the lock)");
@@ -188,7 +190,7 @@ int main(int argc, char** argv) {
     Connection c(settings);
     c.timeoutS = timeoutS;
     if (status->parsed()) return statusCommand(c, o, watch, heartbeatS, reconnectS);
-    if (lock->parsed()) return lockCommand(c, o, leaseS);
+    if (lock->parsed()) return lockCommand(c, o, leaseS, breakLock);
     if (unlock->parsed()) return unlockCommand(c, o);
     if (home->parsed()) return homeCommand(c, o);
     if (move->parsed()) return moveCommand(c, o, moveDeg);

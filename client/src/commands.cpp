@@ -344,10 +344,11 @@ int statusCommand(Connection& c, const Output& o, bool watch, double heartbeatS,
   }
 }
 
-int lockCommand(Connection& c, const Output& o, double leaseS) {
+int lockCommand(Connection& c, const Output& o, double leaseS, bool breakLock) {
   v1::AcquireLockRequest r;
   r.set_client_name(c.settings().clientName);
   r.set_lease_s(leaseS);
+  r.set_break_lock(breakLock);
   v1::AcquireLockResponse a;
   c.check(c.rig->AcquireLock(c.call().get(), r, &a), "AcquireLock");
   const std::filesystem::path file = leaseFile(c.settings().server, processEnvironment());

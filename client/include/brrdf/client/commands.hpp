@@ -43,7 +43,8 @@ struct PlanFlags {
 [[nodiscard]] v1::BuildPlanRequest buildPlanRequest(const PlanFlags& flags);
 
 int statusCommand(Connection& c, const Output& o, bool watch, double heartbeatS, double reconnectS);
-int lockCommand(Connection& c, const Output& o, double leaseS);
+/// `breakLock`: take the lock from its holder (a token of role admin; brrdfd names the holder in its log).
+int lockCommand(Connection& c, const Output& o, double leaseS, bool breakLock = false);
 int unlockCommand(Connection& c, const Output& o);
 int homeCommand(Connection& c, const Output& o);
 int moveCommand(Connection& c, const Output& o, double deg);
