@@ -296,6 +296,18 @@ DaemonConfig parseDaemonConfig(std::string_view text, const std::filesystem::pat
   if (c.timing.filterSettleMaxS < c.timing.filterSettleMinS)
     top.fail("timing.filter_settle_max_s", "must be ≥ filter_settle_min_s");
 
+  Section limits = top.child("limits");
+  ServerLimits& l = c.limits;
+  limits.number("max_message_mb", l.maxMessageMb, 1, 1024);
+  limits.integer("streams_per_connection", l.streamsPerConnection, 1, 10000);
+  limits.integer("watchers_per_client", l.watchersPerClient, 1, 10000);
+  limits.integer("max_threads", l.maxThreads, 8, 10000);
+  limits.number("plans_per_second", l.plansPerSecond, 0.01, 1e6);
+  limits.number("keepalive_s", l.keepaliveS, 1, 86400);
+  limits.number("keepalive_timeout_s", l.keepaliveTimeoutS, 1, 3600);
+  limits.number("idle_timeout_s", l.idleTimeoutS, 1, 7 * 86400);
+  limits.refuseUnknownKeys();
+
   Section log = top.child("log");
   log.string("level", c.logLevel);
   log.refuseUnknownKeys();

@@ -11,10 +11,12 @@
 #include <grpcpp/ext/proto_server_reflection_plugin.h>
 #include <grpcpp/health_check_service_interface.h>
 #include <grpcpp/security/server_credentials.h>
+#include <grpcpp/resource_quota.h>
 #include <grpcpp/server_builder.h>
 #include <spdlog/spdlog.h>
 
 #include "brrdf/daemon/auth.hpp"
+#include "brrdf/daemon/client_limits.hpp"
 #include "brrdf/daemon/convert.hpp"
 #include "brrdf/store/session_file.hpp"
 #include "brrdf/v1/data.grpc.pb.h"
@@ -75,13 +77,20 @@ Status writeFrame(const hal::Frame& frame, grpc::ServerWriter<v1::FrameChunk>* w
 
 struct Daemon::Services {
   Services(RigHost& r, SessionManager& s, const DaemonConfig& c)
-      : rig(r), sessions(s), config(c), auth(c.authTokens, c.authTokenFile) {}
+      : rig(r), sessions(s), config(c), auth(c.authTokens, c.authTokenFile), limits(c.limits) {}
   Services(const Services&) = delete;
   Services& operator=(const Services&) = delete;
   RigHost& rig;
   SessionManager& sessions;
   const DaemonConfig& config;
   TokenAuth auth;
+  ClientLimits limits;
+
+  /// RESOURCE_EXHAUSTED when this client asks for plans or sessions too fast ([limits]).
+  Status planCall(const ServerContext* context) {
+    if (std::optional<ApiError> refused = limits.planCall(context->peer())) return toStatus(*refused);
+    return Status::OK;
+  }
 
   /// The first line of every brrdf.v1 handler: refused (UNAUTHENTICATED) without one of the
   /// [auth] tokens, PERMISSION_DENIED when the token's role is below the method's (roles.cpp);
@@ -109,6 +118,8 @@ struct Daemon::Services {
     Status WatchStatus(ServerContext* context, const v1::WatchStatusRequest* request,
                        grpc::ServerWriter<v1::RigStatus>* writer) override {
       if (Status s = s_.authorize<v1::Rig>(context, __func__); !s.ok()) return s;
+      auto slot = s_.limits.watch(context->peer());
+      if (const auto* refused = std::get_if<ApiError>(&slot)) return toStatus(*refused);
       const double heartbeat = request->heartbeat_s() == 0 ? 5.0 : request->heartbeat_s();
       if (!std::isfinite(heartbeat) || heartbeat < 0.1 || heartbeat > 3600)
         return invalid("heartbeat_s", "= " + std::to_string(request->heartbeat_s()) + " must be 0 (default) or in [0.1, 3600]");
@@ -223,6 +234,7 @@ struct Daemon::Services {
     explicit PlanService(Services& s) : s_(s) {}
     Status BuildPlan(ServerContext* context, const v1::BuildPlanRequest* r, v1::Plan* out) override {
       if (Status s = s_.authorize<v1::Plans>(context, __func__); !s.ok()) return s;
+      if (Status s = s_.planCall(context); !s.ok()) return s;
       PlanResult plan = buildPlan(fromProto(*r), s_.rig.limits());
       if (const auto* error = std::get_if<FieldError>(&plan)) return toStatus(*error);
       toProto(std::get<PlanSpec>(plan), *out);
@@ -230,10 +242,12 @@ struct Daemon::Services {
     }
     Status ValidatePlan(ServerContext* context, const v1::Plan* r, v1::PlanEstimate* out) override {
       if (Status s = s_.authorize<v1::Plans>(context, __func__); !s.ok()) return s;
+      if (Status s = s_.planCall(context); !s.ok()) return s;
       return estimate(*r, out);
     }
     Status EstimatePlan(ServerContext* context, const v1::Plan* r, v1::PlanEstimate* out) override {
       if (Status s = s_.authorize<v1::Plans>(context, __func__); !s.ok()) return s;
+      if (Status s = s_.planCall(context); !s.ok()) return s;
       return estimate(*r, out);
     }
 
@@ -260,6 +274,7 @@ struct Daemon::Services {
     Status CreateSession(ServerContext* context, const v1::CreateSessionRequest* r, v1::Session* out) override {
       Caller caller;
       if (Status s = s_.authorize<v1::Sessions>(context, __func__, &caller); !s.ok()) return s;
+      if (Status s = s_.planCall(context); !s.ok()) return s;
       if (r->name().empty() || r->name().size() > 128 || !printable(r->name())) return invalid("name", "must be 1…128 printable characters");
       if (r->material().size() > 128 || !printable(r->material())) return invalid("material", "must be 0…128 printable characters");
       if (!r->has_plan()) return invalid("plan", "is missing");
@@ -311,6 +326,8 @@ struct Daemon::Services {
     Status WatchSession(ServerContext* context, const v1::SessionRequest* r, grpc::ServerWriter<v1::SessionEvent>* writer) override {
       if (Status s = s_.authorize<v1::Sessions>(context, __func__); !s.ok()) return s;
       if (Status s = checkSessionId(r->id()); !s.ok()) return s;
+      auto slot = s_.limits.watch(context->peer());
+      if (const auto* refused = std::get_if<ApiError>(&slot)) return toStatus(*refused);
       ApiResult<SessionInfo> first = s_.sessions.get(r->id());
       if (const auto* error = std::get_if<ApiError>(&first)) return toStatus(*error);
       v1::SessionEvent snapshot;
@@ -493,6 +510,19 @@ Daemon::Daemon(const DaemonConfig& config) : config_(config) {
     std::filesystem::remove(config_.listenUnix);  // a socket left by a killed daemon
     builder.AddListeningPort("unix:" + config_.listenUnix, grpc::InsecureServerCredentials());
   }
+  // [limits]: the transport's part (docs/api.md "Limits"). A request above the message size is
+  // refused from its length prefix (RESOURCE_EXHAUSTED) before it is read into memory.
+  const ServerLimits& limits = config_.limits;
+  builder.SetMaxReceiveMessageSize(static_cast<int>(limits.maxMessageMb * 1024 * 1024));
+  builder.AddChannelArgument(GRPC_ARG_MAX_CONCURRENT_STREAMS, static_cast<int>(limits.streamsPerConnection));
+  builder.AddChannelArgument(GRPC_ARG_KEEPALIVE_TIME_MS, static_cast<int>(limits.keepaliveS * 1000));
+  builder.AddChannelArgument(GRPC_ARG_KEEPALIVE_TIMEOUT_MS, static_cast<int>(limits.keepaliveTimeoutS * 1000));
+  builder.AddChannelArgument(GRPC_ARG_KEEPALIVE_PERMIT_WITHOUT_CALLS, 1);
+  builder.AddChannelArgument(GRPC_ARG_HTTP2_MIN_RECV_PING_INTERVAL_WITHOUT_DATA_MS, 10000);  // clients may ping every 10 s
+  builder.AddChannelArgument(GRPC_ARG_MAX_CONNECTION_IDLE_MS, static_cast<int>(limits.idleTimeoutS * 1000));
+  grpc::ResourceQuota quota("brrdfd");
+  quota.SetMaxThreads(static_cast<int>(limits.maxThreads));
+  builder.SetResourceQuota(quota);
   builder.RegisterService(&services_->rigService);
   builder.RegisterService(&services_->planService);
   builder.RegisterService(&services_->sessionService);

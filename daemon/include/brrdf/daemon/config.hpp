@@ -32,6 +32,20 @@ struct AuthToken {
   bool roleGiven = false;                  ///< the line named its role
 };
 
+/// [limits]: what one client may take of brrdfd, so that no client (a script gone wrong, a
+/// watcher that never reads, a flood of connections) slows a capture or grows the daemon
+/// without bound (docs/api.md "Limits").
+struct ServerLimits {
+  double maxMessageMb = 16;          ///< largest request (a 100 000-step CUSTOM plan is ≈ 4.5 MB)
+  long long streamsPerConnection = 32;  ///< concurrent calls on one HTTP/2 connection
+  long long watchersPerClient = 8;   ///< open WatchStatus + WatchSession streams per client address
+  long long maxThreads = 64;         ///< the server's threads: calls beyond wait or get RESOURCE_EXHAUSTED
+  double plansPerSecond = 20;        ///< BuildPlan / ValidatePlan / EstimatePlan / CreateSession per client (burst 2×)
+  double keepaliveS = 60;            ///< ping an idle connection this often; gone after keepalive_timeout_s
+  double keepaliveTimeoutS = 20;
+  double idleTimeoutS = 1800;        ///< a connection with no call for this long is closed (clients reconnect)
+};
+
 /// brrdfd.toml: the engine's part (rig, sensor, timing, retries, table resolution, free-disk
 /// floor) and what only a daemon has.
 struct DaemonConfig : EngineConfig {
@@ -53,6 +67,7 @@ struct DaemonConfig : EngineConfig {
   /// [capture] a calibration older than this is a warning on every session that uses it
   double calibrationMaxAgeDays = 30.0;
   std::string logLevel = "info";         ///< [log] level
+  ServerLimits limits;                   ///< [limits]
 
   [[nodiscard]] bool tls() const { return !tlsCertPem.empty(); }
   [[nodiscard]] bool auth() const { return !authTokens.empty(); }
