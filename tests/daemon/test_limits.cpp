@@ -195,3 +195,38 @@ TEST_CASE("limits: plan calls beyond plans_per_second are refused per client, an
   v1::PlanEstimate out;
   CHECK(plans->EstimatePlan(&context, v1::Plan(), &out).error_code() != grpc::StatusCode::RESOURCE_EXHAUSTED);
 }
+
+TEST_CASE("limits: the validator's largest CUSTOM plan (100 000 steps) can be sent, a larger one is refused by validation",
+          "[daemon][limits]") {
+  LimitedDaemon d("");
+  auto plans = v1::Plans::NewStub(d.channel());
+  auto customPlan = [](std::size_t steps) {
+    v1::Plan plan = smallFullPlan();
+    plan.set_strategy(v1::Plan::CUSTOM);
+    plan.clear_turntable_deg();
+    for (std::size_t i = 0; i < steps; ++i) {
+      v1::PlanStep* s = plan.add_steps();
+      s->set_turntable_deg(30 + static_cast<double>(i % 4) * 10);
+      s->mutable_pair()->set_excitation_nm(400 + 160 * static_cast<double>(i % 3));
+      s->mutable_pair()->set_emission_nm(720);
+      s->mutable_bracket()->set_kind(v1::Bracket::FIXED);
+      s->mutable_bracket()->add_exposures_us(1000);
+    }
+    return plan;
+  };
+  const v1::Plan largest = customPlan(100000);
+  INFO("a 100 000-step plan is " << largest.ByteSizeLong() << " bytes");
+  CHECK(largest.ByteSizeLong() > (4u << 20));  // beyond gRPC's default 4 MiB
+  grpc::ClientContext context;
+  context.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(120));
+  v1::PlanEstimate estimate;
+  const grpc::Status sent = plans->EstimatePlan(&context, largest, &estimate);
+  CHECK(sent.error_code() != grpc::StatusCode::RESOURCE_EXHAUSTED);
+  CHECK_THAT(sent.error_message(), !Contains("steps; at most"));
+
+  grpc::ClientContext again;
+  again.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(120));
+  const grpc::Status larger = plans->EstimatePlan(&again, customPlan(100001), &estimate);
+  CHECK(larger.error_code() == grpc::StatusCode::INVALID_ARGUMENT);
+  CHECK_THAT(larger.error_message(), Contains("the plan has 100001 steps; at most 100000 are allowed"));
+}
