@@ -5,7 +5,7 @@
 
 #include <charconv>
 
-#include "brrdf/hal/transports.hpp"
+#include "ascii_exchange.hpp"
 
 namespace brrdf::hal {
 namespace {
@@ -14,13 +14,6 @@ using TimePoint = SteadyClock::time_point;
 
 constexpr std::string_view kPrompt = "> ";
 constexpr std::string_view kCommandError = "Command error";
-
-long long msLeft(TimePoint deadline) {
-  const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(deadline - SteadyClock::now()).count();
-  return left > 0 ? left : 0;
-}
-
-std::string quoted(std::string_view bytes) { return "\"" + printableBytes(bytes) + "\""; }
 
 std::optional<int> parseSlot(std::string_view s) {
   if (s.empty() || s.size() > 3) return std::nullopt;
@@ -33,85 +26,37 @@ std::optional<int> parseSlot(std::string_view s) {
 }  // namespace
 
 struct Fw102cWheel::Impl {
-  std::unique_ptr<ByteLink> link;
+  AsciiExchange io;
   Fw102cOptions options;
-  std::string device;
-  std::string buffer;
   int slots = 0;
   DeviceIdentity identity;
   /// A pos=N timed out: if the wheel was only slow, its prompt arrives before the next echo.
   bool promptOwed = false;
 
-  Error fail(ErrorCode code, std::string message) const { return Error{code, device, std::move(message)}; }
+  Impl(std::unique_ptr<ByteLink> link, std::string device, Fw102cOptions o)
+      : io(std::move(link), std::move(device), o.resyncQuiet), options(std::move(o)) {}
+
+  Error fail(ErrorCode code, std::string message) const { return io.fail(code, std::move(message)); }
   TimePoint replyDeadline() const { return SteadyClock::now() + options.replyTimeout; }
 
-  Status readMore(TimePoint deadline) {
-    const long long left = msLeft(deadline);
-    if (left == 0) return fail(ErrorCode::kTimeout, "");
-    Result<std::string> chunk = link->readSome(std::chrono::milliseconds(left));
-    if (!chunk) return Error{chunk.error().code, device, chunk.error().message};
-    buffer += chunk.value();
-    return ok();
-  }
-
-  void resync() {
-    const auto hardStop = SteadyClock::now() + options.resyncQuiet * 10;
-    while (SteadyClock::now() < hardStop) {
-      Result<std::string> chunk = link->readSome(options.resyncQuiet);
-      if (!chunk || chunk.value().empty()) break;
-    }
-    link->drain();
-    buffer.clear();
-  }
-  Error broken(Error e) {
-    if (e.code != ErrorCode::kDisconnected) resync();
-    return e;
-  }
-  Error timedOut(const Status& s, const std::string& message) {
-    if (s.error().code != ErrorCode::kTimeout) return broken(s.error());
-    return broken(fail(ErrorCode::kTimeout, message + " (got " + quoted(buffer) + ")"));
-  }
-
-  /// Writes `cmd` CR and checks its echo; an owed prompt from a slow move may precede it.
+  /// Writes `cmd` CR and checks its echo; an owed prompt from a slow move may precede it. It
+  /// stays owed while no echo has been read (a "> " before an echo is never the echo).
   Status sendAndEcho(const std::string& cmd, TimePoint deadline) {
-    buffer.clear();
-    link->drain();
-    if (Status s = link->write(cmd + "\r"); !s) return Error{s.error().code, device, s.error().message};
-    const std::string expected = cmd + "\r";
-    const long long allowed = msLeft(deadline);
-    for (;;) {
-      if (promptOwed && !buffer.empty() && buffer[0] == '>') {
-        if (buffer.size() < kPrompt.size()) {
-          if (Status s = readMore(deadline); !s) return timedOut(s, "no echo of '" + cmd + "' within " + std::to_string(allowed) + " ms");
-          continue;
-        }
-        if (buffer.compare(0, kPrompt.size(), kPrompt) == 0) buffer.erase(0, kPrompt.size());
-        promptOwed = false;
-      }
-      if (buffer.size() >= expected.size()) break;
-      if (Status s = readMore(deadline); !s) return timedOut(s, "no echo of '" + cmd + "' within " + std::to_string(allowed) + " ms");
-    }
-    promptOwed = false;
-    if (buffer.compare(0, expected.size(), expected) != 0)
-      return broken(fail(ErrorCode::kProtocol, "'" + cmd + "': expected the echo " + quoted(expected) + ", got " + quoted(buffer)));
-    buffer.erase(0, expected.size());
-    return ok();
+    Status s = io.sendLine(cmd, deadline, promptOwed ? kPrompt : std::string_view());
+    if (s || s.error().code == ErrorCode::kProtocol) promptOwed = false;
+    return s;
   }
 
   /// What precedes the prompt: "" (a set command), "answer\r", or "Command error …\r".
   Result<std::string> untilPrompt(const std::string& cmd, TimePoint deadline, const std::string& timeoutMessage) {
-    for (;;) {
-      if (const auto at = buffer.find(kPrompt); at != std::string::npos) {
-        std::string body = buffer.substr(0, at);
-        buffer.erase(0, at + kPrompt.size());
-        if (body.rfind(kCommandError, 0) == 0) {
-          if (!body.empty() && body.back() == '\r') body.pop_back();
-          return fail(ErrorCode::kDeviceError, "'" + cmd + "': the wheel answered " + quoted(body));
-        }
-        return body;
-      }
-      if (Status s = readMore(deadline); !s) return timedOut(s, timeoutMessage);
+    Result<std::string> body = io.readUntil(kPrompt, deadline, timeoutMessage);
+    if (!body) return body.error();
+    std::string& b = body.value();
+    if (b.rfind(kCommandError, 0) == 0) {
+      if (b.back() == '\r') b.pop_back();
+      return fail(ErrorCode::kDeviceError, "'" + cmd + "': the wheel answered " + quoted(b));
     }
+    return body;
   }
 
   /// A query: echo, one answer line, prompt.
@@ -123,7 +68,7 @@ struct Fw102cWheel::Impl {
     if (!body) return body.error();
     const std::string& b = body.value();
     if (b.size() < 2 || b.back() != '\r' || b.find('\r') != b.size() - 1 || b.find('\n') != std::string::npos)
-      return broken(fail(ErrorCode::kProtocol, "'" + cmd + "': expected one answer line before the prompt, got " + quoted(b)));
+      return io.broken(fail(ErrorCode::kProtocol, "'" + cmd + "': expected one answer line before the prompt, got " + quoted(b)));
     return b.substr(0, b.size() - 1);
   }
 
@@ -132,7 +77,7 @@ struct Fw102cWheel::Impl {
     if (!answer) return answer.error();
     const auto slot = parseSlot(answer.value());
     if (!slot || *slot < 1 || *slot > slots)
-      return broken(fail(ErrorCode::kProtocol, "'pos?': expected a slot 1…" + std::to_string(slots) + ", got " + quoted(answer.value())));
+      return io.broken(fail(ErrorCode::kProtocol, "'pos?': expected a slot 1…" + std::to_string(slots) + ", got " + quoted(answer.value())));
     return *slot;
   }
 };
@@ -142,22 +87,20 @@ Fw102cWheel::~Fw102cWheel() = default;
 
 Result<std::unique_ptr<Fw102cWheel>> Fw102cWheel::open(std::unique_ptr<ByteLink> link, Fw102cOptions options) {
   if (!link) return Error{ErrorCode::kConfig, options.name, "no byte link"};
-  auto impl = std::make_unique<Impl>();
-  impl->device = options.name + " (" + link->describe() + ")";
-  impl->link = std::move(link);
-  impl->options = options;
+  std::string device = options.name + " (" + link->describe() + ")";
+  auto impl = std::make_unique<Impl>(std::move(link), std::move(device), options);
   Impl& d = *impl;
 
   // Whatever another program left half-typed in the wheel's line buffer would prefix our first
   // command ("Command error"): a lone CR ends that line; its answer is discarded.
-  if (Status s = d.link->write("\r"); !s) return Error{s.error().code, d.device, s.error().message};
-  d.resync();
+  if (Status s = d.io.write("\r"); !s) return s.error();
+  d.io.resync();
   Result<std::string> idn = d.query("*idn?");
   if (!idn) return idn.error();
   const std::string& text = idn.value();
   if (text.empty()) return d.fail(ErrorCode::kProtocol, "'*idn?': empty identity");
   // "THORLABS FW102C/FW212C Filter Wheel version 1.04"
-  d.identity.uri = d.link->describe();
+  d.identity.uri = d.io.link().describe();
   d.identity.model = text;
   if (const auto v = text.rfind(" version "); v != std::string::npos) {
     d.identity.model = text.substr(0, v);
@@ -195,7 +138,7 @@ Status Fw102cWheel::select(int slot, Milliseconds timeout) {
                                            "; jammed?)");
   }
   if (!body.value().empty())
-    return d.broken(d.fail(ErrorCode::kProtocol, "'" + cmd + "': expected only the prompt, got " + quoted(body.value())));
+    return d.io.broken(d.fail(ErrorCode::kProtocol, "'" + cmd + "': expected only the prompt, got " + quoted(body.value())));
   return ok();
 }
 

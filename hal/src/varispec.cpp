@@ -11,6 +11,7 @@
 #include <thread>
 #include <vector>
 
+#include "ascii_exchange.hpp"
 #include "brrdf/hal/transports.hpp"
 
 namespace brrdf::hal {
@@ -20,11 +21,6 @@ using TimePoint = SteadyClock::time_point;
 
 constexpr unsigned char kStatusInitialised = 0x01;
 constexpr unsigned char kStatusError = 0x20;
-
-long long msLeft(TimePoint deadline) {
-  const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(deadline - SteadyClock::now()).count();
-  return left > 0 ? left : 0;
-}
 
 std::vector<std::string> splitSpaces(std::string_view s) {
   std::vector<std::string> out;
@@ -53,8 +49,6 @@ std::optional<double> parseDecimal(std::string_view s) {
   return v;
 }
 
-std::string quoted(std::string_view bytes) { return "\"" + printableBytes(bytes) + "\""; }
-
 std::string formatNm(double nm) {
   char text[32];
   std::snprintf(text, sizeof text, "%.3f", nm);
@@ -64,102 +58,36 @@ std::string formatNm(double nm) {
 }  // namespace
 
 struct VariSpecFilter::Impl {
-  std::unique_ptr<ByteLink> link;
+  AsciiExchange io;
   VariSpecOptions options;
-  std::string device;
-  std::string buffer;
   WavelengthRange range;
   DeviceIdentity identity;
 
-  Error fail(ErrorCode code, std::string message) const { return Error{code, device, std::move(message)}; }
+  Impl(std::unique_ptr<ByteLink> link, std::string device, VariSpecOptions o)
+      : io(std::move(link), std::move(device), o.resyncQuiet), options(std::move(o)) {}
 
-  /// Reads until `buffer` holds n bytes or the deadline passes.
-  Status fill(std::size_t n, TimePoint deadline) {
-    while (buffer.size() < n) {
-      const long long left = msLeft(deadline);
-      if (left == 0) return fail(ErrorCode::kTimeout, "");
-      Result<std::string> chunk = link->readSome(std::chrono::milliseconds(left));
-      if (!chunk) return Error{chunk.error().code, device, chunk.error().message};
-      buffer += chunk.value();
-    }
-    return ok();
-  }
-
-  /// Discards what a late or garbled reply left behind: read until the line is quiet.
-  void resync() {
-    const auto hardStop = SteadyClock::now() + options.resyncQuiet * 10;
-    while (SteadyClock::now() < hardStop) {
-      Result<std::string> chunk = link->readSome(options.resyncQuiet);
-      if (!chunk || chunk.value().empty()) break;
-    }
-    link->drain();
-    buffer.clear();
-  }
-
-  /// A failed exchange: resync unless the link is gone, and pass the error on.
-  Error broken(Error e) {
-    if (e.code != ErrorCode::kDisconnected) resync();
-    return e;
-  }
-
-  Status send(std::string_view bytes) {
-    // Nothing is expected before a command: anything pending is stale (a reply that came
-    // after its timeout) and would be misread as this command's echo.
-    buffer.clear();
-    link->drain();
-    Status s = link->write(bytes);
-    if (!s) return Error{s.error().code, device, s.error().message};
-    return ok();
-  }
+  Error fail(ErrorCode code, std::string message) const { return io.fail(code, std::move(message)); }
 
   /// Sends `cmd` + CR, checks the echo byte for byte, and returns the answer line (without
   /// its CR) if `answered`.
   Result<std::string> line(const std::string& cmd, bool answered, TimePoint deadline) {
-    const std::string expected = cmd + "\r";
     const long long allowed = msLeft(deadline);
-    if (Status s = send(expected); !s) return s.error();
-    // Checked as it arrives, so a wrong echo is named at once rather than waited out.
-    for (;;) {
-      const std::size_t n = std::min(buffer.size(), expected.size());
-      if (buffer.compare(0, n, expected, 0, n) != 0)
-        return broken(fail(ErrorCode::kProtocol, "'" + printableBytes(cmd) + "': expected the echo " + quoted(expected) +
-                                                     ", got " + quoted(buffer)));
-      if (n == expected.size()) break;
-      if (Status s = fill(buffer.size() + 1, deadline); !s) {
-        if (s.error().code != ErrorCode::kTimeout) return broken(s.error());
-        return broken(fail(ErrorCode::kTimeout, "no echo of '" + printableBytes(cmd) + "' within " + std::to_string(allowed) +
-                                                    " ms (got " + quoted(buffer) + ")"));
-      }
-    }
-    buffer.erase(0, expected.size());
+    if (Status s = io.sendLine(cmd, deadline); !s) return s.error();
     if (!answered) return std::string();
-    for (;;) {
-      if (const auto cr = buffer.find('\r'); cr != std::string::npos) {
-        std::string answer = buffer.substr(0, cr);
-        buffer.erase(0, cr + 1);
-        return answer;
-      }
-      if (Status s = fill(buffer.size() + 1, deadline); !s) {
-        if (s.error().code != ErrorCode::kTimeout) return broken(s.error());
-        return broken(fail(ErrorCode::kTimeout, "'" + printableBytes(cmd) + "': no complete answer within " +
-                                                    std::to_string(allowed) + " ms (got " + quoted(buffer) + ")"));
-      }
-    }
+    return io.readUntil("\r", deadline, "'" + printableBytes(cmd) + "': no complete answer within " + std::to_string(allowed) + " ms");
   }
 
   /// '!' or '@': the echoed character and one answer byte.
   Result<unsigned char> instant(char c, TimePoint deadline) {
     const long long allowed = msLeft(deadline);
-    if (Status s = send(std::string(1, c)); !s) return s.error();
-    if (Status s = fill(2, deadline); !s) {
-      if (s.error().code != ErrorCode::kTimeout) return broken(s.error());
-      return broken(fail(ErrorCode::kTimeout, "no answer to '" + std::string(1, c) + "' within " + std::to_string(allowed) +
-                                                  " ms (got " + quoted(buffer) + ")"));
-    }
-    if (buffer[0] != c || buffer.size() != 2)
-      return broken(fail(ErrorCode::kProtocol, "'" + std::string(1, c) + "': expected the echo and one byte, got " + quoted(buffer)));
-    const auto answer = static_cast<unsigned char>(buffer[1]);
-    buffer.clear();
+    if (Status s = io.send(std::string(1, c)); !s) return s.error();
+    if (Status s = io.fill(2, deadline); !s)
+      return io.timedOut(s.error(), "no answer to '" + std::string(1, c) + "' within " + std::to_string(allowed) + " ms");
+    const std::string& got = io.buffer();
+    if (got[0] != c || got.size() != 2)
+      return io.broken(fail(ErrorCode::kProtocol, "'" + std::string(1, c) + "': expected the echo and one byte, got " + quoted(got)));
+    const auto answer = static_cast<unsigned char>(got[1]);
+    io.buffer().clear();
     return answer;
   }
 
@@ -174,7 +102,7 @@ struct VariSpecFilter::Impl {
       if (!busy) return busy.error();
       if (busy.value() == '>') return ok();
       if (busy.value() != '<')
-        return broken(fail(ErrorCode::kProtocol, "'!': expected '>' (ready) or '<' (busy), got " +
+        return io.broken(fail(ErrorCode::kProtocol, "'!': expected '>' (ready) or '<' (busy), got " +
                                                      quoted(std::string(1, static_cast<char>(busy.value())))));
       if (SteadyClock::now() + options.pollInterval >= deadline)
         return fail(ErrorCode::kTimeout, what + " not finished within " + std::to_string(total.count()) + " ms (the filter still answers '!<')");
@@ -206,22 +134,20 @@ VariSpecFilter::~VariSpecFilter() = default;
 
 Result<std::unique_ptr<VariSpecFilter>> VariSpecFilter::open(std::unique_ptr<ByteLink> link, VariSpecOptions options) {
   if (!link) return Error{ErrorCode::kConfig, options.name, "no byte link"};
-  auto impl = std::make_unique<Impl>();
-  impl->device = options.name + " (" + link->describe() + ")";
-  impl->link = std::move(link);
-  impl->options = options;
+  std::string device = options.name + " (" + link->describe() + ")";
+  auto impl = std::make_unique<Impl>(std::move(link), std::move(device), options);
   Impl& d = *impl;
 
   // ESC discards a partial line another program may have left in the controller; R1 clears an
   // error it may have latched, so '@' after I1 speaks about this session only.
-  if (Status s = d.send("\x1b"); !s) return s.error();
-  if (Status s = d.fill(1, d.replyDeadline()); !s || d.buffer != "\x1b") {
+  if (Status s = d.io.send("\x1b"); !s) return s.error();
+  if (Status s = d.io.fill(1, d.replyDeadline()); !s || d.io.buffer() != "\x1b") {
     if (!s && s.error().code != ErrorCode::kTimeout) return s.error();
-    return d.broken(d.fail(s ? ErrorCode::kProtocol : ErrorCode::kTimeout,
-                           "no VariSpec answering: ESC should be echoed within " + std::to_string(options.replyTimeout.count()) +
-                               " ms, got " + quoted(d.buffer)));
+    return d.io.broken(d.fail(s ? ErrorCode::kProtocol : ErrorCode::kTimeout,
+                              "no VariSpec answering: ESC should be echoed within " + std::to_string(options.replyTimeout.count()) +
+                                  " ms, got " + quoted(d.io.buffer())));
   }
-  d.buffer.clear();
+  d.io.buffer().clear();
   if (Result<std::string> r = d.line("R1", false, d.replyDeadline()); !r) return r.error();
   if (Result<std::string> r = d.line("I1", false, d.replyDeadline()); !r) return r.error();
   if (Status s = d.waitReady(SteadyClock::now() + options.initialiseTimeout, options.initialiseTimeout, "initialisation (I1)"); !s)
@@ -245,7 +171,7 @@ Result<std::unique_ptr<VariSpecFilter>> VariSpecFilter::open(std::unique_ptr<Byt
   const auto maxNm = parseDecimal(words[2]);
   if (!minNm || !maxNm || !parseDecimal(words[0]) || *minNm <= 0.0 || *maxNm <= *minNm) return badVersion();
   d.range = WavelengthRange{*minNm, *maxNm};
-  d.identity = DeviceIdentity{"VariSpec LCTF " + words[1] + "-" + words[2] + " nm", words[3], words[0], d.link->describe()};
+  d.identity = DeviceIdentity{"VariSpec LCTF " + words[1] + "-" + words[2] + " nm", words[3], words[0], d.io.link().describe()};
   return std::unique_ptr<VariSpecFilter>(new VariSpecFilter(std::move(impl)));
 }
 
@@ -283,7 +209,7 @@ Result<double> VariSpecFilter::wavelengthNm() {
   if (words.size() == 2 && words[0] == "w" && answer.value().rfind("w ", 0) == 0) nm = parseDecimal(words[1]);
   else if (words.size() == 1 && answer.value() == words[0]) nm = parseDecimal(words[0]);
   if (!nm) {
-    d.resync();
+    d.io.resync();
     return d.fail(ErrorCode::kProtocol, "'W?': expected \"w <nm>\", got " + quoted(answer.value()));
   }
   return *nm;
