@@ -332,19 +332,24 @@ std::optional<FieldError> validatePlan(const PlanSpec& plan, const RigLimits& ri
                                                    std::to_string(rig.maxTableResolution) + ", got " +
                                                    std::to_string(plan.tableResolution));
 
-  // the whole plan's frame count
+  // the whole plan's steps and frames. Steps bound the expansion (and the rig-time walk) as
+  // frames bound the data: a FULL plan of 10 000 angles × 640 pairs at one exposure is 6.4 M
+  // steps, refused here before anything is allocated for it.
   const double maxFrames = static_cast<double>(rig.maxSteps) * static_cast<double>(kMaxExposuresPerBracket);
   double frames = static_cast<double>(darkExposuresUs(plan).size());
   if (custom) {
     for (const StepSpec& s : plan.steps) frames += static_cast<double>(s.bracket.exposuresUs.size());
   } else {
     const double p = static_cast<double>(pairs->size());
-    const double e = static_cast<double>(plan.bracket.exposuresUs.size());
     const double nb = static_cast<double>(basis.size());
     const double na = static_cast<double>(angles.size());
-    frames += everyPairEveryAngle(plan.strategy)
-                  ? na * p * e
-                  : (nb * p + (na - nb) * static_cast<double>(adaptivePairs(plan, pairs->size()))) * e;
+    const double steps = everyPairEveryAngle(plan.strategy)
+                             ? na * p
+                             : nb * p + (na - nb) * static_cast<double>(adaptivePairs(plan, pairs->size()));
+    if (steps > static_cast<double>(rig.maxSteps))
+      return fieldError("plan.turntable_deg", "the plan takes " + num(steps) + " steps (angles × pairs); at most " +
+                                                  std::to_string(rig.maxSteps) + " are allowed");
+    frames += steps * static_cast<double>(plan.bracket.exposuresUs.size());
   }
   if (frames > maxFrames)
     return fieldError(custom ? "plan.steps" : "plan.turntable_deg",

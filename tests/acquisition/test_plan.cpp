@@ -206,8 +206,17 @@ TEST_CASE("every validation rule names its field and the bad value", "[acquisiti
       {"CUSTOM with pairs_per_angle", with([](PlanSpec& p) { p.pairsPerAngle = 7; }, customPlan), noRig,
        "plan.pairs_per_angle", "7"},
       {"steps in a FULL plan", with([](PlanSpec& p) { p.steps = customPlan().steps; }), noRig, "plan.steps", "2"},
-      // 15 darks + 2 angles × 170 pairs × 15 exposures = 5115 frames > 10 × 64.
-      {"too many frames", fullPlan, [](RigLimits& r) { r.maxSteps = 10; }, "plan.turntable_deg", "5115"},
+      // 2 angles × 170 pairs = 340 steps > 339: refused before the plan is expanded.
+      {"too many steps", fullPlan, [](RigLimits& r) { r.maxSteps = 339; }, "plan.turntable_deg", "340 steps"},
+      // 64 darks + 2 steps × 64 exposures = 192 frames > 2 × 64.
+      {"too many frames",
+       with([](PlanSpec& p) {
+         for (StepSpec& step : p.steps) {
+           step.bracket.exposuresUs.clear();
+           for (int i = 1; i <= 64; ++i) step.bracket.exposuresUs.push_back(1000.0 * i);
+         }
+       }, customPlan),
+       [](RigLimits& r) { r.maxSteps = 2; }, "plan.steps", "192 frames"},
       {"no dark slot", fullPlan, [](RigLimits& r) { r.darkSlot = 0; }, "rig.led_wheel.dark_slot", "no dark slot"},
       {"dark slot off the wheel", fullPlan, [](RigLimits& r) { r.darkSlot = 7; }, "rig.led_wheel.dark_slot", "7"},
       // First error wins, in field order: the angle before the bracket and the grid.
