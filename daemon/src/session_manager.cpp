@@ -119,6 +119,14 @@ void SessionManager::publish(Entry& e, SessionEvent event) {
 void SessionManager::openWriter(Entry& e) {
   if (e.writer) return;
   e.writer = std::make_unique<store::SessionWriter>(store::SessionWriter::resume(e.info.file));
+  if (const std::uint64_t dropped = e.writer->framesDroppedOnResume()) {
+    // What the interruption cost, said once: those frames' step is measured again.
+    const std::string what = "the interruption cost " + std::to_string(dropped) + " frame" + (dropped == 1 ? "" : "s") +
+                             " of a step that had not completed; it is measured again";
+    spdlog::info("session {}: {}", e.info.id, what);
+    e.writer->appendNotice("INFO store: " + what);
+    addNotice(e, {.severity = Severity::kInfo, .device = "store", .message = what, .rigTimeS = rig_.rigTimeS()});
+  }
   const std::string& salvaged = e.writer->salvageNote();
   if (salvaged.empty()) return;
   // A crash left the file damaged and it was rebuilt: the operator must hear of it.

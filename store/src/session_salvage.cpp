@@ -162,6 +162,8 @@ SessionWriter SessionWriter::salvage(const std::filesystem::path& file, const st
 
 const std::string& SessionWriter::salvageNote() const { return impl_->salvageNote; }
 
+std::uint64_t SessionWriter::framesDroppedOnResume() const { return impl_->framesDroppedOnResume; }
+
 SessionWriter SessionWriter::resumeInPlace(const std::filesystem::path& file) {
   std::lock_guard lock(g_hdf5);
   initHdf5Once();
@@ -206,6 +208,7 @@ SessionWriter SessionWriter::resumeInPlace(const std::filesystem::path& file) {
     truncateFrames(ctx, frames, end, "resuming");
     frames.close();
     impl->summary.frameCount = end;
+    impl->framesDroppedOnResume = std::max(pixelDims[0], indexDims[0]) - end;
   }
   impl->startSwmr();
   return SessionWriter(std::move(impl));

@@ -29,6 +29,7 @@ struct SessionWriter::Impl {
   std::size_t pairs = 0;
   std::size_t bins = 0;
   std::string salvageNote;  // set when resume() had to rebuild the file
+  std::uint64_t framesDroppedOnResume = 0;  // written after the last completed step, dropped by resume()
   detail::VersionTypes vt{};  // by the file's format version (a resumed format 1 file stays format 1)
 
   ~Impl() {

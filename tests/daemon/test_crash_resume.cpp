@@ -93,6 +93,7 @@ TEST_CASE("kill -9 of brrdfd at random moments: the session resumes, no frame lo
   std::mt19937 random(20261213);
   std::uniform_int_distribution<int> extraMs(0, 400), moreSteps(1, 3);
   int kills = 0;
+  std::uint64_t interruptedFrames = 0;
   v1::Session now;
   REQUIRE(clients->getSession(created.id(), now).ok());
   while (kills < 5 && now.state() == v1::RUNNING) {
@@ -109,6 +110,8 @@ TEST_CASE("kill -9 of brrdfd at random moments: the session resumes, no frame lo
       store::SessionReader reader = store::SessionReader::open(created.file_path());
       const store::SessionSummary summary = reader.summary();
       CHECK(summary.steps.size() <= plannedSteps);
+      const std::uint64_t completed = summary.steps.empty() ? 0 : summary.steps.back().firstFrame + summary.steps.back().frameCount;
+      interruptedFrames += summary.frameCount - completed;  // what the restart must drop and say so
     }
     daemon = std::make_unique<DaemonProcess>(dir / "brrdfd.toml", log);
     clients = std::make_unique<Clients>(fastReconnectChannel(address));
@@ -132,6 +135,17 @@ TEST_CASE("kill -9 of brrdfd at random moments: the session resumes, no frame lo
     CHECK(summary.steps[i].step == i);
     if (i > 0) CHECK(summary.steps[i].firstFrame == summary.steps[i - 1].firstFrame + summary.steps[i - 1].frameCount);
   }
+  // Every frame a kill cost is counted in a notice when the session resumes ("the interruption
+  // cost N frames …"). A kill between a frame's pixels and its index row leaves one frame the
+  // reader above did not count: at most one more per kill.
+  std::uint64_t noticed = 0;
+  for (const std::string& notice : reader.notices()) {
+    const std::string mark = "the interruption cost ";
+    if (const auto at = notice.find(mark); at != std::string::npos) noticed += std::stoull(notice.substr(at + mark.size()));
+  }
+  INFO("frames interrupted by the kills " << interruptedFrames << ", counted in notices " << noticed);
+  CHECK(noticed >= interruptedFrames);
+  CHECK(noticed <= interruptedFrames + static_cast<std::uint64_t>(kills));
   // Every restart journals its resumption: created, then running once per (re)start, then done.
   std::size_t runs = 0;
   for (const store::StateRecord& s : summary.states) runs += s.state == 2 ? 1 : 0;

@@ -775,6 +775,8 @@ TEST_CASE("after kill -9 the file opens, resumes without the unfinished step, an
     auto w = st::SessionWriter::resume(file);
     const st::SessionSummary& s = w.summary();
     CHECK(s.frameCount == 5);
+    CHECK(w.framesDroppedOnResume() == 4);  // the interrupted step's frames 5..8, counted for the notice
+    CHECK(w.salvageNote().empty());
     REQUIRE(s.steps.size() == 2);
     CHECK(s.steps[1].firstFrame == 2);
     REQUIRE(s.states.size() == 1);

@@ -238,6 +238,10 @@ public:
   static SessionWriter salvage(const std::filesystem::path& file, const std::string& why);
   /// Non-empty when resume() had to salvage the file: what was kept and where the damaged one is.
   [[nodiscard]] const std::string& salvageNote() const;
+  /// How many frames resume() dropped: those written after the last completed step (a step a
+  /// crash interrupted, measured again). 0 for a created file, and after a salvage those the
+  /// salvage did not keep are in salvageNote() instead.
+  [[nodiscard]] std::uint64_t framesDroppedOnResume() const;
 
   SessionWriter(SessionWriter&&) noexcept;
   SessionWriter& operator=(SessionWriter&&) noexcept;
