@@ -12,7 +12,7 @@ pkg_check_modules(SYSTEMD REQUIRED IMPORTED_TARGET libsystemd)  # sd_notify, sd_
 add_library(brrdf_daemon STATIC
   src/config.cpp src/rig_lock.cpp src/rig_host.cpp
   src/session_manager.cpp src/calibrations.cpp src/digest.cpp src/convert.cpp src/services.cpp src/auth.cpp
-  src/service_manager.cpp src/roles.cpp src/tokens.cpp src/client_limits.cpp)
+  src/service_manager.cpp src/roles.cpp src/tokens.cpp src/client_limits.cpp src/parse_errors.cpp)
 add_library(brrdf::daemon ALIAS brrdf_daemon)
 target_include_directories(brrdf_daemon PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(brrdf_daemon

@@ -18,6 +18,7 @@
 #include "brrdf/daemon/auth.hpp"
 #include "brrdf/daemon/client_limits.hpp"
 #include "brrdf/daemon/convert.hpp"
+#include "brrdf/daemon/parse_errors.hpp"
 #include "brrdf/store/session_file.hpp"
 #include "brrdf/v1/data.grpc.pb.h"
 #include "brrdf/v1/plan.grpc.pb.h"
@@ -328,20 +329,22 @@ struct Daemon::Services {
       if (Status s = checkSessionId(r->id()); !s.ok()) return s;
       auto slot = s_.limits.watch(context->peer());
       if (const auto* refused = std::get_if<ApiError>(&slot)) return toStatus(*refused);
+      // The sequence before the snapshot, not after: an event between the two (a pause) is then
+      // sent again after a snapshot that already shows it, rather than lost — a watcher that
+      // missed its session's pause would wait for events that never come.
+      std::uint64_t after = 0;
+      bool endedBefore = false;
+      {
+        auto last = s_.sessions.lastSequence(r->id(), endedBefore);
+        if (const auto* error = std::get_if<ApiError>(&last)) return toStatus(*error);
+        after = std::get<std::uint64_t>(last);
+      }
       ApiResult<SessionInfo> first = s_.sessions.get(r->id());
       if (const auto* error = std::get_if<ApiError>(&first)) return toStatus(*error);
       v1::SessionEvent snapshot;
       toProto(std::get<SessionInfo>(first), *snapshot.mutable_snapshot());
       if (!writer->Write(snapshot)) return Status::OK;
-      // Only what happens from now on: the snapshot above is the state so far.
-      std::uint64_t after = 0;
-      {
-        bool ended = false;
-        auto last = s_.sessions.lastSequence(r->id(), ended);
-        if (const auto* error = std::get_if<ApiError>(&last)) return toStatus(*error);
-        after = std::get<std::uint64_t>(last);
-        if (ended) return Status::OK;
-      }
+      if (endedBefore) return Status::OK;
       while (!context->IsCancelled()) {
         bool ended = false;
         auto batch = s_.sessions.events(r->id(), after, 0.25, ended);
@@ -523,6 +526,9 @@ Daemon::Daemon(const DaemonConfig& config) : config_(config) {
   grpc::ResourceQuota quota("brrdfd");
   quota.SetMaxThreads(static_cast<int>(limits.maxThreads));
   builder.SetResourceQuota(quota);
+  std::vector<std::unique_ptr<grpc::experimental::ServerInterceptorFactoryInterface>> interceptors;
+  interceptors.push_back(makeParseErrorInterceptorFactory());
+  builder.experimental().SetInterceptorCreators(std::move(interceptors));
   builder.RegisterService(&services_->rigService);
   builder.RegisterService(&services_->planService);
   builder.RegisterService(&services_->sessionService);

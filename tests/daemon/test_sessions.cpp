@@ -403,35 +403,62 @@ TEST_CASE("two clients watch one session: both see every progress step and the e
   CHECK(seen[0].progress == seen[1].progress);
 }
 
-TEST_CASE("health and reflection are served beside brrdf.v1", "[daemon][gige]") {
-  DaemonFixture f("health");
-  // grpc.health.v1.Health/Check with an empty service name, by hand-rolled bytes: the request
-  // message is empty, the response is field 1 (status) = 1 (SERVING): bytes 08 01.
-  grpc::GenericStub generic(f.clients->channel);
+/// A unary call with hand-rolled request bytes (GenericStub): the status and the response bytes.
+std::pair<grpc::Status, std::string> rawUnaryCall(const std::shared_ptr<grpc::Channel>& channel, const std::string& method,
+                                                  const std::string& requestBytes) {
+  grpc::GenericStub generic(channel);
   grpc::ClientContext context;
-  grpc::ByteBuffer request, response;
-  grpc::Slice empty("", 0);
-  request = grpc::ByteBuffer(&empty, 1);
+  grpc::Slice slice(requestBytes.data(), requestBytes.size());
+  grpc::ByteBuffer request(&slice, 1), response;
   std::mutex m;
   std::condition_variable cv;
   bool done = false;
   grpc::Status status;
-  generic.UnaryCall(&context, "/grpc.health.v1.Health/Check", grpc::StubOptions(), &request, &response,
-                    [&](grpc::Status s) {
-                      std::lock_guard lock(m);
-                      status = s;
-                      done = true;
-                      cv.notify_all();
-                    });
+  generic.UnaryCall(&context, method, grpc::StubOptions(), &request, &response, [&](grpc::Status s) {
+    std::lock_guard lock(m);
+    status = s;
+    done = true;
+    cv.notify_all();
+  });
   std::unique_lock lock(m);
   cv.wait_for(lock, std::chrono::seconds(5), [&] { return done; });
   REQUIRE(done);
-  REQUIRE(status.ok());
-  std::vector<grpc::Slice> slices;
-  REQUIRE(response.Dump(&slices).ok());
   std::string bytes;
-  for (const auto& sl : slices) bytes.append(reinterpret_cast<const char*>(sl.begin()), sl.size());
+  std::vector<grpc::Slice> slices;
+  if (status.ok() && response.Dump(&slices).ok())
+    for (const auto& sl : slices) bytes.append(reinterpret_cast<const char*>(sl.begin()), sl.size());
+  return {status, bytes};
+}
+
+TEST_CASE("health and reflection are served beside brrdf.v1", "[daemon][gige]") {
+  DaemonFixture f("health");
+  // grpc.health.v1.Health/Check with an empty service name, by hand-rolled bytes: the request
+  // message is empty, the response is field 1 (status) = 1 (SERVING): bytes 08 01.
+  const auto [status, bytes] = rawUnaryCall(f.clients->channel, "/grpc.health.v1.Health/Check", "");
+  REQUIRE(status.ok());
   CHECK(bytes == std::string("\x08\x01", 2));
+}
+
+TEST_CASE("a request that is not its message gets INVALID_ARGUMENT naming the message type", "[daemon][gige]") {
+  DaemonFixture f("unparsable");
+  // 0xff… is no protobuf field key; a field 3 (plan) whose length runs past the end is cut short.
+  const std::string garbage("\xff\xff\xff\xff", 4);
+  const std::string truncated("\x1a\x40\x08\x01", 4);
+  for (const auto& [method, type] : std::vector<std::pair<std::string, std::string>>{
+           {"/brrdf.v1.Sessions/CreateSession", "brrdf.v1.CreateSessionRequest"},
+           {"/brrdf.v1.Plans/EstimatePlan", "brrdf.v1.Plan"},
+           {"/brrdf.v1.Plans/BuildPlan", "brrdf.v1.BuildPlanRequest"}}) {
+    for (const std::string& bytes : {garbage, truncated}) {
+      const auto [status, answer] = rawUnaryCall(f.clients->channel, method, bytes);
+      INFO(method << ": " << status.error_message());
+      CHECK(status.error_code() == grpc::StatusCode::INVALID_ARGUMENT);
+      CHECK_THAT(status.error_message(), Contains(type) && Contains("protobuf wire format"));
+    }
+  }
+  // A message that parses is still the handler's to judge (here: no name).
+  const auto [status, answer] = rawUnaryCall(f.clients->channel, "/brrdf.v1.Sessions/CreateSession", "");
+  CHECK(status.error_code() == grpc::StatusCode::INVALID_ARGUMENT);
+  CHECK_THAT(status.error_message(), Contains("name") && !Contains("wire format"));
 }
 
 TEST_CASE("a METERED plan takes only the exposures each step needs, metered on the previous angle", "[daemon][metered][gige]") {
