@@ -20,6 +20,8 @@ packages=(
   libpng-dev libopenexr-dev
   # tests and benchmarks
   catch2 libbenchmark-dev umockdev libumockdev-dev tmux
+  # fuzzing: clang's libFuzzer and sanitizer runtimes (tests/fuzz, build-fuzz/)
+  clang-14 libclang-rt-14-dev
   # service and package: sd_notify / journal, man pages from --help, completion, unit checks
   libsystemd-dev help2man bash-completion systemd dpkg-dev
   # TLS: libssl for the daemon and client, the openssl tool for the tests' certificates

@@ -6,6 +6,12 @@ include(Catch)
 add_library(brrdf_catch_main STATIC support/catch_main.cpp)
 target_link_libraries(brrdf_catch_main PUBLIC Catch2::Catch2)
 
+# A fuzz build (BRRDF_FUZZ, clang) runs the fuzz targets only: the suites run in the g++ builds.
+if(BRRDF_FUZZ)
+  add_subdirectory(fuzz)
+  return()
+endif()
+
 add_subdirectory(core)
 add_subdirectory(sim)
 add_subdirectory(hal)
@@ -16,6 +22,7 @@ add_subdirectory(daemon)
 add_subdirectory(store)
 add_subdirectory(client)
 add_subdirectory(deploy)
+add_subdirectory(fuzz)
 
 # Every binary answers --version with the project's version and the commit it was built from.
 foreach(binary brrdfd brrdfctl brrdf-sim brrdf-hal-probe brrdf-campaign brrdf-study)
