@@ -12,10 +12,12 @@ find_package(Threads REQUIRED)
 # brrdf::hal_interfaces — the device interfaces without any driver: devices.hpp, result.hpp and
 # the RigConfig value types of rig_config.hpp, usable header-only (the config's TOML reader, the
 # drivers and Rig are brrdf::hal's compiled code). What a device implementation outside the HAL
-# (the simulator's in-process rig) builds against, without libmodbus, Aravis or libusb.
+# (the simulator's in-process rig) builds against, without libmodbus, Aravis or libusb. Also the
+# header-only strict TOML reader (strict_toml.hpp) that every config and material reader uses.
 add_library(brrdf_hal_interfaces INTERFACE)
 add_library(brrdf::hal_interfaces ALIAS brrdf_hal_interfaces)
 target_include_directories(brrdf_hal_interfaces INTERFACE ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(brrdf_hal_interfaces INTERFACE tomlplusplus::tomlplusplus)
 
 file(GLOB hal_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
 add_library(brrdf_hal STATIC ${hal_sources})

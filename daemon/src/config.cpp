@@ -15,76 +15,24 @@
 #include <openssl/err.h>
 #include <openssl/pem.h>
 #include <openssl/x509.h>
-#include <toml++/toml.h>
+
+#include "brrdf/hal/strict_toml.hpp"
 
 namespace brrdf::daemon {
 namespace {
 
-class Section {
-public:
-  Section(const toml::table* table, std::string path, std::string file)
-      : table_(table), path_(std::move(path)), file_(std::move(file)) {}
+using toml_reader::Table;
+using Empty = Table::Empty;
 
-  void number(std::string_view key, double& into, double min, double max) {
-    const toml::node* node = take(key);
-    if (!node) return;
-    const auto v = node->value<double>();
-    if (!v || !std::isfinite(*v)) fail(key, "must be a number");
-    if (*v < min || *v > max)
-      fail(key, "= " + std::to_string(*v) + " must lie in [" + std::to_string(min) + ", " + std::to_string(max) + "]");
-    into = *v;
-  }
-  void integer(std::string_view key, long long& into, long long min, long long max) {
-    const toml::node* node = take(key);
-    if (!node) return;
-    if (!node->is_integer()) fail(key, "must be an integer");
-    const long long v = **node->as_integer();
-    if (v < min || v > max)
-      fail(key, "= " + std::to_string(v) + " must lie in [" + std::to_string(min) + ", " + std::to_string(max) + "]");
-    into = v;
-  }
-  void boolean(std::string_view key, bool& into) {
-    const toml::node* node = take(key);
-    if (!node) return;
-    if (!node->is_boolean()) fail(key, "must be true or false");
-    into = **node->as_boolean();
-  }
-  void string(std::string_view key, std::string& into, bool allowEmpty = false) {
-    const toml::node* node = take(key);
-    if (!node) return;
-    if (!node->is_string()) fail(key, "must be a string");
-    into = **node->as_string();
-    if (into.empty() && !allowEmpty) fail(key, "must not be empty");
-  }
-  [[nodiscard]] Section child(std::string_view key) {
-    const toml::node* node = take(key);
-    if (node && !node->is_table()) fail(key, "must be a table");
-    return Section(node ? node->as_table() : nullptr, std::string(key), file_);
-  }
-  void refuseUnknownKeys() const {
-    if (!table_) return;
-    for (const auto& [k, v] : *table_)
-      if (!seen_.count(std::string(k.str())))
-        throw ConfigError(file_ + ": unknown key " + qualified(k.str()));
-  }
-  [[nodiscard]] bool has(std::string_view key) const { return table_ && table_->get(key); }
-  [[noreturn]] void fail(std::string_view key, const std::string& why) const {
-    throw ConfigError(file_ + ": " + qualified(key) + " " + why);
-  }
-
-private:
-  const toml::node* take(std::string_view key) {
-    seen_.insert(std::string(key));
-    return table_ ? table_->get(key) : nullptr;
-  }
-  [[nodiscard]] std::string qualified(std::string_view key) const {
-    return path_.empty() ? std::string(key) : path_ + "." + std::string(key);
-  }
-  const toml::table* table_;
-  std::string path_;
-  std::string file_;
-  std::set<std::string> seen_;
-};
+/// brrdfd.toml's wording: "<file>: key = value reason", "<file>: unknown key a.b".
+ConfigError configError(const toml_reader::Problem& p) {
+  using Kind = toml_reader::Problem::Kind;
+  if (p.kind == Kind::kSyntax)
+    return ConfigError(p.source + ":" + std::to_string(p.line) + ":" + std::to_string(p.column) + ": " + p.reason);
+  if (p.kind == Kind::kUnknownKey)
+    return ConfigError(p.source + ": unknown key " + p.key + (p.suggestion.empty() ? "" : " (did you mean '" + p.suggestion + "'?)"));
+  return ConfigError(p.source + ": " + p.path() + " " + (p.value.empty() ? "" : "= " + p.value + " ") + p.reason);
+}
 
 std::string readFile(const std::filesystem::path& file, const char* what) {
   std::ifstream in(file, std::ios::binary);
@@ -193,18 +141,11 @@ std::vector<AuthToken> parseTokenFile(std::string_view text, const std::filesyst
   return tokens;
 }
 
-DaemonConfig parseDaemonConfig(std::string_view text, const std::filesystem::path& file) {
+/// The sections of brrdfd.toml into `c` (the files they name are read by parseDaemonConfig).
+static void readSections(std::string_view text, const std::filesystem::path& file, DaemonConfig& c) {
   const std::string name = file.string();
-  toml::table root;
-  try {
-    root = toml::parse(text, name);
-  } catch (const toml::parse_error& e) {
-    std::ostringstream msg;
-    msg << name << ":" << e.source().begin.line << ":" << e.source().begin.column << ": " << e.description();
-    throw ConfigError(msg.str());
-  }
-  DaemonConfig c;
-  Section top(&root, "", name);
+  const toml::table root = toml_reader::parse(text, name);
+  Table top(root, name);
   const std::filesystem::path base = file.has_parent_path() ? file.parent_path() : std::filesystem::path(".");
   // "~/…" is the user's home (a desk or lab-PC config keeps its sessions outside any build tree);
   // any other relative path is relative to this file.
@@ -219,14 +160,14 @@ DaemonConfig parseDaemonConfig(std::string_view text, const std::filesystem::pat
     return given.is_absolute() ? given : base / given;
   };
 
-  Section rig = top.child("rig");
+  Table rig = top.child("rig");
   std::string rigPath;
   rig.string("config", rigPath);
   rig.refuseUnknownKeys();
   if (rigPath.empty()) top.fail("rig.config", "is required: the rig config (TOML) naming the devices");
   c.rigConfigPath = relative(rigPath);
 
-  Section storage = top.child("storage");
+  Table storage = top.child("storage");
   std::string dir;
   storage.string("dir", dir);
   if (!dir.empty()) c.storageDir = relative(dir);
@@ -243,9 +184,9 @@ DaemonConfig parseDaemonConfig(std::string_view text, const std::filesystem::pat
   c.minFreeBytes = static_cast<std::uint64_t>(minFreeMb) << 20;
   storage.refuseUnknownKeys();
 
-  Section listen = top.child("listen");
-  listen.string("tcp", c.listenTcp, true);
-  listen.string("unix", c.listenUnix, true);
+  Table listen = top.child("listen");
+  listen.string("tcp", c.listenTcp, Empty::kAllowed);
+  listen.string("unix", c.listenUnix, Empty::kAllowed);
   std::string tlsCert, tlsKey;
   listen.string("tls_cert", tlsCert);
   listen.string("tls_key", tlsKey);
@@ -258,7 +199,7 @@ DaemonConfig parseDaemonConfig(std::string_view text, const std::filesystem::pat
     listen.fail("tls_key", "= \"" + tlsKey + "\" needs listen.tls_cert as well (the PEM certificate it is the key of)");
   if (!tlsCert.empty()) c.tlsCertPath = relative(tlsCert), c.tlsKeyPath = relative(tlsKey);
 
-  Section auth = top.child("auth");
+  Table auth = top.child("auth");
   std::string tokenFile;
   auth.string("token_file", tokenFile);
   auth.refuseUnknownKeys();
@@ -266,7 +207,7 @@ DaemonConfig parseDaemonConfig(std::string_view text, const std::filesystem::pat
     top.fail("auth.token_file", "is required in [auth]: the file of tokens, one a line (no [auth]: no token needed)");
   if (!tokenFile.empty()) c.authTokenFile = relative(tokenFile);
 
-  Section capture = top.child("capture");
+  Table capture = top.child("capture");
   long long resolution = c.tableResolution, retries = c.retries;
   capture.integer("table_resolution", resolution, 2, 128);
   capture.integer("retries", retries, 0, 10);
@@ -276,7 +217,7 @@ DaemonConfig parseDaemonConfig(std::string_view text, const std::filesystem::pat
   c.tableResolution = static_cast<unsigned>(resolution);
   c.retries = static_cast<int>(retries);
 
-  Section sensor = top.child("sensor");
+  Table sensor = top.child("sensor");
   sensor.number("conversion_gain_dn_per_electron", c.noise.conversionGainDnPerElectron, 1e-6, 1e6);
   sensor.number("read_noise_dn", c.noise.readNoiseDn, 1e-6, 1e4);
   sensor.number("black_level_dn", c.noise.blackLevelDn, 0, 65535);
@@ -286,7 +227,7 @@ DaemonConfig parseDaemonConfig(std::string_view text, const std::filesystem::pat
   sensor.number("min_snr", c.noise.minSnr, 0, 1e6);
   sensor.refuseUnknownKeys();
 
-  Section timing = top.child("timing");
+  Table timing = top.child("timing");
   timing.number("filter_settle_min_s", c.timing.filterSettleMinS, 0, 60);
   timing.number("filter_settle_max_s", c.timing.filterSettleMaxS, 0, 60);
   timing.number("filter_span_nm", c.timing.filterSpanNm, 1, 2000);
@@ -296,7 +237,7 @@ DaemonConfig parseDaemonConfig(std::string_view text, const std::filesystem::pat
   if (c.timing.filterSettleMaxS < c.timing.filterSettleMinS)
     top.fail("timing.filter_settle_max_s", "must be ≥ filter_settle_min_s");
 
-  Section limits = top.child("limits");
+  Table limits = top.child("limits");
   ServerLimits& l = c.limits;
   limits.number("max_message_mb", l.maxMessageMb, 1, 1024);
   limits.integer("streams_per_connection", l.streamsPerConnection, 1, 10000);
@@ -308,12 +249,21 @@ DaemonConfig parseDaemonConfig(std::string_view text, const std::filesystem::pat
   limits.number("idle_timeout_s", l.idleTimeoutS, 1, 7 * 86400);
   limits.refuseUnknownKeys();
 
-  Section log = top.child("log");
+  Table log = top.child("log");
   log.string("level", c.logLevel);
   log.refuseUnknownKeys();
   static const std::set<std::string> levels{"trace", "debug", "info", "warn", "error"};
   if (!levels.count(c.logLevel)) top.fail("log.level", "= \"" + c.logLevel + "\" must be trace, debug, info, warn or error");
   top.refuseUnknownKeys();
+}
+
+DaemonConfig parseDaemonConfig(std::string_view text, const std::filesystem::path& file) {
+  DaemonConfig c;
+  try {
+    readSections(text, file, c);
+  } catch (const toml_reader::Problem& p) {
+    throw configError(p);
+  }
 
   if (!c.tlsCertPath.empty()) {
     c.tlsCertPem = readFile(c.tlsCertPath, "TLS certificate named by listen.tls_cert");

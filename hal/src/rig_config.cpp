@@ -6,100 +6,20 @@
 #include <set>
 #include <sstream>
 
-#include <toml++/toml.h>
+#include "brrdf/hal/strict_toml.hpp"
 
 namespace brrdf::hal {
 namespace {
 
-/// Thrown inside the parser only and turned into an Error at its boundary.
-struct ConfigProblem {
-  std::string message;
-};
+using toml_reader::Table;
 
-class Table {
-public:
-  Table(const toml::table* table, std::string path) : table_(table), path_(std::move(path)) {}
-
-  void number(std::string_view key, double& into, double min, double max) {
-    const toml::node* node = take(key);
-    if (!node) return;
-    const auto v = node->value<double>();
-    if (!v || !std::isfinite(*v)) fail(key, "must be a number");
-    if (*v < min || *v > max) fail(key, "= " + std::to_string(*v) + " must lie in [" + std::to_string(min) + ", " + std::to_string(max) + "]");
-    into = *v;
-  }
-  void integer(std::string_view key, int& into, int min, int max) {
-    const toml::node* node = take(key);
-    if (!node) return;
-    if (!node->is_integer()) fail(key, "must be an integer");
-    const auto v = **node->as_integer();
-    if (v < min || v > max) fail(key, "= " + std::to_string(v) + " must lie in [" + std::to_string(min) + ", " + std::to_string(max) + "]");
-    into = static_cast<int>(v);
-  }
-  void string(std::string_view key, std::string& into) {
-    const toml::node* node = take(key);
-    if (!node) return;
-    if (!node->is_string()) fail(key, "must be a string");
-    into = **node->as_string();
-    if (into.empty()) fail(key, "must not be empty");
-  }
-  /// An array of [nm, value] rows, nm strictly ascending, values in [min, max].
-  void spectrum(std::string_view key, SpectrumTable& into, double min, double max) {
-    const toml::node* node = take(key);
-    if (!node) return;
-    const toml::array* rows = node->as_array();
-    if (!rows || rows->size() < 2) fail(key, "must be an array of at least two [nm, value] rows");
-    into.clear();
-    for (const toml::node& row : *rows) {
-      const toml::array* pair = row.as_array();
-      if (!pair || pair->size() != 2 || !(*pair)[0].value<double>() || !(*pair)[1].value<double>())
-        fail(key, "must be an array of [nm, value] rows");
-      const double nm = *(*pair)[0].value<double>(), v = *(*pair)[1].value<double>();
-      if (!into.empty() && !(nm > into.back().first)) fail(key, "wavelengths must ascend (" + std::to_string(nm) + " nm after " + std::to_string(into.back().first) + ")");
-      if (!(v >= min && v <= max)) fail(key, "value " + std::to_string(v) + " at " + std::to_string(nm) + " nm must lie in [" + std::to_string(min) + ", " + std::to_string(max) + "]");
-      into.emplace_back(nm, v);
-    }
-  }
-  [[nodiscard]] bool has(std::string_view key) const { return table_ && table_->get(key); }
-  [[nodiscard]] Table child(std::string_view key) {
-    const toml::node* node = take(key);
-    if (node && !node->is_table()) fail(key, "must be a table");
-    return Table(node ? node->as_table() : nullptr, qualified(key));
-  }
-  [[nodiscard]] std::vector<Table> tables(std::string_view key) {
-    std::vector<Table> out;
-    const toml::node* node = take(key);
-    if (!node) return out;
-    const toml::array* array = node->as_array();
-    if (!array) fail(key, "must be an array of tables ([[" + qualified(key) + "]])");
-    for (std::size_t i = 0; i < array->size(); ++i) {
-      const toml::table* t = (*array)[i].as_table();
-      if (!t) fail(key, "must be an array of tables");
-      out.emplace_back(t, qualified(key) + "[" + std::to_string(i) + "]");
-    }
-    return out;
-  }
-  void refuseUnknownKeys() const {
-    if (!table_) return;
-    for (const auto& [key, node] : *table_)
-      if (!used_.count(std::string(key.str()))) fail(key.str(), "is not a known key (a typo?)");
-  }
-  [[noreturn]] void fail(std::string_view key, const std::string& why) const {
-    throw ConfigProblem{qualified(key) + ": " + why};
-  }
-
-private:
-  const toml::node* take(std::string_view key) {
-    used_.insert(std::string(key));
-    return table_ ? table_->get(key) : nullptr;
-  }
-  [[nodiscard]] std::string qualified(std::string_view key) const {
-    return path_.empty() ? std::string(key) : path_ + "." + std::string(key);
-  }
-  const toml::table* table_;
-  std::string path_;
-  std::set<std::string> used_;
-};
+/// An array of [nm, value] rows, nm strictly ascending, values in [min, max].
+void spectrum(Table& t, std::string_view key, SpectrumTable& into, double min, double max) {
+  const auto rows = t.rows(key, toml_reader::RowRule{min, max, "", 2});
+  if (!rows) return;
+  into.clear();
+  for (const toml_reader::Row& r : *rows) into.emplace_back(r.nm, r.value);
+}
 
 constexpr double kNoLimit = 1e9;
 
@@ -116,17 +36,10 @@ Result<int> RigConfig::slotForExcitation(double excitationNm, double filterMinNm
 
 Result<RigConfig> parseRigConfig(std::string_view text, std::string_view sourceName) {
   const std::string source(sourceName);
-  toml::table root;
-  try {
-    root = toml::parse(text, sourceName);
-  } catch (const toml::parse_error& e) {
-    std::ostringstream msg;
-    msg << "line " << e.source().begin.line << ", column " << e.source().begin.column << ": " << e.description();
-    return Error{ErrorCode::kConfig, source, msg.str()};
-  }
   RigConfig c;
   try {
-    Table top(&root, "");
+    const toml::table root = toml_reader::parse(text, source);
+    Table top(root, source);
     Table g = top.child("geometry");
     g.number("sphere_radius_mm", c.geometry.sphereRadiusMm, 1, 1000);
     g.number("camera_distance_mm", c.geometry.cameraDistanceMm, 10, 100000);
@@ -203,18 +116,18 @@ Result<RigConfig> parseRigConfig(std::string_view text, std::string_view sourceN
       b.refuseUnknownKeys();
       if (!(f->maxNm >= f->minNm)) b.fail("max_nm", "must not be below min_nm");
     }
-    sp.spectrum("source", c.spectral.source, 0, 1e9);
-    sp.spectrum("camera_qe", c.spectral.cameraQe, 0, 1);
+    spectrum(sp, "source", c.spectral.source, 0, 1e9);
+    spectrum(sp, "camera_qe", c.spectral.cameraQe, 0, 1);
     sp.refuseUnknownKeys();
 
     Table ct = top.child("calibration_target");
     ct.string("name", c.calibrationTarget.name);
     ct.number("reflectance", c.calibrationTarget.reflectance, 0.01, 1.2);
-    ct.spectrum("reflectance_spectrum", c.calibrationTarget.reflectanceSpectrum, 0.01, 1.2);
+    spectrum(ct, "reflectance_spectrum", c.calibrationTarget.reflectanceSpectrum, 0.01, 1.2);
     ct.refuseUnknownKeys();
     top.refuseUnknownKeys();
-  } catch (const ConfigProblem& p) {
-    return Error{ErrorCode::kConfig, source, p.message};
+  } catch (const toml_reader::Problem& p) {
+    return Error{ErrorCode::kConfig, source, p.text()};
   }
   return c;
 }

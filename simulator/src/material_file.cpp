@@ -12,7 +12,8 @@
 #include <sstream>
 #include <utility>
 
-#include <toml++/toml.h>
+#include "brrdf/core/error.hpp"
+#include "brrdf/hal/strict_toml.hpp"
 
 #ifndef BRRDF_MATERIALS_DIR
 #define BRRDF_MATERIALS_DIR "simulator/materials"
@@ -22,28 +23,8 @@ namespace brrdf::sim {
 
 namespace {
 
-std::string formatNumber(double v) {
-  char buffer[32];
-  std::snprintf(buffer, sizeof buffer, "%.6g", v);
-  return buffer;
-}
-
-std::size_t editDistance(std::string_view a, std::string_view b) {
-  std::vector<std::size_t> row(b.size() + 1);
-  for (std::size_t j = 0; j <= b.size(); ++j) row[j] = j;
-  for (std::size_t i = 1; i <= a.size(); ++i) {
-    std::size_t diagonal = row[0];
-    row[0] = i;
-    for (std::size_t j = 1; j <= b.size(); ++j) {
-      const std::size_t up = row[j];
-      const auto same = std::tolower(static_cast<unsigned char>(a[i - 1])) ==
-                        std::tolower(static_cast<unsigned char>(b[j - 1]));
-      row[j] = std::min({row[j] + 1, row[j - 1] + 1, diagonal + (same ? 0 : 1)});
-      diagonal = up;
-    }
-  }
-  return row[b.size()];
-}
+using toml_reader::formatNumber;
+using Need = toml_reader::Table::Need;
 
 /// What a spectrum field means physically, for its default extrapolation and range checks.
 struct SpectrumKind {
@@ -56,29 +37,53 @@ constexpr SpectrumKind kReflectance{"a reflectance", 0.0, 1.0, true};
 constexpr SpectrumKind kAbsorption{"an absorbed fraction", 0.0, 1.0, false};
 constexpr SpectrumKind kEmission{"an emission spectrum", 0.0, INFINITY, false};
 
+/// A named mix component's file is itself a mix (refused where it is named, before anything it
+/// names is loaded: a file naming itself must not recurse).
+struct NestedMix {};
+
+std::string readText(const std::filesystem::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw MaterialError(path.string(), "(file)", "cannot be opened for reading");
+  std::ostringstream text;
+  text << in.rdbuf();
+  return text.str();
+}
+
+/// A problem of the strict reader in a material file's words: "file:line: key = value: reason",
+/// an unknown key with its nearest known key and all the keys allowed there.
+MaterialError materialError(const toml_reader::Problem& p) {
+  using Kind = toml_reader::Problem::Kind;
+  if (p.kind == Kind::kSyntax)
+    return MaterialError(p.source + ":" + std::to_string(p.line) + ":" + std::to_string(p.column), "TOML syntax", p.reason);
+  const std::string where = p.line > 0 ? p.source + ":" + std::to_string(p.line) : p.source;
+  if (p.kind != Kind::kUnknownKey) return MaterialError(where, p.path(), p.reason, p.value);
+  std::string reason = "unknown key";
+  if (!p.suggestion.empty()) reason.append(" (did you mean '").append(p.suggestion).append("'?)");
+  reason.append("; allowed here: ");
+  for (std::size_t i = 0; i < p.known.size(); ++i) reason.append(i ? ", " : "").append(p.known[i]);
+  return MaterialError(where, p.key, reason);
+}
+
 /// One parse: the source name for messages, the line of every field path, the search path for
 /// named components.
 class Parser {
 public:
-  Parser(std::string source, std::filesystem::path libraryDir)
-      : source_(std::move(source)), libraryDir_(std::move(libraryDir)) {}
+  Parser(std::string source, std::filesystem::path libraryDir, bool componentOnly = false)
+      : source_(std::move(source)), libraryDir_(std::move(libraryDir)), componentOnly_(componentOnly) {}
 
   Material parseDocument(std::string_view text) {
-    toml::table root;
     try {
-      root = toml::parse(text, source_);
-    } catch (const toml::parse_error& e) {
-      const auto& begin = e.source().begin;
-      throw MaterialError(source_ + ":" + std::to_string(begin.line) + ":" +
-                              std::to_string(begin.column),
-                          "TOML syntax", std::string(e.description()));
-    }
-    try {
+      const toml::table root = toml_reader::parse(text, source_);
       return parseRoot(root);
+    } catch (const toml_reader::Problem& p) {
+      throw materialError(p);
     } catch (const MaterialError& e) {
       // Physical checks know the field but not the line: add it from what the parse recorded.
       if (e.source() != source_) throw;
       throw MaterialError(located(e.field()), e.field(), e.reason(), e.value());
+    } catch (const InvalidInput& e) {
+      // The model's own checks (spectra, geometry) speak for the whole material.
+      throw MaterialError(source_, "(material)", e.what());
     }
   }
 
@@ -105,60 +110,19 @@ private:
     if (node.source().begin.line > 0) lines_[path] = node.source().begin.line;
   }
 
-  /// Rejects keys outside `allowed` (typos are the commonest error in hand-written files).
-  void checkKeys(const toml::table& table, const std::string& prefix,
-                 std::initializer_list<std::string_view> allowed) {
-    for (const auto& [key, node] : table) {
-      const std::string_view k = key.str();
-      if (std::find(allowed.begin(), allowed.end(), k) != allowed.end()) continue;
-      std::string suggestion;
-      std::size_t best = 3;
-      for (const std::string_view candidate : allowed) {
-        const std::size_t d = editDistance(k, candidate);
-        if (d < best) {
-          best = d;
-          suggestion = candidate;
-        }
-      }
-      std::string reason = "unknown key";
-      if (!suggestion.empty()) reason.append(" (did you mean '").append(suggestion).append("'?)");
-      reason.append("; allowed here: ");
-      bool first = true;
-      for (const std::string_view candidate : allowed) {
-        if (!first) reason.append(", ");
-        reason.append(candidate);
-        first = false;
-      }
-      fail(prefix + std::string(k), &node, reason);
+  /// `key` of `t`, a finite number, remembered for the physical checks' messages.
+  double number(toml_reader::Table& t, std::string_view key) {
+    const toml::node* node = t.node(key, Need::kRequired);
+    remember(t.qualified(key), *node);
+    return t.numberAt(*node, t.qualified(key));
+  }
+
+  /// `key` of `t` into `into` if given.
+  void optionalString(toml_reader::Table& t, std::string_view key, std::string& into) {
+    if (const toml::node* node = t.node(key)) {
+      remember(t.qualified(key), *node);
+      into = t.stringAt(*node, t.qualified(key));
     }
-  }
-
-  double number(const toml::node& node, const std::string& path) {
-    remember(path, node);
-    if (const auto v = node.value<double>(); v && node.is_number()) {
-      if (!std::isfinite(*v)) fail(path, &node, "must be finite", formatNumber(*v));
-      return *v;
-    }
-    fail(path, &node, "must be a number");
-  }
-
-  double requiredNumber(const toml::table& table, std::string_view key, const std::string& path) {
-    const toml::node* node = table.get(key);
-    if (!node) fail(path, &table, "missing (required)");
-    return number(*node, path);
-  }
-
-  std::optional<double> optionalNumber(const toml::table& table, std::string_view key,
-                                       const std::string& path) {
-    const toml::node* node = table.get(key);
-    if (!node) return std::nullopt;
-    return number(*node, path);
-  }
-
-  std::string string(const toml::node& node, const std::string& path) {
-    remember(path, node);
-    if (const auto s = node.value<std::string>(); s && node.is_string()) return *s;
-    fail(path, &node, "must be a string");
   }
 
   // ---- spectra -------------------------------------------------------------------------
@@ -166,37 +130,39 @@ private:
   /// Any spectrum form, evaluated on materialGrid().
   SampledSpectrum spectrum(const toml::node& node, const std::string& path, const SpectrumKind& kind) {
     remember(path, node);
+    const toml_reader::Table at(nullptr, path, source_);
+    const toml_reader::RowRule rule{kind.lo, kind.hi, kind.what, 2};
     const WavelengthGrid& grid = materialGrid();
     std::vector<double> values(grid.size(), 0.0);
     if (node.is_number()) {
-      std::fill(values.begin(), values.end(), number(node, path));
+      std::fill(values.begin(), values.end(), at.numberAt(node, path));
     } else if (const toml::table* t = node.as_table()) {
-      if (t->contains("table")) {
-        checkKeys(*t, path + ".", {"table", "outside"});
+      toml_reader::Table table(t, path, source_);
+      if (table.has("table")) {
+        table.allowOnly({"table", "outside"});
         bool hold = kind.holdOutside;
-        if (const toml::node* outside = t->get("outside")) {
-          const std::string mode = string(*outside, path + ".outside");
+        if (const toml::node* outside = table.node("outside")) {
+          const std::string mode = table.stringAt(*outside, path + ".outside");
           if (mode != "hold" && mode != "zero")
             fail(path + ".outside", outside, "must be \"hold\" or \"zero\"", "\"" + mode + "\"");
           hold = mode == "hold";
         }
-        const toml::array* rows = t->get("table")->as_array();
-        if (!rows) fail(path + ".table", t->get("table"), "must be a list of [nm, value] pairs");
-        tabulated(*rows, path + ".table", kind, hold, values);
+        tabulated(table.rowsAt(*table.node("table"), path + ".table", rule), hold, values);
       } else {
-        addShape(*t, path, values);
+        addShape(table, values);
       }
     } else if (const toml::array* a = node.as_array()) {
       if (a->empty()) fail(path, &node, "an empty list is not a spectrum");
       if ((*a)[0].is_array()) {
-        tabulated(*a, path, kind, kind.holdOutside, values);
+        tabulated(at.rowsAt(node, path, rule), kind.holdOutside, values);
       } else {
         for (std::size_t i = 0; i < a->size(); ++i) {
           const std::string p = path + "[" + std::to_string(i) + "]";
           const toml::table* shape = (*a)[i].as_table();
           if (!shape)
             fail(p, &(*a)[i], "a list of shapes must hold only shape tables { shape = … }");
-          addShape(*shape, p, values);
+          toml_reader::Table table(shape, p, source_);
+          addShape(table, values);
         }
       }
     } else {
@@ -204,35 +170,16 @@ private:
            "must be a number, a [[nm, value], …] table, a shape table { shape = … } or a list of "
            "shapes");
     }
+    // Shapes with extreme numbers overflow (a peak of 1e308 twice, a zero width).
+    if (!std::all_of(values.begin(), values.end(), [](double v) { return std::isfinite(v); }))
+      fail(path, &node, "evaluates to values that are not finite (the numbers are too large or too small)");
     return SampledSpectrum::onGrid(grid, std::move(values));
   }
 
-  void tabulated(const toml::array& rows, const std::string& path, const SpectrumKind& kind,
-                 bool hold, std::vector<double>& values) {
+  void tabulated(const std::vector<toml_reader::Row>& rows, bool hold, std::vector<double>& values) {
     std::vector<double> nm;
     std::vector<double> v;
-    for (std::size_t i = 0; i < rows.size(); ++i) {
-      const std::string p = path + "[" + std::to_string(i) + "]";
-      const toml::array* row = rows[i].as_array();
-      if (!row || row->size() != 2 || !(*row)[0].is_number() || !(*row)[1].is_number())
-        fail(p, &rows[i], "each row must be [wavelength in nm, value]");
-      const double l = (*row)[0].value<double>().value_or(NAN);
-      const double x = (*row)[1].value<double>().value_or(NAN);
-      const std::string shown = "[" + formatNumber(l) + ", " + formatNumber(x) + "]";
-      if (!std::isfinite(l) || !std::isfinite(x)) fail(p, &rows[i], "must be finite", shown);
-      if (!nm.empty() && !(l > nm.back()))
-        fail(p, &rows[i], "wavelengths must increase strictly down the table", shown);
-      if (!(x >= kind.lo && x <= kind.hi))
-        fail(p, &rows[i],
-             std::string(kind.what) +
-                 (std::isinf(kind.hi) ? " must be ≥ " + formatNumber(kind.lo)
-                                      : " must lie in [" + formatNumber(kind.lo) + ", " +
-                                            formatNumber(kind.hi) + "]"),
-             shown);
-      nm.push_back(l);
-      v.push_back(x);
-    }
-    if (nm.size() < 2) fail(path, nullptr, "a table needs at least two rows");
+    for (const toml_reader::Row& r : rows) nm.push_back(r.nm), v.push_back(r.value);
     const SampledSpectrum s(nm, v);
     const WavelengthGrid& grid = materialGrid();
     for (std::size_t j = 0; j < grid.size(); ++j) {
@@ -243,37 +190,39 @@ private:
     }
   }
 
-  void addShape(const toml::table& t, const std::string& path, std::vector<double>& values) {
-    const toml::node* shapeNode = t.get("shape");
-    if (!shapeNode) fail(path + ".shape", &t, "missing: a shape table needs shape = \"gaussian\", "
-                                              "\"logistic\" or \"constant\" (or use table = …)");
-    const std::string shape = string(*shapeNode, path + ".shape");
+  void addShape(toml_reader::Table& t, std::vector<double>& values) {
+    const std::string& path = t.path();
+    const toml::node* shapeNode = t.node("shape");
+    if (!shapeNode) fail(path + ".shape", t.raw(), "missing: a shape table needs shape = \"gaussian\", "
+                                                   "\"logistic\" or \"constant\" (or use table = …)");
+    const std::string shape = t.stringAt(*shapeNode, path + ".shape");
+    remember(path + ".shape", *shapeNode);
     const WavelengthGrid& grid = materialGrid();
     if (shape == "gaussian") {
-      checkKeys(t, path + ".", {"shape", "centreNm", "fwhmNm", "peak"});
-      const double centre = requiredNumber(t, "centreNm", path + ".centreNm");
-      const double fwhm = requiredNumber(t, "fwhmNm", path + ".fwhmNm");
-      const double peak = requiredNumber(t, "peak", path + ".peak");
-      if (!(fwhm > 0.0)) fail(path + ".fwhmNm", t.get("fwhmNm"), "must be > 0", formatNumber(fwhm));
+      t.allowOnly({"shape", "centreNm", "fwhmNm", "peak"});
+      const double centre = number(t, "centreNm");
+      const double fwhm = number(t, "fwhmNm");
+      const double peak = number(t, "peak");
+      if (!(fwhm > 0.0)) fail(path + ".fwhmNm", t.raw()->get("fwhmNm"), "must be > 0", formatNumber(fwhm));
       const double k = 4.0 * std::log(2.0) / (fwhm * fwhm);
       for (std::size_t j = 0; j < grid.size(); ++j) {
         const double d = grid.at(j) - centre;
         values[j] += peak * std::exp(-k * d * d);
       }
     } else if (shape == "logistic") {
-      checkKeys(t, path + ".", {"shape", "midNm", "widthNm", "low", "high"});
-      const double mid = requiredNumber(t, "midNm", path + ".midNm");
-      const double width = requiredNumber(t, "widthNm", path + ".widthNm");
-      const double low = requiredNumber(t, "low", path + ".low");
-      const double high = requiredNumber(t, "high", path + ".high");
+      t.allowOnly({"shape", "midNm", "widthNm", "low", "high"});
+      const double mid = number(t, "midNm");
+      const double width = number(t, "widthNm");
+      const double low = number(t, "low");
+      const double high = number(t, "high");
       if (!(width > 0.0))
-        fail(path + ".widthNm", t.get("widthNm"),
+        fail(path + ".widthNm", t.raw()->get("widthNm"),
              "must be > 0 (for a falling edge swap low and high)", formatNumber(width));
       for (std::size_t j = 0; j < grid.size(); ++j)
         values[j] += low + (high - low) / (1.0 + std::exp(-(grid.at(j) - mid) / width));
     } else if (shape == "constant") {
-      checkKeys(t, path + ".", {"shape", "value"});
-      const double value = requiredNumber(t, "value", path + ".value");
+      t.allowOnly({"shape", "value"});
+      const double value = number(t, "value");
       for (double& v : values) v += value;
     } else {
       fail(path + ".shape", shapeNode, "unknown shape; use \"gaussian\", \"logistic\" or \"constant\"",
@@ -283,115 +232,111 @@ private:
 
   // ---- structure -----------------------------------------------------------------------
 
-  const toml::table& requiredTable(const toml::table& parent, std::string_view key,
-                                   const std::string& path) {
-    const toml::node* node = parent.get(key);
-    if (!node) fail(path, &parent, "missing (required)");
-    remember(path, *node);
-    const toml::table* t = node->as_table();
-    if (!t) fail(path, node, "must be a table");
-    return *t;
+  /// A required child table, remembered.
+  toml_reader::Table requiredTable(toml_reader::Table& parent, std::string_view key) {
+    toml_reader::Table t = parent.child(key, Need::kRequired);
+    remember(t.path(), *t.raw());
+    return t;
   }
 
   /// body / fluorophores / coat of a component table (the root or an inline mix component).
-  MaterialComponent component(const toml::table& t, const std::string& prefix, std::string name) {
+  MaterialComponent component(toml_reader::Table& t, std::string name) {
     MaterialComponent c;
     c.name = std::move(name);
-    if (const toml::node* n = t.get("name")) c.name = string(*n, prefix + "name");
-    if (const toml::node* d = t.get("description")) c.description = string(*d, prefix + "description");
+    optionalString(t, "name", c.name);
+    optionalString(t, "description", c.description);
 
-    const toml::table& body = requiredTable(t, "body", prefix + "body");
-    checkKeys(body, prefix + "body.", {"reflectance"});
-    const toml::node* reflectance = body.get("reflectance");
-    if (!reflectance) fail(prefix + "body.reflectance", &body, "missing (required)");
-    c.reflectance = spectrum(*reflectance, prefix + "body.reflectance", kReflectance);
+    toml_reader::Table body = requiredTable(t, "body");
+    body.allowOnly({"reflectance"});
+    const toml::node* reflectance = body.node("reflectance", Need::kRequired);
+    c.reflectance = spectrum(*reflectance, body.qualified("reflectance"), kReflectance);
 
-    if (const toml::node* list = t.get("fluorophores")) {
-      const toml::array* a = list->as_array();
-      if (!a) fail(prefix + "fluorophores", list, "must be an array of tables ([[fluorophores]])");
-      for (std::size_t i = 0; i < a->size(); ++i) {
-        const std::string p = prefix + "fluorophores[" + std::to_string(i) + "]";
-        const toml::table* ft = (*a)[i].as_table();
-        if (!ft) fail(p, &(*a)[i], "must be a table");
-        remember(p, *ft);
-        checkKeys(*ft, p + ".", {"name", "absorption", "emission", "quantumYield"});
-        Fluorophore f;
-        if (const toml::node* n = ft->get("name")) f.name = string(*n, p + ".name");
-        const toml::node* absorption = ft->get("absorption");
-        if (!absorption) fail(p + ".absorption", ft, "missing (required)");
-        f.absorption = spectrum(*absorption, p + ".absorption", kAbsorption);
-        const toml::node* emission = ft->get("emission");
-        if (!emission) fail(p + ".emission", ft, "missing (required)");
-        f.emission = spectrum(*emission, p + ".emission", kEmission);
-        f.quantumYield = requiredNumber(*ft, "quantumYield", p + ".quantumYield");
-        c.fluorophores.push_back(std::move(f));
-      }
+    for (toml_reader::Table& ft : t.tables("fluorophores")) {
+      const std::string& p = ft.path();
+      remember(p, *ft.raw());
+      ft.allowOnly({"name", "absorption", "emission", "quantumYield"});
+      Fluorophore f;
+      optionalString(ft, "name", f.name);
+      f.absorption = spectrum(*ft.node("absorption", Need::kRequired), p + ".absorption", kAbsorption);
+      f.emission = spectrum(*ft.node("emission", Need::kRequired), p + ".emission", kEmission);
+      f.quantumYield = number(ft, "quantumYield");
+      c.fluorophores.push_back(std::move(f));
     }
 
-    if (t.contains("coat")) {
-      const toml::table& coat = requiredTable(t, "coat", prefix + "coat");
-      checkKeys(coat, prefix + "coat.", {"roughness", "ior"});
+    if (t.has("coat")) {
+      toml_reader::Table coat = requiredTable(t, "coat");
+      coat.allowOnly({"roughness", "ior"});
       ClearCoat cc;
-      cc.roughness = requiredNumber(coat, "roughness", prefix + "coat.roughness");
-      cc.ior = requiredNumber(coat, "ior", prefix + "coat.ior");
+      cc.roughness = number(coat, "roughness");
+      cc.ior = number(coat, "ior");
       c.coat = cc;
     }
-    validateComponent(c, source_, prefix);
+    // validateComponent wants the prefix of the component's keys: "" or "mix.first.".
+    validateComponent(c, source_, t.path().empty() ? std::string() : t.path() + ".");
     return c;
   }
 
   /// A mix component: a library name or an inline component table (no nested mix).
-  MaterialComponent mixComponent(const toml::table& mix, std::string_view key) {
-    const std::string path = "mix." + std::string(key);
-    const toml::node* node = mix.get(key);
-    if (!node) fail(path, &mix, "missing (required)");
+  MaterialComponent mixComponent(toml_reader::Table& mix, std::string_view key) {
+    const std::string path = mix.qualified(key);
+    const toml::node* node = mix.node(key, Need::kRequired);
     remember(path, *node);
     if (node->is_string()) {
-      const std::string name = string(*node, path);
+      const std::string name = mix.stringAt(*node, path);
+      // A name is a file stem next to this file or in the library, never a path elsewhere.
+      if (name.empty() || name.front() == '.' || name.find_first_of(std::string_view("/\\\0", 3)) != std::string::npos)
+        fail(path, node, "a material name is a file stem: not empty, no '/', no leading '.'", "\"" + name + "\"");
+      // exists() without an error_code throws on a name the file system refuses (too long).
+      const auto present = [](const std::filesystem::path& f) {
+        std::error_code error;
+        return std::filesystem::is_regular_file(f, error);
+      };
       std::filesystem::path file = libraryDir_ / (name + ".toml");
-      if (!std::filesystem::exists(file)) file = defaultMaterialsDir() / (name + ".toml");
-      if (!std::filesystem::exists(file))
+      if (!present(file)) file = defaultMaterialsDir() / (name + ".toml");
+      if (!present(file))
         fail(path, node, "no material of that name next to this file or in the library",
              "\"" + name + "\"");
-      Material m = loadMaterialFile(file);
-      if (m.isMix()) fail(path, node, "a mix component cannot itself be a mix", "\"" + name + "\"");
-      return m.component(0);
+      try {
+        Parser component(file.string(), file.parent_path(), true);
+        return component.parseDocument(readText(file)).component(0);
+      } catch (const NestedMix&) {
+        fail(path, node, "a mix component cannot itself be a mix", "\"" + name + "\"");
+      }
     }
     const toml::table* t = node->as_table();
     if (!t) fail(path, node, "must be a material name or an inline material table");
-    checkKeys(*t, path + ".", {"name", "description", "body", "fluorophores", "coat"});
-    return component(*t, path + ".", source_ + "/" + std::string(key));
+    toml_reader::Table inline_(t, path, source_);
+    inline_.allowOnly({"name", "description", "body", "fluorophores", "coat"});
+    return component(inline_, source_ + "/" + std::string(key));
   }
 
   Material parseRoot(const toml::table& root) {
-    checkKeys(root, "", {"name", "description", "body", "fluorophores", "coat", "mix"});
+    toml_reader::Table top(root, source_);
+    top.allowOnly({"name", "description", "body", "fluorophores", "coat", "mix"});
     const std::string stem = std::filesystem::path(source_).stem().string();
-    const toml::node* mixNode = root.get("mix");
-    if (!mixNode) return build([&] { return Material(component(root, "", stem)); });
+    if (!top.has("mix")) return build([&] { return Material(component(top, stem)); });
+    if (componentOnly_) throw NestedMix{};
 
-    const toml::table& mix = requiredTable(root, "mix", "mix");
-    checkKeys(mix, "mix.",
-              {"first", "second", "fraction", "grazingFraction", "exponent", "speckleSize"});
+    toml_reader::Table mix = requiredTable(top, "mix");
+    mix.allowOnly({"first", "second", "fraction", "grazingFraction", "exponent", "speckleSize"});
     MaterialComponent ground;
-    if (mix.contains("first")) {
+    if (mix.has("first")) {
       for (const std::string_view own : {"body", "fluorophores", "coat"})
-        if (root.contains(own))
-          fail(std::string(own), root.get(own),
-               "mix.first names the ground material; remove this key or mix.first");
+        if (top.has(own)) top.fail(own, "mix.first names the ground material; remove this key or mix.first");
       ground = mixComponent(mix, "first");
       ground.name = stem;
       ground.description.clear();
     } else {
-      ground = component(root, "", stem);
+      ground = component(top, stem);
     }
-    if (const toml::node* n = root.get("name")) ground.name = string(*n, "name");
-    if (const toml::node* d = root.get("description")) ground.description = string(*d, "description");
+    optionalString(top, "name", ground.name);
+    optionalString(top, "description", ground.description);
     MaterialComponent speckles = mixComponent(mix, "second");
     SpeckleMix m;
-    m.fraction = requiredNumber(mix, "fraction", "mix.fraction");
-    m.grazingFraction = requiredNumber(mix, "grazingFraction", "mix.grazingFraction");
-    m.exponent = requiredNumber(mix, "exponent", "mix.exponent");
-    if (const auto size = optionalNumber(mix, "speckleSize", "mix.speckleSize")) m.speckleSize = *size;
+    m.fraction = number(mix, "fraction");
+    m.grazingFraction = number(mix, "grazingFraction");
+    m.exponent = number(mix, "exponent");
+    if (mix.has("speckleSize")) m.speckleSize = number(mix, "speckleSize");
     validateMix(m, source_);
     return build([&] { return Material(std::move(ground), std::move(speckles), m); });
   }
@@ -409,6 +354,7 @@ private:
 
   std::string source_;
   std::filesystem::path libraryDir_;
+  bool componentOnly_;
   std::map<std::string, std::uint32_t> lines_;
 };
 
@@ -432,11 +378,7 @@ Material parseMaterial(std::string_view toml, std::string_view sourceName,
 }
 
 Material loadMaterialFile(const std::filesystem::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw MaterialError(path.string(), "(file)", "cannot be opened for reading");
-  std::ostringstream text;
-  text << in.rdbuf();
-  return parseMaterial(text.str(), path.string(), path.parent_path());
+  return parseMaterial(readText(path), path.string(), path.parent_path());
 }
 
 Material loadMaterial(std::string_view nameOrPath, const std::filesystem::path& libraryDir) {
@@ -445,7 +387,8 @@ Material loadMaterial(std::string_view nameOrPath, const std::filesystem::path& 
                       (s.size() > 5 && s.compare(s.size() - 5, 5, ".toml") == 0);
   if (isPath) return loadMaterialFile(s);
   const std::filesystem::path file = libraryDir / (s + ".toml");
-  if (!std::filesystem::exists(file)) {
+  std::error_code error;  // a name the file system refuses (too long) is a name not found
+  if (!std::filesystem::exists(file, error)) {
     std::string names;
     for (const std::string& n : listMaterials(libraryDir)) {
       if (!names.empty()) names.append(", ");

@@ -6,7 +6,7 @@
 #include <set>
 #include <sstream>
 
-#include <toml++/toml.h>
+#include "brrdf/hal/strict_toml.hpp"
 
 namespace brrdf::sim {
 
@@ -90,206 +90,128 @@ void SimRigConfig::validate() const {
 // ---------------------------------------------------------------------------------------------
 namespace {
 
-/// Reads one TOML table, remembering which keys were used so leftovers (typos) are refused.
-class Section {
-public:
-  Section(const toml::table* table, std::string path, std::string source)
-      : table_(table), path_(std::move(path)), source_(std::move(source)) {}
+using toml_reader::Table;
 
-  template <typename T>
-  void read(std::string_view key, T& into) {
-    used_.insert(std::string(key));
-    if (!table_) return;
-    const toml::node* node = table_->get(key);
-    if (!node) return;
-    if constexpr (std::is_same_v<T, std::string>) {
-      if (!node->is_string()) fail(key, "must be a string");
-      into = **node->as_string();
-    } else if constexpr (std::is_same_v<T, std::filesystem::path>) {
-      if (!node->is_string()) fail(key, "must be a string");
-      into = std::filesystem::path(**node->as_string());
-    } else if constexpr (std::is_integral_v<T>) {
-      if (!node->is_integer()) fail(key, "must be an integer");
-      into = static_cast<T>(**node->as_integer());
-    } else {
-      const auto v = node->value<double>();  // integers are accepted where reals are expected
-      if (!v) fail(key, "must be a number");
-      if (!std::isfinite(*v)) fail(key, "must be finite");
-      into = *v;
-    }
-  }
+/// A spectrum as [[nm, value], …], values within [min, max].
+void readSpectrum(Table& t, std::string_view key, SampledSpectrum& into, double min, double max) {
+  const auto rows = t.rows(key, toml_reader::RowRule{min, max, "", 2});
+  if (!rows) return;
+  std::vector<double> nm, values;
+  for (const toml_reader::Row& r : *rows) nm.push_back(r.nm), values.push_back(r.value);
+  into = SampledSpectrum(std::move(nm), std::move(values));  // cannot throw: the rows were checked
+}
 
-  /// A spectrum as [[nm, value], …].
-  void readSpectrum(std::string_view key, SampledSpectrum& into) {
-    used_.insert(std::string(key));
-    if (!table_) return;
-    const toml::node* node = table_->get(key);
-    if (!node) return;
-    const toml::array* rows = node->as_array();
-    if (!rows) fail(key, "must be an array of [nm, value] pairs");
-    std::vector<double> nm, values;
-    for (const toml::node& row : *rows) {
-      const toml::array* pair = row.as_array();
-      if (!pair || pair->size() != 2 || !(*pair)[0].value<double>() || !(*pair)[1].value<double>())
-        fail(key, "must be an array of [nm, value] pairs");
-      nm.push_back(*(*pair)[0].value<double>());
-      values.push_back(*(*pair)[1].value<double>());
-    }
-    try {
-      into = SampledSpectrum(std::move(nm), std::move(values));
-    } catch (const std::exception& e) {
-      fail(key, e.what());
-    }
-  }
-
-  [[nodiscard]] Section child(std::string_view key) {
-    used_.insert(std::string(key));
-    const toml::table* sub = table_ ? table_->get_as<toml::table>(key) : nullptr;
-    if (table_ && table_->get(key) && !sub) fail(key, "must be a table");
-    return Section(sub, path_.empty() ? std::string(key) : path_ + "." + std::string(key), source_);
-  }
-
-  [[nodiscard]] const toml::array* array(std::string_view key) {
-    used_.insert(std::string(key));
-    if (!table_ || !table_->get(key)) return nullptr;
-    const toml::array* a = table_->get_as<toml::array>(key);
-    if (!a) fail(key, "must be an array");
-    return a;
-  }
-
-  void refuseUnknownKeys() const {
-    if (!table_) return;
-    for (const auto& [key, node] : *table_)
-      if (!used_.count(std::string(key.str())))
-        fail(key.str(), "is not a known key here (a typo?)");
-  }
-
-  [[noreturn]] void fail(std::string_view key, const std::string& why) const {
-    throw RigConfigError(source_ + ": " + (path_.empty() ? "" : path_ + ".") + std::string(key) +
-                         ": " + why);
-  }
-
-  [[nodiscard]] const std::string& source() const { return source_; }
-  [[nodiscard]] const std::string& path() const { return path_; }
-
-private:
-  const toml::table* table_;
-  std::string path_;
-  std::string source_;
-  std::set<std::string> used_;
-};
-
-void readFilter(Section s, TunableFilterConfig& f) {
-  s.read("min_nm", f.minNm);
-  s.read("max_nm", f.maxNm);
-  s.read("fwhm_at_min_nm", f.fwhmAtMinNm);
-  s.read("fwhm_at_max_nm", f.fwhmAtMaxNm);
-  s.read("peak_transmission", f.peakTransmission);
-  s.read("leakage", f.leakage);
-  s.read("settle_min_s", f.settleMinS);
-  s.read("settle_max_s", f.settleMaxS);
+void readFilter(Table s, TunableFilterConfig& f) {
+  s.number("min_nm", f.minNm);
+  s.number("max_nm", f.maxNm);
+  s.number("fwhm_at_min_nm", f.fwhmAtMinNm);
+  s.number("fwhm_at_max_nm", f.fwhmAtMaxNm);
+  s.number("peak_transmission", f.peakTransmission);
+  s.number("leakage", f.leakage);
+  s.number("settle_min_s", f.settleMinS);
+  s.number("settle_max_s", f.settleMaxS);
   s.refuseUnknownKeys();
+}
+
+/// The sections of the file into `c` (defaults where a key is absent).
+void readSections(const toml::table& root, const std::string& source, SimRigConfig& c) {
+  Table top(root, source);
+
+  Table g = top.child("geometry");
+  double cameraDistanceMm = c.geometry.sphereCentreMm.z();
+  g.number("sphere_radius_mm", c.geometry.sphereRadiusMm);
+  g.number("camera_distance_mm", cameraDistanceMm);
+  g.number("light_distance_mm", c.geometry.lightDistanceMm);
+  g.number("light_elevation_deg", c.geometry.lightElevationDeg);
+  const bool focalGiven = g.number("focal_px", c.geometry.camera.focalPx);
+  g.refuseUnknownKeys();
+  c.geometry.sphereCentreMm.z() = cameraDistanceMm;
+
+  Table cam = top.child("camera");
+  // At least a pixel (resizedTo below refuses less), at most 2^16 on a side.
+  cam.integer("width_px", c.sensor.widthPx, 1, 1 << 16);
+  cam.integer("height_px", c.sensor.heightPx, 1, 1 << 16);
+  cam.number("conversion_gain_dn_per_electron", c.sensor.conversionGainDnPerElectron);
+  cam.number("read_noise_dn", c.sensor.readNoiseDn);
+  cam.number("dark_current_e_per_s", c.sensor.darkCurrentEPerS);
+  cam.number("full_well_electrons", c.sensor.fullWellElectrons);
+  cam.number("black_level_dn", c.sensor.blackLevelDn);
+  cam.number("readout_s", c.sensor.readoutS);
+  cam.number("prnu_rms", c.sensor.prnuRms);
+  cam.number("vignetting_at_corner", c.sensor.vignettingAtCorner);
+  readSpectrum(cam, "quantum_efficiency", c.sensor.quantumEfficiency, 0, 1);
+  cam.refuseUnknownKeys();
+  // The image is the sensor: intrinsics follow its size, and the focal length scales with the
+  // width (unless given) so a reduced-resolution rig sees the same scene.
+  {
+    const double focalPx = c.geometry.camera.focalPx;
+    c.geometry.camera = c.geometry.camera.resizedTo(c.sensor.widthPx, c.sensor.heightPx);
+    if (focalGiven) c.geometry.camera.focalPx = focalPx;
+  }
+
+  Table src = top.child("source");
+  readSpectrum(src, "xenon_spectrum", c.xenonSpectrum, 0, toml_reader::kAny);
+  src.number("electrons_per_s_per_unit", c.electronsPerSPerUnit);
+  src.refuseUnknownKeys();
+
+  readFilter(top.child("illumination_filter"), c.illuminationFilter);
+  readFilter(top.child("detection_filter"), c.detectionFilter);
+
+  if (top.has("leds")) {
+    c.leds.clear();
+    for (Table& s : top.tables("leds")) {
+      LedConfig led;
+      s.integer("slot", led.slot);
+      s.number("peak_nm", led.peakNm);
+      s.number("fwhm_nm", led.fwhmNm);
+      s.number("relative_power", led.relativePower);
+      s.refuseUnknownKeys();
+      c.leds.push_back(led);
+    }
+  }
+
+  Table tt = top.child("turntable");
+  tt.number("min_deg", c.turntable.minDeg);
+  tt.number("max_deg", c.turntable.maxDeg);
+  tt.number("home_deg", c.turntable.homeDeg);
+  tt.number("initial_deg", c.turntable.initialDeg);
+  tt.number("max_speed_deg_per_s", c.turntable.maxSpeedDegS);
+  tt.number("home_speed_deg_per_s", c.turntable.homeSpeedDegS);
+  tt.number("home_accel_deg_per_s2", c.turntable.homeAccelDegS2);
+  tt.refuseUnknownKeys();
+
+  Table w = top.child("wheel");
+  w.integer("slots", c.wheel.slotCount);
+  w.integer("open_slot", c.wheel.openSlot);
+  w.number("slot_move_s_fast", c.wheel.slotMoveSFast);
+  w.number("slot_move_s_slow", c.wheel.slotMoveSSlow);
+  w.refuseUnknownKeys();
+
+  Table p = top.child("ports");
+  p.integer("modbus_tcp", c.ports.modbusTcp, 0, 65535);
+  p.integer("illumination_filter_tcp", c.ports.illuminationFilterTcp, 0, 65535);
+  p.integer("detection_filter_tcp", c.ports.detectionFilterTcp, 0, 65535);
+  p.integer("wheel_tcp", c.ports.wheelTcp, 0, 65535);
+  p.string("camera_interface", c.ports.cameraInterface);
+  std::string ptyLinkDir = c.ports.ptyLinkDir.string();
+  if (p.string("pty_link_dir", ptyLinkDir, Table::Empty::kAllowed)) c.ports.ptyLinkDir = ptyLinkDir;
+  p.refuseUnknownKeys();
+
+  top.refuseUnknownKeys();
 }
 
 }  // namespace
 
 SimRigConfig parseSimRigConfig(std::string_view text, std::string_view sourceName) {
   const std::string source(sourceName);
-  toml::table root;
-  try {
-    root = toml::parse(text, sourceName);
-  } catch (const toml::parse_error& e) {
-    std::ostringstream msg;
-    msg << source << ":" << e.source().begin.line << ":" << e.source().begin.column << ": "
-        << e.description();
-    throw RigConfigError(msg.str());
-  }
   SimRigConfig c = SimRigConfig::defaults();
-  Section top(&root, "", source);
-
-  Section g = top.child("geometry");
-  double cameraDistanceMm = c.geometry.sphereCentreMm.z();
-  g.read("sphere_radius_mm", c.geometry.sphereRadiusMm);
-  g.read("camera_distance_mm", cameraDistanceMm);
-  g.read("light_distance_mm", c.geometry.lightDistanceMm);
-  g.read("light_elevation_deg", c.geometry.lightElevationDeg);
-  g.read("focal_px", c.geometry.camera.focalPx);
-  g.refuseUnknownKeys();
-  c.geometry.sphereCentreMm.z() = cameraDistanceMm;
-
-  Section cam = top.child("camera");
-  cam.read("width_px", c.sensor.widthPx);
-  cam.read("height_px", c.sensor.heightPx);
-  cam.read("conversion_gain_dn_per_electron", c.sensor.conversionGainDnPerElectron);
-  cam.read("read_noise_dn", c.sensor.readNoiseDn);
-  cam.read("dark_current_e_per_s", c.sensor.darkCurrentEPerS);
-  cam.read("full_well_electrons", c.sensor.fullWellElectrons);
-  cam.read("black_level_dn", c.sensor.blackLevelDn);
-  cam.read("readout_s", c.sensor.readoutS);
-  cam.read("prnu_rms", c.sensor.prnuRms);
-  cam.read("vignetting_at_corner", c.sensor.vignettingAtCorner);
-  cam.readSpectrum("quantum_efficiency", c.sensor.quantumEfficiency);
-  cam.refuseUnknownKeys();
-  // The image is the sensor: intrinsics follow its size, and the focal length scales with the
-  // width (unless given) so a reduced-resolution rig sees the same scene.
-  {
-    const double focalPx = c.geometry.camera.focalPx;
-    const bool focalGiven = root["geometry"]["focal_px"].is_value();
-    c.geometry.camera = c.geometry.camera.resizedTo(c.sensor.widthPx, c.sensor.heightPx);
-    if (focalGiven) c.geometry.camera.focalPx = focalPx;
+  try {
+    readSections(toml_reader::parse(text, source), source, c);
+  } catch (const toml_reader::Problem& p) {
+    if (p.kind == toml_reader::Problem::Kind::kSyntax)
+      throw RigConfigError(source + ":" + std::to_string(p.line) + ":" + std::to_string(p.column) + ": " + p.reason);
+    throw RigConfigError(source + ": " + p.text());
   }
-
-  Section src = top.child("source");
-  src.readSpectrum("xenon_spectrum", c.xenonSpectrum);
-  src.read("electrons_per_s_per_unit", c.electronsPerSPerUnit);
-  src.refuseUnknownKeys();
-
-  readFilter(top.child("illumination_filter"), c.illuminationFilter);
-  readFilter(top.child("detection_filter"), c.detectionFilter);
-
-  if (const toml::array* leds = top.array("leds")) {
-    c.leds.clear();
-    for (std::size_t i = 0; i < leds->size(); ++i) {
-      const toml::table* t = (*leds)[i].as_table();
-      if (!t) top.fail("leds", "entries must be tables ([[leds]])");
-      Section s(t, "leds[" + std::to_string(i) + "]", source);
-      LedConfig led;
-      s.read("slot", led.slot);
-      s.read("peak_nm", led.peakNm);
-      s.read("fwhm_nm", led.fwhmNm);
-      s.read("relative_power", led.relativePower);
-      s.refuseUnknownKeys();
-      c.leds.push_back(led);
-    }
-  }
-
-  Section tt = top.child("turntable");
-  tt.read("min_deg", c.turntable.minDeg);
-  tt.read("max_deg", c.turntable.maxDeg);
-  tt.read("home_deg", c.turntable.homeDeg);
-  tt.read("initial_deg", c.turntable.initialDeg);
-  tt.read("max_speed_deg_per_s", c.turntable.maxSpeedDegS);
-  tt.read("home_speed_deg_per_s", c.turntable.homeSpeedDegS);
-  tt.read("home_accel_deg_per_s2", c.turntable.homeAccelDegS2);
-  tt.refuseUnknownKeys();
-
-  Section w = top.child("wheel");
-  w.read("slots", c.wheel.slotCount);
-  w.read("open_slot", c.wheel.openSlot);
-  w.read("slot_move_s_fast", c.wheel.slotMoveSFast);
-  w.read("slot_move_s_slow", c.wheel.slotMoveSSlow);
-  w.refuseUnknownKeys();
-
-  Section p = top.child("ports");
-  p.read("modbus_tcp", c.ports.modbusTcp);
-  p.read("illumination_filter_tcp", c.ports.illuminationFilterTcp);
-  p.read("detection_filter_tcp", c.ports.detectionFilterTcp);
-  p.read("wheel_tcp", c.ports.wheelTcp);
-  p.read("camera_interface", c.ports.cameraInterface);
-  p.read("pty_link_dir", c.ports.ptyLinkDir);
-  p.refuseUnknownKeys();
-
-  top.refuseUnknownKeys();
   try {
     c.validate();
   } catch (const RigConfigError& e) {

@@ -158,3 +158,26 @@ TEST_CASE("[spectral] and [calibration_target]: the transmission curves a calibr
   CHECK_THAT(error("[spectral.illumination_filter]\nleakge = 1e-3\n"), Contains("spectral.illumination_filter.leakge: is not a known key"));
   CHECK_THAT(error("[calibration_target]\nreflectance = 2\n"), Contains("calibration_target.reflectance"));
 }
+
+TEST_CASE("the rig config is as strict as every reader: no NaN or infinity, no deep nesting, no key both a table and a value",
+          "[hal][rig-config][bad-input]") {
+  const auto error = [](const std::string& toml) {
+    const Result<RigConfig> r = parseRigConfig(toml, "rig.toml");
+    return r.ok() ? std::string("(parsed)") : r.error().what();
+  };
+  CHECK_THAT(error("[geometry]\nsphere_radius_mm = nan\n"), Contains("geometry.sphere_radius_mm: = nan must be finite"));
+  CHECK_THAT(error("[turntable]\nspeed_deg_per_s = inf\n"), Contains("turntable.speed_deg_per_s: = inf must be finite"));
+  // A spectrum's wavelengths were not checked for finiteness in the first row, nor infinity after it.
+  CHECK_THAT(error("[spectral]\nsource = [[nan, 1], [500, 1]]\n"), Contains("spectral.source: must be finite (row 0"));
+  CHECK_THAT(error("[spectral]\nsource = [[400, 1], [inf, 1]]\n"), Contains("spectral.source: must be finite (row 1"));
+  CHECK_THAT(error("[spectral]\nsource = [[400, 1], [500, true]]\n"), Contains("each row must be [wavelength in nm, value]"));
+  CHECK_THAT(error("[led_wheel]\nopen_slot = 9223372036854775807\n"), Contains("led_wheel.open_slot: = 9223372036854775807 must lie in [1, 12]"));
+  CHECK_THAT(error("[camera]\nuri = \"gige://x\"\n[camera.uri]\nx = 1\n"), Contains("rig.toml: configuration error: line 3"));
+  // toml++ builds and frees nested tables recursively: this deep would overflow the stack.
+  std::string deep;
+  for (int i = 0; i < 200000; ++i) deep += "a.";
+  CHECK_THAT(error(deep + "a = 1\n"), Contains("nested more than 128 levels deep"));
+  CHECK_THAT(error(std::string(300, '[')), Contains("nested more than 128 levels deep"));
+  // The nearest known key is suggested.
+  CHECK_THAT(error("[camera]\nuir = \"gige://x\"\n"), Contains("camera.uir: is not a known key (did you mean 'uri'?)"));
+}

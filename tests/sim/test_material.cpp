@@ -9,6 +9,7 @@
 #include <random>
 #include <sstream>
 #include <string>
+#include <unistd.h>
 
 #include "brrdf/core/colour.hpp"
 #include "brrdf/sim/material.hpp"
@@ -489,4 +490,46 @@ TEST_CASE("the speckle texture is fixed to the sphere and covers the visible fra
   const Eigen::Vector3d p(0.6, 0.0, 0.8);
   if (speckled.showsSpeckles(p, 1.0)) CHECK(speckled.showsSpeckles(p, 0.1));
   CHECK_FALSE(loadMaterial("spectralon", kLibrary).showsSpeckles(p, 0.1));
+}
+
+TEST_CASE("material files: a mix naming itself, overflowing shapes and deep nesting are MaterialErrors",
+          "[sim][material][bad-input]") {
+  // A mix whose component names the file itself loaded it again and again (a stack overflow):
+  // a named component is refused as a mix before anything it names is loaded.
+  const std::filesystem::path dir =
+      std::filesystem::temp_directory_path() / ("brrdf-material-loop-" + std::to_string(::getpid()));
+  std::filesystem::create_directories(dir);
+  for (const auto& [name, first] : {std::pair{"loop", "loop"}, std::pair{"ping", "pong"}, std::pair{"pong", "ping"}}) {
+    std::ofstream(dir / (std::string(name) + ".toml"))
+        << "[mix]\nfirst = \"" << first << "\"\nsecond = \"spectralon\"\nfraction = 0.1\ngrazingFraction = 0.5\nexponent = 2\n";
+  }
+  for (const char* name : {"loop.toml", "ping.toml"}) {
+    try {
+      (void)loadMaterialFile(dir / name);
+      FAIL("loaded a mix of itself");
+    } catch (const MaterialError& e) {
+      CHECK_THAT(e.what(), Catch::Contains("mix.first") && Catch::Contains("cannot itself be a mix"));
+    }
+  }
+  std::filesystem::remove_all(dir);
+
+  // A component name is a file stem: no path out of the library; a name too long for the file
+  // system threw std::filesystem::filesystem_error from exists().
+  const auto mixOf = [](const std::string& second) {
+    return kGoodBody + "[mix]\nsecond = \"" + second + "\"\nfraction = 0.1\ngrazingFraction = 0.5\nexponent = 2\n";
+  };
+  CHECK_THAT(rejection(mixOf("../materials/spectralon")), Catch::Contains("mix.second") && Catch::Contains("file stem"));
+  CHECK_THAT(rejection(mixOf(std::string(5000, 'x'))), Catch::Contains("mix.second") && Catch::Contains("no material of that name"));
+  CHECK_THROWS_AS(loadMaterial(std::string(5000, 'x'), kLibrary), MaterialError);
+
+  // Shapes whose numbers overflow threw InvalidInput from the spectrum, not a MaterialError.
+  CHECK_THAT(rejection("[body]\nreflectance = [{ shape = \"constant\", value = 1e308 }, { shape = \"constant\", value = 1e308 }]\n"),
+             Catch::Contains("body.reflectance") && Catch::Contains("not finite"));
+  CHECK_THAT(rejection("[body]\nreflectance = { shape = \"gaussian\", centreNm = 500, fwhmNm = 1e-200, peak = 0.5 }\n"),
+             Catch::Contains("body.reflectance") && Catch::Contains("not finite"));
+  CHECK_THAT(rejection("[body]\nreflectance = nan\n"), Catch::Contains("materials/bad.toml:2") && Catch::Contains("must be finite"));
+  std::string deep;
+  for (int i = 0; i < 200000; ++i) deep += "a.";
+  CHECK_THAT(rejection(deep + "a = 1\n"), Catch::Contains("TOML syntax") && Catch::Contains("nested more than 128 levels deep"));
+  CHECK_THAT(rejection("x = [" + std::string(100000, '[')), Catch::Contains("TOML syntax"));
 }

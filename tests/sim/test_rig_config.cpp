@@ -77,3 +77,22 @@ TEST_CASE("the example rig config of docs/simulator.md parses", "[sim][rig-confi
   CHECK(c.slotForExcitation(560.0) == 1);
   CHECK(c.slotForExcitation(390.0) == -1);
 }
+
+TEST_CASE("the sim rig config refuses integers that do not fit, an empty sensor, NaN and deep nesting",
+          "[sim][rig-config][bad-input]") {
+  // Integers were narrowed to int: 2^32 + 340 read as 340.
+  CHECK_THROWS_WITH(parseSimRigConfig("[camera]\nwidth_px = 4294967636\n", "rig.toml"),
+                    Contains("rig.toml: camera.width_px: = 4294967636 must lie in [1, 65536]"));
+  // A zero-pixel sensor threw InvalidInput (not RigConfigError) from the intrinsics.
+  CHECK_THROWS_AS(parseSimRigConfig("[camera]\nwidth_px = 0\n", "rig.toml"), RigConfigError);
+  CHECK_THROWS_WITH(parseSimRigConfig("[ports]\nmodbus_tcp = 70000\n", "rig.toml"),
+                    Contains("ports.modbus_tcp: = 70000 must lie in [0, 65535]"));
+  CHECK_THROWS_WITH(parseSimRigConfig("[camera]\nread_noise_dn = nan\n", "rig.toml"), Contains("camera.read_noise_dn: = nan must be finite"));
+  CHECK_THROWS_WITH(parseSimRigConfig("[source]\nxenon_spectrum = [[400, -1], [500, 1]]\n", "rig.toml"),
+                    Contains("source.xenon_spectrum: value -1 at 400 nm must be ≥ 0"));
+  CHECK_THROWS_WITH(parseSimRigConfig("[[leds]]\nslot = 2\n[leds]\n", "rig.toml"), Contains("rig.toml:3:"));
+  std::string deep;
+  for (int i = 0; i < 200000; ++i) deep += "a.";
+  CHECK_THROWS_WITH(parseSimRigConfig(deep + "a = 1\n", "rig.toml"), Contains("nested more than 128 levels deep"));
+  CHECK_THROWS_AS(parseSimRigConfig(std::string(100000, '{'), "rig.toml"), RigConfigError);
+}
