@@ -17,6 +17,7 @@ find_package(Threads REQUIRED)
 set(sim_server_sources
   ${CMAKE_CURRENT_SOURCE_DIR}/src/ascii_server.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/src/gige_camera.cpp
+  ${CMAKE_CURRENT_SOURCE_DIR}/src/gvcp.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/src/modbus_server.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/src/rig.cpp)
 file(GLOB sim_model_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)

@@ -71,7 +71,7 @@ public:
 
   /// Creates the stream with the fixed 4 MB socket buffer of docs/architecture.md §4 (the packet socket needs
   /// CAP_NET_RAW; without it a default-sized buffer drops packets of large frames) and no
-  /// packet resend (the fake camera does not implement PACKETRESEND), then starts acquiring.
+  /// packet resend (the simulated camera does not implement PACKETRESEND), then starts acquiring.
   void start(int nBuffers = 4) {
     GError* error = nullptr;
     stream_ = arv_camera_create_stream(camera_, nullptr, nullptr, &error);

@@ -2,7 +2,7 @@
 //
 // Every test case here opens GigE Vision port 3956 on 127.0.0.1: they must not run in parallel
 // (ctest RESOURCE_LOCK gige on the "[gige]" cases). The camera and the Aravis client live in
-// this one process: the fake camera has its own thread and the client its stream and heartbeat
+// this one process: the camera has its own serving thread and the client its stream and heartbeat
 // threads, so no GLib main loop is needed. Every wait is bounded.
 #include <catch2/catch.hpp>
 
@@ -132,8 +132,9 @@ public:
   RawGvcp(const RawGvcp&) = delete;
   RawGvcp& operator=(const RawGvcp&) = delete;
 
-  /// WRITEREG_CMD (0x0082) with ack requested; true if the camera acknowledged it.
-  bool writeRegister(std::uint32_t address, std::uint32_t value) {
+  /// WRITEREG_CMD (0x0082) with ack requested: the status of the camera's acknowledge (0 =
+  /// success, 0x8006 = ACCESS_DENIED …), or nullopt if none came within 100 ms.
+  std::optional<std::uint16_t> writeRegister(std::uint32_t address, std::uint32_t value) {
     const std::uint16_t id = ++requestId_;
     std::array<std::uint8_t, 16> cmd{0x42, 0x01, 0x00, 0x82, 0x00, 0x08,
                                      static_cast<std::uint8_t>(id >> 8), static_cast<std::uint8_t>(id & 0xff)};
@@ -147,12 +148,13 @@ public:
     sockaddr dest{};
     std::memcpy(&dest, &to, sizeof to);
     if (::sendto(fd_, cmd.data(), cmd.size(), 0, &dest, sizeof to) != static_cast<ssize_t>(cmd.size()))
-      return false;
+      return std::nullopt;
     std::array<std::uint8_t, 64> ack{};
     for (;;) {  // skip stale acks of earlier, timed-out requests
       const ssize_t n = ::recv(fd_, ack.data(), ack.size(), 0);
-      if (n < 8) return false;
-      if (ack[2] == 0x00 && ack[3] == 0x83 && ack[6] == (id >> 8) && ack[7] == (id & 0xff)) return true;
+      if (n < 8) return std::nullopt;
+      if (ack[2] == 0x00 && ack[3] == 0x83 && ack[6] == (id >> 8) && ack[7] == (id & 0xff))
+        return static_cast<std::uint16_t>((ack[0] << 8) | ack[1]);
     }
   }
 
@@ -163,6 +165,8 @@ private:
 
 constexpr std::uint32_t kCcpRegister = 0x0a00;  // Control Channel Privilege
 constexpr std::uint32_t kCcpControl = 0x2;
+constexpr std::uint16_t kGevSuccess = 0x0000;
+constexpr std::uint16_t kGevAccessDenied = 0x8006;
 
 }  // namespace
 
@@ -438,21 +442,25 @@ TEST_CASE("after a controller crashes, a new controller is refused until the 3 s
   SteadyClock::time_point crashedAt;
   {
     RawGvcp crashed;
-    REQUIRE(crashed.writeRegister(kCcpRegister, kCcpControl));
+    REQUIRE(crashed.writeRegister(kCcpRegister, kCcpControl) == kGevSuccess);
     crashedAt = SteadyClock::now();
   }  // gone without releasing control or sending a heartbeat
 
   RawGvcp next;
-  CHECK_FALSE(next.writeRegister(kCcpRegister, kCcpControl));  // the fake camera does not even ack
+  CHECK(next.writeRegister(kCcpRegister, kCcpControl) == kGevAccessDenied);  // refused, at once
   std::optional<SteadyClock::duration> grantedAfter;
-  while (!grantedAfter && SteadyClock::now() - crashedAt < 6s)
-    if (next.writeRegister(kCcpRegister, kCcpControl)) grantedAfter = SteadyClock::now() - crashedAt;
+  while (!grantedAfter && SteadyClock::now() - crashedAt < 6s) {
+    if (next.writeRegister(kCcpRegister, kCcpControl) == kGevSuccess)
+      grantedAfter = SteadyClock::now() - crashedAt;
+    else
+      std::this_thread::sleep_for(10ms);
+  }
   REQUIRE(grantedAfter.has_value());
   const auto ms = std::chrono::duration_cast<std::chrono::milliseconds>(*grantedAfter).count();
   INFO("control granted " << ms << " ms after the crash");
   CHECK(ms >= 2900);
   CHECK(ms <= 3500);
-  REQUIRE(next.writeRegister(kCcpRegister, 0));  // release, so Aravis can take over
+  REQUIRE(next.writeRegister(kCcpRegister, 0) == kGevSuccess);  // release, so Aravis can take over
 
   Client client(cam.address());
   CHECK(client.isController());
@@ -464,14 +472,15 @@ TEST_CASE("an Aravis client opened right after a controller crash comes up witho
   GigeCamera cam(smallCamera(), renderer.fn());
   {
     RawGvcp crashed;
-    REQUIRE(crashed.writeRegister(kCcpRegister, kCcpControl));
+    REQUIRE(crashed.writeRegister(kCcpRegister, kCcpControl) == kGevSuccess);
   }
   const auto t0 = SteadyClock::now();
   {
-    // arv_camera_new() still succeeds: take-control is retried for ~2.5 s, inside the 3 s
-    // heartbeat, and its failure is only a warning. A driver must check, not assume, control.
+    // arv_camera_new() still succeeds: take-control is answered ACCESS_DENIED at once (inside
+    // the 3 s heartbeat) and its failure is only a warning. A driver must check, not assume,
+    // control.
     Client early(cam.address());
-    CHECK(SteadyClock::now() - t0 >= 2s);
+    CHECK(SteadyClock::now() - t0 < 2s);
     CHECK_FALSE(early.isController());
   }
   std::this_thread::sleep_until(t0 + 3200ms);

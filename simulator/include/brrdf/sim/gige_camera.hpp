@@ -1,4 +1,5 @@
-// gige_camera.hpp — the rig camera served as a real GigE Vision device (Aravis' fake camera).
+// gige_camera.hpp — the rig camera served as a real GigE Vision device (our GVCP/GVSP server on
+// Aravis' fake-camera register model).
 #pragma once
 
 #include <chrono>
@@ -19,7 +20,7 @@ struct FrameRequest {
 };
 
 /// Fills widthPx × heightPx Mono16 pixels (row-major, no padding) for the request.
-/// Thread context: called on Aravis' fake-camera thread, which also answers GVCP — a slow
+/// Thread context: called on the camera's serving thread, which also answers GVCP — a slow
 /// renderer stalls the camera's control channel for as long as it runs (see docs/sim-camera.md).
 using FrameRenderer = std::function<void(const FrameRequest&, std::span<std::uint16_t> pixels)>;
 
@@ -36,9 +37,10 @@ struct GigeCameraOptions {
   std::string genicamFile;
 };
 
-/// A GigE Vision camera on a local address, built on Aravis' ArvGvFakeCamera: discovery, GVCP
-/// register access and GVSP streaming are Aravis' own, so any Aravis client (the daemon's
-/// driver, arv-tool-0.8, arv-camera-test-0.8) talks to it as to a lab camera. Pixels come from
+/// A GigE Vision camera on a local address: discovery, GVCP register access (gvcp.hpp,
+/// validated) and GVSP streaming served by our own thread on Aravis' ArvFakeCamera (registers,
+/// GenICam XML, frame clock), so any Aravis client (the daemon's driver, arv-tool-0.8,
+/// arv-camera-test-0.8) talks to it as to a lab camera. Pixels come from
 /// the FrameRenderer at the moment the camera exposes (a software trigger, or each free-run
 /// period). Faults (drops, late frames, disconnect) are injected on demand.
 ///
@@ -66,8 +68,8 @@ public:
   void dropNextFrames(int n);
   /// Cancels pending drops and the frame delay (dropNextFrames adds up; this resets).
   void clearFaults();
-  /// Every following frame leaves `extra` late (0 = on time). At most maxFrameDelay: the fake
-  /// camera holds its single thread while a frame waits, so GVCP stalls too, and a longer
+  /// Every following frame leaves `extra` late (0 = on time). At most maxFrameDelay: the
+  /// camera holds its single serving thread while a frame waits, so GVCP stalls too, and a longer
   /// stall would outlast the 3 s heartbeat. Throws std::invalid_argument beyond it.
   void delayFrames(std::chrono::milliseconds extra);
   static constexpr std::chrono::milliseconds maxFrameDelay{2000};
