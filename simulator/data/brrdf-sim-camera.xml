@@ -1,6 +1,7 @@
 <?xml version="1.0" encoding="utf-8"?>
 <!-- brrdf-sim-camera.xml — GenICam description of the simulated rig camera (brrdf::sim::GigeCamera).
-     Served by Aravis' ArvGvFakeCamera, so every register below is one the fake camera implements
+     Its registers live in Aravis' ArvFakeCamera, served over GVCP by our own handler
+     (simulator/src/gvcp.cpp), so every register below is one the fake camera implements
      (src/arvfakecamera.h of Aravis 0.8.26) or one GigeCamera writes itself (0x140, temperature).
      Changes from Aravis' stock arv-fake-camera.xml: SFNC ExposureTime (µs, 10 µs…60 s; the stock
      file only has ExposureTimeAbs up to 10 s), Mono16 by default and Mono8 only besides, software
