@@ -34,7 +34,7 @@ ConfigError configError(const toml_reader::Problem& p) {
   return ConfigError(p.source + ": " + p.path() + " " + (p.value.empty() ? "" : "= " + p.value + " ") + p.reason);
 }
 
-std::string readFile(const std::filesystem::path& file, const char* what) {
+std::string readFile(const std::filesystem::path& file, const std::string& what) {
   std::ifstream in(file, std::ios::binary);
   if (!in) throw ConfigError(file.string() + ": cannot read the " + what);
   std::ostringstream s;
@@ -266,15 +266,17 @@ DaemonConfig parseDaemonConfig(std::string_view text, const std::filesystem::pat
   }
 
   if (!c.tlsCertPath.empty()) {
-    c.tlsCertPem = readFile(c.tlsCertPath, "TLS certificate named by listen.tls_cert");
-    c.tlsKeyPem = readFile(c.tlsKeyPath, "TLS private key named by listen.tls_key");
+    c.tlsCertPem = readFile(c.tlsCertPath, "TLS certificate named by listen.tls_cert in " + file.string());
+    c.tlsKeyPem = readFile(c.tlsKeyPath, "TLS private key named by listen.tls_key in " + file.string());
     checkTlsPair(c);
   }
   if (!c.authTokenFile.empty())
-    c.authTokens = parseTokenFile(readFile(c.authTokenFile, "token file named by auth.token_file"), c.authTokenFile);
+    c.authTokens = parseTokenFile(readFile(c.authTokenFile, "token file named by auth.token_file in " + file.string()), c.authTokenFile);
 
   c.daemonConfigToml = std::string(text);
-  c.rigConfigToml = readFile(c.rigConfigPath, "rig config named by rig.config");
+  // A file the config names is named with the key and the config it is in: "rig.config in
+  // /etc/brrdf/brrdfd.toml", so a wrong path is found where it was written.
+  c.rigConfigToml = readFile(c.rigConfigPath, "rig config named by rig.config in " + file.string());
   hal::Result<hal::RigConfig> rigConfig = hal::parseRigConfig(c.rigConfigToml, c.rigConfigPath.string());
   if (!rigConfig.ok()) throw ConfigError(rigConfig.error().what());
   c.rig = rigConfig.value();

@@ -324,7 +324,7 @@ TEST_CASE("auth: config errors name the key and the file", "[daemon][auth]") {
   const std::string tokens = tokenFileText();
   CHECK(configError(authDaemonToml("[auth]\ntoken_file = \"tokens.txt\"\n"), {{"tokens.txt", tokens}}).empty());
   CHECK(configError(authDaemonToml("[auth]\ntoken_file = \"missing.txt\"\n")) ==
-        "<dir>/missing.txt: cannot read the token file named by auth.token_file");
+        "<dir>/missing.txt: cannot read the token file named by auth.token_file in <dir>/brrdfd.toml");
   CHECK(configError(authDaemonToml("[auth]\ntoken_file = \"tokens.txt\"\n"), {{"tokens.txt", "\n# none\n"}}) ==
         "<dir>/tokens.txt: no tokens in the file named by auth.token_file (one a line: \"name role token\", \"name token\" or "
         "\"token\"; # comments)");
@@ -339,9 +339,9 @@ TEST_CASE("auth: config errors name the key and the file", "[daemon][auth]") {
   CHECK(configError(authDaemonToml("", "tls_key = \"key.pem\"\n")) ==
         "<dir>/brrdfd.toml: listen.tls_key = \"key.pem\" needs listen.tls_cert as well (the PEM certificate it is the key of)");
   CHECK(configError(authDaemonToml("", "tls_cert = \"cert.pem\"\ntls_key = \"key.pem\"\n"), {{"key.pem", "x"}}) ==
-        "<dir>/cert.pem: cannot read the TLS certificate named by listen.tls_cert");
+        "<dir>/cert.pem: cannot read the TLS certificate named by listen.tls_cert in <dir>/brrdfd.toml");
   CHECK(configError(authDaemonToml("", "tls_cert = \"cert.pem\"\ntls_key = \"key.pem\"\n"), {{"cert.pem", "x"}}) ==
-        "<dir>/key.pem: cannot read the TLS private key named by listen.tls_key");
+        "<dir>/key.pem: cannot read the TLS private key named by listen.tls_key in <dir>/brrdfd.toml");
   CHECK(configError(authDaemonToml("", "tls_cert = \"cert.pem\"\ntls_key = \"key.pem\"\n"), {{"cert.pem", "x"}, {"key.pem", "y"}}) ==
         "<dir>/cert.pem: listen.tls_cert names no PEM certificate (-----BEGIN CERTIFICATE-----)");
 }

@@ -42,5 +42,5 @@ TEST_CASE("brrdfd.toml: the strict reader's refusals name the file and the dotte
   for (int i = 0; i < 200000; ++i) deep += "a.";
   CHECK(refusal(deep + "a = 1\n") == file + ":1:1: keys, tables or arrays nested more than 128 levels deep");
   // What the sections accept reaches the files they name.
-  CHECK_THAT(refusal(kRig), Contains("cannot read the rig config named by rig.config"));
+  CHECK_THAT(refusal(kRig), Contains("cannot read the rig config named by rig.config in " + file));
 }
