@@ -6,6 +6,8 @@
 // protobuf JSON) reads back as the same plan; what it refuses names a field.
 #include <cmath>
 
+#include <google/protobuf/stubs/logging.h>
+
 #include "brrdf/acquisition/plan.hpp"
 #include "brrdf/daemon/convert.hpp"
 #include "fuzz_support.hpp"
@@ -46,6 +48,13 @@ void check(const PlanSpec& plan, const RigLimits& rig) {
 }
 
 }  // namespace
+
+extern "C" int LLVMFuzzerInitialize(int*, char***) {
+  // Invalid UTF-8 in a string field is a parse failure, which protobuf also logs: thousands of
+  // lines a second would drown the fuzzer's own output.
+  google::protobuf::SetLogHandler(nullptr);
+  return 0;
+}
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   if (size == 0) return 0;
