@@ -13,6 +13,8 @@
 // written) as GVSP leader, payload packets of the SCPS packet size, and trailer.
 #include "brrdf/sim/gige_camera.hpp"
 
+#include "serve_util.hpp"
+
 #include <arv.h>
 #include <arpa/inet.h>
 #include <ifaddrs.h>
@@ -107,32 +109,7 @@ constexpr guint32 kMinHeartbeatMs = 500;
 /// Datagrams served per socket per wake-up before the frame clock gets a look again.
 constexpr int kMaxDatagramsPerWake = 64;
 
-/// An owned file descriptor.
-class Fd {
-public:
-  Fd() = default;
-  explicit Fd(int fd) : fd_(fd) {}
-  Fd(Fd&& o) noexcept : fd_(std::exchange(o.fd_, -1)) {}
-  Fd& operator=(Fd&& o) noexcept {
-    if (this != &o) {
-      reset();
-      fd_ = std::exchange(o.fd_, -1);
-    }
-    return *this;
-  }
-  Fd(const Fd&) = delete;
-  Fd& operator=(const Fd&) = delete;
-  ~Fd() { reset(); }
-  void reset() {
-    if (fd_ >= 0) ::close(fd_);
-    fd_ = -1;
-  }
-  [[nodiscard]] int get() const { return fd_; }
-  [[nodiscard]] bool valid() const { return fd_ >= 0; }
-
-private:
-  int fd_ = -1;
-};
+using detail::Fd;  // serve_util.hpp's, as the ASCII and Modbus servers use
 
 /// The interface served on: its IPv4 address and, if it has one, its broadcast address.
 struct Interface {
