@@ -8,9 +8,7 @@
 namespace {
 using brrdf::fuzz::require;
 
-void checkError(const brrdf::hal::Error& e) {
-  require(e.device.find("LED wheel") == 0, "a driver error names the device");
-}
+void checkError(const brrdf::hal::Error& e) { brrdf::fuzz::requireNamesDevice(e, "LED wheel"); }
 }  // namespace
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {

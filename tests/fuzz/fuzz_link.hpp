@@ -47,4 +47,9 @@ private:
   std::deque<std::string> pending_;
 };
 
+/// Every driver error names the device it came from (options.name first, then the link).
+inline void requireNamesDevice(const hal::Error& e, std::string_view device) {
+  require(e.device.rfind(device, 0) == 0, "a driver error names the device");
+}
+
 }  // namespace brrdf::fuzz

@@ -11,9 +11,7 @@
 namespace {
 using brrdf::fuzz::require;
 
-void checkError(const brrdf::hal::Error& e) {
-  require(e.device.find("detection filter") == 0, "a driver error names the device");
-}
+void checkError(const brrdf::hal::Error& e) { brrdf::fuzz::requireNamesDevice(e, "detection filter"); }
 }  // namespace
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
