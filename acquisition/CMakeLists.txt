@@ -11,5 +11,5 @@ add_library(brrdf::acquisition ALIAS brrdf_acquisition)
 target_include_directories(brrdf_acquisition PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(brrdf_acquisition
   PUBLIC brrdf::core brrdf::hal brrdf::store brrdf::options
-  PRIVATE spdlog::spdlog Threads::Threads)
+  PRIVATE spdlog::spdlog Threads::Threads brrdf::build_info)
 brrdf_optimize(brrdf_acquisition)

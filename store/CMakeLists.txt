@@ -13,9 +13,12 @@ add_library(brrdf_store STATIC
   src/session_reader.cpp
   src/session_salvage.cpp
   src/calibration_file.cpp
+  src/resume_checkpoint.cpp
 )
 add_library(brrdf::store ALIAS brrdf_store)
 target_include_directories(brrdf_store PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 # HDF5 stays an implementation detail: no HDF5 header appears in the public include dir.
-target_link_libraries(brrdf_store PRIVATE HDF5::HDF5 ${HDF5_HL_LIBRARIES} brrdf::options)
+find_package(ZLIB REQUIRED)  # the checkpoint's CRC-32
+find_package(Threads REQUIRED)
+target_link_libraries(brrdf_store PRIVATE HDF5::HDF5 ${HDF5_HL_LIBRARIES} ZLIB::ZLIB Threads::Threads brrdf::options)
 brrdf_optimize(brrdf_store)

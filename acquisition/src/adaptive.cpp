@@ -23,9 +23,20 @@ std::string pairList(const PairSet& pairs, const std::vector<std::size_t>& chose
   return s.str();
 }
 
+ReconstructionOptions paperOptions(std::size_t rank) {
+  ReconstructionOptions options;
+  options.regularized = false;
+  options.rank = rank;
+  return options;
+}
+
 }  // namespace
 
 AdaptivePlanner::AdaptivePlanner(const PlanSpec& plan, const PairSet& pairs) : plan_(plan), pairs_(pairs) {}
+
+void AdaptivePlanner::rebuildReconstructor() {
+  reconstructor_ = std::make_unique<Reconstructor>(model_, saturation_, selected_, paperOptions(rank_));
+}
 
 void AdaptivePlanner::addBasisImage(double deg, std::size_t pair, const PairImage& image, std::span<const std::int32_t> bins) {
   BasisAngle& a = basis_[deg];
@@ -83,11 +94,9 @@ std::vector<std::string> AdaptivePlanner::buildModel() {
   }
 
   // The paper: rank n = k, the unweighted P⁺.
-  ReconstructionOptions options;
   std::size_t k = std::max<std::size_t>(1, plan_.pairsPerAngle);
   rank_ = std::min(k, P);
-  options.regularized = false;
-  options.rank = rank_;
+  const ReconstructionOptions options = paperOptions(rank_);
   const Eigen::MatrixXd b = model_.basis(rank_);
   for (;; ++k) {
     const PairSelection selection = selectGreedyCondition(b, std::min(k, P));

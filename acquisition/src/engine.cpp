@@ -29,11 +29,14 @@
 #include "brrdf/core/metering.hpp"
 #include "brrdf/core/rusinkiewicz.hpp"
 #include "brrdf/core/table.hpp"
+#include "brrdf/core/state_archive.hpp"
 #include "brrdf/core/turntable_check.hpp"
+#include "brrdf/store/resume_checkpoint.hpp"
 #include "brrdf/acquisition/calibration.hpp"
 #include "brrdf/acquisition/pipeline.hpp"
 #include "brrdf/acquisition/sequencer.hpp"
 #include "brrdf/acquisition/strategy.hpp"
+#include "checkpoint.hpp"
 
 namespace brrdf::acquisition {
 
@@ -157,12 +160,14 @@ struct RunEngine::Run {
   int widthPx = 0, heightPx = 0;
   std::vector<std::vector<std::uint32_t>> reconstructedCount = std::vector<std::vector<std::uint32_t>>(pairs.size());
   bool replaying = false;  // rebuilding from the file: no decisions or slabs written again
+  bool shadow = false;     // a replay of the whole file that only checks a checkpoint (no notices)
 
   // Rig time spent on done steps (from the file) and the estimate's view of them, for the ETA.
   double spentS = 0.0, estimatedDoneS = 0.0;
   std::vector<double> estimatedStepS;
 
   void notice(Severity severity, const std::string& device, const std::string& message) {
+    if (shadow) return;  // a second replay that checks a checkpoint says nothing itself
     if (severity == Severity::kWarning) spdlog::warn("{}: {}", device.empty() ? "engine" : device, message);
     else if (severity == Severity::kError) spdlog::error("{}: {}", device.empty() ? "engine" : device, message);
     else spdlog::info("{}: {}", device.empty() ? "engine" : device, message);
@@ -275,6 +280,7 @@ struct RunEngine::Run {
     const ExecStep& step = steps[i];
     const auto pair = static_cast<std::size_t>(step.pairIndex);
     const AngleGeometry& geometry = pipeline->at(step.turntableDeg);
+    mutating = true;  // until the strategy has seen the step (consult): the state is ahead of the file
     currentBins = &geometry.bins;
     PairImage image = pipeline->image(step.turntableDeg, pair, hdr);
     // The calibration target's diagonal images are the camera's per-pixel response (core
@@ -294,6 +300,7 @@ struct RunEngine::Run {
     const ExecStep step = steps[i];
     const MeasuredStep measured{step, hdr, image, pipeline->at(step.turntableDeg), exposuresUs, lastAtAngle(i)};
     apply(i, strategy->stepDone(measured));
+    mutating = false;
   }
 
   // --- steps -----------------------------------------------------------------------------------
@@ -336,10 +343,12 @@ struct RunEngine::Run {
       writer.appendFrame(rec, frame.pixels);
       taken[us] = std::move(frame.pixels);
     }
+    mutating = true;
     writer.appendStep({.step = step.index, .pairIndex = -1, .turntableDeg = devices.atDeg(), .firstFrame = first,
                        .frameCount = static_cast<std::uint32_t>(step.exposuresUs.size()),
                        .rigTimeStartS = startS, .rigTimeEndS = clock.nowS(), .samples = 0});
     darks = std::move(taken);
+    mutating = false;
     if (!replaying) checkDarkModel();
   }
 
@@ -685,6 +694,7 @@ struct RunEngine::Run {
       first = writer.summary().frameCount;
     }
     measureLight(step, hdr);
+    const auto computeStart = std::chrono::steady_clock::now();
     const auto [image, samples] = binStep(i, hdr);
     if (listener.measured) listener.measured(step, image);
     writer.appendStep({.step = step.index, .pairIndex = step.pairIndex, .turntableDeg = step.turntableDeg,
@@ -710,20 +720,25 @@ struct RunEngine::Run {
                std::to_string(sphereCheck.storedUnchecked) + " images here could tell (" + sphereCheck.lastReason + ")");
     }
     consult(i, hdr, image, taken);
+    // What replaying this step would cost: reading and merging its frames, then the same binning
+    // and decisions (their time measured here; the light fit is not replayed).
+    lastStepReplayS = std::chrono::duration<double>(std::chrono::steady_clock::now() - computeStart).count() +
+                      static_cast<double>(taken.size()) * static_cast<double>(widthPx) * heightPx * kReplaySPerFramePixel;
   }
+  double lastStepReplayS = 0.0;
 
   /// Rebuilds the in-memory state (darks, table, the strategy's decisions and steps) from the
-  /// steps the file says are done, checking each against the plan as it unfolds.
-  void replay(const std::vector<store::StepRecord>& done) {
+  /// steps the file says are done, from step `from` on (the state before it restored from the
+  /// checkpoint), checking each against the plan as it unfolds.
+  void replay(const std::vector<store::StepRecord>& done, std::size_t from) {
     replaying = true;
-    for (std::size_t i = 0; i < done.size(); ++i) {
+    for (std::size_t i = from; i < done.size(); ++i) {
       const store::StepRecord& s = done[i];
       // A dark step's angle is where the table was: NaN (after the homing) in files written before
       // the series moved to the first angle; the pair and the index identify it.
       if (i >= steps.size() || s.step != steps[i].index || s.pairIndex != steps[i].pairIndex ||
           (s.pairIndex >= 0 && s.turntableDeg != steps[i].turntableDeg))
         throw Fault{"store", "step " + std::to_string(i) + " in the file does not match the plan"};
-      spentS += s.rigTimeEndS - s.rigTimeStartS;
       if (s.pairIndex < 0) {
         for (std::uint32_t j = 0; j < s.frameCount; ++j) {
           const std::uint64_t index = s.firstFrame + j;
@@ -750,6 +765,213 @@ struct RunEngine::Run {
     replaying = false;
   }
 
+  // --- the resume checkpoint (store/resume_checkpoint.hpp, docs/store.md) ----------------------
+
+  /// What replaying one frame costs per pixel (reading it from the file and merging it), measured
+  /// by brrdf-daemon-bench --only resume on the machine of docs/performance.md: the checkpoint
+  /// policy's estimate of a step's replay time adds it to the step's measured binning and decisions.
+  static constexpr double kReplaySPerFramePixel = 25e-9;
+  /// A checkpoint once replaying the steps since the last would take this long …
+  static constexpr double kCheckpointReplayBudgetS = 0.5;
+  /// … but not sooner than this after the last one, nor sooner than kCheckpointWriteFactor × the
+  /// last write took (the writes stay a small share of the disk's time, whatever the state's size).
+  static constexpr double kMinCheckpointIntervalS = 1.0;
+  static constexpr double kCheckpointWriteFactor = 4.0;
+
+  std::unique_ptr<store::CheckpointWriter> checkpoints;
+  std::uint64_t configDigest = 0;
+  std::uint64_t stateSteps = 0;         // the file's steps the in-memory state reflects
+  std::uint64_t checkpointedSteps = 0;  // the steps the last checkpoint covers
+  double replaySinceCheckpointS = 0.0;  // what replaying the steps since it would cost (estimate)
+  std::chrono::steady_clock::time_point lastCheckpointAt{};
+  bool mutating = false;                // within a step's update of the state (not a checkpoint's moment)
+
+  /// Everything the steps so far built that a replay of their frames builds again, apart from the
+  /// strategy's (saveState / loadState).
+  template <class Archive>
+  void visitState(Archive& a) {
+    a(steps, table, reconstructedCount, darks, flatField);
+  }
+  /// What only a live run learns (a replay does not fit the light again): kept by a checkpoint.
+  template <class Archive>
+  void visitLiveState(Archive& a) {
+    a(lightPosition, lightFits);
+  }
+
+  /// The replayable state as bytes (what verifyResumeCheckpoint compares).
+  std::vector<std::uint8_t> stateBytes() {
+    StateWriter w;
+    visitState(w);
+    strategy->saveState(w);
+    return w.release();
+  }
+
+  /// Reads stateBytes() (and, `live`, what visitLiveState adds after it).
+  void loadStateBytes(std::span<const std::uint8_t> bytes, bool live) {
+    StateReader r(bytes);
+    visitState(r);
+    strategy->loadState(r);
+    if (live) visitLiveState(r);
+    if (!r.atEnd()) throw InvalidInput("checkpoint: " + std::to_string(bytes.size() - r.position()) + " bytes left over");
+  }
+
+  /// The checkpoint of the state as it is now (after the file's first stateSteps steps).
+  std::vector<std::uint8_t> checkpointBytes() {
+    const store::SessionSummary& summary = writer.summary();
+    CheckpointHeader header{summary.metadata.sessionId, checkpointBuild(), configDigest, stateSteps,
+                            summary.steps.at(stateSteps - 1)};
+    StateWriter w;
+    w(header);
+    visitState(w);
+    strategy->saveState(w);
+    visitLiveState(w);
+    return w.release();
+  }
+
+  void submitCheckpoint() {
+    if (!checkpoints || mutating || stateSteps == 0 || stateSteps == checkpointedSteps) return;
+    if (const std::string error = checkpoints->lastError(); !error.empty())
+      spdlog::warn("store: the last resume checkpoint was not written ({}); a resume replays from the one before", error);
+    checkpoints->submit(checkpointBytes());
+    checkpointedSteps = stateSteps;
+    replaySinceCheckpointS = 0.0;
+    lastCheckpointAt = std::chrono::steady_clock::now();
+  }
+
+  /// After a finished step: a checkpoint when replaying what came since the last one would cost
+  /// more than the budget.
+  void maybeCheckpoint(double stepReplayS) {
+    replaySinceCheckpointS += stepReplayS;
+    if (replaySinceCheckpointS < kCheckpointReplayBudgetS) return;
+    const double sinceS = std::chrono::duration<double>(std::chrono::steady_clock::now() - lastCheckpointAt).count();
+    if (sinceS < std::max(kMinCheckpointIntervalS, kCheckpointWriteFactor * checkpoints->lastWriteS())) return;
+    submitCheckpoint();
+  }
+
+  /// A paused (or faulted) run leaves a checkpoint of everything it did: its resume replays nothing.
+  void checkpointOnStop() {
+    if (!checkpoints) return;
+    try {
+      submitCheckpoint();
+      checkpoints->wait();
+    } catch (const std::exception& e) {
+      spdlog::warn("store: no resume checkpoint at the stop ({})", e.what());
+    }
+  }
+
+  /// The state from the session's checkpoint when it matches the file; returns the steps it
+  /// covers (0: none usable, `why` says why when there was one).
+  std::uint64_t restoreCheckpoint(const std::vector<store::StepRecord>& done, std::string& why) {
+    store::CheckpointRead read = store::readCheckpoint(writer.path());
+    if (!read.payload) {
+      why = read.why;
+      return 0;
+    }
+    try {
+      StateReader r(*read.payload);
+      CheckpointHeader h;
+      r(h);
+      if (h.sessionId != writer.summary().metadata.sessionId) why = "it is of session " + h.sessionId;
+      else if (h.build != checkpointBuild()) why = "it was written by build " + h.build + ", this is " + checkpointBuild();
+      else if (h.configDigest != configDigest) why = "it was written under another rig config, sensor model, plan or calibration";
+      else if (h.steps == 0 || h.steps > done.size())
+        why = "it covers " + std::to_string(h.steps) + " steps, the file has " + std::to_string(done.size());
+      else if (!sameStep(h.last, done[h.steps - 1]))
+        why = "step " + std::to_string(h.steps - 1) + " in the file is not the one it was written after";
+      if (!why.empty()) return 0;
+      const std::span<const std::uint8_t> state(read.payload->data() + r.position(), read.payload->size() - r.position());
+      loadStateBytes(state, true);
+      return h.steps;
+    } catch (const std::exception& e) {
+      why = e.what();
+      resetState();
+      return 0;
+    }
+  }
+
+  /// The state of a run that has measured nothing (after a checkpoint that could not be read).
+  void resetState() {
+    strategy = makeStrategy(plan, pairs, config);
+    planInitialSteps();
+    table = BinnedTable{pairs.size(), binning.resolution()};
+    reconstructedCount.assign(pairs.size(), {});
+    darks.clear(), flatField.reset(), lightPosition.reset(), lightFits.clear(), lastTaken.clear();
+  }
+
+  /// The dark series, then what the strategy plans at the start.
+  void planInitialSteps() {
+    steps = expandPlan(plan, pairs);
+    steps.resize(1);  // the dark series; the strategy plans the rest
+    for (ExecStep& e : strategy->initialSteps()) steps.push_back(std::move(e));
+    for (std::size_t j = 0; j < steps.size(); ++j) steps[j].index = j;
+  }
+
+  /// Everything a run sets up before its first step (or replay), from the sensor's size.
+  void prepare(const hal::SensorInfo& info) {
+    widthPx = info.widthPx, heightPx = info.heightPx;
+    const store::SessionMetadata& meta = writer.summary().metadata;
+    if (meta.frameWidthPx != widthPx || meta.frameHeightPx != heightPx)
+      throw Fault{"camera", "is " + std::to_string(widthPx) + "×" + std::to_string(heightPx) + " but the session was created at " +
+                                std::to_string(meta.frameWidthPx) + "×" + std::to_string(meta.frameHeightPx)};
+    pipeline = std::make_unique<StepPipeline>(config.rig.geometry, widthPx, heightPx, binning, config.noise);
+    if (config.calibration) pipeline->setCalibration(config.calibration);
+    if (config.radiometric) useRadiometricCalibration(*config.radiometric);
+    // A calibration that cannot be fitted must not measure for hours first.
+    if (plan.strategy == Strategy::kCalibration) (void)spectralModelOf(config.rig).bandSet(pairs, calibrationGrid());
+    limits = rigLimitsOf(rig, config);
+    planInitialSteps();
+    configDigest = checkpointConfigDigest(config, meta, binning.resolution());
+  }
+
+  /// The in-memory state after the file's `done` steps: from the checkpoint and the steps after
+  /// it, else from every step's frames. Says how it was rebuilt (and how long it took).
+  void rebuild(const std::vector<store::StepRecord>& done, const hal::SensorInfo& info) {
+    const auto t0 = std::chrono::steady_clock::now();
+    std::string why;
+    const std::uint64_t restored = done.empty() ? 0 : restoreCheckpoint(done, why);
+    replay(done, restored);
+    if (restored > 0 && config.verifyResumeCheckpoint) verifyAgainstReplay(done, info);
+    reestimate();
+    stateSteps = checkpointedSteps = done.size();
+    lastCheckpointAt = std::chrono::steady_clock::now();
+    if (done.empty()) return;
+    const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    char took[64];
+    std::snprintf(took, sizeof took, "%.2f s", seconds);
+    const std::size_t replayed = done.size() - restored;
+    std::string how = restored > 0 ? "the state from the checkpoint after step " + std::to_string(restored) + ", " +
+                                         std::to_string(replayed) + " step" + (replayed == 1 ? "" : "s") + " replayed from their frames"
+                                   : "every step replayed from its frames" + (why.empty() ? std::string(" (no checkpoint)")
+                                                                                          : " (checkpoint not used: " + why + ")");
+    notice(Severity::kInfo, "", "resuming at step " + std::to_string(done.size()) + " of " + std::to_string(steps.size()) + ": " + how +
+                                    " in " + took);
+  }
+
+  /// EngineConfig::verifyResumeCheckpoint: the whole file replayed a second time, compared byte
+  /// for byte with the state the checkpoint gave; a difference is reported and the replay's state taken.
+  void verifyAgainstReplay(const std::vector<store::StepRecord>& done, const hal::SensorInfo& info) {
+    Run check(rig, config, writer, plan, control, EngineListener{});
+    check.shadow = true;
+    check.prepare(info);
+    check.replay(done, 0);
+    const std::vector<std::uint8_t> mine = stateBytes(), replayed = check.stateBytes();
+    if (mine == replayed) {
+      notice(Severity::kInfo, "store", "resume checkpoint verified: the state it gave equals a replay of all " +
+                                           std::to_string(done.size()) + " steps (" + std::to_string(mine.size()) + " bytes)");
+      return;
+    }
+    std::size_t at = 0;
+    while (at < mine.size() && at < replayed.size() && mine[at] == replayed[at]) ++at;
+    notice(Severity::kWarning, "store", "the resume checkpoint's state differs from a replay of the file (" + std::to_string(mine.size()) +
+                                            " vs " + std::to_string(replayed.size()) + " bytes, first difference at byte " +
+                                            std::to_string(at) + "): continuing from the replay");
+    StateWriter live;
+    visitLiveState(live);
+    std::vector<std::uint8_t> adopted = replayed;
+    adopted.insert(adopted.end(), live.bytes().begin(), live.bytes().end());
+    loadStateBytes(adopted, true);
+  }
+
   void report(std::uint64_t done) {
     if (!listener.progress) return;
     ProgressEvent p;
@@ -767,29 +989,14 @@ struct RunEngine::Run {
   RunResult run() {
     try {
       const hal::SensorInfo info = devices.sensorInfo();
-      widthPx = info.widthPx, heightPx = info.heightPx;
-      const store::SessionMetadata& meta = writer.summary().metadata;
-      if (meta.frameWidthPx != widthPx || meta.frameHeightPx != heightPx)
-        throw Fault{"camera", "is " + std::to_string(widthPx) + "×" + std::to_string(heightPx) + " but the session was created at " +
-                                  std::to_string(meta.frameWidthPx) + "×" + std::to_string(meta.frameHeightPx)};
-      pipeline = std::make_unique<StepPipeline>(config.rig.geometry, widthPx, heightPx, binning, config.noise);
-      if (config.calibration) pipeline->setCalibration(config.calibration);
-      if (config.radiometric) useRadiometricCalibration(*config.radiometric);
-      // A calibration that cannot be fitted must not measure for hours first.
-      if (plan.strategy == Strategy::kCalibration) (void)spectralModelOf(config.rig).bandSet(pairs, calibrationGrid());
-      limits = rigLimitsOf(rig, config);
-      steps = expandPlan(plan, pairs);
-      steps.resize(1);  // the dark series; the strategy plans the rest
-      for (ExecStep& e : strategy->initialSteps()) steps.push_back(std::move(e));
-      for (std::size_t j = 0; j < steps.size(); ++j) steps[j].index = j;
-      reestimate();
-
+      prepare(info);
       if (const std::uint64_t dropped = writer.discardIncompleteStep())
         notice(Severity::kInfo, "store", "dropped " + std::to_string(dropped) + " frames of an interrupted step; it is measured again");
       const std::vector<store::StepRecord> done = writer.summary().steps;
-      replay(done);
+      checkpoints = std::make_unique<store::CheckpointWriter>(writer.path());
+      rebuild(done, info);
+      for (const store::StepRecord& s : done) spentS += s.rigTimeEndS - s.rigTimeStartS;
       for (std::size_t i = 0; i < done.size() && i < estimatedStepS.size(); ++i) estimatedDoneS += estimatedStepS[i];
-      if (!done.empty()) notice(Severity::kInfo, "", "resuming at step " + std::to_string(done.size()) + " of " + std::to_string(steps.size()));
 
       // Re-home and push every setting: after a restart nothing about the devices is known.
       devices.home();
@@ -798,8 +1005,11 @@ struct RunEngine::Run {
         checkStop();
         checkDisk();
         const double before = clock.nowS();
+        lastStepReplayS = 0.0;
         if (steps[i].kind == StepKind::kDarkSeries) runDarkStep(steps[i]);
         else runMeasureStep(i);
+        stateSteps = i + 1;
+        maybeCheckpoint(lastStepReplayS);
         spentS += clock.nowS() - before;
         estimatedDoneS += modelTimeDoneS(i);
         if (strategy->predictionsLearn()) reestimate();
@@ -814,19 +1024,27 @@ struct RunEngine::Run {
       for (const std::string& d : strategy->finish()) decide(d);
       RunResult finished{RunOutcome::kDone, "all " + std::to_string(steps.size()) + " steps measured"};
       if (plan.strategy == Strategy::kCalibration) finished.calibration = fitCalibration();
+      checkpoints->remove();  // done: nothing left to resume
       return finished;
     } catch (const Interrupted&) {
-      if (control.cancel.load()) return {RunOutcome::kCancelled, ""};
+      if (control.cancel.load()) {
+        if (checkpoints) checkpoints->remove();
+        return {RunOutcome::kCancelled, ""};
+      }
+      checkpointOnStop();
       return {RunOutcome::kPaused, "paused on request", true};
     } catch (const Fault& f) {
       const std::string reason = (f.device.empty() ? std::string("engine") : f.device) + ": " + f.message;
       notice(Severity::kError, f.device, f.message);
+      checkpointOnStop();
       return {RunOutcome::kPaused, reason};
     } catch (const store::StoreError& e) {
       notice(Severity::kError, "store", e.what());
+      checkpointOnStop();
       return {RunOutcome::kPaused, std::string("store: ") + e.what()};
     } catch (const std::exception& e) {
       notice(Severity::kError, "", e.what());
+      if (checkpoints) checkpoints->remove();
       return {RunOutcome::kFailed, std::string("engine: ") + e.what()};
     }
   }

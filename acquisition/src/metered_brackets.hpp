@@ -172,6 +172,14 @@ public:
     meteredCache_.erase({pair, true});
   }
 
+  /// What remember() learned (the checkpoint's part; the prediction cache and the step at hand's
+  /// dark rate and round count are not state).
+  template <class Archive>
+  void visitState(Archive& a) {
+    a(lastRates_, taken_, firstTaken_, firstDeg_, diffuseLevelDnPerS_, peakLevelDnPerS_, steps_, frames_);
+    if constexpr (Archive::kReading) meteredCache_.clear();
+  }
+
   [[nodiscard]] std::vector<std::string> summary() const {
     if (steps_ == 0) return {};
     return {"metered brackets: " + std::to_string(steps_) + " steps, " + std::to_string(frames_) +
@@ -223,6 +231,10 @@ private:
 
   /// What metering sees of one merged image.
   struct Samples {
+    template <class Archive>
+    void visitState(Archive& a) {
+      a(rates, variances, floorScale);
+    }
     std::vector<float> rates, variances;
     /// g / median g: the floor of each pixel (MeteringTarget::floorScale). The bins hold r / g,
     /// so the same rate noise is 1/g times larger in them at the rim: the floor is one of r / g.
@@ -291,8 +303,15 @@ public:
     return metering_.predicted(step, steered(step));
   }
   bool predictionsLearn() const override { return metering_.enabled(); }
+  void saveState(StateWriter& out) const override { const_cast<PlannedMeteredStrategy*>(this)->visitBase(out); }
+  void loadState(StateReader& in) override { visitBase(in); }
 
 protected:
+  template <class Archive>
+  void visitBase(Archive& a) {
+    a(metering_, plannedSteps_);
+  }
+
   /// Remembers a finished step for metering (and for the predictions).
   void remember(const MeasuredStep& m) { metering_.remember(m.step, steered(m.step), m.hdr, m.geometry, m.exposuresUs); }
 

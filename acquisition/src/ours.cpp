@@ -50,6 +50,10 @@ struct AngleSamples {
   double medianGeometric = 0.0;
   Eigen::MatrixXf f, variance;
   std::vector<bool> measured;
+  template <class Archive>
+  void visitState(Archive& a) {
+    a(deg, pixels, geometric, medianGeometric, f, variance, measured);
+  }
 };
 
 AngleSamples samplesAt(double deg, const AngleGeometry& g, std::size_t pairCount) {
@@ -297,8 +301,26 @@ public:
   }
   bool predictionsLearn() const override { return true; }
 
+  void saveState(StateWriter& out) const override { const_cast<Ours*>(this)->visitState(out); }
+  void loadState(StateReader& in) override { visitState(in); }
+
 private:
   enum class Stage { kSteered, kMorePairs, kFull };
+
+  /// The checkpoint's part: what the steps so far taught (the designs are rebuilt from the model
+  /// and their pairs; weights and targets come from the plan).
+  template <class Archive>
+  void visitState(Archive& a) {
+    visitBase(a);
+    std::uint8_t built = reconstructor_ != nullptr, recovering = active_ != nullptr;
+    a(pairCostS_, basisCostS_, diffuseLevelF_, basis_, accumulators_, saturation_, model_, rank_, k0_, selection_, built,
+      current_, images_, stage_, k_, recovering, stableAngles_, recoveredAngles_, fullAngles_);
+    if constexpr (Archive::kReading) {
+      reconstructor_.reset(), active_.reset();
+      if (built) reconstructor_ = std::make_unique<Reconstructor>(model_, saturation_, selection_.pairs, options(rank_));
+      if (recovering) active_ = std::make_unique<Reconstructor>(model_, saturation_, select(model_, rank_, k_).pairs, options(rank_));
+    }
+  }
 
   bool steered(const ExecStep& step) const override {
     if (step.basis) return false;

@@ -75,6 +75,14 @@ public:
 
   std::vector<std::string> finish() override { return metering_.summary(); }
 
+  void saveState(StateWriter& out) const override { const_cast<PcaSteered*>(this)->visitState(out); }
+  void loadState(StateReader& in) override { visitState(in); }
+  template <class Archive>
+  void visitState(Archive& a) {
+    visitBase(a);
+    a(planner_, angleImages_, fullyMeasured_);
+  }
+
   std::vector<ExecStep> predictedLaterSteps() const override {
     if (planner_.built()) return {};
     return steeredAnglesGuess(static_cast<std::size_t>(std::max(1u, plan_.pairsPerAngle)));

@@ -182,6 +182,7 @@ static void readSections(std::string_view text, const std::filesystem::path& fil
   long long minFreeMb = static_cast<long long>(c.minFreeBytes >> 20);
   storage.integer("min_free_mb", minFreeMb, 0, 1ll << 30);
   c.minFreeBytes = static_cast<std::uint64_t>(minFreeMb) << 20;
+  storage.boolean("verify_resume", c.verifyResumeCheckpoint);
   storage.refuseUnknownKeys();
 
   Table listen = top.child("listen");

@@ -54,6 +54,17 @@ public:
   [[nodiscard]] AngleResult reconstructAngle(double deg, const std::map<std::size_t, PairImage>& images,
                                              std::span<const std::int32_t> bins) const;
 
+  /// The basis samples so far, or the model built from them (a resume checkpoint).
+  template <class Archive>
+  void visitState(Archive& a) {
+    std::uint8_t built = reconstructor_ != nullptr;
+    a(basis_, saturation_, model_, rank_, selected_, built);
+    if constexpr (Archive::kReading) {
+      reconstructor_.reset();
+      if (built) rebuildReconstructor();
+    }
+  }
+
 private:
   const PlanSpec& plan_;
   const PairSet& pairs_;
@@ -62,7 +73,13 @@ private:
     std::vector<std::uint32_t> pixels;
     Eigen::MatrixXf f;
     std::vector<bool> havePair;
+    template <class Archive>
+    void visitState(Archive& a) {
+      a(pixels, f, havePair);
+    }
   };
+  /// The paper's design (rank n = k, unweighted P⁺) on the selected pairs.
+  void rebuildReconstructor();
   std::map<double, BasisAngle> basis_;
   Saturation saturation_ = Saturation::identity();
   PcaModel model_;

@@ -31,6 +31,10 @@ struct EngineConfig {
   /// an error), and when the plan measures the calibration's pair set the finished table's
   /// off-diagonal entries are corrected for the filters' crosstalk.
   std::shared_ptr<const RadiometricCalibration> radiometric;
+  /// A resume from a checkpoint also replays the whole file and compares the two states byte
+  /// for byte (a notice says which; the replay's is kept when they differ). Doubles the resume's
+  /// time: for tests, and for a lab that doubts a checkpoint (brrdfd.toml storage.verify_resume).
+  bool verifyResumeCheckpoint = false;
 };
 
 /// A timeout of the config (seconds) as the HAL takes it.

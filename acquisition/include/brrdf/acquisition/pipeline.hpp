@@ -24,6 +24,10 @@ namespace brrdf::acquisition {
 struct PairImage {
   std::vector<float> f;
   std::vector<float> variance;
+  template <class Archive>
+  void visitState(Archive& a) {
+    a(f, variance);
+  }
 };
 
 /// The per-pair scale applied after the merge: f = rate / (scale · geometric factor). The

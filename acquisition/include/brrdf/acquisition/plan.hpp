@@ -152,6 +152,10 @@ struct ExecStep {
   std::vector<double> exposuresUs;  ///< darks: one frame each; METERED: the ladder
   bool basis = false;               ///< PCA_STEERED / OURS: a fully measured basis angle
   bool operator==(const ExecStep&) const = default;
+  template <class Archive>
+  void visitState(Archive& a) {
+    a(index, kind, turntableDeg, pairIndex, exposuresUs, basis);
+  }
 };
 
 /// The distinct exposure times of every bracket the plan uses, ascending (the dark series).

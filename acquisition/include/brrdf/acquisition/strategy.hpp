@@ -6,8 +6,9 @@
 // engine asks it for the steps known at the start, for each step's exposures (and, closed loop,
 // for more while a step misses its target), and tells it every finished step; the strategy
 // answers with its decisions and what to measure next. Everything a strategy decides follows
-// from the merged images it was shown, in order: on a resume the engine shows it the steps in the
-// file again and it decides the same (decisions already journalled are not written twice).
+// from the merged images it was shown, in order: on a resume the engine restores it from the
+// session's checkpoint (saveState / loadState) and shows it the steps in the file after that
+// again, and it decides the same (decisions already journalled are not written twice).
 #pragma once
 
 #include <cstdint>
@@ -21,6 +22,7 @@
 #include "brrdf/acquisition/engine_config.hpp"
 #include "brrdf/acquisition/pipeline.hpp"
 #include "brrdf/acquisition/plan.hpp"
+#include "brrdf/core/state_archive.hpp"
 #include "brrdf/store/session_file.hpp"
 
 namespace brrdf::acquisition {
@@ -85,6 +87,13 @@ public:
   virtual FollowUp stepDone(const MeasuredStep& measured) = 0;
   /// After the last step: the run's summary decisions.
   [[nodiscard]] virtual std::vector<std::string> finish() { return {}; }
+
+  /// Everything stepDone has learned, for a resume checkpoint: loadState on a strategy made from
+  /// the same plan and config, after initialSteps, leaves it as if it had been shown the same
+  /// steps again. Caches and what firstExposures / moreExposures set for the step at hand are
+  /// left out (a replay from the file does not rebuild them either).
+  virtual void saveState(StateWriter& out) const = 0;
+  virtual void loadState(StateReader& in) = 0;
 };
 
 /// The strategy of a valid plan. `pairs` must be pairSetOf(plan.grid) and outlive it.

@@ -177,7 +177,14 @@ public:
   };
   [[nodiscard]] Result result() const;
 
+  template <class Archive>
+  void visitState(Archive& a) {
+    a(widthPx_, heightPx_, sumWeighted_, sumWeights_, pairLevel_);
+  }
+
 private:
+  friend class StateReader;
+  FlatFieldAccumulator() : widthPx_(0), heightPx_(0) {}
   int widthPx_, heightPx_;
   std::vector<double> sumWeighted_, sumWeights_;
   std::vector<std::pair<std::size_t, double>> pairLevel_;  ///< c_p up to the first angle's mean response

@@ -35,6 +35,11 @@ struct PairSelection {
   double conditionNumber = 0.0;    ///< cond(P) = σ_max/σ_min over min(k, n) singular values
   double noiseGain = 0.0;          ///< ‖P⁺‖_F / √dimension (see above)
   double costS = 0.0;              ///< Σ cost of the chosen pairs (0 when no cost was given)
+
+  template <class Archive>
+  void visitState(Archive& a) {
+    a(method, pairs, conditionNumber, noiseGain, costS);
+  }
 };
 
 /// cond and noise gain of the rows `pairs` of `basis` (dimension × n). +inf for a singular P.

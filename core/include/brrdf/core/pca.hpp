@@ -13,6 +13,8 @@
 
 #include <Eigen/Core>
 
+#include "brrdf/core/state_archive.hpp"
+
 namespace brrdf {
 
 /// The paper's saturation (Fig. 8), applied at a data scale s > 0:
@@ -39,7 +41,13 @@ public:
   [[nodiscard]] bool isIdentity() const { return scale_ == 0.0; }
   [[nodiscard]] double scale() const { return scale_; }  ///< 0 for the identity
 
+  template <class Archive>
+  void visitState(Archive& a) {
+    a(scale_);
+  }
+
 private:
+  friend class StateReader;
   Saturation() = default;
   double scale_ = 0.0;
 };
@@ -77,7 +85,30 @@ public:
   /// Weighted mean of ‖x‖²: the energy residual fractions are relative to.
   [[nodiscard]] double meanSquaredNorm() const;
 
+  /// For a resume checkpoint: the totals and the samples still pending as they are (flushing them
+  /// first would change the rounding of every later result).
+  template <class Archive>
+  void visitState(Archive& a) {
+    std::uint64_t dimension = dimension_, pending = pendingCount_, count = count_;
+    a(dimension, pending, weight_, count, mean_, scatter_, sumSquaredNorm_);
+    Eigen::MatrixXd block = pending_.leftCols(static_cast<Eigen::Index>(pendingCount_));
+    std::vector<double> blockWeights(pendingWeight_.begin(), pendingWeight_.begin() + static_cast<std::ptrdiff_t>(pendingCount_));
+    a(block, blockWeights);
+    if constexpr (Archive::kReading) {
+      if (dimension == 0 || pending > kBlock || block.rows() != static_cast<Eigen::Index>(dimension) ||
+          block.cols() != static_cast<Eigen::Index>(pending) || blockWeights.size() != pending)
+        throw InvalidInput("checkpoint: a covariance accumulator of inconsistent shape");
+      dimension_ = dimension, pendingCount_ = pending, count_ = count;
+      pending_.setZero(static_cast<Eigen::Index>(dimension_), static_cast<Eigen::Index>(kBlock));
+      pending_.leftCols(block.cols()) = block;
+      pendingWeight_.assign(kBlock, 0.0);
+      std::copy(blockWeights.begin(), blockWeights.end(), pendingWeight_.begin());
+    }
+  }
+
 private:
+  friend class StateReader;
+  CovarianceAccumulator() : dimension_(0) {}
   void flush() const;  // reduces the pending block into the totals
 
   std::size_t dimension_;
@@ -113,6 +144,11 @@ struct PcaModel {
   [[nodiscard]] std::vector<double> residualEnergySpectrum() const;
   /// The least n with residualEnergy(n) ≤ target (dimension if none).
   [[nodiscard]] std::size_t componentsFor(double targetResidual) const;
+
+  template <class Archive>
+  void visitState(Archive& a) {
+    a(mean, eigenvalues, components, meanSquaredNorm, sampleCount);
+  }
 };
 
 /// The eigen-decomposition of the accumulator's covariance (Eigen's SelfAdjointEigenSolver).

@@ -4,11 +4,15 @@
 #include <cstdint>
 #include <memory>
 #include <span>
+#include <string>
+#include <type_traits>
 #include <vector>
 
 #include <Eigen/Core>
 
+#include "brrdf/core/error.hpp"
 #include "brrdf/core/spectral.hpp"
+#include "brrdf/core/state_archive.hpp"
 
 namespace brrdf {
 
@@ -26,6 +30,10 @@ struct BinStats {
     return count > 1 ? m2 / static_cast<float>(count - 1) : 0.0f;
   }
 };
+
+static_assert(sizeof(BinStats) == 12 && std::is_trivially_copyable_v<BinStats>, "checkpoints copy BinStats as bytes");
+template <>
+inline constexpr bool kStateAsBytes<BinStats> = true;
 
 /// Report of one diffusion fill.
 struct FillReport {
@@ -84,6 +92,51 @@ public:
   /// A 2-D slice of one pair with one angular axis held fixed: axis 0 = θh, 1 = θd, 2 = φd.
   /// Rows and columns are the two remaining axes in order (e.g. axis 2: rows θh, cols θd).
   [[nodiscard]] Eigen::MatrixXf slice(std::size_t pair, int fixedAxis, int index) const;
+
+  /// The accumulators for a resume checkpoint (state_archive.hpp): per pair, only the bins that
+  /// hold something, so a table a session has reached a tenth of costs a tenth. Reading needs a
+  /// table of the same shape (InvalidInput otherwise).
+  template <class Archive>
+  void visitState(Archive& a) {
+    std::uint64_t pairs = slabs_.size(), bins = binCount_;
+    a(pairs, bins);
+    if (pairs != slabs_.size() || bins != binCount_)
+      throw InvalidInput("checkpoint: a table of " + std::to_string(pairs) + " pairs × " + std::to_string(bins) +
+                         " bins, this one has " + std::to_string(slabs_.size()) + " × " + std::to_string(binCount_));
+    for (std::size_t p = 0; p < slabs_.size(); ++p) {
+      std::uint8_t present = slabs_[p] != nullptr;
+      a(present);
+      if (!present) {
+        if constexpr (Archive::kReading) slabs_[p].reset();
+        continue;
+      }
+      std::vector<std::uint32_t> used;
+      std::vector<BinStats> stats;
+      std::vector<BinState> states;
+      if constexpr (!Archive::kReading) {
+        const Slab& s = *slabs_[p];
+        for (std::size_t b = 0; b < binCount_; ++b)
+          if (s.stats[b].count > 0 || s.state[b] != BinState::kEmpty) {
+            used.push_back(static_cast<std::uint32_t>(b));
+            stats.push_back(s.stats[b]);
+            states.push_back(s.state[b]);
+          }
+      }
+      a(used, stats, states);
+      if constexpr (Archive::kReading) {
+        if (stats.size() != used.size() || states.size() != used.size())
+          throw InvalidInput("checkpoint: pair " + std::to_string(p) + " of the table lists " + std::to_string(used.size()) +
+                             " bins but " + std::to_string(stats.size()) + " values");
+        slabs_[p].reset();
+        Slab& s = slab(p);
+        for (std::size_t i = 0; i < used.size(); ++i) {
+          checkBin(used[i]);
+          s.stats[used[i]] = stats[i];
+          s.state[used[i]] = states[i];
+        }
+      }
+    }
+  }
 
 private:
   struct Slab {

@@ -138,9 +138,20 @@ public:
   /// nullopt before the first add.
   [[nodiscard]] std::optional<LightPositionSummary> result() const;
 
+  template <class Archive>
+  void visitState(Archive& a) {
+    a(elevation_, distance_, radius_, tolerance_, images_, perAngle_);
+  }
+
 private:
+  friend class StateReader;
+  LightPositionAccumulator() : elevation_(0), distance_(0), radius_(0), tolerance_(0) {}
   struct Sums {
     double wE = 0, wEx = 0, wC = 0, wCx = 0;
+    template <class Archive>
+    void visitState(Archive& a) {
+      a(wE, wEx, wC, wCx);
+    }
   };
   double elevation_, distance_, radius_, tolerance_;
   std::size_t images_ = 0;
