@@ -771,11 +771,9 @@ struct RunEngine::Run {
   /// by brrdf-daemon-bench --only resume on the machine of docs/performance.md: the checkpoint
   /// policy's estimate of a step's replay time adds it to the step's measured binning and decisions.
   static constexpr double kReplaySPerFramePixel = 25e-9;
-  /// A checkpoint once replaying the steps since the last would take this long …
-  static constexpr double kCheckpointReplayBudgetS = 0.5;
-  /// … but not sooner than this after the last one, nor sooner than kCheckpointWriteFactor × the
+  /// A checkpoint once replaying the steps since the last would take config.resumeCheckpointS,
+  /// but not sooner than that after the last one, nor sooner than kCheckpointWriteFactor × the
   /// last write took (the writes stay a small share of the disk's time, whatever the state's size).
-  static constexpr double kMinCheckpointIntervalS = 1.0;
   static constexpr double kCheckpointWriteFactor = 4.0;
 
   std::unique_ptr<store::CheckpointWriter> checkpoints;
@@ -842,9 +840,12 @@ struct RunEngine::Run {
   /// more than the budget.
   void maybeCheckpoint(double stepReplayS) {
     replaySinceCheckpointS += stepReplayS;
-    if (replaySinceCheckpointS < kCheckpointReplayBudgetS) return;
-    const double sinceS = std::chrono::duration<double>(std::chrono::steady_clock::now() - lastCheckpointAt).count();
-    if (sinceS < std::max(kMinCheckpointIntervalS, kCheckpointWriteFactor * checkpoints->lastWriteS())) return;
+    const double budgetS = config.resumeCheckpointS;
+    if (budgetS > 0.0) {
+      if (replaySinceCheckpointS < budgetS) return;
+      const double sinceS = std::chrono::duration<double>(std::chrono::steady_clock::now() - lastCheckpointAt).count();
+      if (sinceS < std::max(budgetS, kCheckpointWriteFactor * checkpoints->lastWriteS())) return;
+    }
     submitCheckpoint();
   }
 

@@ -183,6 +183,7 @@ static void readSections(std::string_view text, const std::filesystem::path& fil
   storage.integer("min_free_mb", minFreeMb, 0, 1ll << 30);
   c.minFreeBytes = static_cast<std::uint64_t>(minFreeMb) << 20;
   storage.boolean("verify_resume", c.verifyResumeCheckpoint);
+  storage.number("resume_checkpoint_s", c.resumeCheckpointS, 0.0, 3600.0);
   storage.refuseUnknownKeys();
 
   Table listen = top.child("listen");

@@ -83,9 +83,10 @@ inline void writeText(const std::filesystem::path& file, const std::string& text
 }
 
 /// brrdfd.toml for a test: storage and socket in `dir`, any free TCP port; `minFreeMb` is
-/// [storage] min_free_mb (the one key of that table a test may need to change).
-inline std::string daemonToml(const std::string& extra = "", std::uint64_t minFreeMb = 1) {
-  return "[rig]\nconfig = \"rig.toml\"\n[storage]\ndir = \"sessions\"\nmin_free_mb = " + std::to_string(minFreeMb) + "\n"
+/// [storage] min_free_mb, `storageExtra` more lines of [storage] (e.g. the resume checkpoint's).
+inline std::string daemonToml(const std::string& extra = "", std::uint64_t minFreeMb = 1, const std::string& storageExtra = "") {
+  return "[rig]\nconfig = \"rig.toml\"\n[storage]\ndir = \"sessions\"\nmin_free_mb = " + std::to_string(minFreeMb) + "\n" +
+         storageExtra +
          "[listen]\ntcp = \"127.0.0.1:0\"\n[capture]\ntable_resolution = 16\nretries = 2\n"
          "[sensor]\nread_noise_dn = 2.42\nblack_level_dn = 100\nsaturation_dn = 57100\n" + extra;
 }

@@ -12,6 +12,7 @@
 #include <random>
 #include <set>
 
+#include "brrdf/store/resume_checkpoint.hpp"
 #include "brrdf/store/session_file.hpp"
 #include "daemon_fixture.hpp"
 
@@ -68,7 +69,9 @@ TEST_CASE("kill -9 of brrdfd at random moments: the session resumes, no frame lo
   sim::SimRig simulator(sim::loadMaterial("spectralon", BRRDF_MATERIALS_DIR), smallSimOptions(12));
   const std::filesystem::path dir = freshDir("crash");
   writeText(dir / "rig.toml", rigTomlFor(simulator.endpointInfo()));
-  writeText(dir / "brrdfd.toml", daemonToml());
+  // A checkpoint after every step, each resume checked against a replay of the whole file: a
+  // kill lands mid-write of a checkpoint too, and the one before must serve.
+  writeText(dir / "brrdfd.toml", daemonToml("", 1, "resume_checkpoint_s = 0\nverify_resume = true\n"));
   const std::string address = "unix:" + (dir / "sessions" / "brrdfd.sock").string();
   const std::filesystem::path log = dir / "brrdfd.log";
 
@@ -146,6 +149,18 @@ TEST_CASE("kill -9 of brrdfd at random moments: the session resumes, no frame lo
   INFO("frames interrupted by the kills " << interruptedFrames << ", counted in notices " << noticed);
   CHECK(noticed >= interruptedFrames);
   CHECK(noticed <= interruptedFrames + static_cast<std::uint64_t>(kills));
+  // The resumes came from checkpoints (a kill before the first one replays everything), each
+  // state equal to a replay of the whole file.
+  std::size_t fromCheckpoint = 0, verified = 0, differed = 0;
+  for (const std::string& notice : reader.notices()) {
+    fromCheckpoint += notice.find("the state from the checkpoint after step") != std::string::npos ? 1 : 0;
+    verified += notice.find("resume checkpoint verified") != std::string::npos ? 1 : 0;
+    differed += notice.find("differs from a replay") != std::string::npos ? 1 : 0;
+  }
+  CHECK(fromCheckpoint >= 2);
+  CHECK(verified == fromCheckpoint);
+  CHECK(differed == 0);
+  CHECK_FALSE(std::filesystem::exists(store::checkpointPathFor(created.file_path())));
   // Every restart journals its resumption: created, then running once per (re)start, then done.
   std::size_t runs = 0;
   for (const store::StateRecord& s : summary.states) runs += s.state == 2 ? 1 : 0;

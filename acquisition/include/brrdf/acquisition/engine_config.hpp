@@ -35,6 +35,10 @@ struct EngineConfig {
   /// for byte (a notice says which; the replay's is kept when they differ). Doubles the resume's
   /// time: for tests, and for a lab that doubts a checkpoint (brrdfd.toml storage.verify_resume).
   bool verifyResumeCheckpoint = false;
+  /// A resume checkpoint once replaying the steps since the last one would take about this long
+  /// (brrdfd.toml storage.resume_checkpoint_s); 0: after every step. A resume then costs reading
+  /// the checkpoint and at most this much replay, whatever the session's length.
+  double resumeCheckpointS = 0.5;
 };
 
 /// A timeout of the config (seconds) as the HAL takes it.
