@@ -4,7 +4,8 @@
 // asserted. It serves the simulator's GigE camera on 127.0.0.1: do not run it while a [gige]
 // test runs.
 //
-//   build/bench/brrdf-daemon-bench [--only store|latency|memory] [--frames 60] [--dirs /tmp,/dev/shm]
+//   build/bench/brrdf-daemon-bench [--only store|latency|memory|resume] [--frames 60] [--dirs /tmp,/dev/shm]
+//       [--resume-at 50,5000 --resume-angles 30 --resume-plan full|ours]
 //       [--calls 250] [--watchers 20] [--pace-ms 10] [--after-steps 0] [--width 340 --height 256] [--time-scale 200] [--angles 6]
 #include <fcntl.h>
 #include <hdf5.h>
@@ -36,6 +37,7 @@
 #include "brrdf/sim/material_file.hpp"
 #include "brrdf/sim/render.hpp"
 #include "brrdf/sim/rig.hpp"
+#include "brrdf/store/resume_checkpoint.hpp"
 #include "brrdf/store/session_file.hpp"
 #include "brrdf/v1/rig.grpc.pb.h"
 #include "brrdf/v1/session.grpc.pb.h"
@@ -380,13 +382,14 @@ std::string rigToml(const sim::SimRigEndpoints& at, int widthPx) {
 void writeText(const std::filesystem::path& file, const std::string& text) { std::ofstream(file) << text; }
 
 struct Rig {
-  Rig(const std::string& name, int w, int h, double timeScale)
-      : sim(sim::loadMaterial("spectralon", BRRDF_MATERIALS_DIR), options(w, h, timeScale)),
+  Rig(const std::string& name, int w, int h, double timeScale, int tableResolution = 16,
+      const std::string& material = "spectralon")
+      : sim(sim::loadMaterial(material, BRRDF_MATERIALS_DIR), options(w, h, timeScale)),
         dir(freshDir(std::filesystem::temp_directory_path(), name)) {
     writeText(dir / "rig.toml", rigToml(sim.endpointInfo(), w));
     writeText(dir / "brrdfd.toml",
               "[rig]\nconfig = \"rig.toml\"\n[storage]\ndir = \"sessions\"\nmin_free_mb = 1\n"
-              "[listen]\ntcp = \"127.0.0.1:0\"\n[capture]\ntable_resolution = 16\nretries = 2\n"
+              "[listen]\ntcp = \"127.0.0.1:0\"\n[capture]\ntable_resolution = " + std::to_string(tableResolution) + "\nretries = 2\n"
               "[sensor]\nread_noise_dn = 2.42\nblack_level_dn = 100\nsaturation_dn = 57100\n");
     daemon = std::make_unique<brrdf::daemon::Daemon>(brrdf::daemon::loadDaemonConfig(dir / "brrdfd.toml"));
     address = daemon->addresses().front();
@@ -719,6 +722,118 @@ void runMemory(int w, int h, double timeScale, int angles) {
               slope, slope / 3.0, 2.0 * w * h / 1024.0, lo / 1024.0, hi / 1024.0);
 }
 
+// =============================================================================================
+// 4. Resume: from the checkpoint, and by replaying every step's frames
+// =============================================================================================
+
+/// The paper's FULL plan at `angles` angles 5° apart from 5° (the default grid: 170 pairs), one
+/// exposure per step so that a 5 000-step file stays ~0.5 GB at 255×192.
+v1::Plan paperLengthPlan(int angles, bool ours) {
+  v1::Plan plan;
+  plan.set_strategy(ours ? v1::Plan::OURS : v1::Plan::FULL);
+  for (int i = 0; i < angles; ++i) plan.add_turntable_deg(5.0 + 5.0 * i);
+  if (ours) {
+    // The paper's basis angles; brackets metered on the paper's ladder 1 ms … 16.4 s at what
+    // BuildPlan gives OURS (SNR 300, floor 0.5 of the diffuse level).
+    plan.add_basis_deg(5.0), plan.add_basis_deg(5.0 + 5.0 * ((angles - 1) / 2)), plan.add_basis_deg(5.0 + 5.0 * (angles - 1));
+    plan.mutable_bracket()->set_kind(v1::Bracket::METERED);
+    for (double us = 1000.0; us <= 16.384e6 * 1.0001; us *= 2.0) plan.mutable_bracket()->add_exposures_us(us);
+    plan.mutable_bracket()->set_snr(300), plan.mutable_bracket()->set_floor_fraction(0.5);
+  } else {
+    plan.mutable_bracket()->set_kind(v1::Bracket::FIXED);
+    plan.mutable_bracket()->add_exposures_us(20000);
+  }
+  plan.set_uncalibrated(true);
+  return plan;
+}
+
+void sessionCall(Channel& c, grpc::Status (v1::Sessions::Stub::*call)(grpc::ClientContext*, const v1::SessionRequest&, v1::Session*),
+                 const std::string& id) {
+  grpc::ClientContext context;
+  v1::SessionRequest r;
+  r.set_id(id);
+  v1::Session s;
+  const grpc::Status st = ((*c.sessions).*call)(&context, r, &s);
+  if (!st.ok()) throw std::runtime_error(st.error_message());
+}
+
+v1::Session waitUntil(Channel& c, const std::string& id, const std::function<bool(const v1::Session&)>& done) {
+  for (;;) {
+    const v1::Session s = getSession(c, id);
+    if (done(s) || terminal(s)) return s;
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+}
+
+struct ResumeFigure {
+  std::uint64_t step = 0;
+  double rebuildS = NAN;     // the engine's own figure: state rebuilt (the resume notice)
+  double toNextStepS = NAN;  // ResumeSession → the next step done (re-homing and the step included)
+  std::string how;
+};
+
+/// Pauses the session, optionally deletes its checkpoint, resumes it and times the resume.
+ResumeFigure pauseAndResume(Channel& c, const std::string& id, const std::filesystem::path& file, bool dropCheckpoint) {
+  sessionCall(c, &v1::Sessions::Stub::PauseSession, id);
+  const v1::Session paused = waitUntil(c, id, [](const v1::Session& s) { return s.state() == v1::PAUSED; });
+  ResumeFigure f;
+  f.step = paused.progress().steps_done();
+  if (dropCheckpoint) std::filesystem::remove(store::checkpointPathFor(file));
+  grpc::ClientContext context;
+  v1::SessionRequest r;
+  r.set_id(id);
+  auto reader = c.sessions->WatchSession(&context, r);
+  v1::SessionEvent ev;
+  reader->Read(&ev);  // the snapshot: the watch is open before the resume
+  const auto t0 = Clock::now();
+  sessionCall(c, &v1::Sessions::Stub::ResumeSession, id);
+  while (reader->Read(&ev)) {
+    if (ev.has_notice() && ev.notice().message().find("resuming at step") != std::string::npos) {
+      const std::string& m = ev.notice().message();
+      const auto in = m.rfind(" in ");
+      f.rebuildS = in == std::string::npos ? NAN : std::stod(m.substr(in + 4));
+      const auto colon = m.find(": ");
+      f.how = m.substr(colon + 2, in - colon - 2);
+    }
+    if (ev.has_progress() && ev.progress().steps_done() > f.step) {
+      f.toNextStepS = secondsSince(t0);
+      break;
+    }
+    if (ev.has_snapshot() && terminal(ev.snapshot())) break;
+  }
+  context.TryCancel();
+  reader->Finish();
+  return f;
+}
+
+void runResume(int w, int h, double timeScale, int angles, const std::vector<std::uint64_t>& atSteps, bool ours) {
+  std::printf("\n== 4. Resume: %s of %d angles x 170 pairs (%dx%d camera, time scale %.0f), paused at steps",
+              ours ? "OURS (fluorescent-orange, basis first/middle/last)" : "a FULL plan (spectralon, 1 exposure per step)", angles, w, h,
+              timeScale);
+  for (std::uint64_t s : atSteps) std::printf(" %llu", static_cast<unsigned long long>(s));
+  std::printf(" ==\n");
+  Rig rig("resume", w, h, timeScale, 32, ours ? "fluorescent-orange" : "spectralon");  // the paper's table
+  Channel control(rig.address);
+  const auto t0 = Clock::now();
+  const v1::Session session = createAndStart(control, paperLengthPlan(angles, ours), "resume");
+  std::printf("%llu steps planned\n", static_cast<unsigned long long>(session.progress().steps_total()));
+  std::printf("\n%8s %11s %13s %12s  %s\n", "step", "file MB", "rebuild s", "to next s", "how");
+  for (std::uint64_t target : atSteps) {
+    const v1::Session s = waitUntil(control, session.id(), [&](const v1::Session& x) { return x.progress().steps_done() >= target; });
+    if (terminal(s)) throw std::runtime_error("the session ended before step " + std::to_string(target));
+    for (bool drop : {false, true}) {
+      const ResumeFigure f = pauseAndResume(control, session.id(), session.file_path(), drop);
+      const std::filesystem::path checkpoint = store::checkpointPathFor(session.file_path());
+      std::printf("%8llu %11.1f %13.3f %12.3f  %s\n", static_cast<unsigned long long>(f.step),
+                  static_cast<double>(std::filesystem::file_size(session.file_path())) / 1e6, f.rebuildS, f.toNextStepS, f.how.c_str());
+      if (!drop && std::filesystem::exists(checkpoint))
+        std::printf("%8s checkpoint %.1f MB\n", "", static_cast<double>(std::filesystem::file_size(checkpoint)) / 1e6);
+    }
+  }
+  cancel(control, session.id());
+  std::printf("(%.0f s wall)\n", secondsSince(t0));
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -726,6 +841,9 @@ int main(int argc, char** argv) {
   double timeScale = 200;
   std::string only;
   std::vector<std::string> dirs{"/tmp", "/dev/shm"};
+  std::vector<std::uint64_t> resumeAt{50, 5000};
+  int resumeAngles = 30;
+  bool resumeOurs = false;
   for (int i = 1; i + 1 < argc; i += 2) {
     const std::string a = argv[i], v = argv[i + 1];
     if (a == "--frames") frames = std::stoi(v);
@@ -738,6 +856,12 @@ int main(int argc, char** argv) {
     else if (a == "--angles") angles = std::stoi(v);
     else if (a == "--time-scale") timeScale = std::stod(v);
     else if (a == "--only") only = v;
+    else if (a == "--resume-at") {
+      resumeAt.clear();
+      std::stringstream ss(v);
+      for (std::string d; std::getline(ss, d, ',');) resumeAt.push_back(std::stoull(d));
+    } else if (a == "--resume-angles") resumeAngles = std::stoi(v);
+    else if (a == "--resume-plan") resumeOurs = v == "ours";
     else if (a == "--dirs") {
       dirs.clear();
       std::stringstream ss(v);
@@ -753,6 +877,7 @@ int main(int argc, char** argv) {
     if (only.empty() || only == "store") runStore(frames, dirs);
     if (only.empty() || only == "latency") runLatency(w, h, timeScale, calls, watchers, paceMs, angles, afterSteps);
     if (only.empty() || only == "memory") runMemory(w, h, timeScale, angles);
+    if (only == "resume") runResume(w, h, timeScale, resumeAngles, resumeAt, resumeOurs);  // ~10 min: only when asked
   } catch (const std::exception& e) {
     std::fprintf(stderr, "error: %s\n", e.what());
     return 1;
