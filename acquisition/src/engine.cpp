@@ -863,13 +863,13 @@ struct RunEngine::Run {
   /// The state from the session's checkpoint when it matches the file; returns the steps it
   /// covers (0: none usable, `why` says why when there was one).
   std::uint64_t restoreCheckpoint(const std::vector<store::StepRecord>& done, std::string& why) {
-    store::CheckpointRead read = store::readCheckpoint(writer.path());
-    if (!read.payload) {
+    const store::CheckpointRead read = store::readCheckpoint(writer.path());
+    if (!read.ok()) {
       why = read.why;
       return 0;
     }
     try {
-      StateReader r(*read.payload);
+      StateReader r(read.payload);
       CheckpointHeader h;
       r(h);
       if (h.sessionId != writer.summary().metadata.sessionId) why = "it is of session " + h.sessionId;
@@ -880,7 +880,7 @@ struct RunEngine::Run {
       else if (!sameStep(h.last, done[h.steps - 1]))
         why = "step " + std::to_string(h.steps - 1) + " in the file is not the one it was written after";
       if (!why.empty()) return 0;
-      const std::span<const std::uint8_t> state(read.payload->data() + r.position(), read.payload->size() - r.position());
+      const std::span<const std::uint8_t> state = read.payload.subspan(r.position());
       loadStateBytes(state, true);
       return h.steps;
     } catch (const std::exception& e) {
@@ -933,9 +933,11 @@ struct RunEngine::Run {
     replay(done, restored);
     if (restored > 0 && config.verifyResumeCheckpoint) verifyAgainstReplay(done, info);
     reestimate();
-    stateSteps = checkpointedSteps = done.size();
+    stateSteps = done.size();
+    checkpointedSteps = restored;
     lastCheckpointAt = std::chrono::steady_clock::now();
     if (done.empty()) return;
+    submitCheckpoint();  // what was replayed need not be again (nothing when the checkpoint covered it all)
     const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     char took[64];
     std::snprintf(took, sizeof took, "%.2f s", seconds);

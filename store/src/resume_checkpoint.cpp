@@ -4,13 +4,14 @@
 #include "brrdf/store/resume_checkpoint.hpp"
 
 #include <fcntl.h>
+#include <sys/mman.h>
+#include <sys/stat.h>
 #include <unistd.h>
 #include <zlib.h>
 
 #include <cerrno>
 #include <chrono>
 #include <cstring>
-#include <fstream>
 
 namespace brrdf::store {
 namespace {
@@ -59,25 +60,40 @@ std::filesystem::path checkpointPathFor(const std::filesystem::path& sessionFile
 
 CheckpointRead readCheckpoint(const std::filesystem::path& sessionFile) {
   const std::filesystem::path path = checkpointPathFor(sessionFile);
-  std::ifstream in(path, std::ios::binary);
-  if (!in) return {std::nullopt, ""};
+  CheckpointRead out;
+  const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+  if (fd < 0) {
+    if (errno != ENOENT) out.why = errnoText("cannot open", path);
+    return out;
+  }
+  struct stat st {};
+  const bool statted = ::fstat(fd, &st) == 0;
+  const auto size = statted ? static_cast<std::size_t>(st.st_size) : 0;
+  void* map = size >= sizeof(Header) ? ::mmap(nullptr, size, PROT_READ, MAP_PRIVATE | MAP_POPULATE, fd, 0) : MAP_FAILED;
+  ::close(fd);
+  if (map == MAP_FAILED) {
+    out.why = size < sizeof(Header) ? path.string() + " is shorter than its header" : errnoText("cannot map", path);
+    return out;
+  }
+  std::shared_ptr<const void> mapping(map, [size](const void* p) { ::munmap(const_cast<void*>(p), size); });
   Header h{};
-  if (!in.read(reinterpret_cast<char*>(&h), sizeof h)) return {std::nullopt, path.string() + " is shorter than its header"};
-  if (std::memcmp(h.magic, kMagic, sizeof kMagic) != 0) return {std::nullopt, path.string() + " is not a brrdf checkpoint"};
-  if (h.byteOrder != kByteOrderMark) return {std::nullopt, path.string() + " was written on a machine of the other byte order"};
-  if (h.format != kFormat)
-    return {std::nullopt, path.string() + " is of checkpoint format " + std::to_string(h.format) + ", this build reads " +
-                              std::to_string(kFormat)};
-  std::error_code ec;
-  const std::uintmax_t size = std::filesystem::file_size(path, ec);
-  if (ec || size != sizeof h + h.payloadBytes)
-    return {std::nullopt, path.string() + " is " + std::to_string(size) + " bytes, its header says " +
-                              std::to_string(sizeof h + h.payloadBytes) + " (torn)"};
-  std::vector<std::uint8_t> payload(h.payloadBytes);
-  if (!in.read(reinterpret_cast<char*>(payload.data()), static_cast<std::streamsize>(payload.size())))
-    return {std::nullopt, path.string() + ": could not read its " + std::to_string(h.payloadBytes) + " bytes"};
-  if (crcOf(payload.data(), payload.size()) != h.crc) return {std::nullopt, path.string() + ": its checksum does not match (damaged)"};
-  return {std::move(payload), ""};
+  std::memcpy(&h, map, sizeof h);
+  if (std::memcmp(h.magic, kMagic, sizeof kMagic) != 0) out.why = path.string() + " is not a brrdf checkpoint";
+  else if (h.byteOrder != kByteOrderMark) out.why = path.string() + " was written on a machine of the other byte order";
+  else if (h.format != kFormat)
+    out.why = path.string() + " is of checkpoint format " + std::to_string(h.format) + ", this build reads " + std::to_string(kFormat);
+  else if (size - sizeof h != h.payloadBytes)
+    out.why = path.string() + " is " + std::to_string(size) + " bytes, its header says " + std::to_string(sizeof h + h.payloadBytes) +
+              " (torn)";
+  if (!out.why.empty()) return out;
+  const std::span<const std::uint8_t> payload(static_cast<const std::uint8_t*>(map) + sizeof h, h.payloadBytes);
+  if (crcOf(payload.data(), payload.size()) != h.crc) {
+    out.why = path.string() + ": its checksum does not match (damaged)";
+    return out;
+  }
+  out.mapping = std::move(mapping);
+  out.payload = payload;
+  return out;
 }
 
 std::string CheckpointWriter::writeNow(const std::filesystem::path& sessionFile, const std::vector<std::uint8_t>& payload) {

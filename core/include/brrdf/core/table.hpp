@@ -103,6 +103,10 @@ public:
     if (pairs != slabs_.size() || bins != binCount_)
       throw InvalidInput("checkpoint: a table of " + std::to_string(pairs) + " pairs × " + std::to_string(bins) +
                          " bins, this one has " + std::to_string(slabs_.size()) + " × " + std::to_string(binCount_));
+    // One set of buffers for every pair: fresh memory costs page faults (a resume's largest cost).
+    std::vector<std::uint32_t> used;
+    std::vector<BinStats> stats;
+    std::vector<BinState> states;
     for (std::size_t p = 0; p < slabs_.size(); ++p) {
       std::uint8_t present = slabs_[p] != nullptr;
       a(present);
@@ -110,10 +114,8 @@ public:
         if constexpr (Archive::kReading) slabs_[p].reset();
         continue;
       }
-      std::vector<std::uint32_t> used;
-      std::vector<BinStats> stats;
-      std::vector<BinState> states;
       if constexpr (!Archive::kReading) {
+        used.clear(), stats.clear(), states.clear();
         const Slab& s = *slabs_[p];
         for (std::size_t b = 0; b < binCount_; ++b)
           if (s.stats[b].count > 0 || s.state[b] != BinState::kEmpty) {

@@ -11,8 +11,10 @@
 #include <condition_variable>
 #include <cstdint>
 #include <filesystem>
+#include <memory>
 #include <mutex>
 #include <optional>
+#include <span>
 #include <string>
 #include <thread>
 #include <vector>
@@ -23,10 +25,14 @@ namespace brrdf::store {
 [[nodiscard]] std::filesystem::path checkpointPathFor(const std::filesystem::path& sessionFile);
 
 /// The payload of a session's checkpoint, or why there is none to use (no file, a bad header,
-/// a checksum that does not match: the file is ignored, the engine replays).
+/// a checksum that does not match: the file is ignored, the engine replays). The payload is the
+/// file mapped read-only (no copy: on this machine a fresh 60 MB buffer costs 0.17 s of page
+/// faults alone), valid while the CheckpointRead lives.
 struct CheckpointRead {
-  std::optional<std::vector<std::uint8_t>> payload;
+  std::shared_ptr<const void> mapping;
+  std::span<const std::uint8_t> payload;
   std::string why;  ///< when there is no payload; "" when there simply is no checkpoint
+  [[nodiscard]] bool ok() const { return mapping != nullptr; }
 };
 [[nodiscard]] CheckpointRead readCheckpoint(const std::filesystem::path& sessionFile);
 
