@@ -36,6 +36,7 @@
 // every pair. Without leakage G hardly reaches the diagonal and X reduces to W B⁻¹.
 #pragma once
 
+#include <algorithm>
 #include <cstddef>
 #include <cstdint>
 #include <functional>
@@ -47,6 +48,7 @@
 #include <Eigen/Core>
 
 #include "brrdf/core/band.hpp"
+#include "brrdf/core/error.hpp"
 #include "brrdf/core/spectral.hpp"
 #include "brrdf/core/turntable_check.hpp"
 
@@ -180,6 +182,11 @@ public:
   template <class Archive>
   void visitState(Archive& a) {
     a(widthPx_, heightPx_, sumWeighted_, sumWeights_, pairLevel_);
+    if constexpr (Archive::kReading) {
+      const auto pixels = static_cast<std::size_t>(std::max(0, widthPx_)) * static_cast<std::size_t>(std::max(0, heightPx_));
+      if (widthPx_ <= 0 || heightPx_ <= 0 || sumWeighted_.size() != pixels || sumWeights_.size() != pixels)
+        throw InvalidInput("checkpoint: a flat-field accumulator of inconsistent shape");
+    }
   }
 
 private:

@@ -8,7 +8,9 @@
 // covariance by a symmetric eigensolver, which gives the same vectors at a fraction of the memory.
 #pragma once
 
+#include <cmath>
 #include <cstddef>
+#include <string>
 #include <vector>
 
 #include <Eigen/Core>
@@ -44,6 +46,9 @@ public:
   template <class Archive>
   void visitState(Archive& a) {
     a(scale_);
+    if constexpr (Archive::kReading)
+      if (!(scale_ == 0.0 || (std::isfinite(scale_) && scale_ > 0.0)))
+        throw InvalidInput("checkpoint: a saturation scale of " + std::to_string(scale_));
   }
 
 private:
@@ -95,8 +100,9 @@ public:
     std::vector<double> blockWeights(pendingWeight_.begin(), pendingWeight_.begin() + static_cast<std::ptrdiff_t>(pendingCount_));
     a(block, blockWeights);
     if constexpr (Archive::kReading) {
-      if (dimension == 0 || pending > kBlock || block.rows() != static_cast<Eigen::Index>(dimension) ||
-          block.cols() != static_cast<Eigen::Index>(pending) || blockWeights.size() != pending)
+      const auto d = static_cast<Eigen::Index>(dimension);
+      if (dimension == 0 || pending > kBlock || block.rows() != d || block.cols() != static_cast<Eigen::Index>(pending) ||
+          blockWeights.size() != pending || mean_.size() != d || scatter_.rows() != d || scatter_.cols() != d)
         throw InvalidInput("checkpoint: a covariance accumulator of inconsistent shape");
       dimension_ = dimension, pendingCount_ = pending, count_ = count;
       pending_.setZero(static_cast<Eigen::Index>(dimension_), static_cast<Eigen::Index>(kBlock));
@@ -148,6 +154,9 @@ struct PcaModel {
   template <class Archive>
   void visitState(Archive& a) {
     a(mean, eigenvalues, components, meanSquaredNorm, sampleCount);
+    if constexpr (Archive::kReading)
+      if (eigenvalues.size() != mean.size() || components.rows() != mean.size() || components.cols() != mean.size())
+        throw InvalidInput("checkpoint: a PCA model of inconsistent shape");
   }
 };
 

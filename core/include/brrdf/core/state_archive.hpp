@@ -165,6 +165,10 @@ private:
                                                    (bytes_.size() - pos_) / sizeof(Scalar) / static_cast<std::uint64_t>(cols)))
         throw InvalidInput("checkpoint: a " + std::to_string(rows) + "×" + std::to_string(cols) + " matrix at offset " +
                            std::to_string(pos_) + " runs past its end");
+      if ((T::RowsAtCompileTime != Eigen::Dynamic && rows != T::RowsAtCompileTime) ||
+          (T::ColsAtCompileTime != Eigen::Dynamic && cols != T::ColsAtCompileTime))
+        throw InvalidInput("checkpoint: a " + std::to_string(rows) + "×" + std::to_string(cols) + " matrix at offset " +
+                           std::to_string(pos_) + " where a vector of fixed shape belongs");
       v.resize(rows, cols);
       raw(v.data(), static_cast<std::size_t>(v.size()) * sizeof(Scalar));
     } else if constexpr (VisitsState<T>) {
