@@ -4,7 +4,7 @@
 // asserted. It serves the simulator's GigE camera on 127.0.0.1: do not run it while a [gige]
 // test runs.
 //
-//   build/bench/brrdf-daemon-bench [--only store|latency|memory|resume] [--frames 60] [--dirs /tmp,/dev/shm]
+//   build/bench/brrdf-daemon-bench [--only store|latency|memory|resume|abuse] [--frames 60] [--dirs /tmp,/dev/shm]
 //       [--resume-at 50,5000 --resume-angles 30 --resume-plan full|ours]
 //       [--calls 250] [--watchers 20] [--pace-ms 10] [--after-steps 0] [--width 340 --height 256] [--time-scale 200] [--angles 6]
 #include <fcntl.h>
@@ -39,6 +39,7 @@
 #include "brrdf/sim/rig.hpp"
 #include "brrdf/store/resume_checkpoint.hpp"
 #include "brrdf/store/session_file.hpp"
+#include "brrdf/v1/plan.grpc.pb.h"
 #include "brrdf/v1/rig.grpc.pb.h"
 #include "brrdf/v1/session.grpc.pb.h"
 
@@ -834,6 +835,115 @@ void runResume(int w, int h, double timeScale, int angles, const std::vector<std
   std::printf("(%.0f s wall)\n", secondsSince(t0));
 }
 
+// =============================================================================================
+// 5. The same capture with and without abusive clients
+// =============================================================================================
+
+struct CaptureFigure {
+  double wallS = 0, rigS = 0, rssStartMiB = 0, rssPeakMiB = 0, rssEndMiB = 0;
+  std::vector<double> statusMs;  // GetStatus latency sampled every 100 ms meanwhile
+  std::string state;
+};
+
+/// One FULL capture to its end while `during` runs beside it; RSS and status latency sampled.
+CaptureFigure timedCapture(Channel& control, const std::string& address, const v1::Plan& plan, const std::string& name) {
+  CaptureFigure f;
+  f.rssStartMiB = rssKiB() / 1024.0;
+  const auto t0 = Clock::now();
+  const v1::Session s = createAndStart(control, plan, name);
+  Channel probe(address);
+  for (;;) {
+    const auto c0 = Clock::now();
+    grpc::ClientContext context;
+    v1::GetStatusRequest r;
+    v1::RigStatus status;
+    probe.rig->GetStatus(&context, r, &status);
+    f.statusMs.push_back(secondsSince(c0) * 1e3);
+    f.rssPeakMiB = std::max(f.rssPeakMiB, rssKiB() / 1024.0);
+    const v1::Session now = getSession(control, s.id());
+    if (terminal(now)) {
+      f.state = v1::SessionState_Name(now.state());
+      f.rigS = now.progress().rig_time_spent_s();
+      break;
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  }
+  f.wallS = secondsSince(t0);
+  f.rssEndMiB = rssKiB() / 1024.0;
+  return f;
+}
+
+void runAbuse(int w, int h, double timeScale, int angles) {
+  std::printf("\n== 5. A FULL capture (%dx%d camera, time scale %.0f, %d angles x 45 pairs x 3 exposures) alone, then beside "
+              "abusive clients ==\n",
+              w, h, timeScale, angles);
+  Rig rig("abuse", w, h, timeScale);
+  Channel control(rig.address);
+  std::vector<double> anglesDeg;
+  for (int i = 0; i < angles; ++i) anglesDeg.push_back(20.0 + 140.0 * i / std::max(1, angles - 1));
+  const v1::Plan plan = fullPlan(anglesDeg);
+  const CaptureFigure alone = timedCapture(control, rig.address, plan, "alone");
+
+  // The abusers: 200 idle connections (one call each), every watcher slot of this client held by
+  // a stream nobody reads, a 64 MiB request every 200 ms, plan calls as fast as one thread sends.
+  std::atomic<bool> stop{false};
+  std::atomic<long> bigRefused{0}, plansServed{0}, plansRefused{0};
+  std::vector<std::unique_ptr<Channel>> idle;
+  for (int i = 0; i < 200; ++i) {
+    idle.push_back(std::make_unique<Channel>(rig.address));
+    grpc::ClientContext context;
+    v1::GetStatusRequest r;
+    v1::RigStatus s;
+    idle.back()->rig->GetStatus(&context, r, &s);
+  }
+  std::vector<std::unique_ptr<Channel>> watcherChannels;
+  std::vector<std::unique_ptr<grpc::ClientContext>> watcherContexts;
+  std::vector<std::unique_ptr<grpc::ClientReader<v1::RigStatus>>> watchers;
+  for (int i = 0; i < 8; ++i) {
+    watcherChannels.push_back(std::make_unique<Channel>(rig.address));
+    watcherContexts.push_back(std::make_unique<grpc::ClientContext>());
+    v1::WatchStatusRequest r;
+    r.set_heartbeat_s(0.05);
+    watchers.push_back(watcherChannels.back()->rig->WatchStatus(watcherContexts.back().get(), r));
+  }
+  std::thread big([&] {
+    Channel c(rig.address);
+    v1::CreateSessionRequest r;
+    r.set_name(std::string(64u << 20, 'x'));
+    while (!stop) {
+      grpc::ClientContext context;
+      v1::Session out;
+      if (c.sessions->CreateSession(&context, r, &out).error_code() == grpc::StatusCode::RESOURCE_EXHAUSTED) ++bigRefused;
+      std::this_thread::sleep_for(std::chrono::milliseconds(200));
+    }
+  });
+  std::thread planner([&] {
+    Channel c(rig.address);
+    auto plans = v1::Plans::NewStub(c.channel);
+    v1::BuildPlanRequest r;
+    r.set_strategy(v1::Plan::FULL);
+    r.set_first_deg(5), r.set_last_deg(150), r.set_step_deg(5);
+    while (!stop) {
+      grpc::ClientContext context;
+      v1::Plan out;
+      (plans->BuildPlan(&context, r, &out).ok() ? plansServed : plansRefused)++;
+    }
+  });
+  const CaptureFigure abused = timedCapture(control, rig.address, plan, "abused");
+  stop = true;
+  big.join(), planner.join();
+  for (auto& c : watcherContexts) c->TryCancel();
+  for (auto& reader : watchers) (void)reader->Finish();
+
+  std::printf("\n%-10s %8s %9s %9s %12s %12s %12s %14s %14s\n", "capture", "state", "wall s", "rig s", "RSS start MiB", "RSS peak MiB",
+              "RSS end MiB", "status p50 ms", "status p99 ms");
+  for (const auto& [label, f] : {std::pair<const char*, const CaptureFigure&>{"alone", alone}, {"abused", abused}})
+    std::printf("%-10s %8s %9.2f %9.1f %12.1f %12.1f %12.1f %14.2f %14.2f\n", label, f.state.c_str(), f.wallS, f.rigS, f.rssStartMiB,
+                f.rssPeakMiB, f.rssEndMiB, quantile(f.statusMs, 0.5), quantile(f.statusMs, 0.99));
+  std::printf("wall abused / alone: %.3f; 64 MiB requests refused: %ld; plan calls served %ld, refused %ld (rate limit)\n",
+              abused.wallS / alone.wallS, bigRefused.load(), plansServed.load(), plansRefused.load());
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -877,7 +987,8 @@ int main(int argc, char** argv) {
     if (only.empty() || only == "store") runStore(frames, dirs);
     if (only.empty() || only == "latency") runLatency(w, h, timeScale, calls, watchers, paceMs, angles, afterSteps);
     if (only.empty() || only == "memory") runMemory(w, h, timeScale, angles);
-    if (only == "resume") runResume(w, h, timeScale, resumeAngles, resumeAt, resumeOurs);  // ~10 min: only when asked
+    if (only == "resume") runResume(w, h, timeScale, resumeAngles, resumeAt, resumeOurs);  // ~3 min: only when asked
+    if (only == "abuse") runAbuse(w, h, timeScale, angles);
   } catch (const std::exception& e) {
     std::fprintf(stderr, "error: %s\n", e.what());
     return 1;
