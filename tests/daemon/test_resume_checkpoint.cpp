@@ -48,11 +48,12 @@ bool terminal(const v1::Session& s) { return s.state() == v1::DONE || s.state() 
 }  // namespace
 
 TEST_CASE("OURS paused in its basis and at a steered angle resumes from its checkpoint: nothing replayed, the state a replay's",
-          "[daemon][resume][gige]") {
+          "[daemon][resume][gige][whole-plan]") {
+  // [whole-plan]: the verification replays OURS' model building, minutes in a Debug + ASan build.
   sim::SimRigOptions options = smallSimOptions();
   options.clockMode = sim::ClockMode::kStepped;
   DaemonFixture f("checkpoint-ours", options, "fluorescent-yellow");
-  restartWithStorage(f, "resume_checkpoint_s = 0\nverify_resume = true\n");
+  restartWithStorage(f, "verify_resume = true\n");  // the default budget: a pause writes the checkpoint
   Clients& c = *f.clients;
   // 5 angles, basis 20/70/120°, 15 pairs, METERED: 46 steps of basis, the model, then the steered angles.
   v1::Plan plan = smallFullPlan({20, 45, 70, 95, 120}, {1000, 4000, 16000, 64000, 256000, 1024000});
