@@ -14,5 +14,8 @@ find_package(ZLIB REQUIRED)
 add_executable(brrdf-daemon-bench daemon_bench.cpp)
 target_link_libraries(brrdf-daemon-bench PRIVATE brrdf::daemon brrdf::store brrdf::sim HDF5::HDF5 ZLIB::ZLIB spdlog::spdlog
                       brrdf::options)
-target_compile_definitions(brrdf-daemon-bench PRIVATE BRRDF_MATERIALS_DIR="${PROJECT_SOURCE_DIR}/simulator/materials")
+# --only abuse runs brrdfd as its own process (its RSS apart from the abusive clients').
+target_compile_definitions(brrdf-daemon-bench PRIVATE BRRDF_MATERIALS_DIR="${PROJECT_SOURCE_DIR}/simulator/materials"
+                           BRRDF_BRRDFD="$<TARGET_FILE:brrdfd>")
+add_dependencies(brrdf-daemon-bench brrdfd)
 brrdf_optimize(brrdf-daemon-bench)

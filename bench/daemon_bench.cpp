@@ -9,6 +9,9 @@
 //       [--calls 250] [--watchers 20] [--pace-ms 10] [--after-steps 0] [--width 340 --height 256] [--time-scale 200] [--angles 6]
 #include <fcntl.h>
 #include <hdf5.h>
+#include <signal.h>
+#include <spawn.h>
+#include <sys/wait.h>
 #include <unistd.h>
 #include <zlib.h>
 
@@ -442,6 +445,7 @@ v1::Plan fullPlan(const std::vector<double>& angles) {
   v1::PairGrid* g = plan.mutable_grid();
   g->set_excitation_first_nm(400), g->set_excitation_last_nm(720), g->set_excitation_step_nm(40);
   g->set_emission_first_nm(400), g->set_emission_last_nm(720), g->set_emission_step_nm(40);
+  plan.set_uncalibrated(true);  // the bench's daemon has no calibration
   return plan;
 }
 
@@ -839,16 +843,69 @@ void runResume(int w, int h, double timeScale, int angles, const std::vector<std
 // 5. The same capture with and without abusive clients
 // =============================================================================================
 
+extern "C" char** environ;
+
+/// brrdfd as a child process on a simulator of this one, listening on its Unix socket.
+struct SpawnedDaemon {
+  SpawnedDaemon(const std::string& name, int w, int h, double timeScale)
+      : sim(sim::loadMaterial("spectralon", BRRDF_MATERIALS_DIR), Rig::options(w, h, timeScale)),
+        dir(freshDir(std::filesystem::temp_directory_path(), name)) {
+    writeText(dir / "rig.toml", rigToml(sim.endpointInfo(), w));
+    writeText(dir / "brrdfd.toml",
+              "[rig]\nconfig = \"rig.toml\"\n[storage]\ndir = \"sessions\"\nmin_free_mb = 1\n"
+              "[capture]\ntable_resolution = 16\nretries = 2\n"
+              "[sensor]\nread_noise_dn = 2.42\nblack_level_dn = 100\nsaturation_dn = 57100\n");
+    std::filesystem::create_directories(dir / "sessions");
+    const std::string config = (dir / "brrdfd.toml").string(), log = (dir / "brrdfd.log").string();
+    posix_spawn_file_actions_t actions;
+    posix_spawn_file_actions_init(&actions);
+    posix_spawn_file_actions_addopen(&actions, 1, log.c_str(), O_WRONLY | O_CREAT | O_APPEND, 0644);
+    posix_spawn_file_actions_adddup2(&actions, 1, 2);
+    char* argv[] = {const_cast<char*>(BRRDF_BRRDFD), const_cast<char*>("--config"), const_cast<char*>(config.c_str()), nullptr};
+    if (posix_spawn(&pid, BRRDF_BRRDFD, &actions, nullptr, argv, environ) != 0) throw std::runtime_error("cannot start brrdfd");
+    posix_spawn_file_actions_destroy(&actions);
+    address = "unix:" + (dir / "sessions" / "brrdfd.sock").string();
+    Channel c(address);
+    for (int i = 0; i < 300; ++i) {
+      grpc::ClientContext context;
+      context.set_deadline(std::chrono::system_clock::now() + std::chrono::milliseconds(500));
+      v1::GetStatusRequest r;
+      v1::RigStatus s;
+      if (c.rig->GetStatus(&context, r, &s).ok()) return;
+      std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    }
+    throw std::runtime_error("brrdfd did not come up (log: " + log + ")");
+  }
+  ~SpawnedDaemon() {
+    ::kill(pid, SIGTERM);
+    int status = 0;
+    waitpid(pid, &status, 0);
+    std::filesystem::remove_all(dir);
+  }
+  /// brrdfd's resident memory (VmRSS, MiB).
+  [[nodiscard]] double rssMiB() const {
+    std::ifstream in("/proc/" + std::to_string(pid) + "/status");
+    for (std::string line; std::getline(in, line);)
+      if (line.rfind("VmRSS:", 0) == 0) return std::stod(line.substr(6)) / 1024.0;
+    return NAN;
+  }
+  sim::SimRig sim;
+  std::filesystem::path dir;
+  pid_t pid = -1;
+  std::string address;
+};
+
 struct CaptureFigure {
   double wallS = 0, rigS = 0, rssStartMiB = 0, rssPeakMiB = 0, rssEndMiB = 0;
   std::vector<double> statusMs;  // GetStatus latency sampled every 100 ms meanwhile
   std::string state;
 };
 
-/// One FULL capture to its end while `during` runs beside it; RSS and status latency sampled.
-CaptureFigure timedCapture(Channel& control, const std::string& address, const v1::Plan& plan, const std::string& name) {
+/// One FULL capture to its end; brrdfd's RSS and the status call's latency sampled every 100 ms.
+CaptureFigure timedCapture(Channel& control, const SpawnedDaemon& daemon, const v1::Plan& plan, const std::string& name) {
+  const std::string& address = daemon.address;
   CaptureFigure f;
-  f.rssStartMiB = rssKiB() / 1024.0;
+  f.rssStartMiB = daemon.rssMiB();
   const auto t0 = Clock::now();
   const v1::Session s = createAndStart(control, plan, name);
   Channel probe(address);
@@ -859,7 +916,7 @@ CaptureFigure timedCapture(Channel& control, const std::string& address, const v
     v1::RigStatus status;
     probe.rig->GetStatus(&context, r, &status);
     f.statusMs.push_back(secondsSince(c0) * 1e3);
-    f.rssPeakMiB = std::max(f.rssPeakMiB, rssKiB() / 1024.0);
+    f.rssPeakMiB = std::max(f.rssPeakMiB, daemon.rssMiB());
     const v1::Session now = getSession(control, s.id());
     if (terminal(now)) {
       f.state = v1::SessionState_Name(now.state());
@@ -869,7 +926,7 @@ CaptureFigure timedCapture(Channel& control, const std::string& address, const v
     std::this_thread::sleep_for(std::chrono::milliseconds(100));
   }
   f.wallS = secondsSince(t0);
-  f.rssEndMiB = rssKiB() / 1024.0;
+  f.rssEndMiB = daemon.rssMiB();
   return f;
 }
 
@@ -877,12 +934,12 @@ void runAbuse(int w, int h, double timeScale, int angles) {
   std::printf("\n== 5. A FULL capture (%dx%d camera, time scale %.0f, %d angles x 45 pairs x 3 exposures) alone, then beside "
               "abusive clients ==\n",
               w, h, timeScale, angles);
-  Rig rig("abuse", w, h, timeScale);
+  SpawnedDaemon rig("abuse", w, h, timeScale);
   Channel control(rig.address);
   std::vector<double> anglesDeg;
   for (int i = 0; i < angles; ++i) anglesDeg.push_back(20.0 + 140.0 * i / std::max(1, angles - 1));
   const v1::Plan plan = fullPlan(anglesDeg);
-  const CaptureFigure alone = timedCapture(control, rig.address, plan, "alone");
+  const CaptureFigure alone = timedCapture(control, rig, plan, "alone");
 
   // The abusers: 200 idle connections (one call each), every watcher slot of this client held by
   // a stream nobody reads, a 64 MiB request every 200 ms, plan calls as fast as one thread sends.
@@ -929,14 +986,14 @@ void runAbuse(int w, int h, double timeScale, int angles) {
       (plans->BuildPlan(&context, r, &out).ok() ? plansServed : plansRefused)++;
     }
   });
-  const CaptureFigure abused = timedCapture(control, rig.address, plan, "abused");
+  const CaptureFigure abused = timedCapture(control, rig, plan, "abused");
   stop = true;
   big.join(), planner.join();
   for (auto& c : watcherContexts) c->TryCancel();
   for (auto& reader : watchers) (void)reader->Finish();
 
-  std::printf("\n%-10s %8s %9s %9s %12s %12s %12s %14s %14s\n", "capture", "state", "wall s", "rig s", "RSS start MiB", "RSS peak MiB",
-              "RSS end MiB", "status p50 ms", "status p99 ms");
+  std::printf("\n%-10s %8s %9s %9s %12s %12s %12s %14s %14s\n", "capture", "state", "wall s", "rig s", "brrdfd RSS MiB", "peak MiB",
+              "end MiB", "status p50 ms", "status p99 ms");
   for (const auto& [label, f] : {std::pair<const char*, const CaptureFigure&>{"alone", alone}, {"abused", abused}})
     std::printf("%-10s %8s %9.2f %9.1f %12.1f %12.1f %12.1f %14.2f %14.2f\n", label, f.state.c_str(), f.wallS, f.rigS, f.rssStartMiB,
                 f.rssPeakMiB, f.rssEndMiB, quantile(f.statusMs, 0.5), quantile(f.statusMs, 0.99));
