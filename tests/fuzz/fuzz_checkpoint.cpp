@@ -112,7 +112,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   try {
     decode(data[0], std::span<const std::uint8_t>(data + 1, size - 1));
   } catch (const InvalidInput& e) {
-    fuzz::require(std::string_view(e.what()).find("checkpoint") != std::string_view::npos, "a refused state says it is the checkpoint's");
+    const std::string what = e.what();
+    fuzz::require(what.find("checkpoint") != std::string::npos, "a refused state says it is the checkpoint's: " + what);
   }
   return 0;
 }

@@ -145,7 +145,12 @@ private:
 
   template <class T>
   void get(T& v) {
-    if constexpr (std::is_arithmetic_v<T> || std::is_enum_v<T>) {
+    if constexpr (std::is_same_v<T, bool>) {
+      std::uint8_t b = 0;  // not memcpy'd into a bool: only 0 and 1 are values of one
+      raw(&b, 1);
+      if (b > 1) throw InvalidInput("checkpoint: a boolean of value " + std::to_string(b) + " at offset " + std::to_string(pos_ - 1));
+      v = b != 0;
+    } else if constexpr (std::is_arithmetic_v<T> || std::is_enum_v<T>) {
       raw(&v, sizeof v);
     } else if constexpr (std::is_same_v<T, std::string>) {
       v.resize(length(1));

@@ -132,7 +132,9 @@ public:
         slabs_[p].reset();
         Slab& s = slab(p);
         for (std::size_t i = 0; i < used.size(); ++i) {
-          checkBin(used[i]);
+          if (used[i] >= binCount_)
+            throw InvalidInput("checkpoint: pair " + std::to_string(p) + " of the table lists bin " + std::to_string(used[i]) +
+                               " of " + std::to_string(binCount_));
           s.stats[used[i]] = stats[i];
           s.state[used[i]] = states[i];
         }
