@@ -385,16 +385,27 @@ std::string rigToml(const sim::SimRigEndpoints& at, int widthPx) {
 
 void writeText(const std::filesystem::path& file, const std::string& text) { std::ofstream(file) << text; }
 
+/// The bench's brrdfd.toml: sessions in `sessions/`, its socket there; `tcp` adds a TCP port (any free one).
+std::string benchDaemonToml(int tableResolution, bool tcp) {
+  return std::string("[rig]\nconfig = \"rig.toml\"\n[storage]\ndir = \"sessions\"\nmin_free_mb = 1\n") +
+         (tcp ? "[listen]\ntcp = \"127.0.0.1:0\"\n" : "") + "[capture]\ntable_resolution = " + std::to_string(tableResolution) +
+         "\nretries = 2\n[sensor]\nread_noise_dn = 2.42\nblack_level_dn = 100\nsaturation_dn = 57100\n";
+}
+
+/// `angles` turntable angles spread evenly over 20…160°.
+std::vector<double> spreadAngles(int angles) {
+  std::vector<double> out;
+  for (int i = 0; i < angles; ++i) out.push_back(20.0 + 140.0 * i / std::max(1, angles - 1));
+  return out;
+}
+
 struct Rig {
   Rig(const std::string& name, int w, int h, double timeScale, int tableResolution = 16,
       const std::string& material = "spectralon")
       : sim(sim::loadMaterial(material, BRRDF_MATERIALS_DIR), options(w, h, timeScale)),
         dir(freshDir(std::filesystem::temp_directory_path(), name)) {
     writeText(dir / "rig.toml", rigToml(sim.endpointInfo(), w));
-    writeText(dir / "brrdfd.toml",
-              "[rig]\nconfig = \"rig.toml\"\n[storage]\ndir = \"sessions\"\nmin_free_mb = 1\n"
-              "[listen]\ntcp = \"127.0.0.1:0\"\n[capture]\ntable_resolution = " + std::to_string(tableResolution) + "\nretries = 2\n"
-              "[sensor]\nread_noise_dn = 2.42\nblack_level_dn = 100\nsaturation_dn = 57100\n");
+    writeText(dir / "brrdfd.toml", benchDaemonToml(tableResolution, true));
     daemon = std::make_unique<brrdf::daemon::Daemon>(brrdf::daemon::loadDaemonConfig(dir / "brrdfd.toml"));
     address = daemon->addresses().front();
   }
@@ -498,8 +509,7 @@ void runLatency(int w, int h, double timeScale, int calls, int watchers, int pac
               w, h, timeScale, watchers);
   Rig rig("latency", w, h, timeScale);
   Channel control(rig.address);
-  std::vector<double> anglesDeg;
-  for (int i = 0; i < angles; ++i) anglesDeg.push_back(20.0 + 140.0 * i / std::max(1, angles - 1));
+  const std::vector<double> anglesDeg = spreadAngles(angles);
   const v1::Session session = createAndStart(control, fullPlan(anglesDeg), "latency");
   const std::string id = session.id();
 
@@ -667,8 +677,7 @@ void runMemory(int w, int h, double timeScale, int angles) {
               w, h, timeScale, angles);
   Rig rig("memory", w, h, timeScale);
   Channel control(rig.address);
-  std::vector<double> anglesDeg;
-  for (int i = 0; i < angles; ++i) anglesDeg.push_back(20.0 + 140.0 * i / std::max(1, angles - 1));
+  const std::vector<double> anglesDeg = spreadAngles(angles);
   const double rssStart = rssKiB();
   const auto t0 = Clock::now();
   const v1::Session session = createAndStart(control, fullPlan(anglesDeg), "memory");
@@ -851,10 +860,7 @@ struct SpawnedDaemon {
       : sim(sim::loadMaterial("spectralon", BRRDF_MATERIALS_DIR), Rig::options(w, h, timeScale)),
         dir(freshDir(std::filesystem::temp_directory_path(), name)) {
     writeText(dir / "rig.toml", rigToml(sim.endpointInfo(), w));
-    writeText(dir / "brrdfd.toml",
-              "[rig]\nconfig = \"rig.toml\"\n[storage]\ndir = \"sessions\"\nmin_free_mb = 1\n"
-              "[capture]\ntable_resolution = 16\nretries = 2\n"
-              "[sensor]\nread_noise_dn = 2.42\nblack_level_dn = 100\nsaturation_dn = 57100\n");
+    writeText(dir / "brrdfd.toml", benchDaemonToml(16, false));
     std::filesystem::create_directories(dir / "sessions");
     const std::string config = (dir / "brrdfd.toml").string(), log = (dir / "brrdfd.log").string();
     posix_spawn_file_actions_t actions;
@@ -936,8 +942,7 @@ void runAbuse(int w, int h, double timeScale, int angles) {
               w, h, timeScale, angles);
   SpawnedDaemon rig("abuse", w, h, timeScale);
   Channel control(rig.address);
-  std::vector<double> anglesDeg;
-  for (int i = 0; i < angles; ++i) anglesDeg.push_back(20.0 + 140.0 * i / std::max(1, angles - 1));
+  const std::vector<double> anglesDeg = spreadAngles(angles);
   const v1::Plan plan = fullPlan(anglesDeg);
   const CaptureFigure alone = timedCapture(control, rig, plan, "alone");
 

@@ -19,7 +19,7 @@ std::uint64_t checkpointConfigDigest(const EngineConfig& config, const store::Se
   w(n.conversionGainDnPerElectron, n.readNoiseDn, n.blackLevelDn, n.saturationDn, n.darkFramesAveraged, n.minSnr);
   const TimingModel& t = config.timing;
   w(t.speedDegPerS, t.accelDegPerS2, t.filterSettleMinS, t.filterSettleMaxS, t.filterSpanNm, t.wheelSlotS, t.readoutS);
-  w(tableResolution, metadata.frameWidthPx, metadata.frameHeightPx, metadata.planJson, metadata.sessionId);
+  w(tableResolution, metadata.frameWidthPx, metadata.frameHeightPx, metadata.planJson);  // the session id: checked on its own
   const bool calibrated = config.radiometric != nullptr;
   w(calibrated);
   if (calibrated) {

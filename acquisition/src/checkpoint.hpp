@@ -1,7 +1,7 @@
 // checkpoint.hpp — what a resume checkpoint says about itself (internal to acquisition/src):
 // which session, which build and rig config, and the steps its state covers (the last of them
 // as the file has it). The engine uses a checkpoint only when all of it matches the session file
-// it resumes; otherwise it replays the file's frames (docs/store.md "Resume checkpoints").
+// it resumes; otherwise it replays the file's frames (docs/file-format.md "Resume checkpoints").
 #pragma once
 
 #include <cstdint>

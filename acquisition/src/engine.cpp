@@ -765,7 +765,7 @@ struct RunEngine::Run {
     replaying = false;
   }
 
-  // --- the resume checkpoint (store/resume_checkpoint.hpp, docs/store.md) ----------------------
+  // --- the resume checkpoint (store/resume_checkpoint.hpp, docs/file-format.md) ----------------------
 
   /// What replaying one frame costs per pixel (reading it from the file and merging it), measured
   /// by brrdf-daemon-bench --only resume on the machine of docs/performance.md: the checkpoint
@@ -796,11 +796,16 @@ struct RunEngine::Run {
     a(lightPosition, lightFits);
   }
 
-  /// The replayable state as bytes (what verifyResumeCheckpoint compares).
-  std::vector<std::uint8_t> stateBytes() {
-    StateWriter w;
+  /// The replayable state into `w` (what verifyResumeCheckpoint compares), then with `live` what
+  /// only a live run learned.
+  void saveState(StateWriter& w, bool live) {
     visitState(w);
     strategy->saveState(w);
+    if (live) visitLiveState(w);
+  }
+  std::vector<std::uint8_t> stateBytes() {
+    StateWriter w;
+    saveState(w, false);
     return w.release();
   }
 
@@ -820,9 +825,7 @@ struct RunEngine::Run {
                             summary.steps.at(stateSteps - 1)};
     StateWriter w;
     w(header);
-    visitState(w);
-    strategy->saveState(w);
-    visitLiveState(w);
+    saveState(w, true);
     return w.release();
   }
 
@@ -968,11 +971,7 @@ struct RunEngine::Run {
     notice(Severity::kWarning, "store", "the resume checkpoint's state differs from a replay of the file (" + std::to_string(mine.size()) +
                                             " vs " + std::to_string(replayed.size()) + " bytes, first difference at byte " +
                                             std::to_string(at) + "): continuing from the replay");
-    StateWriter live;
-    visitLiveState(live);
-    std::vector<std::uint8_t> adopted = replayed;
-    adopted.insert(adopted.end(), live.bytes().begin(), live.bytes().end());
-    loadStateBytes(adopted, true);
+    loadStateBytes(replayed, false);  // what only the live run learned stays as it is
   }
 
   void report(std::uint64_t done) {

@@ -1,5 +1,5 @@
 // state_archive.hpp — a run's in-memory state as bytes and back (the resume checkpoint,
-// docs/store.md "Resume checkpoints"): StateWriter appends values to a byte buffer, StateReader
+// docs/file-format.md "Resume checkpoints"): StateWriter appends values to a byte buffer, StateReader
 // reads them back in the same order, bounds-checked. No I/O: where the bytes go is the store's.
 //
 // A type takes part by a member `template <class Archive> void visitState(Archive& a)` that

@@ -5,7 +5,7 @@
 // still rebuilds everything (the engine replays its frames), so a checkpoint that is missing,
 // torn, of another build or behind the file costs time, never data. Written atomically — a
 // temporary file, fsync, rename over the last one, fsync of the directory — so a kill -9 or a
-// power cut at any moment leaves the previous checkpoint or the new one. docs/store.md.
+// power cut at any moment leaves the previous checkpoint or the new one. docs/file-format.md "Resume checkpoints".
 #pragma once
 
 #include <condition_variable>
