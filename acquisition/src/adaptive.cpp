@@ -59,6 +59,27 @@ void AdaptivePlanner::addBasisImage(double deg, std::size_t pair, const PairImag
   a.havePair[pair] = true;
 }
 
+AdaptivePlanner::AdaptivePlanner(const AdaptivePlanner& other)
+    : plan_(other.plan_), pairs_(other.pairs_), basis_(other.basis_), saturation_(other.saturation_), model_(other.model_),
+      rank_(other.rank_), selected_(other.selected_) {
+  if (other.reconstructor_) rebuildReconstructor();
+}
+
+std::vector<std::size_t> AdaptivePlanner::previewPairs() const {
+  AdaptivePlanner preview(*this);
+  for (auto it = preview.basis_.begin(); it != preview.basis_.end();) {  // only complete angles
+    const std::vector<bool>& have = it->second.havePair;
+    it = std::all_of(have.begin(), have.end(), [](bool b) { return b; }) ? std::next(it) : preview.basis_.erase(it);
+  }
+  if (preview.basis_.empty()) return {};
+  try {
+    (void)preview.buildModel();
+  } catch (const std::runtime_error&) {
+    return {};  // too few samples so far
+  }
+  return preview.selected_;
+}
+
 std::vector<std::string> AdaptivePlanner::buildModel() {
   std::vector<std::string> decisions;
   const std::size_t P = pairs_.size();

@@ -651,6 +651,30 @@ struct RunEngine::Run {
     return r;
   }
 
+  /// A pair's step is done: its record, ending now (a step is done iff it is in /steps).
+  void appendStepRecord(const ExecStep& step, std::uint64_t firstFrame, std::size_t frames, double startS, std::uint64_t samples) {
+    writer.appendStep({.step = step.index, .pairIndex = step.pairIndex, .turntableDeg = step.turntableDeg,
+                       .firstFrame = firstFrame, .frameCount = static_cast<std::uint32_t>(frames),
+                       .rigTimeStartS = startS, .rigTimeEndS = clock.nowS(), .samples = samples});
+  }
+
+  /// A probe survey step: its one frame journalled and merged, shown to the strategy's metering;
+  /// no check, no bins (a 16 ms frame averaged into the bins would only add noise).
+  void runSurveyStep(std::size_t i) {
+    const ExecStep& step = steps[i];
+    const double startS = clock.nowS();
+    const std::uint64_t first = writer.summary().frameCount;
+    devices.moveTo(step.turntableDeg);
+    devices.selectPair(pairs[static_cast<std::size_t>(step.pairIndex)]);
+    HdrMerger merger(widthPx, heightPx, config.noise);
+    expose(step, step.exposuresUs, merger, devices.readBack());
+    const HdrImage hdr = merger.result();
+    mutating = true;
+    appendStepRecord(step, first, step.exposuresUs.size(), startS, 0);
+    strategy->surveyed(step, hdr, pipeline->at(step.turntableDeg));
+    mutating = false;
+  }
+
   void runMeasureStep(std::size_t i) {
     const ExecStep step = steps[i];  // a copy: the strategy may insert steps
     const double startS = clock.nowS();
@@ -697,9 +721,7 @@ struct RunEngine::Run {
     const auto computeStart = std::chrono::steady_clock::now();
     const auto [image, samples] = binStep(i, hdr);
     if (listener.measured) listener.measured(step, image);
-    writer.appendStep({.step = step.index, .pairIndex = step.pairIndex, .turntableDeg = step.turntableDeg,
-                       .firstFrame = first, .frameCount = static_cast<std::uint32_t>(taken.size()),
-                       .rigTimeStartS = startS, .rigTimeEndS = clock.nowS(), .samples = samples});
+    appendStepRecord(step, first, taken.size(), startS, samples);
     lastTaken = taken;
     if (!angleCheck.settled && config.rig.turntable.angleToleranceDeg > 0.0) {
       ++angleCheck.storedUnchecked;
@@ -758,6 +780,10 @@ struct RunEngine::Run {
         merger.add(writer.framePixels(index), dark->second, rec.exposureUs);
       }
       const HdrImage hdr = merger.result();
+      if (steps[i].kind == StepKind::kSurvey) {
+        strategy->surveyed(steps[i], hdr, pipeline->at(steps[i].turntableDeg));
+        continue;
+      }
       const auto [image, samples] = binStep(i, hdr);
       (void)samples;
       consult(i, hdr, image, exposures);
@@ -974,18 +1000,38 @@ struct RunEngine::Run {
     loadStateBytes(replayed, false);  // what only the live run learned stays as it is
   }
 
+  /// The rig time still to go after `done` steps: the model's for the steps left (later ones
+  /// the strategy expects included), corrected by the measured rate once a few steps are done
+  /// (faults, slow devices).
+  double etaS(std::uint64_t done) const {
+    double remaining = 0.0;
+    for (std::size_t i = done; i < estimatedStepS.size(); ++i) remaining += estimatedStepS[i];
+    const double rate = estimatedDoneS > 0 && spentS > 0 ? spentS / estimatedDoneS : 1.0;
+    return remaining * std::clamp(rate, 0.2, 5.0);
+  }
+
   void report(std::uint64_t done) {
     if (!listener.progress) return;
     ProgressEvent p;
     p.stepsDone = done;
     p.stepsTotal = steps.size();
     p.rigTimeSpentS = spentS;
-    double remaining = 0.0;
-    for (std::size_t i = done; i < estimatedStepS.size(); ++i) remaining += estimatedStepS[i];  // later steps too
-    // The measured rate corrects the model once a few steps are done (faults, slow devices).
-    const double rate = estimatedDoneS > 0 && spentS > 0 ? spentS / estimatedDoneS : 1.0;
-    p.etaS = remaining * std::clamp(rate, 0.2, 5.0);
+    p.etaS = etaS(done);
     listener.progress(p);
+  }
+
+  /// After a METERED plan's probe survey: the plan's first prediction (the estimate at creation
+  /// is the ladder's upper bound), journalled so the file says what was expected and why.
+  void decideAfterSurvey(std::size_t last) {
+    std::size_t surveyed = 0;
+    for (std::size_t i = 0; i <= last; ++i) surveyed += steps[i].kind == StepKind::kSurvey ? 1 : 0;
+    char text[640];
+    std::snprintf(text, sizeof text,
+                  "probe survey of %zu pairs at %s: the plan is predicted to take %.2f h of rig time (%.2f h of it done), "
+                  "each step metered on its pair's probe%s; the estimate at creation is the whole ladder's upper bound",
+                  surveyed, degrees(steps[last].turntableDeg, 2).c_str(), (spentS + etaS(last + 1)) / 3600.0, spentS / 3600.0,
+                  strategy->predictedLaterSteps().empty() ? "" : " and the steered angles guessed until the model is built");
+    decide(text);
   }
 
   RunResult run() {
@@ -1009,6 +1055,7 @@ struct RunEngine::Run {
         const double before = clock.nowS();
         lastStepReplayS = 0.0;
         if (steps[i].kind == StepKind::kDarkSeries) runDarkStep(steps[i]);
+        else if (steps[i].kind == StepKind::kSurvey) runSurveyStep(i);
         else runMeasureStep(i);
         stateSteps = i + 1;
         maybeCheckpoint(lastStepReplayS);
@@ -1016,6 +1063,8 @@ struct RunEngine::Run {
         estimatedDoneS += modelTimeDoneS(i);
         if (strategy->predictionsLearn()) reestimate();
         report(i + 1);
+        if (steps[i].kind == StepKind::kSurvey && (i + 1 == steps.size() || steps[i + 1].kind != StepKind::kSurvey))
+          decideAfterSurvey(i);
       }
       // Bins no sample reached are filled from their neighbours and stay marked as filled.
       std::vector<std::size_t> withData;

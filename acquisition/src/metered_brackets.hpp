@@ -9,6 +9,7 @@
 #include <optional>
 #include <span>
 #include <string>
+#include <tuple>
 #include <vector>
 
 #include "brrdf/acquisition/engine_config.hpp"
@@ -20,7 +21,7 @@
 
 namespace brrdf::acquisition {
 
-constexpr std::size_t kMaxMeteredSamples = 20000;  // bounds the memory kept per pair
+constexpr std::size_t kMaxMeteredSamples = 20000;  // bounds the memory kept per pair and angle
 
 /// The strictest a pixel's floor gets for its geometric factor (g / median g, floorScale): a
 /// rim pixel at g / median g = 0.07 (cosθi = 0.05, the rim cut) would otherwise ask σ 14× below
@@ -32,7 +33,6 @@ constexpr float kMinFloorScale = 0.25f;
 inline float floorScaleOf(double geometric, double medianGeometric) {
   return medianGeometric > 0 ? std::max(kMinFloorScale, static_cast<float>(geometric / medianGeometric)) : 1.0f;
 }
-constexpr double kProbeUs = 16000.0;                // 16 ms shows the highlight of any material here
 constexpr int kClosedLoopRounds = 4;
 
 /// The steered pairs of OURS and PCA_STEERED_METERED carry the whole reconstruction at their
@@ -60,7 +60,7 @@ constexpr std::size_t kMinHighlightPixels = 4;
 class Metering {
 public:
   Metering(const PlanSpec& plan, const PairSet& pairs, const EngineConfig& config)
-      : plan_(plan), pairs_(pairs), config_(config), ladder_{plan.bracket.exposuresUs} {}
+      : plan_(plan), pairs_(pairs), config_(config) {}
 
   [[nodiscard]] bool enabled() const { return plan_.bracket.kind == BracketKind::kMetered; }
 
@@ -68,10 +68,10 @@ public:
     darkRateDnPerS_ = darkRateDnPerS;
     rounds_ = 0;
     if (!enabled()) return step.exposuresUs;
-    auto known = lastRates_.find(static_cast<std::size_t>(step.pairIndex));
-    if (known == lastRates_.end() || known->second.rates.empty()) return {probeUs(step)};
-    return meterBracket(known->second.rates, ExposureLadder{step.exposuresUs}, config_.noise,
-                        target(step, steered, known->second.floorScale))
+    const std::optional<Nearest> known = nearestKnown(static_cast<std::size_t>(step.pairIndex), step.turntableDeg);
+    if (!known || known->rates->rates.empty()) return {probeUs(step)};
+    return meterBracket(known->rates->rates, ExposureLadder{step.exposuresUs}, config_.noise,
+                        target(step, steered, *known->floorScale))
         .exposuresUs;
   }
 
@@ -111,15 +111,16 @@ public:
     return repeats;
   }
 
-  /// What a step is expected to take (ETAs). A pair measured before: the exposures it took at
-  /// its last step of the same kind (basis / steered; the closed loop's additions and repeats
-  /// included), else the bracket metered on its last rates. A pair not measured yet: what the
+  /// What a step is expected to take (ETAs). A pair seen before (surveyed or measured): the
+  /// bracket metered on its rates at the nearest angle kept — what firstExposures will ask when
+  /// the step comes, unless a nearer angle is measured first — charged with the closed
+  /// loop's share so far (withClosedLoop). A pair not seen yet (a CUSTOM plan's): what the
   /// first measurement (probe and closed loop) of the nearest pair of its kind (diagonal or not,
   /// nearest in wavelength) took; none of its kind measured yet: the whole ladder.
   [[nodiscard]] std::vector<double> predicted(const ExecStep& step, bool steered) const {
     if (!enabled()) return step.exposuresUs;
     const auto pair = static_cast<std::size_t>(step.pairIndex);
-    if (lastRates_.count(pair)) return predictedFor(pair, step, steered);
+    if (nearestKnown(pair, step.turntableDeg)) return predictedFor(pair, step, steered);
     // Its first measurement is at the first angle (every plan measures every pair there); a later
     // step of a pair not measured yet costs what the nearest measured pair's next step will.
     const bool first = !firstDeg_ || step.turntableDeg == *firstDeg_;
@@ -133,50 +134,62 @@ public:
       if (d < best) best = d, nearest = &exposures, nearestPair = p;
     }
     if (nearest) return first ? *nearest : predictedFor(nearestPair, step, steered);
-    if (lastRates_.empty() || diffuseLevelDnPerS_ <= 0) return step.exposuresUs;  // nothing known: the whole ladder
+    if (floorScaleAt_.empty() || diffuseLevelDnPerS_ <= 0) return step.exposuresUs;  // nothing known: the whole ladder
     // None of its kind measured yet (a dim off-diagonal pair while the diagonal ones set the
     // diffuse level): dark until shown otherwise — what the floor alone asks of a dark image
     // with the sphere's geometry, after the probe when it is the pair's first measurement.
-    const Samples& geometry = lastRates_.begin()->second;
-    const std::vector<float> dark(geometry.rates.size(), 0.0f);
+    const std::vector<float>& floorScale = floorScaleAt_.begin()->second;
+    const std::vector<float> dark(floorScale.size(), 0.0f);
     std::vector<double> bracket =
-        meterBracket(dark, ExposureLadder{step.exposuresUs}, config_.noise, target(step, steered, geometry.floorScale))
-            .exposuresUs;
+        meterBracket(dark, ExposureLadder{step.exposuresUs}, config_.noise, target(step, steered, floorScale)).exposuresUs;
     if (first) bracket.insert(bracket.begin(), probeUs(step));
     return bracket;
   }
 
-  /// What the next angle of this pair is metered on; the diagonal pairs set the diffuse level.
+  /// A survey step's probe (StepKind::kSurvey): the pair's rates, which its first bracket is
+  /// metered on; a diagonal pair's median raises the diffuse level (every floor's reference)
+  /// before any bracket is taken.
+  void survey(const ExecStep& step, const HdrImage& hdr, const AngleGeometry& geometry) {
+    if (!enabled()) return;
+    ++surveyed_;
+    learnLevels(step, sample(hdr, geometry, false), true);
+    if (!firstDeg_) firstDeg_ = step.turntableDeg;
+  }
+
+  /// What the pair's later steps are metered on (kept for this angle, and for good at a basis
+  /// angle); the diagonal pairs set the diffuse level.
   void remember(const ExecStep& step, bool steered, const HdrImage& hdr, const AngleGeometry& geometry,
                 const std::vector<double>& exposuresUs) {
     if (!enabled()) return;
     ++steps_;
     frames_ += exposuresUs.size();
-    Samples now = sample(hdr, geometry, false);
     const auto pair = static_cast<std::size_t>(step.pairIndex);
-    if (pairs_[pair].isDiagonal() && !now.rates.empty()) {
-      const double level = medianOf(now.rates);
-      if (level > diffuseLevelDnPerS_) {
-        diffuseLevelDnPerS_ = level;
-        meteredCache_.clear();  // every floor moved
-      }
-    }
-    if (!now.rates.empty()) peakLevelDnPerS_ = std::max(peakLevelDnPerS_, quantileOf(now.rates, kPeakQuantile));
-    // What a step metered on known rates took predicts the pair's next step of its kind; a first
-    // measurement (the probe and the closed loop from it) does not: it costs more than any later one.
+    // A first measurement of a pair never seen (a CUSTOM plan's: the probe and the closed loop
+    // from it) predicts the first measurements of its neighbours.
     if (!firstDeg_) firstDeg_ = step.turntableDeg;
-    if (lastRates_.count(pair)) taken_[{pair, steered}] = exposuresUs;
-    else firstTaken_[pair] = exposuresUs;
-    lastRates_[pair] = std::move(now);
-    meteredCache_.erase({pair, false});
-    meteredCache_.erase({pair, true});
+    if (const std::optional<Nearest> known = nearestKnown(pair, step.turntableDeg)) {
+      // The closed loop's share: what the step took against the bracket metered on the rates
+      // it started from (the dark rate left out: a replay does not know the live one).
+      if (!known->rates->rates.empty()) {
+        MeteringTarget t = target(step, steered, *known->floorScale);
+        t.darkRateDnPerS = 0.0;
+        const double open = meterBracket(known->rates->rates, ExposureLadder{step.exposuresUs}, config_.noise, t).costS;
+        auto& [takenS, openS] = closedLoop_[closedLoopKind(pairs_[pair].isDiagonal(), steered, known->rates->fromSurvey)];
+        takenS += timing::framesS(exposuresUs, config_.timing.readoutS);
+        openS += open;
+      }
+    } else {
+      firstTaken_[pair] = exposuresUs;
+    }
+    if (steered) lastSteered_[pair] = exposuresUs;
+    learnLevels(step, sample(hdr, geometry, false), false);
   }
 
   /// What remember() learned (the checkpoint's part; the prediction cache and the step at hand's
   /// dark rate and round count are not state).
   template <class Archive>
   void visitState(Archive& a) {
-    a(lastRates_, taken_, firstTaken_, firstDeg_, diffuseLevelDnPerS_, peakLevelDnPerS_, steps_, frames_);
+    a(known_, floorScaleAt_, firstTaken_, lastSteered_, closedLoop_, firstDeg_, diffuseLevelDnPerS_, peakLevelDnPerS_, steps_, frames_, surveyed_);
     if constexpr (Archive::kReading) meteredCache_.clear();
   }
 
@@ -184,21 +197,80 @@ public:
     if (steps_ == 0) return {};
     return {"metered brackets: " + std::to_string(steps_) + " steps, " + std::to_string(frames_) +
             " frames where the full ladder takes " + std::to_string(steps_ * plan_.bracket.exposuresUs.size()) +
+            (surveyed_ > 0 ? ", after a probe survey of " + std::to_string(surveyed_) + " pairs" : std::string()) +
             "; diffuse level " + std::to_string(diffuseLevelDnPerS_) + " DN/s"};
   }
 
 private:
   std::vector<double> predictedFor(std::size_t pair, const ExecStep& step, bool steered) const {
-    if (auto t = taken_.find({pair, steered}); t != taken_.end()) return t->second;
-    auto cached = meteredCache_.find({pair, steered});
-    if (cached != meteredCache_.end()) return cached->second;
-    const Samples& known = lastRates_.at(pair);
-    std::vector<double> bracket =
-        known.rates.empty() ? step.exposuresUs
-                            : meterBracket(known.rates, ExposureLadder{step.exposuresUs}, config_.noise,
-                                           target(step, steered, known.floorScale))
-                                  .exposuresUs;
-    meteredCache_.emplace(std::make_pair(pair, steered), bracket);
+    // A steered pair measured at a steered angle before: what it took there (its closed loop
+    // included) — the next steered angle is metered on that one's rates and costs much the same.
+    if (steered)
+      if (auto t = lastSteered_.find(pair); t != lastSteered_.end()) return t->second;
+    const Nearest known = *nearestKnown(pair, step.turntableDeg);
+    if (!steered || known.deg == step.turntableDeg)
+      return withClosedLoop(meteredAt(pair, known.deg, step, steered), pairs_[pair].isDiagonal(), steered,
+                            known.rates->fromSurvey);
+    // Steered, none measured yet: the cheaper of the brackets metered on the kept angles on
+    // either side. The steered angles are metered one on the next, so their costs follow their
+    // neighbours rather than a basis angle at the plan's grazing end (whose lit crescent asks
+    // twice what the angles before it take: docs/acquisition.md).
+    const std::map<double, KnownRates>& angles = known_.at(pair);
+    const auto above = angles.lower_bound(step.turntableDeg);
+    double chosen = known.deg;
+    if (above != angles.end() && above != angles.begin()) {
+      const double lo = std::prev(above)->first, hi = above->first;
+      chosen = timing::framesS(meteredAt(pair, lo, step, true), config_.timing.readoutS) <=
+                       timing::framesS(meteredAt(pair, hi, step, true), config_.timing.readoutS)
+                   ? lo
+                   : hi;
+    }
+    return withClosedLoop(meteredAt(pair, chosen, step, true), pairs_[pair].isDiagonal(), true,
+                          angles.at(chosen).fromSurvey);
+  }
+
+  /// The bracket metered for `step` on the pair's rates at the kept angle `deg` (cached).
+  const std::vector<double>& meteredAt(std::size_t pair, double deg, const ExecStep& step, bool steered) const {
+    const auto key = std::make_tuple(pair, steered, deg);
+    auto cached = meteredCache_.find(key);
+    if (cached == meteredCache_.end()) {
+      const KnownRates& known = known_.at(pair).at(deg);
+      std::vector<double> bracket =
+          known.rates.empty() ? step.exposuresUs
+                              : meterBracket(known.rates, ExposureLadder{step.exposuresUs}, config_.noise,
+                                             target(step, steered, floorScaleAt_.at(deg)))
+                                    .exposuresUs;
+      cached = meteredCache_.emplace(key, std::move(bracket)).first;
+    }
+    return cached->second;
+  }
+
+  /// The closed loop's record of a kind of step: diagonal pair or not, steered target or not,
+  /// metered on a survey probe or on a measured step's rates (a probe's noise leaves more to it).
+  static std::uint8_t closedLoopKind(bool diagonal, bool steered, bool fromSurvey) {
+    return static_cast<std::uint8_t>((diagonal ? 1 : 0) | (steered ? 2 : 0) | (fromSurvey ? 4 : 0));
+  }
+
+  /// An open-loop bracket charged as the closed loop has charged such steps so far: its cost
+  /// times taken / metered over the steps of its kind (closedLoopKind) — a steered kind not seen
+  /// yet takes its basis kind's ratio; none seen, 1 (the bracket as metered).
+  std::vector<double> withClosedLoop(std::vector<double> bracket, bool diagonal, bool steered, bool fromSurvey) const {
+    auto seen = closedLoop_.find(closedLoopKind(diagonal, steered, fromSurvey));
+    if (seen == closedLoop_.end() && steered) seen = closedLoop_.find(closedLoopKind(diagonal, false, fromSurvey));
+    if (seen == closedLoop_.end() || seen->second.second <= 0 || bracket.empty()) return bracket;
+    return withCostRatio(std::move(bracket), std::clamp(seen->second.first / seen->second.second, 0.25, 8.0));
+  }
+
+  /// A bracket whose rig time is `ratio` × the given one's, its frames kept: every frame's
+  /// exposure scaled by one factor (the ETA charges only the sum).
+  std::vector<double> withCostRatio(std::vector<double> bracket, double ratio) const {
+    if (bracket.empty()) return bracket;
+    const double readout = config_.timing.readoutS;
+    const double n = static_cast<double>(bracket.size());
+    const double costS = timing::framesS(bracket, readout), wantS = ratio * costS;
+    const double exposureS = costS - n * readout;
+    const double scale = exposureS > 0 ? std::max(0.0, wantS - n * readout) / exposureS : 1.0;
+    for (double& us : bracket) us = std::max(1.0, us * scale);
     return bracket;
   }
 
@@ -211,12 +283,7 @@ private:
     return double{v[at]};
   }
 
-  double probeUs(const ExecStep& step) const {
-    // The ladder's exposure nearest 16 ms (in log): a probe that clips only the highlight.
-    return *std::min_element(step.exposuresUs.begin(), step.exposuresUs.end(), [](double a, double b) {
-      return std::abs(std::log(a / kProbeUs)) < std::abs(std::log(b / kProbeUs));
-    });
-  }
+  static double probeUs(const ExecStep& step) { return probeExposureUs(step.exposuresUs); }
 
   MeteringTarget target(const ExecStep& step, bool steered, const std::vector<float>& floorScale) const {
     MeteringTarget t;
@@ -231,10 +298,6 @@ private:
 
   /// What metering sees of one merged image.
   struct Samples {
-    template <class Archive>
-    void visitState(Archive& a) {
-      a(rates, variances, floorScale);
-    }
     std::vector<float> rates, variances;
     /// g / median g: the floor of each pixel (MeteringTarget::floorScale). The bins hold r / g,
     /// so the same rate noise is 1/g times larger in them at the rim: the floor is one of r / g.
@@ -262,20 +325,74 @@ private:
     return s;
   }
 
+  /// A pair's rates at its latest angle (a survey probe's or a measured step's), and the levels they raise.
+  void learnLevels(const ExecStep& step, Samples now, bool fromSurvey) {
+    const auto pair = static_cast<std::size_t>(step.pairIndex);
+    if (pairs_[pair].isDiagonal() && !now.rates.empty()) {
+      const double level = medianOf(now.rates);
+      if (level > diffuseLevelDnPerS_) {
+        diffuseLevelDnPerS_ = level;
+        meteredCache_.clear();  // every floor moved
+      }
+    }
+    if (!now.rates.empty()) peakLevelDnPerS_ = std::max(peakLevelDnPerS_, quantileOf(now.rates, kPeakQuantile));
+    const double deg = step.turntableDeg;
+    floorScaleAt_.try_emplace(deg, std::move(now.floorScale));  // the same pixels for every pair at an angle
+    std::map<double, KnownRates>& angles = known_[pair];
+    angles[deg] = KnownRates{std::move(now.rates), fromSurvey};
+    const auto kept = [&](double a) {
+      return a == deg || std::find(plan_.basisDeg.begin(), plan_.basisDeg.end(), a) != plan_.basisDeg.end();
+    };
+    for (auto it = angles.begin(); it != angles.end();) it = kept(it->first) ? std::next(it) : angles.erase(it);
+    for (auto f = floorScaleAt_.begin(); f != floorScaleAt_.end();) {
+      const bool used = std::any_of(known_.begin(), known_.end(), [&](const auto& k) { return k.second.count(f->first) > 0; });
+      f = used ? std::next(f) : floorScaleAt_.erase(f);
+    }
+    for (auto c = meteredCache_.begin(); c != meteredCache_.end();) c = std::get<0>(c->first) == pair ? meteredCache_.erase(c) : std::next(c);
+  }
+
+  /// What a pair's rates were at an angle: the sampled pixels' rates (their floor scales are the
+  /// angle's, kept once in floorScaleAt_).
+  struct KnownRates {
+    template <class Archive>
+    void visitState(Archive& a) {
+      a(rates, fromSurvey);
+    }
+    std::vector<float> rates;
+    bool fromSurvey = false;  ///< a survey step's probe, or a measured step's merge
+  };
+  struct Nearest {
+    const KnownRates* rates;
+    double deg;
+    const std::vector<float>* floorScale;
+  };
+  /// The pair's rates at the kept angle nearest `deg` (the smaller on a tie), if any: a steered
+  /// angle is metered on the previous one or on the basis angle nearest it, never on a far one.
+  std::optional<Nearest> nearestKnown(std::size_t pair, double deg) const {
+    const auto angles = known_.find(pair);
+    if (angles == known_.end() || angles->second.empty()) return std::nullopt;
+    const std::pair<const double, KnownRates>* best = nullptr;
+    for (const auto& entry : angles->second)
+      if (!best || std::abs(entry.first - deg) < std::abs(best->first - deg)) best = &entry;
+    return Nearest{&best->second, best->first, &floorScaleAt_.at(best->first)};
+  }
+
   const PlanSpec& plan_;
   const PairSet& pairs_;
   const EngineConfig& config_;
-  ExposureLadder ladder_;
-  std::map<std::size_t, Samples> lastRates_;
-  std::map<std::pair<std::size_t, bool>, std::vector<double>> taken_;  // (pair, steered) → its last step's frames
+  std::map<std::size_t, std::map<double, KnownRates>> known_;  ///< pair → angle → its rates (nearestKnown)
+  std::map<double, std::vector<float>> floorScaleAt_;             ///< angle → its sampled pixels' floor scales
+  std::map<std::size_t, std::vector<double>> lastSteered_;         ///< pair → its last steered step's frames
   std::map<std::size_t, std::vector<double>> firstTaken_;               // pair → its first measurement's frames
   std::optional<double> firstDeg_;                                       // the angle of the first step measured
-  mutable std::map<std::pair<std::size_t, bool>, std::vector<double>> meteredCache_;  // predictions metered on lastRates_
+  /// closedLoopKind → (Σ rig time taken, Σ the open-loop bracket's) over steps metered on known rates.
+  std::map<std::uint8_t, std::pair<double, double>> closedLoop_;
+  mutable std::map<std::tuple<std::size_t, bool, double>, std::vector<double>> meteredCache_;  // (pair, steered, rates' angle) → bracket
   double diffuseLevelDnPerS_ = 0.0;  // the brightest diagonal pair's median rate so far
   double peakLevelDnPerS_ = 0.0;     // the brightest step's kPeakQuantile rate so far
   double darkRateDnPerS_ = 0.0;
   int rounds_ = 0;
-  std::uint64_t steps_ = 0, frames_ = 0;
+  std::uint64_t steps_ = 0, frames_ = 0, surveyed_ = 0;
 };
 
 /// What every strategy of this library shares: the plan's steps as expanded (the dark series is
@@ -289,7 +406,8 @@ public:
   std::vector<ExecStep> initialSteps() override {
     std::vector<ExecStep> steps = expandPlan(plan_, pairs_);
     steps.erase(steps.begin());
-    plannedSteps_ = steps.size();
+    plannedSteps_ = static_cast<std::size_t>(
+        std::count_if(steps.begin(), steps.end(), [](const ExecStep& s) { return s.kind == StepKind::kMeasure; }));
     return steps;
   }
   std::vector<double> firstExposures(const ExecStep& step, double darkRateDnPerS) override {
@@ -303,6 +421,9 @@ public:
     return metering_.predicted(step, steered(step));
   }
   bool predictionsLearn() const override { return metering_.enabled(); }
+  void surveyed(const ExecStep& step, const HdrImage& hdr, const AngleGeometry& geometry) override {
+    metering_.survey(step, hdr, geometry);
+  }
   void saveState(StateWriter& out) const override { const_cast<PlannedMeteredStrategy*>(this)->visitBase(out); }
   void loadState(StateReader& in) override { visitBase(in); }
 

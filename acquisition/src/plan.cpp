@@ -456,6 +456,13 @@ std::vector<double> darkExposuresUs(const PlanSpec& plan) {
   return all;
 }
 
+double probeExposureUs(std::span<const double> ladderUs) {
+  if (ladderUs.empty()) throw InvalidInput("probeExposureUs: the ladder is empty");
+  return *std::min_element(ladderUs.begin(), ladderUs.end(), [](double a, double b) {
+    return std::abs(std::log(a / kProbeUs)) < std::abs(std::log(b / kProbeUs));
+  });
+}
+
 std::vector<ExecStep> stepsForAngle(double deg, std::span<const std::int32_t> pairs, const BracketSpec& bracket,
                                     std::uint64_t firstIndex) {
   std::vector<ExecStep> out;
@@ -491,10 +498,15 @@ std::vector<ExecStep> expandPlan(const PlanSpec& plan, const PairSet& pairs) {
   std::vector<std::int32_t> diagonalFirst;
   for (std::size_t d : pairs.diagonalIndices()) diagonalFirst.push_back(static_cast<std::int32_t>(d));
   for (std::size_t d : pairs.offDiagonalIndices()) diagonalFirst.push_back(static_cast<std::int32_t>(d));
+  const bool metered = plan.bracket.kind == BracketKind::kMetered;
   bool first = true;
   for (double deg : plan.turntableDeg) {
     if (adaptive && !isBasis(deg, plan.basisDeg)) continue;
-    const bool reorder = first && plan.bracket.kind == BracketKind::kMetered;
+    const bool reorder = first && metered;
+    if (reorder) {
+      const double probe = probeExposureUs(plan.bracket.exposuresUs);
+      for (std::int32_t p : diagonalFirst) out.push_back(ExecStep{out.size(), StepKind::kSurvey, deg, p, {probe}, false});
+    }
     first = false;
     std::vector<ExecStep> s = stepsForAngle(deg, reorder ? diagonalFirst : all, plan.bracket, out.size());
     for (ExecStep& e : s) {

@@ -44,6 +44,7 @@ public:
     if (m.step.basis) {
       planner_.addBasisImage(m.step.turntableDeg, pair, m.image, m.geometry.bins.bin);
       if (--plannedSteps_ == 0) buildModel(out);
+      else if (m.lastAtAngle) guessFromBasisSoFar();
       return out;
     }
     if (!planner_.built()) return out;
@@ -80,11 +81,12 @@ public:
   template <class Archive>
   void visitState(Archive& a) {
     visitBase(a);
-    a(planner_, angleImages_, fullyMeasured_);
+    a(planner_, angleImages_, fullyMeasured_, guess_);
   }
 
   std::vector<ExecStep> predictedLaterSteps() const override {
     if (planner_.built()) return {};
+    if (!guess_.empty()) return steeredSteps(guess_);
     return steeredAnglesGuess(static_cast<std::size_t>(std::max(1u, plan_.pairsPerAngle)));
   }
   bool predictionsLearn() const override { return true; }
@@ -94,6 +96,14 @@ private:
   /// PCA_STEERED_METERED), not an angle being measured fully.
   bool steered(const ExecStep& step) const override {
     return steeredMetering_ && !step.basis && !fullyMeasured_.count(step.turntableDeg);
+  }
+
+  /// After a basis angle that is not the last: the pairs a model of the basis so far would
+  /// steer with — the ETA's guess of the steered angles until the real model is built.
+  void guessFromBasisSoFar() {
+    guess_.clear();
+    for (std::size_t p : planner_.previewPairs()) guess_.push_back(static_cast<std::int32_t>(p));
+    std::sort(guess_.begin(), guess_.end());
   }
 
   void buildModel(FollowUp& out) {
@@ -118,6 +128,7 @@ private:
   bool steeredMetering_;
   std::map<std::size_t, PairImage> angleImages_;
   std::set<double> fullyMeasured_;
+  std::vector<std::int32_t> guess_;  ///< guessFromBasisSoFar's pairs
 };
 
 }  // namespace

@@ -1,9 +1,11 @@
 // test_plan.cpp — plan validation, building, expansion and the rig-time estimate.
 #include <catch2/catch.hpp>
 
+#include <algorithm>
 #include <cmath>
 #include <functional>
 #include <limits>
+#include <set>
 #include <string>
 #include <variant>
 #include <vector>
@@ -444,6 +446,43 @@ TEST_CASE("expandPlan: PCA_STEERED only the basis angles, all pairs", "[acquisit
   CHECK_FALSE(more[1].basis);
 }
 
+TEST_CASE("expandPlan: a METERED plan surveys every pair with one probe at the first angle it measures", "[acquisition][plan]") {
+  PlanSpec plan = pcaPlan();
+  plan.strategy = Strategy::kOurs;
+  plan.pairsPerAngle = 0;
+  plan.bracket = defaultMeteredBracket();
+  plan.turntableDeg = {5.0, 10.0, 20.0, 30.0};
+  plan.basisDeg = {30.0, 10.0};  // the first angle measured is 10°, not the plan's first
+  const PairSet pairs = pairSetOf(plan.grid);
+  const std::vector<ExecStep> steps = expandPlan(plan, pairs);
+  REQUIRE(steps.size() == 1 + 170 + 2 * 170);
+  CHECK(steps[0].kind == StepKind::kDarkSeries);
+  std::set<std::int32_t> surveyed;
+  for (std::size_t i = 1; i <= 170; ++i) {
+    CHECK(steps[i].kind == StepKind::kSurvey);
+    CHECK(steps[i].turntableDeg == 10.0);
+    CHECK_FALSE(steps[i].basis);
+    CHECK(steps[i].exposuresUs == std::vector<double>{16000.0});  // the paper ladder's 16 ms rung
+    surveyed.insert(steps[i].pairIndex);
+  }
+  CHECK(surveyed.size() == 170);
+  // The survey follows the first angle's order (diagonal pairs first), then the measure steps.
+  CHECK(pairs[static_cast<std::size_t>(steps[1].pairIndex)].isDiagonal());
+  for (std::size_t i = 171; i < steps.size(); ++i) CHECK(steps[i].kind == StepKind::kMeasure);
+  CHECK(steps[171].pairIndex == steps[1].pairIndex);
+  // The dark series covers the probe (it is a rung of the ladder).
+  CHECK(std::find(steps[0].exposuresUs.begin(), steps[0].exposuresUs.end(), 16000.0) != steps[0].exposuresUs.end());
+  // A FIXED bracket has no survey.
+  plan.strategy = Strategy::kPcaSteered;
+  plan.pairsPerAngle = 5;
+  plan.bracket = pcaPlan().bracket;
+  for (const ExecStep& e : expandPlan(plan, pairs)) CHECK(e.kind != StepKind::kSurvey);
+  // The probe: the ladder's rung nearest 16 ms in log; an empty ladder is an error.
+  CHECK(probeExposureUs(std::vector<double>{1000.0, 10000.0, 100000.0}) == 10000.0);
+  CHECK(probeExposureUs(std::vector<double>{20000.0}) == 20000.0);
+  CHECK_THROWS_AS(probeExposureUs(std::vector<double>{}), InvalidInput);
+}
+
 TEST_CASE("timing primitives", "[acquisition][plan]") {
   const TimingModel t;
   // Trapezoid: the ramps take v/a = 0.5 s each and cover v²/a = 10°.
@@ -553,7 +592,7 @@ TEST_CASE("estimatePlan: adaptive plans and warnings", "[acquisition][plan]") {
     p.bracket = defaultMeteredBracket();
     const PlanEstimate e = estimatePlan(p, rig, TimingModel{}, 10, 10);
     CHECK(e.adaptive);
-    CHECK(e.steps == 1 + 2 * 170 + 10);
+    CHECK(e.steps == 1 + 170 + 2 * 170 + 10);  // darks, the probe survey, two basis angles, 10 steered pairs
     CHECK(has(e, "data-driven"));
     CHECK(has(e, "upper bound"));
   }

@@ -481,23 +481,40 @@ TEST_CASE("a METERED plan takes only the exposures each step needs, metered on t
   REQUIRE(done.state() == v1::DONE);
   store::SessionReader reader = store::SessionReader::open(done.file_path());
   const store::SessionSummary summary = reader.summary();
-  REQUIRE(summary.steps.size() == 19);  // darks + 3 angles × 6 pairs
-  // A pair's first step probes with one 16 ms frame and closes the loop from its own merge; the
-  // later angles are metered on the previous one. Either way, fewer frames than the ladder.
+  REQUIRE(summary.steps.size() == 25);  // darks + the probe survey of 6 pairs + 3 angles × 6 pairs
+  // The survey: one 16 ms frame per pair at the first angle, stored, nothing binned. Each pair's
+  // first step is then metered on its probe and closes the loop from its own merge; the later
+  // angles are metered on the previous one. Either way, fewer frames than the ladder.
   std::size_t first = 0, later = 0;
+  std::set<std::int32_t> surveyed;
   const std::vector<store::FrameRecord> frames = reader.frameRecords();
-  for (const store::StepRecord& s : summary.steps) {
-    if (s.pairIndex < 0) continue;
+  for (std::size_t i = 1; i < summary.steps.size(); ++i) {
+    const store::StepRecord& s = summary.steps[i];
+    if (i <= 6) {
+      CHECK(s.turntableDeg == 30);
+      CHECK(s.frameCount == 1);
+      CHECK(frames.at(s.firstFrame).exposureUs == 16000);
+      CHECK(s.samples == 0);
+      surveyed.insert(s.pairIndex);
+      continue;
+    }
+    CHECK(s.samples > 0);
     (s.turntableDeg == 30 ? first : later) += s.frameCount;
-    if (s.turntableDeg == 30) CHECK(frames.at(s.firstFrame).exposureUs == 16000);
   }
+  CHECK(surveyed.size() == 6);
   CHECK(first < 6 * ladder.size());
   CHECK(first >= 6);
   CHECK(later < 12 * ladder.size());
   CHECK(later >= 12);
   bool summarised = false;
-  for (const std::string& d : done.decisions()) summarised = summarised || d.find("metered brackets: 18 steps") != std::string::npos;
+  for (const std::string& d : done.decisions())
+    summarised = summarised || (d.find("metered brackets: 18 steps") != std::string::npos &&
+                                d.find("after a probe survey of 6 pairs") != std::string::npos);
   CHECK(summarised);
+  bool predicted = false;  // the plan's first prediction, once the survey has shown every pair
+  for (const std::string& d : done.decisions())
+    predicted = predicted || d.find("probe survey of 6 pairs at 30.00°: the plan is predicted to take") != std::string::npos;
+  CHECK(predicted);
   CHECK(done.progress().rig_time_spent_s() < created.estimate().rig_time_s());  // the estimate is the full ladder
   // Still Lambertian-flat: the metered merge keeps its noise target.
   const Spread flat = spreadOf(reader.tableSlab(3));

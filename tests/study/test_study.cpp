@@ -260,3 +260,50 @@ TEST_CASE("the engine in-process: PCA_STEERED_METERED is the paper's model with 
     CHECK(s.deltaE < 5.0);
   }
 }
+
+namespace {
+
+/// The worst |ETA − remaining| / remaining from `fromFraction` of the run's rig time until 90 %
+/// of it (beyond, the remaining is a few steps and a ratio of it says little).
+double worstEtaError(const PlanResult& r, double fromFraction) {
+  REQUIRE_FALSE(r.progress.empty());
+  const double total = r.progress.back().first;
+  double worst = 0.0;
+  for (const auto& [spent, eta] : r.progress) {
+    if (spent < fromFraction * total || spent > 0.9 * total) continue;
+    worst = std::max(worst, std::abs(eta - (total - spent)) / (total - spent));
+  }
+  return worst;
+}
+
+}  // namespace
+
+TEST_CASE("the ETA of a metered adaptive plan follows the remaining rig time from 10 % of it on", "[study][engine][eta]") {
+  // Before the probe survey (every pair's first look at the first angle), the nearest angle's
+  // rates and the closed loop's share in the predictions, OURS' ETA through brrdfd at 10 % of
+  // the paper plan's rig time was 4.4× the remaining. Here (15 angles, 96×72 px) the worst is
+  // 0.33 of the remaining for OURS and 0.23 for PCA_STEERED_METERED (the paper-scale figures
+  // are in docs/campaign.md); the bound guards against the predictions going back.
+  StudyRig rig(sim::loadMaterial("fluorescent-orange"), small());
+  StudyPlan plan;
+  for (double b = 5; b <= 150; b += 10) plan.anglesDeg.push_back(b);  // 15 angles
+  plan.basisAnglesDeg = {5, 75, 145};
+  plan.evalAnglesDeg = {35};
+  for (int strategy : {5, 3}) {  // PCA_STEERED_METERED, OURS
+    const PlanResult r = runOnEngine(rig, plan, strategy, strategy == 3 ? 0 : 5);
+    const double worst = worstEtaError(r, 0.10);
+    INFO(r.strategy << ": worst ETA error from 10 % of the rig time on " << worst << " of the remaining; total "
+                    << r.progress.back().first << " s");
+    CHECK(worst < 0.4);
+    // The first prediction, journalled after the probe survey (2–3 % of the rig time in): within
+    // a fifth of what the plan took (the estimate at creation, the whole ladder, is 8–13× here).
+    const auto said = std::find_if(r.decisions.begin(), r.decisions.end(),
+                                   [](const std::string& d) { return d.rfind("probe survey of 170 pairs at 5.00°", 0) == 0; });
+    REQUIRE(said != r.decisions.end());
+    const std::size_t at = said->find("predicted to take ");
+    REQUIRE(at != std::string::npos);
+    const double predictedS = 3600.0 * std::stod(said->substr(at + 18));
+    INFO(*said);
+    CHECK(std::abs(predictedS / r.progress.back().first - 1.0) < 0.2);
+  }
+}

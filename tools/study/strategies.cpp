@@ -226,6 +226,7 @@ PlanResult runSpecOnEngine(StudyRig& rig, const StudyPlan& plan, const acquisiti
           est->second(row->second, static_cast<Eigen::Index>(p)) = rec.values(static_cast<Eigen::Index>(s), static_cast<Eigen::Index>(p));
     }
   };
+  listener.progress = [&r](const acq::ProgressEvent& p) { r.progress.emplace_back(p.rigTimeSpentS, p.etaS); };
   static std::atomic<int> counter{0};
   const std::filesystem::path file = std::filesystem::temp_directory_path() /
                                      ("brrdf-study-" + std::to_string(::getpid()) + "-" + std::to_string(counter++) + ".h5");

@@ -153,6 +153,8 @@ struct PlanResult {
   std::size_t pairsPerAngle = 0;
   std::size_t rank = 0;
   bool saturated = false;                       ///< the PCA's domain
+  /// The engine's runs: (rig time spent, ETA) after every step, as brrdfctl shows them.
+  std::vector<std::pair<double, double>> progress;
 };
 
 /// The plan's turntable angles and the data the fixed-bracket strategies share: every pair

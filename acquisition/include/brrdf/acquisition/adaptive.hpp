@@ -28,6 +28,8 @@ namespace brrdf::acquisition {
 class AdaptivePlanner {
 public:
   AdaptivePlanner(const PlanSpec& plan, const PairSet& pairs);
+  AdaptivePlanner(const AdaptivePlanner& other);
+  AdaptivePlanner& operator=(const AdaptivePlanner&) = delete;
 
 
   /// A basis angle's image of one pair (pixels with bins[i] < 0 are not samples).
@@ -36,6 +38,9 @@ public:
   /// Builds the model from the basis images and chooses the pairs; returns the decisions in
   /// words. Throws std::runtime_error when the basis holds too few samples.
   std::vector<std::string> buildModel();
+  /// The pairs buildModel would choose from the basis angles complete so far (a prediction for
+  /// the ETA while the basis is measured); empty when they cannot make a model yet.
+  [[nodiscard]] std::vector<std::size_t> previewPairs() const;
   [[nodiscard]] bool built() const { return reconstructor_ != nullptr; }
   [[nodiscard]] const std::vector<std::size_t>& selectedPairs() const { return selected_; }
   [[nodiscard]] const PcaModel& model() const { return model_; }

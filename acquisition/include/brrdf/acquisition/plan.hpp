@@ -142,7 +142,16 @@ inline constexpr unsigned kDefaultTableResolution = 32;
 
 // ---- expansion ----------------------------------------------------------------------------
 
-enum class StepKind { kDarkSeries, kMeasure };
+/// kSurvey: a METERED plan's first look at a pair — one probe frame at the first angle measured,
+/// before any bracket there (every pair in turn): it meters the pair's first bracket on its own
+/// rates, gives every floor the material's diffuse level from the start, and lets the ETA
+/// predict every step of the angle. Its frame is stored; nothing of it is binned.
+enum class StepKind { kDarkSeries, kMeasure, kSurvey };
+
+/// A METERED plan's probe: the ladder's exposure nearest 16 ms (in log) — a frame that shows
+/// every material here and clips only the highlight.
+constexpr double kProbeUs = 16000.0;
+[[nodiscard]] double probeExposureUs(std::span<const double> ladderUs);
 
 struct ExecStep {
   std::uint64_t index = 0;
@@ -161,7 +170,8 @@ struct ExecStep {
 /// The distinct exposure times of every bracket the plan uses, ascending (the dark series).
 [[nodiscard]] std::vector<double> darkExposuresUs(const PlanSpec& plan);
 
-/// The executable steps of a valid plan: step 0 is the dark series (at the first angle), then
+/// The executable steps of a valid plan: step 0 is the dark series (at the first angle); a
+/// METERED plan's probe survey (one kSurvey step per pair at the first angle it measures); then
 /// FULL: every angle ascending × every pair in PairSet order; PCA_STEERED / OURS: the basis
 /// angles only (all pairs, basis = true) — the run engine appends the rest with stepsForAngle;
 /// CUSTOM: the steps in order. `pairs` must be pairSetOf(plan.grid).

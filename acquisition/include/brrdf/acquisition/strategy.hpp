@@ -83,6 +83,11 @@ public:
   /// Whether predictedExposures / predictedLaterSteps may change with each finished step (the
   /// engine re-estimates after every step then; otherwise only when the steps change).
   [[nodiscard]] virtual bool predictionsLearn() const { return false; }
+  /// A finished survey step (StepKind::kSurvey): its probe's merge, for metering only — nothing
+  /// of it is binned, and it decides nothing.
+  virtual void surveyed(const ExecStep& step, const HdrImage& hdr, const AngleGeometry& geometry) {
+    (void)step, (void)hdr, (void)geometry;
+  }
   /// A finished step: learn from it, say what follows.
   virtual FollowUp stepDone(const MeasuredStep& measured) = 0;
   /// After the last step: the run's summary decisions.
