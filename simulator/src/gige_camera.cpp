@@ -9,8 +9,8 @@
 // one thread polls the GVCP socket, hands each datagram to gvcp::handlePacket() (gvcp.cpp,
 // validated, socket-free), tracks the controller and its heartbeat, and — while a controller
 // holds the channel and AcquisitionStart was written — wakes every frame period to send a frame
-// (free-run: AcquisitionFramePeriod; trigger mode: kTriggerPollHz, if TriggerSoftware was
-// written) as GVSP leader, payload packets of the SCPS packet size, and trailer.
+// (free-run: AcquisitionFramePeriod; trigger mode: as soon as TriggerSoftware is written, the
+// latch also read every 1/kTriggerPollHz) as GVSP leader, payload packets of the SCPS packet size, and trailer.
 #include "brrdf/sim/gige_camera.hpp"
 
 #include "serve_util.hpp"
@@ -87,8 +87,8 @@ constexpr std::array<guint32, 14> kSettingsRegisters = {
     ARV_FAKE_CAMERA_REGISTER_TRIGGER_MODE,   ARV_FAKE_CAMERA_REGISTER_TRIGGER_SOURCE,
     ARV_FAKE_CAMERA_REGISTER_TRIGGER_ACTIVATION, kRegTemperature};
 
-// How often the camera looks at the TriggerSoftware latch in trigger mode: up to 1/500 s =
-// 2 ms between TriggerSoftware and the exposure, for an idle wake-up every 2 ms while acquiring.
+// How often the camera looks at the TriggerSoftware latch in trigger mode besides after every
+// GVCP write it serves (the idle wake-up while acquiring: every 2 ms).
 constexpr double kTriggerPollHz = 500.0;
 
 constexpr double kDefaultTemperatureC = -10.0;
@@ -523,6 +523,12 @@ struct GigeCamera::Impl {
     sendPacket(to, packet.data(), packet.size(), nullptr, 0);
   }
 
+  /// In software-trigger mode, whether TriggerSoftware was written since the last frame (the
+  /// latch is cleared: one frame per write).
+  bool softwareTriggered() {
+    return arv_fake_camera_is_in_software_trigger_mode(fake) && arv_fake_camera_check_and_acknowledge_software_trigger(fake);
+  }
+
   /// The serving thread: GVCP between frames, a frame at each frame-clock tick while acquiring.
   void serve() {
     std::vector<std::uint8_t> rx(65536);
@@ -536,19 +542,24 @@ struct GigeCamera::Impl {
         arv_fake_camera_get_sleep_time_for_next_frame(fake, &nextUs);
       else
         nextUs = static_cast<guint64>(g_get_real_time()) + 100'000;
+      // A TriggerSoftware write is answered as soon as it is served, as a camera's trigger
+      // input is: the frame clock's tick only bounds the idle wake-ups (it cost a mean 1 ms of
+      // latency per frame, a fifth of a metered frame's wall time on loopback).
+      bool triggered = false;
       for (;;) {
         const auto leftUs = static_cast<std::int64_t>(nextUs) - static_cast<std::int64_t>(g_get_real_time());
         if (cancel.load() || leftUs <= 0) break;
         pollAndServe(static_cast<int>(std::min<std::int64_t>((leftUs + 999) / 1000, 100)), rx);
         expireController(SteadyClock::now());
         if (acquiring() != wasAcquiring) break;
+        if (wasAcquiring && softwareTriggered()) {
+          triggered = true;
+          break;
+        }
       }
       if (cancel.load()) break;
       if (!acquiring()) continue;
-      if (arv_fake_camera_is_in_free_running_mode(fake) ||
-          (arv_fake_camera_is_in_software_trigger_mode(fake) &&
-           arv_fake_camera_check_and_acknowledge_software_trigger(fake)))
-        sendFrame();
+      if (triggered || arv_fake_camera_is_in_free_running_mode(fake) || softwareTriggered()) sendFrame();
     }
   }
 
