@@ -138,6 +138,10 @@ PairWeights pairWeights(const PairSet& pairs, const SampledSpectrum& illuminant)
   w.whiteScale = exactWhite.y() > 1e-9 * total ? 1.0 / exactWhite.y() : kPi / total;
   w.xyz = (w.balance.asDiagonal() * w.xyz) * w.whiteScale;
   w.whiteXyz = bandWhite.cwiseProduct(w.balance) * w.whiteScale;
+  w.excitation = Eigen::Map<const Eigen::VectorXd>(bandIrradiance.data(), static_cast<Eigen::Index>(bandIrradiance.size()));
+  w.emission.resize(3, static_cast<Eigen::Index>(em.size()));
+  for (std::size_t o = 0; o < em.size(); ++o)
+    w.emission.col(static_cast<Eigen::Index>(o)) = bandCmf[o].cwiseProduct(w.balance) * w.whiteScale;
   return w;
 }
 
@@ -145,11 +149,15 @@ PairWeights pairWeights(const PairSet& pairs, const SampledSpectrum& illuminant)
 
 XyzTable::XyzTable(const PairWeights& weights, std::span<const std::vector<float>> means,
                    std::span<const std::uint8_t> hasData, int resolution)
+    : XyzTable(weights.xyz, means, hasData, resolution) {}
+
+XyzTable::XyzTable(const Eigen::Matrix3Xd& weights, std::span<const std::vector<float>> means,
+                   std::span<const std::uint8_t> hasData, int resolution)
     : binning_(resolution) {
   const std::size_t bins = binning_.binCount();
-  if (means.size() != static_cast<std::size_t>(weights.xyz.cols()))
-    throw InvalidInput("XyzTable: " + std::to_string(means.size()) + " pairs of means for weights of " +
-                       std::to_string(weights.xyz.cols()) + " pairs");
+  if (means.size() != static_cast<std::size_t>(weights.cols()))
+    throw InvalidInput("XyzTable: " + std::to_string(means.size()) + " channels of values for weights of " +
+                       std::to_string(weights.cols()));
   if (hasData.size() != bins)
     throw InvalidInput("XyzTable: " + std::to_string(hasData.size()) + " data flags for " + std::to_string(bins) + " bins");
   xyz_.assign(3 * bins, 0.0f);
@@ -160,9 +168,9 @@ XyzTable::XyzTable(const PairWeights& weights, std::span<const std::vector<float
     if (m.size() != bins)
       throw InvalidInput("XyzTable: pair " + std::to_string(p) + " has " + std::to_string(m.size()) + " bins, expected " +
                          std::to_string(bins));
-    const auto c0 = static_cast<float>(weights.xyz(0, static_cast<Eigen::Index>(p)));
-    const auto c1 = static_cast<float>(weights.xyz(1, static_cast<Eigen::Index>(p)));
-    const auto c2 = static_cast<float>(weights.xyz(2, static_cast<Eigen::Index>(p)));
+    const auto c0 = static_cast<float>(weights(0, static_cast<Eigen::Index>(p)));
+    const auto c1 = static_cast<float>(weights(1, static_cast<Eigen::Index>(p)));
+    const auto c2 = static_cast<float>(weights(2, static_cast<Eigen::Index>(p)));
     for (std::size_t b = 0; b < bins; ++b) {
       const float f = std::isfinite(m[b]) ? m[b] : 0.0f;
       xyz_[3 * b] += c0 * f, xyz_[3 * b + 1] += c1 * f, xyz_[3 * b + 2] += c2 * f;

@@ -62,6 +62,11 @@ namespace brrdf {
 /// XYZ = Σ_p xyz.col(p) · f_p, xyz.col(p) = E(band of λi(p)) · mean cmf over the band of λo(p) · balance.
 struct PairWeights {
   Eigen::Matrix3Xd xyz;
+  /// The parts xyz is made of, for representations that combine bands otherwise (representation.hpp):
+  /// E per excitation-grid band, and per emission-grid band its mean colour-matching functions
+  /// with the balance and whiteScale applied — xyz.col(p) = excitation[i(p)] · emission.col(o(p)).
+  Eigen::VectorXd excitation;
+  Eigen::Matrix3Xd emission;
   /// The perfect white diffuser (f = 1/π on the diagonal, 0 off it) at normal incidence, as these
   /// weights render it: with a defined balance, the illuminant's exact white point over the
   /// observer's range, Y = ∫ E ȳ / ∫ E ȳ = 1 scaled by `whiteScale`.
@@ -95,6 +100,9 @@ public:
   /// no data, it contributes 0); `hasData[b]`: whether bin b holds data. A non-finite mean counts
   /// as 0. Throws InvalidInput on mismatched sizes.
   XyzTable(const PairWeights& weights, std::span<const std::vector<float>> means,
+           std::span<const std::uint8_t> hasData, int resolution);
+  /// The same for any linear representation: `channels[k]` per bin, XYZ = Σ_k weights.col(k) · channel k.
+  XyzTable(const Eigen::Matrix3Xd& weights, std::span<const std::vector<float>> channels,
            std::span<const std::uint8_t> hasData, int resolution);
 
   struct Lookup {
