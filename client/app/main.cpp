@@ -133,8 +133,20 @@ int main(int argc, char** argv) {
   std::string sessionFile;
   RenderOptions ro;
   std::string illuminant = "d65";
-  render->add_option("FILE", sessionFile, "session file (.h5)")->required()->check(CLI::ExistingFile);
-  render->add_option("-o,--output", outFile, "PNG to write")->required();
+  render->add_option("FILE", sessionFile, "session file (.h5)")->check(CLI::ExistingFile);
+  render->add_option("-o,--output", outFile, "PNG to write (the single-light rendering)");
+  SceneRenderOptions so;
+  render->add_option("--material", so.material, "render this simulator material's ground truth (a name or a .toml) instead of a FILE");
+  render->add_option("--scene", so.scenes,
+                     "a scene file (TOML) or daylight, incandescent, uva, fluorescent, white-led (repeatable; default: "
+                     "daylight, incandescent, uva): choose the smallest representation each needs (docs/render.md)");
+  bool choose = false;
+  render->add_flag("--choose", choose, "print the representation each scene chose, with every candidate's ΔE00 (default scenes if no --scene)");
+  render->add_option("--sheet", so.sheetPrefix, "write the comparison sheet PREFIX.png and its scores PREFIX.md");
+  render->add_option("--tile", so.sizePx, "sphere size in the sheet and the choice (px)")->capture_default_str();
+  render->add_option("--resolution", so.resolution, "the ground truth's table resolution N (N³ bins)")->capture_default_str();
+  render->add_option("--max-mean-de", so.meanDeltaE, "tolerance: mean ΔE00")->capture_default_str();
+  render->add_option("--max-p99-de", so.p99DeltaE, "tolerance: 99th-percentile ΔE00")->capture_default_str();
   render->add_option("--size", ro.sizePx, "image size (px)")->capture_default_str();
   render->add_option("--beta", ro.betaDeg, "light–sphere–camera angle (deg; 0: the session's middle angle)");
   render->add_option("--illuminant", illuminant, "d65, a or e")->check(CLI::IsMember({"d65", "a", "e"}))->capture_default_str();
@@ -173,7 +185,9 @@ int main(int argc, char** argv) {
   o.bar = !json && !noProgress && isatty(STDERR_FILENO) == 1;
   try {
     if (render->parsed()) {
+      if (choose || !so.scenes.empty() || !so.sheetPrefix.empty() || !so.material.empty()) return renderScenesCommand(o, sessionFile, so);
       ro.illuminant = illuminant == "a" ? Illuminant::kA : illuminant == "e" ? Illuminant::kE : Illuminant::kD65;
+      if (sessionFile.empty()) throw ClientError(kExitUsage, "USAGE", "render needs a session FILE (or --material with --scene/--choose/--sheet)", "");
       return renderCommand(o, sessionFile, outFile, ro);
     }
     if (report->parsed()) {

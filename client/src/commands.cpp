@@ -17,6 +17,8 @@
 #include <openssl/evp.h>
 
 #include "brrdf/client/output.hpp"
+#include "brrdf/client/scene_render.hpp"
+#include "brrdf/core/colour.hpp"
 
 namespace brrdf::client {
 
@@ -775,6 +777,62 @@ int renderCommand(const Output& o, const std::string& sessionFile, const std::st
   }
   if (o.json) o.print(JsonObject().text("file", r.file.string()).integer("width_px", r.widthPx).integer("height_px", r.heightPx).str());
   else o.print(r.file.string() + ": " + std::to_string(r.widthPx) + "×" + std::to_string(r.heightPx) + " sphere rendering");
+  return kExitOk;
+}
+
+int renderScenesCommand(const Output& o, const std::string& sessionFile, const SceneRenderOptions& options) {
+  if (options.material.empty() == sessionFile.empty())
+    throw ClientError(kExitUsage, "USAGE", "render --scene needs a session FILE or --material NAME (one of them)", "");
+  const PairSet pairs;
+  TableData table;
+  std::vector<RenderScene> scenes;
+  std::string title;
+  try {
+    table = options.material.empty() ? sessionTable(sessionFile) : materialTruthTable(options.material, options.resolution);
+    title = options.material.empty() ? sessionFile : options.material + " (ground truth, " + std::to_string(options.resolution) + "³ table)";
+    for (const std::string& s : options.scenes.empty() ? std::vector<std::string>{"daylight", "incandescent", "uva"} : options.scenes)
+      scenes.push_back(sceneByName(s, options.sizePx));
+  } catch (const std::exception& e) {
+    throw ClientError(kExitFailure, "RENDER", e.what(), "brrdfctl render --help; scenes: docs/render.md");
+  }
+  for (RenderScene& s : scenes) s.sizePx = options.sizePx;  // one sheet, one tile size
+  const DeltaETolerance tolerance{options.meanDeltaE, options.p99DeltaE};
+  std::vector<RepresentationChoice> choices;
+  SheetResult sheet;
+  try {
+    if (!options.sheetPrefix.empty()) {
+      sheet = writeComparisonSheet(pairs, table, title, scenes, options.sheetPrefix, tolerance);
+      choices = sheet.choices;
+    } else {
+      const std::vector<Representation> candidates = candidateRepresentations(pairs, table, cieD65());
+      for (const RenderScene& s : scenes) choices.push_back(chooseRepresentation(pairs, table, candidates, s, tolerance));
+    }
+  } catch (const std::exception& e) {
+    throw ClientError(kExitFailure, "RENDER", e.what(), "");
+  }
+  std::string json = "[", text;
+  for (std::size_t i = 0; i < scenes.size(); ++i) {
+    const RepresentationChoice& c = choices[i];
+    std::string scores = "[";
+    for (const RepresentationScore& s : c.scores)
+      scores += (scores.size() > 1 ? "," : "") + JsonObject().text("name", s.name).integer("bytes", static_cast<std::int64_t>(s.bytes))
+                                                  .number("mean_delta_e00", s.meanDeltaE).number("p99_delta_e00", s.p99DeltaE)
+                                                  .number("max_delta_e00", s.maxDeltaE).boolean("within_tolerance", s.withinTolerance).str();
+    scores += "]";
+    json += (i ? "," : "") + JsonObject().text("scene", scenes[i].name).text("chosen", c.chosenName).raw("scores", scores).str();
+    const RepresentationScore* chosen = c.chosen < c.scores.size() ? &c.scores[c.chosen] : nullptr;
+    text += scenes[i].name + ": " + c.chosenName +
+            (chosen ? " (" + std::to_string(chosen->bytes) + " bytes, mean ΔE00 " + fixed(chosen->meanDeltaE, 3) + ", 99th percentile " +
+                          fixed(chosen->p99DeltaE, 3) + ")"
+                    : std::string()) +
+            "\n";
+  }
+  json += "]";
+  JsonObject out;
+  out.text("table", title).raw("scenes", json);
+  if (!sheet.png.empty()) out.text("sheet_png", sheet.png.string()).text("sheet_markdown", sheet.markdown.string());
+  if (o.json) o.print(out.str());
+  else o.print(text + (sheet.png.empty() ? std::string() : "sheet: " + sheet.png.string() + ", scores: " + sheet.markdown.string()));
   return kExitOk;
 }
 

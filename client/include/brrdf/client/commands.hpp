@@ -69,6 +69,19 @@ int resumeCommand(Connection& c, const Output& o, const std::string& id);
 int cancelCommand(Connection& c, const Output& o, const std::string& id, const std::string& reason);
 int fetchCommand(Connection& c, const Output& o, const std::string& id, const std::string& file, double reconnectS);
 int renderCommand(const Output& o, const std::string& sessionFile, const std::string& png, const RenderOptions& options);
+
+/// `brrdfctl render --scene …`: the table (a session file, or `material`'s ground truth at
+/// `resolution`³) under each scene: with `sheetPrefix`, the comparison sheet (PNG + Markdown);
+/// always the representation each scene chose and every candidate's score.
+struct SceneRenderOptions {
+  std::string material;
+  std::vector<std::string> scenes;
+  std::string sheetPrefix;
+  int sizePx = 160;
+  int resolution = 32;
+  double meanDeltaE = 1.0, p99DeltaE = 3.0;
+};
+int renderScenesCommand(const Output& o, const std::string& sessionFile, const SceneRenderOptions& options);
 int reportCommand(const Output& o, const std::string& sessionFile, const std::string& folder, const ReportOptions& options);
 
 /// Follows a session until it leaves RUNNING (reconnecting across a lost connection for up to

@@ -1,0 +1,67 @@
+// scene_render.hpp — renderings of a table under scenes, the representation each scene needs,
+// and the comparison sheets (core render.hpp / representation.hpp on top of files).
+#pragma once
+
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "brrdf/core/representation.hpp"
+#include "brrdf/core/spectral.hpp"
+
+namespace brrdf::client {
+
+/// An illuminant by name: d65, a, f11, e (equal energy), white-led, uva (365 nm black light),
+/// planck:KELVIN, led:PEAK_NM:FWHM_NM, or a spectral file (any other value, or file:PATH):
+/// CSV lines "wavelength_nm,value" (ascending), '#' comments and a header line allowed
+/// (docs/render.md). Throws std::runtime_error naming the value and what is wrong.
+[[nodiscard]] SampledSpectrum illuminantByName(const std::string& spec);
+
+/// A spectral file (the format above). Throws std::runtime_error naming the file and line.
+[[nodiscard]] SampledSpectrum readSpectrumFile(const std::filesystem::path& file);
+
+/// The built-in scenes: "daylight" (a D65 sky environment of 400 directions with a D65 sun at 40°), "incandescent"
+/// (illuminant A at 30°), "uva" (a 365 nm black light at 30°), "fluorescent" (F11 at 30°),
+/// "white-led" (at 30°). Throws std::runtime_error for another name, listing these.
+[[nodiscard]] RenderScene builtinScene(const std::string& name, int sizePx);
+
+/// A scene file (TOML, docs/render.md): name, size_px, [[illuminant]] (name, spectrum),
+/// [[light]] (illuminant, beta_deg or direction, scale), [environment] (sky, ground, samples,
+/// sky_scale, ground_albedo). Throws std::runtime_error naming the file and the key.
+[[nodiscard]] RenderScene readSceneFile(const std::filesystem::path& file);
+
+/// A scene by file path (if it exists) or built-in name.
+[[nodiscard]] RenderScene sceneByName(const std::string& nameOrFile, int sizePx);
+
+/// A shipped material's (or a material file's) ground truth on the paper's pair set, in the
+/// table's units (box bands of the grid step, crosstalk-free: what a calibrated capture holds),
+/// at every bin centre of an N³ table. Throws std::runtime_error naming the material.
+[[nodiscard]] TableData materialTruthTable(const std::string& nameOrFile, int resolution);
+
+/// A session file's table (/table, as the capture left it: measured, filled and reconstructed
+/// bins hold data), on the paper's pair set. Throws std::runtime_error naming the file when it is
+/// not a session file, has no data, or measured another pair set.
+[[nodiscard]] TableData sessionTable(const std::filesystem::path& file);
+
+/// The candidate representations a choice considers: RGB, RGB×RGB and spectral (folded under
+/// `assumed`), PCA and separable with 1…maxTerms terms, and the bispectral table itself.
+[[nodiscard]] std::vector<Representation> candidateRepresentations(const PairSet& pairs, const TableData& table,
+                                                                   const SampledSpectrum& assumed, std::size_t maxTerms = 6);
+
+struct SheetResult {
+  std::filesystem::path png;
+  std::filesystem::path markdown;
+  std::vector<std::string> sceneNames;
+  std::vector<RepresentationChoice> choices;  ///< per scene
+};
+
+/// The comparison sheet of one table under `scenes`: per scene a row of spheres (bispectral,
+/// RGB×RGB, spectral, RGB, and the representation the scene chose), exposed alike, and under it
+/// the ΔE00 map of each against the bispectral one (0…10, clipped; a colour bar at the bottom);
+/// `<prefix>.png`, and `<prefix>.md` with the scores of every candidate and the choice.
+/// Pixels whose lookups found no data nearby (coverage < ½) are drawn as a magenta checker.
+SheetResult writeComparisonSheet(const PairSet& pairs, const TableData& table, const std::string& title,
+                                 const std::vector<RenderScene>& scenes, const std::filesystem::path& prefix,
+                                 const DeltaETolerance& tolerance = {});
+
+}  // namespace brrdf::client

@@ -1,0 +1,361 @@
+// scene_render.cpp — illuminants and scenes from names and files, ground-truth tables, the
+// representation choice and comparison sheets (scene_render.hpp).
+#include "brrdf/client/scene_render.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <fstream>
+#include <numbers>
+#include <sstream>
+#include <stdexcept>
+
+#include <toml++/toml.h>
+
+#include "brrdf/core/colour.hpp"
+#include "brrdf/sim/ground_truth.hpp"
+#include "brrdf/sim/material_file.hpp"
+#include "brrdf/store/session_file.hpp"
+#include "png_image.hpp"
+
+namespace brrdf::client {
+namespace {
+
+double parseNumber(const std::string& text, const std::string& what) {
+  std::size_t used = 0;
+  double v = 0.0;
+  try {
+    v = std::stod(text, &used);
+  } catch (const std::exception&) {
+    used = 0;
+  }
+  if (used != text.size() || !std::isfinite(v)) throw std::runtime_error(what + ": '" + text + "' is not a number");
+  return v;
+}
+
+std::vector<std::string> split(const std::string& s, char c) {
+  std::vector<std::string> out;
+  std::stringstream in(s);
+  for (std::string part; std::getline(in, part, c);) out.push_back(part);
+  return out;
+}
+
+std::string fixedText(double v, int digits) {
+  std::ostringstream s;
+  s.setf(std::ios::fixed);
+  s.precision(digits);
+  s << v;
+  return s.str();
+}
+
+std::string bytesText(std::size_t b) {
+  if (b >= 1000000) return fixedText(static_cast<double>(b) / 1e6, 2) + " MB";
+  return fixedText(static_cast<double>(b) / 1e3, 1) + " kB";
+}
+
+}  // namespace
+
+SampledSpectrum readSpectrumFile(const std::filesystem::path& file) {
+  std::ifstream in(file);
+  if (!in) throw std::runtime_error("spectral file " + file.string() + " cannot be read");
+  std::vector<double> nm, value;
+  std::string line;
+  for (int number = 1; std::getline(in, line); ++number) {
+    if (const auto hash = line.find('#'); hash != std::string::npos) line.erase(hash);
+    line.erase(std::remove_if(line.begin(), line.end(), [](char c) { return c == ' ' || c == '\t' || c == '\r'; }), line.end());
+    if (line.empty()) continue;
+    const std::vector<std::string> cells = split(line, ',');
+    const std::string where = file.string() + " line " + std::to_string(number);
+    if (cells.size() != 2) throw std::runtime_error(where + ": expected 'wavelength_nm,value', got '" + line + "'");
+    if (nm.empty() && value.empty() && !std::isdigit(static_cast<unsigned char>(cells[0].front()))) continue;  // a header
+    nm.push_back(parseNumber(cells[0], where + " wavelength"));
+    value.push_back(parseNumber(cells[1], where + " value"));
+    if (value.back() < 0) throw std::runtime_error(where + ": a spectral power of " + cells[1] + " is negative");
+    if (nm.size() > 1 && !(nm.back() > nm[nm.size() - 2]))
+      throw std::runtime_error(where + ": wavelengths must increase (" + cells[0] + " nm after " + fixedText(nm[nm.size() - 2], 1) + " nm)");
+  }
+  if (nm.size() < 2) throw std::runtime_error("spectral file " + file.string() + " holds fewer than 2 samples");
+  return SampledSpectrum(std::move(nm), std::move(value));
+}
+
+SampledSpectrum illuminantByName(const std::string& spec) {
+  try {
+    if (spec == "d65") return cieD65();
+    if (spec == "a") return cieIlluminantA();
+    if (spec == "f11") return cieIlluminantF11();
+    if (spec == "e") return SampledSpectrum({300.0, 830.0}, {1.0, 1.0});
+    if (spec == "white-led") return whiteLedIlluminant();
+    if (spec == "uva") return uvaBlackLight();
+    const std::vector<std::string> parts = split(spec, ':');
+    if (parts.size() == 2 && parts[0] == "planck") return blackbodyIlluminant(parseNumber(parts[1], "planck temperature"));
+    if (parts.size() == 3 && parts[0] == "led")
+      return ledIlluminant(parseNumber(parts[1], "LED peak"), parseNumber(parts[2], "LED FWHM"));
+    if (spec.rfind("file:", 0) == 0) return readSpectrumFile(spec.substr(5));
+  } catch (const std::invalid_argument& e) {
+    throw std::runtime_error("illuminant '" + spec + "': " + e.what());
+  }
+  if (std::filesystem::exists(spec)) return readSpectrumFile(spec);
+  throw std::runtime_error("illuminant '" + spec +
+                           "': not one of d65, a, f11, e, white-led, uva, planck:KELVIN, led:PEAK:FWHM, nor a spectral file");
+}
+
+RenderScene builtinScene(const std::string& name, int sizePx) {
+  RenderScene s;
+  s.name = name;
+  s.sizePx = sizePx;
+  const auto single = [&](SampledSpectrum light) {
+    s.illuminants = {std::move(light)};
+    s.lights = {rigLight(30.0)};
+  };
+  if (name == "daylight") {
+    // A D65 sky (a horizontal white under it: Y = 0.3) and a D65 sun at 40° from the camera.
+    s.illuminants = {cieD65()};
+    s.lights = skyEnvironment(400, 0, 0, 0.3, 0.2);
+    s.lights.push_back(rigLight(40.0, 0, 1.0));
+  } else if (name == "incandescent") {
+    single(cieIlluminantA());
+  } else if (name == "uva") {
+    single(uvaBlackLight());
+  } else if (name == "fluorescent") {
+    single(cieIlluminantF11());
+  } else if (name == "white-led") {
+    single(whiteLedIlluminant());
+  } else {
+    throw std::runtime_error("scene '" + name + "': not a scene file nor one of daylight, incandescent, uva, fluorescent, white-led");
+  }
+  return s;
+}
+
+RenderScene readSceneFile(const std::filesystem::path& file) {
+  toml::table t;
+  try {
+    t = toml::parse_file(file.string());
+  } catch (const toml::parse_error& e) {
+    throw std::runtime_error("scene file " + file.string() + ": " + std::string(e.description()));
+  }
+  const std::string where = "scene file " + file.string();
+  // Every key known: a typo must not pass as a default.
+  const auto known = [&](const toml::table& table, std::initializer_list<std::string_view> keys, const std::string& at) {
+    for (const auto& [key, node] : table)
+      if (std::find(keys.begin(), keys.end(), key.str()) == keys.end())
+        throw std::runtime_error(where + ": unknown key '" + (at.empty() ? "" : at + ".") + std::string(key.str()) + "'");
+  };
+  known(t, {"name", "size_px", "illuminant", "light", "environment"}, "");
+  for (const char* list : {"illuminant", "light"})
+    if (const toml::array* a = t[list].as_array())
+      for (std::size_t i = 0; i < a->size(); ++i)
+        if (const toml::table* e = a->get(i)->as_table())
+          known(*e, std::string(list) == "illuminant" ? std::initializer_list<std::string_view>{"name", "spectrum"}
+                                                       : std::initializer_list<std::string_view>{"illuminant", "beta_deg", "direction", "scale"},
+                std::string(list) + "[" + std::to_string(i) + "]");
+  if (const toml::table* env = t["environment"].as_table())
+    known(*env, {"sky", "ground", "samples", "sky_scale", "ground_albedo"}, "environment");
+  RenderScene s;
+  s.name = t["name"].value_or(file.stem().string());
+  s.sizePx = static_cast<int>(t["size_px"].value_or(int64_t{256}));
+  if (s.sizePx < 8 || s.sizePx > 8192) throw std::runtime_error(where + ": size_px = " + std::to_string(s.sizePx) + " must lie in 8…8192");
+  std::vector<std::string> names;
+  if (const toml::array* list = t["illuminant"].as_array()) {
+    for (std::size_t i = 0; i < list->size(); ++i) {
+      const toml::table* entry = list->get(i)->as_table();
+      const std::string key = "illuminant[" + std::to_string(i) + "]";
+      if (!entry) throw std::runtime_error(where + ": " + key + " must be a table");
+      const std::optional<std::string> name = (*entry)["name"].value<std::string>();
+      const std::optional<std::string> spectrum = (*entry)["spectrum"].value<std::string>();
+      if (!name || !spectrum) throw std::runtime_error(where + ": " + key + " needs name and spectrum");
+      std::string spec = *spectrum;
+      // A spectral file is relative to the scene file.
+      if (!std::filesystem::exists(spec) && std::filesystem::exists(file.parent_path() / spec)) spec = (file.parent_path() / spec).string();
+      try {
+        s.illuminants.push_back(illuminantByName(spec));
+      } catch (const std::exception& e) {
+        throw std::runtime_error(where + ": " + key + ".spectrum: " + e.what());
+      }
+      names.push_back(*name);
+    }
+  }
+  if (names.empty()) throw std::runtime_error(where + ": no [[illuminant]]");
+  const auto indexOf = [&](const std::string& name, const std::string& key) {
+    const auto it = std::find(names.begin(), names.end(), name);
+    if (it == names.end()) throw std::runtime_error(where + ": " + key + " names illuminant '" + name + "', which is not defined");
+    return static_cast<std::size_t>(it - names.begin());
+  };
+  if (const toml::array* list = t["light"].as_array()) {
+    for (std::size_t i = 0; i < list->size(); ++i) {
+      const toml::table* entry = list->get(i)->as_table();
+      const std::string key = "light[" + std::to_string(i) + "]";
+      if (!entry) throw std::runtime_error(where + ": " + key + " must be a table");
+      const std::size_t illuminant = indexOf((*entry)["illuminant"].value_or(names.front()), key + ".illuminant");
+      const double scale = (*entry)["scale"].value_or(1.0);
+      if (!(scale >= 0)) throw std::runtime_error(where + ": " + key + ".scale must be ≥ 0");
+      if (const std::optional<double> beta = (*entry)["beta_deg"].value<double>()) {
+        s.lights.push_back(rigLight(*beta, illuminant, scale));
+      } else if (const toml::array* d = (*entry)["direction"].as_array(); d && d->size() == 3) {
+        Eigen::Vector3d v(d->get(0)->value_or(0.0), d->get(1)->value_or(0.0), d->get(2)->value_or(0.0));
+        if (!(v.norm() > 0)) throw std::runtime_error(where + ": " + key + ".direction must not be 0");
+        s.lights.push_back({v.normalized(), illuminant, scale});
+      } else {
+        throw std::runtime_error(where + ": " + key + " needs beta_deg or direction = [x, y, z]");
+      }
+    }
+  }
+  if (const toml::table* env = t["environment"].as_table()) {
+    const std::size_t sky = indexOf((*env)["sky"].value_or(names.front()), "environment.sky");
+    const std::size_t ground = indexOf((*env)["ground"].value_or((*env)["sky"].value_or(names.front())), "environment.ground");
+    const auto samples = static_cast<std::size_t>((*env)["samples"].value_or(int64_t{128}));
+    if (samples < 8 || samples > 100000) throw std::runtime_error(where + ": environment.samples must lie in 8…100000");
+    for (DirectionalLight& l : skyEnvironment(samples, sky, ground, (*env)["sky_scale"].value_or(1.0), (*env)["ground_albedo"].value_or(0.2)))
+      s.lights.push_back(l);
+  }
+  if (s.lights.empty()) throw std::runtime_error(where + ": no [[light]] and no [environment]");
+  return s;
+}
+
+RenderScene sceneByName(const std::string& nameOrFile, int sizePx) {
+  if (std::filesystem::exists(nameOrFile)) return readSceneFile(nameOrFile);
+  return builtinScene(nameOrFile, sizePx);
+}
+
+TableData materialTruthTable(const std::string& nameOrFile, int resolution) {
+  sim::Material material = [&] {
+    try {
+      return sim::loadMaterial(nameOrFile);
+    } catch (const std::exception& e) {
+      throw std::runtime_error("material '" + nameOrFile + "': " + e.what());
+    }
+  }();
+  const PairSet pairs;
+  // Box bands of the grid step: the table's own units (docs/calibration.md "Units").
+  const auto box = [](double centreNm, double widthNm) {
+    return SampledSpectrum({centreNm - 0.5 * widthNm - 0.5, centreNm - 0.5 * widthNm + 0.5, centreNm + 0.5 * widthNm - 0.5,
+                            centreNm + 0.5 * widthNm + 0.5},
+                           {0.0, 1.0, 1.0, 0.0});
+  };
+  BandSet bands;
+  for (double nm : pairs.excitationGrid().wavelengthsNm()) bands.illumination.push_back(box(nm, pairs.excitationGrid().stepNm()));
+  for (double nm : pairs.emissionGrid().wavelengthsNm()) bands.detection.push_back(box(nm, pairs.emissionGrid().stepNm()));
+  const sim::GroundTruth truth(std::move(material), pairs, bands, sim::TruthCrosstalk::kCrosstalkRemoved);
+  const BinnedTable table = truth.table(AngularBinning(resolution));
+  TableData t;
+  t.resolution = resolution;
+  for (std::size_t p = 0; p < pairs.size(); ++p) t.means.push_back(table.means(p));
+  t.hasData.resize(table.binCount());
+  for (std::size_t b = 0; b < table.binCount(); ++b) t.hasData[b] = table.state(0, b) != BinState::kEmpty;
+  return t;
+}
+
+TableData sessionTable(const std::filesystem::path& file) {
+  const PairSet pairs;
+  TableData t;
+  try {
+    store::SessionReader reader = store::SessionReader::open(file);
+    const store::SessionMetadata& m = reader.summary().metadata;
+    bool same = m.excitationNm.size() == pairs.size() && m.emissionNm.size() == pairs.size();
+    for (std::size_t p = 0; same && p < pairs.size(); ++p)
+      same = std::abs(m.excitationNm[p] - pairs[p].excitationNm) < 1e-6 && std::abs(m.emissionNm[p] - pairs[p].emissionNm) < 1e-6;
+    if (!same)
+      throw std::runtime_error("its " + std::to_string(m.excitationNm.size()) +
+                               " pairs are not the paper's 170 (λi 380…720 nm, λo 400…720 nm by 20 nm): scenes render that set");
+    t.resolution = static_cast<int>(m.tableResolution);
+    const std::size_t bins = AngularBinning(t.resolution).binCount();
+    t.hasData.assign(bins, 0);
+    std::size_t entries = 0;
+    for (std::size_t p = 0; p < pairs.size(); ++p) {
+      store::TableSlab slab = reader.tableSlab(p);
+      if (slab.mean.size() != bins || slab.state.size() != bins)
+        throw std::runtime_error("/table slab of pair " + std::to_string(p) + " has " + std::to_string(slab.mean.size()) + " bins, expected " +
+                                 std::to_string(bins));
+      for (std::size_t b = 0; b < bins; ++b) {
+        const bool has = slab.state[b] != 0 && std::isfinite(slab.mean[b]);
+        if (!has) slab.mean[b] = 0.0f;
+        t.hasData[b] |= has ? 1 : 0;
+        entries += has ? 1 : 0;
+      }
+      t.means.push_back(std::move(slab.mean));
+    }
+    if (entries == 0) throw std::runtime_error("it has no measured bins yet");
+  } catch (const std::exception& e) {
+    throw std::runtime_error(file.string() + ": " + e.what());
+  }
+  return t;
+}
+
+std::vector<Representation> candidateRepresentations(const PairSet& pairs, const TableData& table, const SampledSpectrum& assumed,
+                                                     std::size_t maxTerms) {
+  std::vector<Representation> out{rgbRepresentation(pairs, table, assumed), rgbXrgbRepresentation(pairs, table, assumed),
+                                  spectralRepresentation(pairs, table, assumed)};
+  for (std::size_t n = 1; n <= maxTerms; ++n) out.push_back(pcaRepresentation(pairs, table, n));
+  for (std::size_t n = 1; n <= maxTerms; ++n) out.push_back(separableRepresentation(pairs, table, n));
+  out.push_back(bispectralRepresentation(pairs, table));
+  return out;
+}
+
+SheetResult writeComparisonSheet(const PairSet& pairs, const TableData& table, const std::string& title,
+                                 const std::vector<RenderScene>& scenes, const std::filesystem::path& prefix,
+                                 const DeltaETolerance& tolerance) {
+  if (scenes.empty()) throw std::runtime_error("a comparison sheet needs at least one scene");
+  const std::vector<Representation> candidates = candidateRepresentations(pairs, table, cieD65());
+  // The sheet's columns: the paper's comparison (Fig. 14) and the choice.
+  const std::vector<std::string> shown{"bispectral", "RGB×RGB", "spectral", "RGB"};
+  const int tile = scenes.front().sizePx;
+  const int columns = static_cast<int>(shown.size()) + 1;
+  detail::RgbImage sheet(columns * tile, static_cast<int>(scenes.size()) * 2 * tile + tile / 8, {24, 24, 24});
+  SheetResult result;
+  std::ostringstream md;
+  md << "# " << title << "\n\n"
+     << "Each scene: a row of spheres — bispectral | RGB×RGB | spectral | RGB | the representation the scene chose — exposed "
+        "alike (the bispectral one's 99th-percentile luminance at display white), and under it the CIEDE2000 map of each "
+        "against the bispectral one (colour bar at the bottom: ΔE00 0 → 10, clipped). The reduced ones fold the "
+        "fluorescence in under D65. Tolerance: mean ≤ "
+     << tolerance.mean << ", 99th percentile ≤ " << tolerance.p99 << ".\n\n![" << title << "](" << prefix.filename().string()
+     << ".png)\n\n";
+  for (std::size_t row = 0; row < scenes.size(); ++row) {
+    const RenderScene& scene = scenes[row];
+    if (scene.sizePx != tile) throw std::runtime_error("the scenes of one sheet must share one size");
+    std::vector<SphereImage> images;
+    const RepresentationChoice choice = chooseRepresentation(pairs, table, candidates, scene, tolerance, &images);
+    result.sceneNames.push_back(scene.name);
+    result.choices.push_back(choice);
+    const double exposure = displayExposure(images.front());
+    const auto imageOf = [&](const std::string& name) -> std::pair<const SphereImage*, const RepresentationScore*> {
+      if (name == "bispectral") return {&images.front(), nullptr};
+      for (std::size_t k = 0; k < candidates.size(); ++k)
+        if (choice.scores[k].name == name) return {&images[1 + k], &choice.scores[k]};
+      return {&images.front(), nullptr};
+    };
+    std::vector<std::string> names = shown;
+    names.push_back(choice.chosen < candidates.size() ? choice.scores[choice.chosen].name : "bispectral");
+    for (int c = 0; c < columns; ++c) {
+      const auto [img, score] = imageOf(names[static_cast<std::size_t>(c)]);
+      const ImageDifference d = deltaE00(images.front(), *img);
+      for (int y = 0; y < tile; ++y)
+        for (int x = 0; x < tile; ++x) {
+          const std::size_t i = static_cast<std::size_t>(y * tile + x);
+          if (!img->onSphere[i]) continue;
+          const Eigen::Vector3d rgb = xyzToLinearSrgb(img->xyz[i].cast<double>() * exposure);
+          detail::Rgb px{};
+          for (int k = 0; k < 3; ++k) px[static_cast<std::size_t>(k)] = encodeSrgb8(std::isfinite(rgb[k]) ? std::max(0.0, rgb[k]) : 0.0);
+          if (img->coverage[i] < 0.5f && ((x / 4 + y / 4) % 2 == 0)) px = {255, 0, 255};  // no data near: said so
+          sheet.set(c * tile + x, static_cast<int>(row) * 2 * tile + y, px);
+          const float e = d.perPixel[i];
+          if (std::isfinite(e)) sheet.set(c * tile + x, static_cast<int>(row) * 2 * tile + tile + y, detail::sequentialColour(std::min(1.0, double{e} / 10.0)));
+        }
+    }
+    md << "## " << scene.name << "\n\nchosen: **" << choice.chosenName << "**\n\n| representation | bytes | mean ΔE00 | 99th pct | max | within |\n|---|---|---|---|---|---|\n";
+    for (const RepresentationScore& s : choice.scores)
+      md << "| " << s.name << " | " << bytesText(s.bytes) << " | " << fixedText(s.meanDeltaE, 3) << " | " << fixedText(s.p99DeltaE, 3) << " | "
+         << fixedText(s.maxDeltaE, 3) << " | " << (s.withinTolerance ? "yes" : "no") << " |\n";
+    md << "\n";
+  }
+  for (int x = 0; x < sheet.width; ++x)  // the colour bar: ΔE00 0 → 10
+    for (int y = sheet.height - tile / 8; y < sheet.height; ++y) sheet.set(x, y, detail::sequentialColour(static_cast<double>(x) / (sheet.width - 1)));
+  std::filesystem::create_directories(prefix.parent_path().empty() ? "." : prefix.parent_path());
+  result.png = prefix;
+  result.png += ".png";
+  result.markdown = prefix;
+  result.markdown += ".md";
+  detail::writePng(result.png, sheet);
+  std::ofstream(result.markdown) << md.str();
+  return result;
+}
+
+}  // namespace brrdf::client
