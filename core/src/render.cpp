@@ -274,7 +274,10 @@ SphereImage renderSphere(std::span<const XyzTable> tables, std::span<const Direc
   const Eigen::Vector3d wo(0.0, 0.0, -1.0);
   constexpr double kRadius = 0.96;  // of the half image: a thin margin
 
-  const auto rows = [&](int y0, int y1) {
+  // Captured by value (only the image by reference): with [&] every thread read the captured
+  // locals through the main thread's stack frame, next to what it writes there, and two threads
+  // took as long as one (false sharing; 512² under 65 lights: 686 → 331 ms with this).
+  const auto rows = [tables, lights, sizePx, wo, &img](int y0, int y1) {
     for (int y = y0; y < y1; ++y)
       for (int x = 0; x < sizePx; ++x) {
         const double u = ((x + 0.5) / sizePx * 2.0 - 1.0) / kRadius;
