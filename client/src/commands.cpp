@@ -819,13 +819,14 @@ int renderScenesCommand(const Output& o, const std::string& sessionFile, const S
                                                   .number("mean_delta_e00", s.meanDeltaE).number("p99_delta_e00", s.p99DeltaE)
                                                   .number("max_delta_e00", s.maxDeltaE).boolean("within_tolerance", s.withinTolerance).str();
     scores += "]";
-    json += (i ? "," : "") + JsonObject().text("scene", scenes[i].name).text("chosen", c.chosenName).raw("scores", scores).str();
+    json += (i ? "," : "") + JsonObject().text("scene", scenes[i].name).text("chosen", c.chosenName).text("papers_choice", papersChoice(c))
+                                 .raw("scores", scores).str();
     const RepresentationScore* chosen = c.chosen < c.scores.size() ? &c.scores[c.chosen] : nullptr;
     text += scenes[i].name + ": " + c.chosenName +
             (chosen ? " (" + std::to_string(chosen->bytes) + " bytes, mean ΔE00 " + fixed(chosen->meanDeltaE, 3) + ", 99th percentile " +
                           fixed(chosen->p99DeltaE, 3) + ")"
                     : std::string()) +
-            "\n";
+            "; among RGB, RGB×RGB, spectral, bispectral: " + papersChoice(c) + "\n";
   }
   json += "]";
   JsonObject out;

@@ -289,6 +289,13 @@ std::vector<Representation> candidateRepresentations(const PairSet& pairs, const
   return out;
 }
 
+std::string papersChoice(const RepresentationChoice& choice) {
+  const RepresentationScore* best = nullptr;
+  for (const RepresentationScore& s : choice.scores)
+    if ((s.name == "RGB" || s.name == "RGB×RGB" || s.name == "spectral") && s.withinTolerance && (!best || s.bytes < best->bytes)) best = &s;
+  return best ? best->name : "bispectral";
+}
+
 SheetResult writeComparisonSheet(const PairSet& pairs, const TableData& table, const std::string& title,
                                  const std::vector<RenderScene>& scenes, const std::filesystem::path& prefix,
                                  const DeltaETolerance& tolerance) {
@@ -303,7 +310,7 @@ SheetResult writeComparisonSheet(const PairSet& pairs, const TableData& table, c
   std::ostringstream md;
   md << "# " << title << "\n\n"
      << "Each scene: a row of spheres — bispectral | RGB×RGB | spectral | RGB | the representation the scene chose — exposed "
-        "alike (the bispectral one's 99th-percentile luminance at display white), and under it the CIEDE2000 map of each "
+        "alike (the bispectral one's 99th-percentile brightest sRGB channel at display white), and under it the CIEDE2000 map of each "
         "against the bispectral one (colour bar at the bottom: ΔE00 0 → 10, clipped). The reduced ones fold the "
         "fluorescence in under D65. Tolerance: mean ≤ "
      << tolerance.mean << ", 99th percentile ≤ " << tolerance.p99 << ".\n\n![" << title << "](" << prefix.filename().string()
@@ -340,7 +347,8 @@ SheetResult writeComparisonSheet(const PairSet& pairs, const TableData& table, c
           if (std::isfinite(e)) sheet.set(c * tile + x, static_cast<int>(row) * 2 * tile + tile + y, detail::sequentialColour(std::min(1.0, double{e} / 10.0)));
         }
     }
-    md << "## " << scene.name << "\n\nchosen: **" << choice.chosenName << "**\n\n| representation | bytes | mean ΔE00 | 99th pct | max | within |\n|---|---|---|---|---|---|\n";
+    md << "## " << scene.name << "\n\nchosen: **" << choice.chosenName << "**; among the paper's four (RGB, RGB×RGB, spectral, bispectral): **"
+       << papersChoice(choice) << "**\n\n| representation | bytes | mean ΔE00 | 99th pct | max | within |\n|---|---|---|---|---|---|\n";
     for (const RepresentationScore& s : choice.scores)
       md << "| " << s.name << " | " << bytesText(s.bytes) << " | " << fixedText(s.meanDeltaE, 3) << " | " << fixedText(s.p99DeltaE, 3) << " | "
          << fixedText(s.maxDeltaE, 3) << " | " << (s.withinTolerance ? "yes" : "no") << " |\n";

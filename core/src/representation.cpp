@@ -257,9 +257,14 @@ Representation rgbXrgbRepresentation(const PairSet& pairs, const TableData& tabl
 // ---- the choice -----------------------------------------------------------------------------
 
 double displayExposure(const SphereImage& image) {
+  // The brightest linear-sRGB channel, not Y: a deep blue glow (a paper's brightener under UV)
+  // has little Y, and exposing its Y to 1 would clip it to a magenta no display shows.
   std::vector<float> y;
-  for (std::size_t i = 0; i < image.xyz.size(); ++i)
-    if (image.onSphere[i] && image.xyz[i].y() > 0.0f && std::isfinite(image.xyz[i].y())) y.push_back(image.xyz[i].y());
+  for (std::size_t i = 0; i < image.xyz.size(); ++i) {
+    if (!image.onSphere[i] || !image.xyz[i].allFinite()) continue;
+    const double peak = xyzToLinearSrgb(image.xyz[i].cast<double>()).maxCoeff();
+    if (peak > 0) y.push_back(static_cast<float>(peak));
+  }
   if (y.empty()) return 1.0;
   const auto k = static_cast<std::size_t>(0.99 * static_cast<double>(y.size() - 1));
   std::nth_element(y.begin(), y.begin() + static_cast<std::ptrdiff_t>(k), y.end());

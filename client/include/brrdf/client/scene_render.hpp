@@ -48,6 +48,10 @@ namespace brrdf::client {
 [[nodiscard]] std::vector<Representation> candidateRepresentations(const PairSet& pairs, const TableData& table,
                                                                    const SampledSpectrum& assumed, std::size_t maxTerms = 6);
 
+/// Among the paper's comparison only (RGB, RGB×RGB, spectral, bispectral; Fig. 14): the smallest
+/// within tolerance in `choice`'s scores ("bispectral" when none of the three reductions is).
+[[nodiscard]] std::string papersChoice(const RepresentationChoice& choice);
+
 struct SheetResult {
   std::filesystem::path png;
   std::filesystem::path markdown;

@@ -94,15 +94,17 @@ struct RepresentationScore {
   bool withinTolerance = false;
 };
 
-/// Both renderings display-referred the same way: the full one's 99th-percentile luminance over
-/// the lit pixels maps to Y = 1, and L*a*b* is taken against the display's D65 white (what a
-/// viewer compares on an sRGB screen). ΔE00 per pixel, lit sphere pixels only.
+/// Both renderings display-referred the same way: the full one's 99th percentile over the lit
+/// pixels of the brightest linear-sRGB channel maps to 1 (displayExposure), and L*a*b* is taken
+/// against the display's D65 white (what a viewer compares on an sRGB screen). ΔE00 per pixel,
+/// lit sphere pixels only.
 struct ImageDifference {
   double mean = 0.0, p99 = 0.0, max = 0.0;
   std::vector<float> perPixel;  ///< NaN off the sphere or unlit
 };
 [[nodiscard]] ImageDifference deltaE00(const SphereImage& reference, const SphereImage& test);
-/// The exposure deltaE00 applies: 1 / the 99th-percentile Y of the lit sphere pixels (1 when dark).
+/// The exposure deltaE00 applies: 1 / the 99th percentile of the lit sphere pixels' brightest
+/// linear-sRGB channel (1 when dark).
 [[nodiscard]] double displayExposure(const SphereImage& image);
 
 /// Renders `scene` with each candidate and with `full`, scores each against the full one, and
