@@ -783,12 +783,18 @@ int renderCommand(const Output& o, const std::string& sessionFile, const std::st
 int renderScenesCommand(const Output& o, const std::string& sessionFile, const SceneRenderOptions& options) {
   if (options.material.empty() == sessionFile.empty())
     throw ClientError(kExitUsage, "USAGE", "render --scene needs a session FILE or --material NAME (one of them)", "");
-  const PairSet pairs;
+  PairSet pairs;
   TableData table;
   std::vector<RenderScene> scenes;
   std::string title;
   try {
-    table = options.material.empty() ? sessionTable(sessionFile) : materialTruthTable(options.material, options.resolution);
+    if (options.material.empty()) {
+      SessionTable st = sessionTable(sessionFile);
+      pairs = std::move(st.pairs);
+      table = std::move(st.table);
+    } else {
+      table = materialTruthTable(options.material, options.resolution);
+    }
     title = options.material.empty() ? sessionFile : options.material + " (ground truth, " + std::to_string(options.resolution) + "³ table)";
     for (const std::string& s : options.scenes.empty() ? std::vector<std::string>{"daylight", "incandescent", "uva"} : options.scenes)
       scenes.push_back(sceneByName(s, options.sizePx));

@@ -6,6 +6,7 @@
 #include <cmath>
 #include <fstream>
 #include <numbers>
+#include <optional>
 #include <sstream>
 #include <stdexcept>
 
@@ -243,23 +244,39 @@ TableData materialTruthTable(const std::string& nameOrFile, int resolution) {
   return t;
 }
 
-TableData sessionTable(const std::filesystem::path& file) {
-  const PairSet pairs;
-  TableData t;
+namespace {
+
+/// The uniform grid through sorted distinct wavelengths (one wavelength: a grid of one).
+std::optional<WavelengthGrid> gridThrough(std::vector<double> nm) {
+  std::sort(nm.begin(), nm.end());
+  nm.erase(std::unique(nm.begin(), nm.end(), [](double a, double b) { return std::abs(a - b) < 1e-6; }), nm.end());
+  if (nm.empty()) return std::nullopt;
+  if (nm.size() == 1) return WavelengthGrid(nm.front(), nm.front(), 20.0);
+  const double step = nm[1] - nm[0];
+  for (std::size_t i = 2; i < nm.size(); ++i)
+    if (std::abs(nm[i] - nm[i - 1] - step) > 1e-6) return std::nullopt;
+  return WavelengthGrid(nm.front(), nm.back(), step);
+}
+
+}  // namespace
+
+SessionTable sessionTable(const std::filesystem::path& file) {
   try {
     store::SessionReader reader = store::SessionReader::open(file);
     const store::SessionMetadata& m = reader.summary().metadata;
-    bool same = m.excitationNm.size() == pairs.size() && m.emissionNm.size() == pairs.size();
-    for (std::size_t p = 0; same && p < pairs.size(); ++p)
-      same = std::abs(m.excitationNm[p] - pairs[p].excitationNm) < 1e-6 && std::abs(m.emissionNm[p] - pairs[p].emissionNm) < 1e-6;
-    if (!same)
-      throw std::runtime_error("its " + std::to_string(m.excitationNm.size()) +
-                               " pairs are not the paper's 170 (λi 380…720 nm, λo 400…720 nm by 20 nm): scenes render that set");
+    if (m.excitationNm.empty() || m.emissionNm.size() != m.excitationNm.size()) throw std::runtime_error("it has no wavelength pairs (/pairs is empty)");
+    const std::optional<WavelengthGrid> ex = gridThrough(m.excitationNm), em = gridThrough(m.emissionNm);
+    if (!ex || !em) throw std::runtime_error("its wavelengths lie on no uniform grid: the renderer's bands are the grid steps");
+    SessionTable out{PairSet(*ex, *em), TableData{}, m.anglesDeg};
+    TableData& t = out.table;
     t.resolution = static_cast<int>(m.tableResolution);
     const std::size_t bins = AngularBinning(t.resolution).binCount();
     t.hasData.assign(bins, 0);
+    t.means.assign(out.pairs.size(), {});
     std::size_t entries = 0;
-    for (std::size_t p = 0; p < pairs.size(); ++p) {
+    for (std::size_t p = 0; p < m.excitationNm.size(); ++p) {
+      const std::optional<std::size_t> at = out.pairs.indexOf(m.excitationNm[p], m.emissionNm[p]);
+      if (!at) throw std::runtime_error("pair " + std::to_string(p) + " (" + fixedText(m.excitationNm[p], 1) + "/" + fixedText(m.emissionNm[p], 1) + " nm) has λo < λi");
       store::TableSlab slab = reader.tableSlab(p);
       if (slab.mean.size() != bins || slab.state.size() != bins)
         throw std::runtime_error("/table slab of pair " + std::to_string(p) + " has " + std::to_string(slab.mean.size()) + " bins, expected " +
@@ -270,13 +287,37 @@ TableData sessionTable(const std::filesystem::path& file) {
         t.hasData[b] |= has ? 1 : 0;
         entries += has ? 1 : 0;
       }
-      t.means.push_back(std::move(slab.mean));
+      t.means[*at] = std::move(slab.mean);
     }
-    if (entries == 0) throw std::runtime_error("it has no measured bins yet");
+    if (entries == 0) throw std::runtime_error("it has no measured bins yet: is the capture still at its first step?");
+    return out;
   } catch (const std::exception& e) {
     throw std::runtime_error(file.string() + ": " + e.what());
   }
-  return t;
+}
+
+namespace {
+
+/// One sphere drawn into `out` at (x0, y0): see writeSpherePng.
+void drawSphere(detail::RgbImage& out, int x0, int y0, const SphereImage& img, double exposure) {
+  for (int y = 0; y < img.sizePx; ++y)
+    for (int x = 0; x < img.sizePx; ++x) {
+      const std::size_t i = static_cast<std::size_t>(y * img.sizePx + x);
+      if (!img.onSphere[i]) continue;
+      const Eigen::Vector3d rgb = xyzToLinearSrgb(img.xyz[i].cast<double>() * exposure);
+      detail::Rgb px{};
+      for (int k = 0; k < 3; ++k) px[static_cast<std::size_t>(k)] = encodeSrgb8(std::isfinite(rgb[k]) ? std::max(0.0, rgb[k]) : 0.0);
+      if (img.coverage[i] < 0.5f && ((x / 4 + y / 4) % 2 == 0)) px = {255, 0, 255};  // no data near: said so
+      out.set(x0 + x, y0 + y, px);
+    }
+}
+
+}  // namespace
+
+void writeSpherePng(const SphereImage& image, double exposure, const std::filesystem::path& file) {
+  detail::RgbImage out(image.sizePx, image.sizePx);
+  drawSphere(out, 0, 0, image, exposure);
+  detail::writePng(file, out);
 }
 
 std::vector<Representation> candidateRepresentations(const PairSet& pairs, const TableData& table, const SampledSpectrum& assumed,
@@ -334,16 +375,10 @@ SheetResult writeComparisonSheet(const PairSet& pairs, const TableData& table, c
     for (int c = 0; c < columns; ++c) {
       const auto [img, score] = imageOf(names[static_cast<std::size_t>(c)]);
       const ImageDifference d = deltaE00(images.front(), *img);
+      drawSphere(sheet, c * tile, static_cast<int>(row) * 2 * tile, *img, exposure);
       for (int y = 0; y < tile; ++y)
         for (int x = 0; x < tile; ++x) {
-          const std::size_t i = static_cast<std::size_t>(y * tile + x);
-          if (!img->onSphere[i]) continue;
-          const Eigen::Vector3d rgb = xyzToLinearSrgb(img->xyz[i].cast<double>() * exposure);
-          detail::Rgb px{};
-          for (int k = 0; k < 3; ++k) px[static_cast<std::size_t>(k)] = encodeSrgb8(std::isfinite(rgb[k]) ? std::max(0.0, rgb[k]) : 0.0);
-          if (img->coverage[i] < 0.5f && ((x / 4 + y / 4) % 2 == 0)) px = {255, 0, 255};  // no data near: said so
-          sheet.set(c * tile + x, static_cast<int>(row) * 2 * tile + y, px);
-          const float e = d.perPixel[i];
+          const float e = d.perPixel[static_cast<std::size_t>(y * tile + x)];
           if (std::isfinite(e)) sheet.set(c * tile + x, static_cast<int>(row) * 2 * tile + tile + y, detail::sequentialColour(std::min(1.0, double{e} / 10.0)));
         }
     }

@@ -39,9 +39,20 @@ namespace brrdf::client {
 [[nodiscard]] TableData materialTruthTable(const std::string& nameOrFile, int resolution);
 
 /// A session file's table (/table, as the capture left it: measured, filled and reconstructed
-/// bins hold data), on the paper's pair set. Throws std::runtime_error naming the file when it is
-/// not a session file, has no data, or measured another pair set.
-[[nodiscard]] TableData sessionTable(const std::filesystem::path& file);
+/// bins hold data) on the pair set of its grids — the uniform excitation and emission grids its
+/// pairs lie on (pairs the session did not measure hold nothing) — and its turntable angles.
+struct SessionTable {
+  PairSet pairs;
+  TableData table;
+  std::vector<double> anglesDeg;
+};
+/// Throws std::runtime_error naming the file when it is not a session file, has no data yet, or
+/// its wavelengths lie on no uniform grid.
+[[nodiscard]] SessionTable sessionTable(const std::filesystem::path& file);
+
+/// A rendered sphere as an 8-bit sRGB PNG: linear sRGB × `exposure`, clipped; pixels whose
+/// lookups found no data near (coverage < ½) drawn as a magenta checker; off the sphere black.
+void writeSpherePng(const SphereImage& image, double exposure, const std::filesystem::path& file);
 
 /// The candidate representations a choice considers: RGB, RGB×RGB and spectral (folded under
 /// `assumed`), PCA and separable with 1…maxTerms terms, and the bispectral table itself.
