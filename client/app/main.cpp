@@ -147,6 +147,9 @@ int main(int argc, char** argv) {
   render->add_option("--resolution", so.resolution, "the ground truth's table resolution N (N³ bins)")->capture_default_str();
   render->add_option("--max-mean-de", so.meanDeltaE, "tolerance: mean ΔE00")->capture_default_str();
   render->add_option("--max-p99-de", so.p99DeltaE, "tolerance: 99th-percentile ΔE00")->capture_default_str();
+  render->add_option("--export-table", so.exportTable, "write the table as a bispectral table export (header + float32; docs/render.md)");
+  render->add_option("--export-merl", so.exportMerl, "write the table's diagonal as a MERL binary BRDF (linear sRGB under D65)");
+  render->add_option("--merl-band", so.merlBand, "with --export-merl: this emission band (index) in all three channels instead");
   render->add_option("--size", ro.sizePx, "image size (px)")->capture_default_str();
   render->add_option("--beta", ro.betaDeg, "light–sphere–camera angle (deg; 0: the session's middle angle)");
   render->add_option("--illuminant", illuminant, "d65, a or e")->check(CLI::IsMember({"d65", "a", "e"}))->capture_default_str();
@@ -185,7 +188,9 @@ int main(int argc, char** argv) {
   o.bar = !json && !noProgress && isatty(STDERR_FILENO) == 1;
   try {
     if (render->parsed()) {
-      if (choose || !so.scenes.empty() || !so.sheetPrefix.empty() || !so.material.empty()) return renderScenesCommand(o, sessionFile, so);
+      so.choose = choose || !so.scenes.empty() || !so.sheetPrefix.empty() || (so.exportTable.empty() && so.exportMerl.empty());
+      if (choose || !so.scenes.empty() || !so.sheetPrefix.empty() || !so.material.empty() || !so.exportTable.empty() || !so.exportMerl.empty())
+        return renderScenesCommand(o, sessionFile, so);
       ro.illuminant = illuminant == "a" ? Illuminant::kA : illuminant == "e" ? Illuminant::kE : Illuminant::kD65;
       if (sessionFile.empty()) throw ClientError(kExitUsage, "USAGE", "render needs a session FILE (or --material with --scene/--choose/--sheet)", "");
       return renderCommand(o, sessionFile, outFile, ro);

@@ -17,6 +17,7 @@
 #include <openssl/evp.h>
 
 #include "brrdf/client/output.hpp"
+#include "brrdf/client/exports.hpp"
 #include "brrdf/client/scene_render.hpp"
 #include "brrdf/core/colour.hpp"
 
@@ -800,6 +801,20 @@ int renderScenesCommand(const Output& o, const std::string& sessionFile, const S
       scenes.push_back(sceneByName(s, options.sizePx));
   } catch (const std::exception& e) {
     throw ClientError(kExitFailure, "RENDER", e.what(), "brrdfctl render --help; scenes: docs/render.md");
+  }
+  std::vector<std::string> exported;
+  try {
+    if (!options.exportTable.empty()) writeTableExport(options.exportTable, pairs, table, title), exported.push_back(options.exportTable);
+    if (!options.exportMerl.empty()) writeMerlDiagonal(options.exportMerl, pairs, table, options.merlBand), exported.push_back(options.exportMerl);
+  } catch (const std::exception& e) {
+    throw ClientError(kExitFailure, "RENDER", e.what(), "");
+  }
+  if (!options.choose) {
+    std::string list = "[";
+    for (const std::string& f : exported) list += (list.size() > 1 ? "," : "") + std::string("\"") + f + "\"";
+    if (o.json) o.print(JsonObject().text("table", title).raw("exported", list + "]").str());
+    else for (const std::string& f : exported) o.print(f + ": exported (docs/render.md \"Exports\")");
+    return kExitOk;
   }
   for (RenderScene& s : scenes) s.sizePx = options.sizePx;  // one sheet, one tile size
   const DeltaETolerance tolerance{options.meanDeltaE, options.p99DeltaE};

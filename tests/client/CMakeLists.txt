@@ -37,3 +37,10 @@ add_test(NAME "client: the numpy recipe of docs/file-format.md reads the truth b
                  ${PROJECT_SOURCE_DIR}/docs/file-format.md ${truth_session} ${truth_json})
 set_tests_properties("client: the numpy recipe of docs/file-format.md reads the truth back" PROPERTIES
   FIXTURES_REQUIRED numpy_recipe)
+
+# docs/render.md's numpy loader of the bispectral table export, run as written on brrdfctl's exports.
+add_test(NAME "client: the table export's numpy loader of docs/render.md"
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/check_table_export.py
+                 ${PROJECT_SOURCE_DIR}/docs/render.md $<TARGET_FILE:brrdfctl> ${CMAKE_CURRENT_BINARY_DIR}/table_export)
+set_tests_properties("client: the table export's numpy loader of docs/render.md" PROPERTIES
+  ENVIRONMENT "BRRDF_MATERIALS_DIR=${PROJECT_SOURCE_DIR}/simulator/materials")

@@ -1,11 +1,14 @@
 // test_scene_render.cpp — scenes, illuminant files, ground-truth tables, the representation
 // choice on shipped materials, comparison sheets.
+#include <algorithm>
+#include <array>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
 
 #include <catch2/catch.hpp>
 
+#include "brrdf/client/exports.hpp"
 #include "brrdf/client/scene_render.hpp"
 #include "brrdf/core/colour.hpp"
 
@@ -130,5 +133,102 @@ TEST_CASE("scene render: a comparison sheet is written with every scene's scores
   CHECK(text.find("| RGB×RGB |") != std::string::npos);
   REQUIRE(r.choices.size() == 2);
   CHECK(r.choices[1].scores.size() == 16);
+  fs::remove_all(dir);
+}
+
+TEST_CASE("exports: the bispectral table export round-trips, and refuses what it is not", "[render][export]") {
+  const fs::path dir = freshDir("export");
+  const PairSet pairs;
+  const TableData t = materialTruthTable("fluorescent-yellow", 8);
+  writeTableExport(dir / "y.brrdf", pairs, t, "fluorescent-yellow \"truth\"");
+  const TableExport back = readTableExport(dir / "y.brrdf");
+  CHECK(back.pairs.size() == pairs.size());
+  CHECK(back.table.resolution == 8);
+  CHECK(back.table.hasData == t.hasData);
+  for (std::size_t p = 0; p < pairs.size(); ++p) REQUIRE(back.table.means[p] == t.means[p]);  // bit for bit
+  CHECK(back.description.find("fluorescent-yellow") == 0);
+  // Truncated, and not an export at all.
+  fs::resize_file(dir / "y.brrdf", fs::file_size(dir / "y.brrdf") - 100);
+  CHECK_THROWS_WITH(readTableExport(dir / "y.brrdf"), Catch::Contains("truncated"));
+  writeText(dir / "junk.brrdf", "hello\n");
+  CHECK_THROWS_WITH(readTableExport(dir / "junk.brrdf"), Catch::Contains("not a bispectral table export"));
+  fs::remove_all(dir);
+}
+
+namespace {
+
+/// A MERL BRDF file read as the format is published (Matusik et al. 2003, "A Data-Driven
+/// Reflectance Model", and MERL's BRDFRead.cpp): int32 dims (90, 90, 180), then red, green, blue
+/// planes of float64, each multiplied by its scale on reading.
+struct MerlFile {
+  int dims[3] = {0, 0, 0};
+  std::vector<double> values;
+  double at(int channel, double thetaH, double thetaD, double phiD) const {
+    const double halfPi = std::acos(-1.0) / 2;
+    int ih = thetaH <= 0 ? 0 : static_cast<int>(std::sqrt(thetaH / halfPi * 90.0 * 90.0));
+    ih = std::clamp(ih, 0, 89);
+    const int id = std::clamp(static_cast<int>(thetaD / halfPi * 90.0), 0, 89);
+    if (phiD < 0) phiD += std::acos(-1.0);
+    const int ip = std::clamp(static_cast<int>(phiD / std::acos(-1.0) * 180.0), 0, 179);
+    const std::size_t n = 90 * 90 * 180, cell = static_cast<std::size_t>(ip + 180 * (id + 90 * ih));
+    const double scale[3] = {1.0 / 1500.0, 1.15 / 1500.0, 1.66 / 1500.0};
+    return values[static_cast<std::size_t>(channel) * n + cell] * scale[channel];
+  }
+};
+
+MerlFile readMerl(const fs::path& file) {
+  std::ifstream in(file, std::ios::binary);
+  MerlFile m;
+  in.read(reinterpret_cast<char*>(m.dims), sizeof m.dims);
+  const std::size_t n = static_cast<std::size_t>(m.dims[0]) * m.dims[1] * m.dims[2];
+  m.values.resize(3 * n);
+  in.read(reinterpret_cast<char*>(m.values.data()), static_cast<std::streamsize>(m.values.size() * sizeof(double)));
+  REQUIRE(in);
+  return m;
+}
+
+}  // namespace
+
+TEST_CASE("exports: the diagonal as a MERL binary BRDF loads with a reader written from the format's description", "[render][export]") {
+  const fs::path dir = freshDir("merl");
+  const PairSet pairs;
+  // The white diffuser: 1/π·ρ in every channel, wherever the table has data.
+  const TableData white = materialTruthTable("spectralon", 8);
+  writeMerlDiagonal(dir / "white.binary", pairs, white);
+  CHECK(fs::file_size(dir / "white.binary") == 12 + 3 * 90 * 90 * 180 * 8);
+  const MerlFile m = readMerl(dir / "white.binary");
+  CHECK(m.dims[0] == 90);
+  CHECK(m.dims[1] == 90);
+  CHECK(m.dims[2] == 180);
+  const double r = m.at(0, 0.3, 0.2, 1.0), g = m.at(1, 0.3, 0.2, 1.0), b = m.at(2, 0.3, 0.2, 1.0);
+  INFO("spectralon at (0.3, 0.2, 1.0): " << r << " " << g << " " << b);
+  CHECK(r == Approx(g).epsilon(0.01));
+  CHECK(b == Approx(g).epsilon(0.01));
+  CHECK(g * std::acos(-1.0) > 0.95);  // Spectralon: ρ ≈ 0.99
+  CHECK(g * std::acos(-1.0) < 1.0);
+  // A coloured, glossy one: a cell equals linear sRGB of the table's diagonal under D65 / π,
+  // computed here from the pair weights and the lookup at the cell's centre.
+  const TableData orange = materialTruthTable("fluorescent-orange", 8);
+  writeMerlDiagonal(dir / "orange.binary", pairs, orange);
+  const MerlFile o = readMerl(dir / "orange.binary");
+  const PairWeights w = pairWeights(pairs, cieD65());
+  std::vector<std::vector<float>> diag;
+  Eigen::Matrix3Xd wd(3, 17);
+  int k = 0;
+  for (std::size_t p : pairs.diagonalIndices()) diag.push_back(orange.means[p]), wd.col(k++) = w.xyz.col(static_cast<Eigen::Index>(p));
+  const XyzTable xyz(wd, diag, orange.hasData, orange.resolution);
+  for (const auto& [ih, id, ip] : {std::array<int, 3>{10, 20, 30}, std::array<int, 3>{40, 50, 170}, std::array<int, 3>{2, 5, 90}}) {
+    const double th = std::pow((ih + 0.5) / 90.0, 2) * std::acos(-1.0) / 2, td = (id + 0.5) / 90.0 * std::acos(-1.0) / 2,
+                 pd = (ip + 0.5) / 180.0 * std::acos(-1.0);
+    const Eigen::Vector3d rgb = xyzToLinearSrgb(xyz.at(HalfDiff{th, td, pd}).xyz.cast<double>()) / std::acos(-1.0);
+    for (int c = 0; c < 3; ++c) CHECK(o.at(c, th, td, pd) == Approx(rgb[c]).epsilon(1e-5));
+  }
+  // The orange is red: its red channel above its blue off the highlight.
+  CHECK(o.at(0, 0.6, 0.3, 1.0) > 3 * o.at(2, 0.6, 0.3, 1.0));
+  // One band in all three channels.
+  writeMerlDiagonal(dir / "band.binary", pairs, orange, 10);
+  const MerlFile band = readMerl(dir / "band.binary");
+  CHECK(band.at(0, 0.6, 0.3, 1.0) == Approx(band.at(2, 0.6, 0.3, 1.0)).epsilon(1e-9));
+  CHECK_THROWS_WITH(writeMerlDiagonal(dir / "x.binary", pairs, orange, 40), Catch::Contains("band 40"));
   fs::remove_all(dir);
 }

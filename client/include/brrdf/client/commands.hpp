@@ -80,6 +80,10 @@ struct SceneRenderOptions {
   int sizePx = 160;
   int resolution = 32;
   double meanDeltaE = 1.0, p99DeltaE = 3.0;
+  bool choose = true;          ///< render the scenes and choose (false: only the exports below)
+  std::string exportTable;     ///< the bispectral table export (exports.hpp)
+  std::string exportMerl;      ///< the diagonal as a MERL binary BRDF
+  int merlBand = -1;           ///< its emission band (index), −1: linear sRGB under D65
 };
 int renderScenesCommand(const Output& o, const std::string& sessionFile, const SceneRenderOptions& options);
 int reportCommand(const Output& o, const std::string& sessionFile, const std::string& folder, const ReportOptions& options);
