@@ -5,6 +5,7 @@ find_package(CLI11 REQUIRED)
 find_package(PNG REQUIRED)
 find_package(tomlplusplus REQUIRED)
 find_package(OpenSSL REQUIRED)
+find_package(OpenEXR CONFIG REQUIRED)
 find_package(gRPC CONFIG REQUIRED)
 
 file(GLOB client_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
@@ -13,7 +14,7 @@ add_library(brrdf::client ALIAS brrdf_client)
 target_include_directories(brrdf_client PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(brrdf_client
   PUBLIC brrdf::core brrdf::store brrdf::sim brrdf::proto gRPC::grpc++ brrdf::options
-  PRIVATE PNG::PNG tomlplusplus::tomlplusplus OpenSSL::Crypto)
+  PRIVATE PNG::PNG tomlplusplus::tomlplusplus OpenSSL::Crypto OpenEXR::OpenEXR)
 brrdf_optimize(brrdf_client)
 
 add_executable(brrdfctl app/main.cpp)

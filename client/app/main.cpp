@@ -151,6 +151,7 @@ int main(int argc, char** argv) {
   render->add_option("--export-merl", so.exportMerl, "write the table's diagonal as a MERL binary BRDF (linear sRGB under D65)");
   render->add_option("--merl-band", so.merlBand, "with --export-merl: this emission band (index) in all three channels instead");
   render->add_option("--size", ro.sizePx, "image size (px)")->capture_default_str();
+  render->add_option("--exr", ro.exr, "also write the linear rendering as OpenEXR (X, Y, Z, R, G, B, coverage)");
   render->add_option("--beta", ro.betaDeg, "light–sphere–camera angle (deg; 0: the session's middle angle)");
   render->add_option("--illuminant", illuminant, "d65, a or e")->check(CLI::IsMember({"d65", "a", "e"}))->capture_default_str();
   auto* report = app.add_subcommand("report", "write a report folder for a session file (no daemon needed)");

@@ -54,6 +54,7 @@ RenderResult renderSphere(const std::filesystem::path& sessionFile, const std::f
   const std::vector<DirectionalLight> light{rigLight(betaDeg)};
   const SphereImage image = brrdf::renderSphere(tables, light, options.sizePx);
   writeSpherePng(image, displayExposure(image), png);
+  if (!options.exr.empty()) writeSphereExr(image, options.exr);
   return RenderResult{png, options.sizePx, options.sizePx};
 }
 

@@ -11,6 +11,10 @@
 #include <stdexcept>
 
 #include <toml++/toml.h>
+#include <ImfChannelList.h>
+#include <ImfFrameBuffer.h>
+#include <ImfHeader.h>
+#include <ImfOutputFile.h>
 
 #include "brrdf/core/colour.hpp"
 #include "brrdf/sim/ground_truth.hpp"
@@ -313,6 +317,34 @@ void drawSphere(detail::RgbImage& out, int x0, int y0, const SphereImage& img, d
 }
 
 }  // namespace
+
+void writeSphereExr(const SphereImage& image, const std::filesystem::path& file) {
+  const int n = image.sizePx;
+  const auto pixels = static_cast<std::size_t>(n) * static_cast<std::size_t>(n);
+  std::vector<float> planes[7];
+  for (auto& p : planes) p.assign(pixels, 0.0f);
+  for (std::size_t i = 0; i < pixels; ++i) {
+    const Eigen::Vector3f& xyz = image.xyz[i];
+    const Eigen::Vector3d rgb = xyzToLinearSrgb(xyz.cast<double>());
+    for (int c = 0; c < 3; ++c) planes[c][i] = xyz[c], planes[3 + c][i] = static_cast<float>(rgb[c]);
+    planes[6][i] = image.onSphere[i] ? image.coverage[i] : 0.0f;
+  }
+  static const char* kNames[7] = {"X", "Y", "Z", "R", "G", "B", "coverage"};
+  try {
+    Imf::Header header(n, n);
+    Imf::FrameBuffer frame;
+    for (int c = 0; c < 7; ++c) {
+      header.channels().insert(kNames[c], Imf::Channel(Imf::FLOAT));
+      frame.insert(kNames[c], Imf::Slice(Imf::FLOAT, reinterpret_cast<char*>(planes[c].data()), sizeof(float),
+                                         sizeof(float) * static_cast<std::size_t>(n)));
+    }
+    Imf::OutputFile out(file.string().c_str(), header);
+    out.setFrameBuffer(frame);
+    out.writePixels(n);
+  } catch (const std::exception& e) {
+    throw std::runtime_error("cannot write " + file.string() + ": " + e.what());
+  }
+}
 
 void writeSpherePng(const SphereImage& image, double exposure, const std::filesystem::path& file) {
   detail::RgbImage out(image.sizePx, image.sizePx);

@@ -2,7 +2,8 @@
 # Catch2, and every command of the binary against brrdf-sim + brrdfd (Python, tests/client/*.py).
 file(GLOB client_test_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp)
 add_executable(test_client ${client_test_sources})
-target_link_libraries(test_client PRIVATE brrdf::client brrdf::sim brrdf::store brrdf_catch_main brrdf::options)
+find_package(OpenEXR CONFIG REQUIRED)
+target_link_libraries(test_client PRIVATE brrdf::client brrdf::sim brrdf::store brrdf_catch_main brrdf::options OpenEXR::OpenEXR)
 target_compile_definitions(test_client PRIVATE
   BRRDF_MATERIALS_DIR="${PROJECT_SOURCE_DIR}/simulator/materials"
   BRRDF_BRRDFCTL="$<TARGET_FILE:brrdfctl>")

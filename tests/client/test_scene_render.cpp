@@ -6,6 +6,10 @@
 #include <filesystem>
 #include <fstream>
 
+#include <ImfChannelList.h>
+#include <ImfFrameBuffer.h>
+#include <ImfHeader.h>
+#include <ImfInputFile.h>
 #include <catch2/catch.hpp>
 
 #include "brrdf/client/exports.hpp"
@@ -230,5 +234,31 @@ TEST_CASE("exports: the diagonal as a MERL binary BRDF loads with a reader writt
   const MerlFile band = readMerl(dir / "band.binary");
   CHECK(band.at(0, 0.6, 0.3, 1.0) == Approx(band.at(2, 0.6, 0.3, 1.0)).epsilon(1e-9));
   CHECK_THROWS_WITH(writeMerlDiagonal(dir / "x.binary", pairs, orange, 40), Catch::Contains("band 40"));
+  fs::remove_all(dir);
+}
+
+TEST_CASE("exports: a rendering as OpenEXR reads back channel for channel", "[render][export]") {
+  const fs::path dir = freshDir("exr");
+  const PairSet pairs;
+  const TableData t = materialTruthTable("fluorescent-orange", 8);
+  const std::vector<XyzTable> tables{XyzTable(pairWeights(pairs, cieD65()), t.means, t.hasData, t.resolution)};
+  const std::vector<DirectionalLight> light{rigLight(30.0)};
+  const SphereImage img = renderSphere(tables, light, 40, 1);
+  writeSphereExr(img, dir / "o.exr");
+  Imf::InputFile in((dir / "o.exr").string().c_str());
+  const Imath::Box2i window = in.header().dataWindow();
+  REQUIRE(window.max.x - window.min.x + 1 == 40);
+  std::vector<float> y(40 * 40), r(40 * 40), coverage(40 * 40);
+  Imf::FrameBuffer frame;
+  frame.insert("Y", Imf::Slice(Imf::FLOAT, reinterpret_cast<char*>(y.data()), sizeof(float), 40 * sizeof(float)));
+  frame.insert("R", Imf::Slice(Imf::FLOAT, reinterpret_cast<char*>(r.data()), sizeof(float), 40 * sizeof(float)));
+  frame.insert("coverage", Imf::Slice(Imf::FLOAT, reinterpret_cast<char*>(coverage.data()), sizeof(float), 40 * sizeof(float)));
+  in.setFrameBuffer(frame);
+  in.readPixels(window.min.y, window.max.y);
+  for (std::size_t i = 0; i < y.size(); ++i) {
+    REQUIRE(y[i] == img.xyz[i].y());
+    REQUIRE(r[i] == Approx(xyzToLinearSrgb(img.xyz[i].cast<double>()).x()).margin(1e-6));
+    REQUIRE(coverage[i] == (img.onSphere[i] ? img.coverage[i] : 0.0f));
+  }
   fs::remove_all(dir);
 }

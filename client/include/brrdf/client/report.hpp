@@ -16,6 +16,7 @@ struct RenderOptions {
   int sizePx = 256;           // the sphere image is sizePx × sizePx
   double betaDeg = 0;         // light–sphere–camera angle; 0: the session's middle angle
   Illuminant illuminant = Illuminant::kD65;
+  std::filesystem::path exr;  // also the linear rendering as OpenEXR (writeSphereExr), if set
 };
 
 struct RenderResult {

@@ -54,6 +54,11 @@ struct SessionTable {
 /// lookups found no data near (coverage < ½) drawn as a magenta checker; off the sphere black.
 void writeSpherePng(const SphereImage& image, double exposure, const std::filesystem::path& file);
 
+/// A rendered sphere as OpenEXR, linear and unexposed (XYZ referred to the light's white): float
+/// channels X, Y, Z, R, G, B (linear sRGB) and coverage (0 off the sphere). Throws
+/// std::runtime_error naming the file.
+void writeSphereExr(const SphereImage& image, const std::filesystem::path& file);
+
 /// The candidate representations a choice considers: RGB, RGB×RGB and spectral (folded under
 /// `assumed`), PCA and separable with 1…maxTerms terms, and the bispectral table itself.
 [[nodiscard]] std::vector<Representation> candidateRepresentations(const PairSet& pairs, const TableData& table,
