@@ -147,6 +147,8 @@ int main(int argc, char** argv) {
   render->add_option("--resolution", so.resolution, "the ground truth's table resolution N (N³ bins)")->capture_default_str();
   render->add_option("--max-mean-de", so.meanDeltaE, "tolerance: mean ΔE00")->capture_default_str();
   render->add_option("--max-p99-de", so.p99DeltaE, "tolerance: 99th-percentile ΔE00")->capture_default_str();
+  render->add_option("--write-chosen", so.writeChosen,
+                     "write the smallest representation every scene accepts as a representation file (docs/render.md)");
   render->add_option("--export-table", so.exportTable, "write the table as a bispectral table export (header + float32; docs/render.md)");
   render->add_option("--export-merl", so.exportMerl, "write the table's diagonal as a MERL binary BRDF (linear sRGB under D65)");
   render->add_option("--merl-band", so.merlBand, "with --export-merl: this emission band (index) in all three channels instead");
@@ -189,8 +191,10 @@ int main(int argc, char** argv) {
   o.bar = !json && !noProgress && isatty(STDERR_FILENO) == 1;
   try {
     if (render->parsed()) {
-      so.choose = choose || !so.scenes.empty() || !so.sheetPrefix.empty() || (so.exportTable.empty() && so.exportMerl.empty());
-      if (choose || !so.scenes.empty() || !so.sheetPrefix.empty() || !so.material.empty() || !so.exportTable.empty() || !so.exportMerl.empty())
+      so.choose = choose || !so.scenes.empty() || !so.sheetPrefix.empty() || !so.writeChosen.empty() ||
+                  (so.exportTable.empty() && so.exportMerl.empty());
+      if (choose || !so.scenes.empty() || !so.sheetPrefix.empty() || !so.material.empty() || !so.exportTable.empty() || !so.exportMerl.empty() ||
+          !so.writeChosen.empty())
         return renderScenesCommand(o, sessionFile, so);
       ro.illuminant = illuminant == "a" ? Illuminant::kA : illuminant == "e" ? Illuminant::kE : Illuminant::kD65;
       if (sessionFile.empty()) throw ClientError(kExitUsage, "USAGE", "render needs a session FILE (or --material with --scene/--choose/--sheet)", "");

@@ -831,6 +831,22 @@ int renderScenesCommand(const Output& o, const std::string& sessionFile, const S
   } catch (const std::exception& e) {
     throw ClientError(kExitFailure, "RENDER", e.what(), "");
   }
+  // The file of the smallest representation every scene accepts (the bispectral table when none).
+  std::string chosenFile;
+  if (!options.writeChosen.empty()) {
+    try {
+      const std::vector<Representation> candidates = candidateRepresentations(pairs, table, cieD65());
+      std::size_t best = candidates.size() - 1;  // the bispectral table
+      for (std::size_t k = 0; k < candidates.size(); ++k) {
+        const bool everywhere = std::all_of(choices.begin(), choices.end(), [&](const RepresentationChoice& c) { return c.scores[k].withinTolerance; });
+        if (everywhere && candidates[k].bytes < candidates[best].bytes) best = k;
+      }
+      writeRepresentation(options.writeChosen, pairs, table, candidates[best], title);
+      chosenFile = candidates[best].name();
+    } catch (const std::exception& e) {
+      throw ClientError(kExitFailure, "RENDER", e.what(), "");
+    }
+  }
   std::string json = "[", text;
   for (std::size_t i = 0; i < scenes.size(); ++i) {
     const RepresentationChoice& c = choices[i];
@@ -853,8 +869,11 @@ int renderScenesCommand(const Output& o, const std::string& sessionFile, const S
   JsonObject out;
   out.text("table", title).raw("scenes", json);
   if (!sheet.png.empty()) out.text("sheet_png", sheet.png.string()).text("sheet_markdown", sheet.markdown.string());
+  if (!chosenFile.empty()) out.raw("chosen_file", JsonObject().text("file", options.writeChosen).text("representation", chosenFile).str());
   if (o.json) o.print(out.str());
-  else o.print(text + (sheet.png.empty() ? std::string() : "sheet: " + sheet.png.string() + ", scores: " + sheet.markdown.string()));
+  else
+    o.print(text + (sheet.png.empty() ? std::string() : "sheet: " + sheet.png.string() + ", scores: " + sheet.markdown.string()) +
+            (chosenFile.empty() ? std::string() : (sheet.png.empty() ? "" : "\n") + options.writeChosen + ": " + chosenFile + ", accepted by every scene"));
   return kExitOk;
 }
 

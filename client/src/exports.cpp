@@ -5,7 +5,9 @@
 #include <cmath>
 #include <cstdint>
 #include <cstring>
+#include <algorithm>
 #include <fstream>
+#include <map>
 #include <numbers>
 #include <sstream>
 #include <stdexcept>
@@ -106,6 +108,159 @@ TableExport readTableExport(const std::filesystem::path& file) {
   const std::size_t d = header.find("\"description\":\"");
   if (d != std::string::npos) e.description = header.substr(d + 15, header.find('"', d + 15) - d - 15);
   return e;
+}
+
+namespace {
+
+const char* kindName(RepresentationKind k) {
+  switch (k) {
+    case RepresentationKind::kBispectral: return "bispectral";
+    case RepresentationKind::kPca: return "pca";
+    case RepresentationKind::kSeparable: return "separable";
+    case RepresentationKind::kSpectral: return "spectral";
+    case RepresentationKind::kRgbXRgb: return "rgbxrgb";
+    case RepresentationKind::kRgb: return "rgb";
+  }
+  return "?";
+}
+
+void writeFloats(std::ofstream& out, const float* data, std::size_t n) {
+  out.write(reinterpret_cast<const char*>(data), static_cast<std::streamsize>(n * sizeof(float)));
+}
+
+}  // namespace
+
+void writeRepresentation(const std::filesystem::path& file, const PairSet& pairs, const TableData& table,
+                         const Representation& r, const std::string& description) {
+  const std::size_t bins = AngularBinning(table.resolution).binCount();
+  const std::string n = std::to_string(table.resolution);
+  const std::string cube = n + "," + n + "," + n;
+  const std::string k = std::to_string(r.channels.size()), t = std::to_string(r.terms), p = std::to_string(pairs.size());
+  std::string arrays;
+  switch (r.kind) {
+    case RepresentationKind::kPca:
+      arrays = "[{\"name\":\"mean\",\"shape\":[" + p + "]},{\"name\":\"spectral\",\"shape\":[" + p + "," + t +
+               "]},{\"name\":\"angular\",\"shape\":[" + t + "," + cube + "]}]";
+      break;
+    case RepresentationKind::kSeparable:
+      arrays = "[{\"name\":\"spectral\",\"shape\":[" + p + "," + t + "]},{\"name\":\"angular\",\"shape\":[" + t + "," + cube + "]}]";
+      break;
+    case RepresentationKind::kRgbXRgb:
+      arrays = "[{\"name\":\"M\",\"shape\":[3,3," + cube + "]}]";
+      break;
+    default:
+      arrays = "[{\"name\":\"f\",\"shape\":[" + k + "," + cube + "]}]";
+  }
+  std::string pairList = "[";
+  for (std::size_t i = 0; i < pairs.size(); ++i)
+    pairList += (i ? "," : "") + std::string("[") + jsonNumber(pairs[i].excitationNm) + "," + jsonNumber(pairs[i].emissionNm) + "]";
+  pairList += "]";
+  const bool folded = r.kind == RepresentationKind::kSpectral || r.kind == RepresentationKind::kRgb || r.kind == RepresentationKind::kRgbXRgb;
+  const std::string header = JsonObject()
+                                 .text("representation", r.name())
+                                 .text("kind", kindName(r.kind))
+                                 .integer("terms", static_cast<std::int64_t>(r.terms))
+                                 .integer("resolution", table.resolution)
+                                 .raw("pairs", pairList)
+                                 .text("folded_under", folded ? "D65" : "")
+                                 .text("channels", "RGB: B < 490 nm <= G < 580 nm <= R (band centres); spectral: the emission bands")
+                                 .raw("arrays", arrays)
+                                 .text("description", description)
+                                 .str();
+  std::ofstream out(file, std::ios::binary);
+  if (!out) throw std::runtime_error("cannot write " + file.string());
+  out << "BRRDFREP 1\n" << header << '\n';
+  const std::vector<float> zeros(bins, 0.0f);
+  if (r.kind == RepresentationKind::kPca || r.kind == RepresentationKind::kSeparable) {
+    if (r.kind == RepresentationKind::kPca) writeFloats(out, r.mean.data(), static_cast<std::size_t>(r.mean.size()));
+    const Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> spectral = r.spectral;  // (pairs, n) row-major
+    writeFloats(out, spectral.data(), static_cast<std::size_t>(spectral.size()));
+    const Eigen::MatrixXf angular = r.angular;  // column-major (bins × n): column k is term k's bins
+    writeFloats(out, angular.data(), static_cast<std::size_t>(angular.size()));
+  } else {
+    for (const std::vector<float>& c : r.channels) writeFloats(out, c.empty() ? zeros.data() : c.data(), bins);
+  }
+  out.write(reinterpret_cast<const char*>(table.hasData.data()), static_cast<std::streamsize>(bins));
+  out.flush();
+  if (!out) throw std::runtime_error("writing " + file.string() + " failed (disk full?)");
+}
+
+Representation readRepresentation(const std::filesystem::path& file, PairSet& pairs, TableData& shape) {
+  std::ifstream in(file, std::ios::binary);
+  if (!in) throw std::runtime_error("cannot read " + file.string());
+  std::string magic, header;
+  std::getline(in, magic);
+  if (magic != "BRRDFREP 1") throw std::runtime_error(file.string() + " is not a representation file (its first line is not 'BRRDFREP 1')");
+  std::getline(in, header);
+  const auto textField = [&](const std::string& key) {
+    const std::string v = field(header, key, file);
+    return v.substr(1, v.find('"', 1) - 1);
+  };
+  Representation r;
+  const std::string kind = textField("kind");
+  const std::map<std::string, RepresentationKind> kinds{{"bispectral", RepresentationKind::kBispectral}, {"pca", RepresentationKind::kPca},
+                                                       {"separable", RepresentationKind::kSeparable}, {"spectral", RepresentationKind::kSpectral},
+                                                       {"rgbxrgb", RepresentationKind::kRgbXRgb}, {"rgb", RepresentationKind::kRgb}};
+  if (!kinds.count(kind)) throw std::runtime_error(file.string() + ": unknown kind '" + kind + "'");
+  r.kind = kinds.at(kind);
+  r.terms = static_cast<std::size_t>(std::stoul(field(header, "terms", file)));
+  shape.resolution = std::stoi(field(header, "resolution", file));
+  if (shape.resolution < 2 || shape.resolution > 256) throw std::runtime_error(file.string() + ": resolution out of range");
+  // The pair set: written as every pair of its grids, in order (as the table export).
+  std::vector<double> ex, em;
+  std::istringstream list(field(header, "pairs", file));
+  char c = 0;
+  list >> c;
+  while (list >> c && c == '[') {
+    double a = 0, b = 0;
+    char comma = 0, close = 0;
+    list >> a >> comma >> b >> close;
+    ex.push_back(a), em.push_back(b);
+    list >> c;
+    if (c == ']') break;
+  }
+  const auto grid = [](std::vector<double> v) {
+    std::sort(v.begin(), v.end());
+    v.erase(std::unique(v.begin(), v.end()), v.end());
+    return v.size() == 1 ? WavelengthGrid(v[0], v[0], 20.0) : WavelengthGrid(v.front(), v.back(), v[1] - v[0]);
+  };
+  if (ex.empty()) throw std::runtime_error(file.string() + ": the header lists no pairs");
+  pairs = PairSet(grid(ex), grid(em));
+  const std::size_t bins = AngularBinning(shape.resolution).binCount(), p = pairs.size(), n = r.terms;
+  const auto readFloats = [&](std::size_t count) {
+    std::vector<float> v(count);
+    in.read(reinterpret_cast<char*>(v.data()), static_cast<std::streamsize>(count * sizeof(float)));
+    return v;
+  };
+  if (r.kind == RepresentationKind::kPca || r.kind == RepresentationKind::kSeparable) {
+    if (n < 1 || n >= p) throw std::runtime_error(file.string() + ": " + std::to_string(n) + " terms");
+    r.mean = r.kind == RepresentationKind::kPca ? Eigen::Map<const Eigen::VectorXf>(readFloats(p).data(), static_cast<Eigen::Index>(p)).eval()
+                                                : Eigen::VectorXf();
+    const std::vector<float> s = readFloats(p * n), a = readFloats(bins * n);
+    r.spectral = Eigen::Map<const Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(s.data(), static_cast<Eigen::Index>(p),
+                                                                                                         static_cast<Eigen::Index>(n));
+    r.angular = Eigen::Map<const Eigen::MatrixXf>(a.data(), static_cast<Eigen::Index>(bins), static_cast<Eigen::Index>(n));
+  } else {
+    const std::size_t k = r.kind == RepresentationKind::kBispectral ? p
+                          : r.kind == RepresentationKind::kSpectral ? pairs.emissionGrid().size()
+                          : r.kind == RepresentationKind::kRgbXRgb  ? 9
+                                                                    : 3;
+    for (std::size_t i = 0; i < k; ++i) r.channels.push_back(readFloats(bins));
+  }
+  shape.hasData.resize(bins);
+  in.read(reinterpret_cast<char*>(shape.hasData.data()), static_cast<std::streamsize>(bins));
+  if (!in) throw std::runtime_error(file.string() + " is truncated");
+  if (r.kind == RepresentationKind::kPca || r.kind == RepresentationKind::kSeparable) {
+    r.channels.assign(p, std::vector<float>(bins, 0.0f));
+    for (std::size_t b = 0; b < bins; ++b) {
+      if (!shape.hasData[b]) continue;
+      const Eigen::VectorXf v = r.spectral * r.angular.row(static_cast<Eigen::Index>(b)).transpose();
+      for (std::size_t q = 0; q < p; ++q)
+        r.channels[q][b] = v[static_cast<Eigen::Index>(q)] + (r.mean.size() ? r.mean[static_cast<Eigen::Index>(q)] : 0.0f);
+    }
+  }
+  shape.means.assign(p, {});
+  return r;
 }
 
 void writeMerlDiagonal(const std::filesystem::path& file, const PairSet& pairs, const TableData& table, int band) {

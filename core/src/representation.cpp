@@ -62,6 +62,14 @@ std::vector<std::vector<float>> expand(const Eigen::MatrixXd& recon, const std::
   return out;
 }
 
+/// Per-bin coefficients (data rows × n) at their bins, 0 elsewhere (bins × n).
+Eigen::MatrixXf compactAngular(const Eigen::MatrixXd& coefficients, const std::vector<std::size_t>& rows, std::size_t bins) {
+  Eigen::MatrixXf out = Eigen::MatrixXf::Zero(static_cast<Eigen::Index>(bins), coefficients.cols());
+  for (std::size_t r = 0; r < rows.size(); ++r)
+    out.row(static_cast<Eigen::Index>(rows[r])) = coefficients.row(static_cast<Eigen::Index>(r)).cast<float>();
+  return out;
+}
+
 double residualEnergyOf(const Eigen::MatrixXd& x, const Eigen::MatrixXd& recon) {
   const double total = x.squaredNorm();
   return total > 0 ? (x - recon).squaredNorm() / total : 0.0;
@@ -179,6 +187,9 @@ Representation pcaRepresentation(const PairSet& pairs, const TableData& table, s
   r.kind = RepresentationKind::kPca;
   r.terms = n;
   r.channels = expand(recon, rows, binsOf(table));
+  r.mean = mean.transpose().cast<float>();
+  r.spectral = u.cast<float>();
+  r.angular = compactAngular(centred * u, rows, binsOf(table));
   r.bytes = (pairs.size() * (n + 1) + n * binsOf(table)) * sizeof(float);
   r.residualEnergy = residualEnergyOf(x, recon);
   return r;
@@ -196,6 +207,8 @@ Representation separableRepresentation(const PairSet& pairs, const TableData& ta
   r.kind = RepresentationKind::kSeparable;
   r.terms = n;
   r.channels = expand(recon, rows, binsOf(table));
+  r.spectral = u.cast<float>();
+  r.angular = compactAngular(x * u, rows, binsOf(table));
   r.bytes = n * (pairs.size() + binsOf(table)) * sizeof(float);
   r.residualEnergy = residualEnergyOf(x, recon);
   return r;

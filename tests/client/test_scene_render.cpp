@@ -262,3 +262,33 @@ TEST_CASE("exports: a rendering as OpenEXR reads back channel for channel", "[re
   }
   fs::remove_all(dir);
 }
+
+TEST_CASE("exports: every representation's file reads back to the channels it was made of", "[render][export]") {
+  const fs::path dir = freshDir("rep");
+  const PairSet pairs;
+  const TableData t = materialTruthTable("speckled", 8);
+  for (const Representation& r : candidateRepresentations(pairs, t, cieD65(), 2)) {
+    INFO(r.name());
+    writeRepresentation(dir / "r.brrdfrep", pairs, t, r, "speckled");
+    PairSet readPairs;
+    TableData shape;
+    const Representation back = readRepresentation(dir / "r.brrdfrep", readPairs, shape);
+    CHECK(back.kind == r.kind);
+    CHECK(back.terms == r.terms);
+    CHECK(shape.hasData == t.hasData);
+    CHECK(readPairs.size() == pairs.size());
+    // The file holds the compact form: its size is the representation's (+ header and flags).
+    CHECK(fs::file_size(dir / "r.brrdfrep") < r.bytes + t.hasData.size() + 8192);
+    REQUIRE(back.channels.size() == r.channels.size());
+    for (std::size_t k = 0; k < r.channels.size(); ++k)
+      for (std::size_t b = 0; b < t.hasData.size(); ++b) {
+        const float want = r.channels[k].empty() ? 0.0f : r.channels[k][b];
+        REQUIRE(back.channels[k][b] == Approx(want).margin(1e-5 * (1.0 + std::abs(want))));
+      }
+  }
+  writeText(dir / "junk.brrdfrep", "BRRDFTABLE 1\n");
+  PairSet p2;
+  TableData s2;
+  CHECK_THROWS_WITH(readRepresentation(dir / "junk.brrdfrep", p2, s2), Catch::Contains("not a representation file"));
+  fs::remove_all(dir);
+}

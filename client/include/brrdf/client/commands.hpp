@@ -84,6 +84,7 @@ struct SceneRenderOptions {
   std::string exportTable;     ///< the bispectral table export (exports.hpp)
   std::string exportMerl;      ///< the diagonal as a MERL binary BRDF
   int merlBand = -1;           ///< its emission band (index), −1: linear sRGB under D65
+  std::string writeChosen;     ///< the smallest representation every scene accepts, as a representation file
 };
 int renderScenesCommand(const Output& o, const std::string& sessionFile, const SceneRenderOptions& options);
 int reportCommand(const Output& o, const std::string& sessionFile, const std::string& folder, const ReportOptions& options);

@@ -25,6 +25,19 @@ struct TableExport {
 /// Reads a table export. Throws std::runtime_error naming the file and what is wrong.
 [[nodiscard]] TableExport readTableExport(const std::filesystem::path& file);
 
+/// A representation in its compact form (docs/render.md "Exports"): the line "BRRDFREP 1", one
+/// line of JSON (representation, kind, terms, resolution, pairs, folded_under, arrays: each
+/// array's name and shape in file order), then those little-endian float32 arrays and has_data as
+/// uint8 (N, N, N). Per kind: bispectral f (pairs, N, N, N); pca mean (pairs), spectral (pairs, n),
+/// angular (n, N, N, N); separable spectral, angular; spectral f (emission bands, N, N, N);
+/// rgbxrgb M (3 out, 3 in, N, N, N); rgb f (3, N, N, N).
+void writeRepresentation(const std::filesystem::path& file, const PairSet& pairs, const TableData& table,
+                         const Representation& representation, const std::string& description);
+
+/// Reads one back: the representation with its channels (PCA and separable expanded to the
+/// pairs, as the renderer takes them). Throws std::runtime_error naming the file.
+[[nodiscard]] Representation readRepresentation(const std::filesystem::path& file, PairSet& pairs, TableData& tableShape);
+
 /// MERL's binary BRDF format (Matusik et al. 2003): three int32 (90, 90, 180), then three
 /// channels of 90·90·180 float64 (red, green, blue), each stored divided by MERL's channel scale
 /// (1/1500, 1.15/1500, 1.66/1500); index φd + 180 (θd + 90 θh) with θh on MERL's square-root

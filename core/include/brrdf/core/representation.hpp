@@ -48,6 +48,11 @@ struct Representation {
   std::size_t bytes = 0;                      ///< its own storage as float32 (what a file of it holds)
   /// The residual energy of a PCA / separable model over the bins with data, Σ(f − f̃)² / Σ f².
   double residualEnergy = 0.0;
+  /// PCA / separable, their compact form: f̃(pair, bin) = mean[pair] + Σₖ spectral(pair, k) ·
+  /// angular(bin, k) (mean empty for separable); 0 at bins without data.
+  Eigen::VectorXf mean;
+  Eigen::MatrixXf spectral;  ///< pairs × n
+  Eigen::MatrixXf angular;   ///< bins × n
 
   [[nodiscard]] std::string name() const;
   /// The 3 × K matrix that renders the channels under the illuminant `weights` was made for.
