@@ -3,7 +3,7 @@
 # (docs/performance.md).
 find_package(benchmark REQUIRED)
 add_executable(brrdf-bench core_bench.cpp sim_bench.cpp pca_bench.cpp render_bench.cpp)
-target_link_libraries(brrdf-bench PRIVATE brrdf::core brrdf::sim benchmark::benchmark brrdf::options)
+target_link_libraries(brrdf-bench PRIVATE brrdf::core brrdf::sim brrdf::client benchmark::benchmark brrdf::options)
 brrdf_optimize(brrdf-bench)
 
 # brrdf-daemon-bench — brrdfd's figures, a plain timed run (docs/performance.md, "brrdfd: data

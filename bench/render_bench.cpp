@@ -4,7 +4,8 @@
 //   build/bench/brrdf-bench --benchmark_filter=Render
 //
 // BM_RenderSphere/<px>/<threads>: project the 32³ table onto XYZ (once per illuminant) and
-// render, with the sky environment of 64 directions + a sun (docs/performance.md "Rendering").
+// render, with the sky environment of 64 directions + a sun (docs/performance.md "Rendering"),
+// the rows on brrdfctl's runner (client threadedRows).
 // BM_RenderSphereNaive/<px>: the same image, one thread, every pair interpolated.
 #include <benchmark/benchmark.h>
 
@@ -14,6 +15,7 @@
 #include <vector>
 
 #include "brrdf/core/colour.hpp"
+#include "brrdf/client/scene_render.hpp"
 #include "brrdf/core/render.hpp"
 
 namespace {
@@ -55,7 +57,7 @@ void BM_RenderSphere(benchmark::State& state) {
   std::size_t lit = 0;
   for (auto _ : state) {
     const std::vector<XyzTable> tables{XyzTable(s.weights, s.means, s.hasData, kResolution)};
-    const SphereImage img = renderSphere(tables, s.lights, px, threads);
+    const SphereImage img = renderSphere(tables, s.lights, px, client::threadedRows(threads));
     benchmark::DoNotOptimize(img.xyz.data());
     lit = 0;
     for (std::uint8_t o : img.onSphere) lit += o;

@@ -826,7 +826,7 @@ int renderScenesCommand(const Output& o, const std::string& sessionFile, const S
       choices = sheet.choices;
     } else {
       const std::vector<Representation> candidates = candidateRepresentations(pairs, table, cieD65());
-      for (const RenderScene& s : scenes) choices.push_back(chooseRepresentation(pairs, table, candidates, s, tolerance));
+      for (const RenderScene& s : scenes) choices.push_back(chooseRepresentation(pairs, table, candidates, s, tolerance, nullptr, threadedRows()));
     }
   } catch (const std::exception& e) {
     throw ClientError(kExitFailure, "RENDER", e.what(), "");

@@ -52,7 +52,7 @@ RenderResult renderSphere(const std::filesystem::path& sessionFile, const std::f
   const std::vector<XyzTable> tables{
       XyzTable(pairWeights(st.pairs, illuminantSpectrum(options.illuminant)), st.table.means, st.table.hasData, st.table.resolution)};
   const std::vector<DirectionalLight> light{rigLight(betaDeg)};
-  const SphereImage image = brrdf::renderSphere(tables, light, options.sizePx);
+  const SphereImage image = brrdf::renderSphere(tables, light, options.sizePx, threadedRows());
   writeSpherePng(image, displayExposure(image), png);
   if (!options.exr.empty()) writeSphereExr(image, options.exr);
   return RenderResult{png, options.sizePx, options.sizePx};

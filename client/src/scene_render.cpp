@@ -9,6 +9,7 @@
 #include <optional>
 #include <sstream>
 #include <stdexcept>
+#include <thread>
 
 #include <toml++/toml.h>
 #include <ImfChannelList.h>
@@ -58,6 +59,18 @@ std::string bytesText(std::size_t b) {
 }
 
 }  // namespace
+
+RowRunner threadedRows(unsigned threads) {
+  return [threads](int rows, const std::function<void(int, int)>& render) {
+    unsigned n = threads ? threads : std::max(1u, std::thread::hardware_concurrency());
+    n = std::min<unsigned>(n, static_cast<unsigned>(rows));
+    std::vector<std::thread> pool;
+    for (unsigned t = 1; t < n; ++t)
+      pool.emplace_back(render, static_cast<int>(t * static_cast<unsigned>(rows) / n), static_cast<int>((t + 1) * static_cast<unsigned>(rows) / n));
+    render(0, static_cast<int>(static_cast<unsigned>(rows) / n));
+    for (std::thread& t : pool) t.join();
+  };
+}
 
 SampledSpectrum readSpectrumFile(const std::filesystem::path& file) {
   std::ifstream in(file);
@@ -392,7 +405,7 @@ SheetResult writeComparisonSheet(const PairSet& pairs, const TableData& table, c
     const RenderScene& scene = scenes[row];
     if (scene.sizePx != tile) throw std::runtime_error("the scenes of one sheet must share one size");
     std::vector<SphereImage> images;
-    const RepresentationChoice choice = chooseRepresentation(pairs, table, candidates, scene, tolerance, &images);
+    const RepresentationChoice choice = chooseRepresentation(pairs, table, candidates, scene, tolerance, &images, threadedRows());
     result.sceneNames.push_back(scene.name);
     result.choices.push_back(choice);
     const double exposure = displayExposure(images.front());

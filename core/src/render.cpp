@@ -5,7 +5,6 @@
 #include <array>
 #include <cmath>
 #include <numbers>
-#include <thread>
 
 #include "brrdf/core/colour.hpp"
 #include "brrdf/core/error.hpp"
@@ -257,7 +256,7 @@ std::size_t SphereImage::uncovered(float minCoverage) const {
 }
 
 SphereImage renderSphere(std::span<const XyzTable> tables, std::span<const DirectionalLight> lights, int sizePx,
-                         unsigned threads) {
+                         const RowRunner& runRows) {
   if (sizePx < 8 || sizePx > 8192) throw InvalidInput("sphere of " + std::to_string(sizePx) + " px: must lie in 8…8192");
   for (const DirectionalLight& l : lights) {
     if (l.illuminant >= tables.size())
@@ -275,7 +274,7 @@ SphereImage renderSphere(std::span<const XyzTable> tables, std::span<const Direc
   constexpr double kRadius = 0.96;  // of the half image: a thin margin
 
   // Captured by value (only the image by reference): with [&] every thread read the captured
-  // locals through the main thread's stack frame, next to what it writes there, and two threads
+  // locals through the calling thread's stack frame, next to what it wrote there, and two threads
   // took as long as one (false sharing; 512² under 65 lights: 686 → 331 ms with this).
   const auto rows = [tables, lights, sizePx, wo, &img](int y0, int y1) {
     for (int y = y0; y < y1; ++y)
@@ -304,14 +303,8 @@ SphereImage renderSphere(std::span<const XyzTable> tables, std::span<const Direc
         img.coverage[i] = lit > 0 ? static_cast<float>(covered / lit) : 1.0f;  // unlit: black is right
       }
   };
-  unsigned n = threads ? threads : std::max(1u, std::thread::hardware_concurrency());
-  n = std::min<unsigned>(n, static_cast<unsigned>(sizePx));
-  std::vector<std::thread> pool;
-  for (unsigned t = 1; t < n; ++t)
-    pool.emplace_back(rows, static_cast<int>(t * static_cast<unsigned>(sizePx) / n),
-                      static_cast<int>((t + 1) * static_cast<unsigned>(sizePx) / n));
-  rows(0, static_cast<int>(static_cast<unsigned>(sizePx) / n));
-  for (std::thread& t : pool) t.join();
+  if (runRows) runRows(sizePx, rows);
+  else rows(0, sizePx);
   return img;
 }
 

@@ -311,7 +311,7 @@ ImageDifference deltaE00(const SphereImage& reference, const SphereImage& test) 
 
 RepresentationChoice chooseRepresentation(const PairSet& pairs, const TableData& table, std::span<const Representation> candidates,
                                           const RenderScene& scene, const DeltaETolerance& tolerance,
-                                          std::vector<SphereImage>* renderings) {
+                                          std::vector<SphereImage>* renderings, const RowRunner& runRows) {
   checkTable(pairs, table);
   if (scene.illuminants.empty() || scene.lights.empty()) throw InvalidInput("scene " + scene.name + " has no light");
   std::vector<PairWeights> weights;
@@ -319,7 +319,7 @@ RepresentationChoice chooseRepresentation(const PairSet& pairs, const TableData&
   const auto render = [&](const Representation& r) {
     std::vector<XyzTable> tables;
     for (const PairWeights& w : weights) tables.emplace_back(r.xyzWeights(pairs, w), r.channels, table.hasData, table.resolution);
-    return renderSphere(tables, scene.lights, scene.sizePx);
+    return renderSphere(tables, scene.lights, scene.sizePx, runRows);
   };
   const SphereImage full = render(bispectralRepresentation(pairs, table));
   if (renderings) renderings->assign(1, full);

@@ -58,19 +58,28 @@ TEST_CASE("scene render: fluorescent-yellow under UV-A needs the bispectral tabl
   const PairWeights w = pairWeights(pairs, day.illuminants.front());
   const std::vector<XyzTable> full{XyzTable(w, t.means, t.hasData, t.resolution)};
   const std::vector<XyzTable> mine{XyzTable(pick.xyzWeights(pairs, w), pick.channels, t.hasData, t.resolution)};
-  const ImageDifference again = deltaE00(renderSphere(full, day.lights, 48, 1), renderSphere(mine, day.lights, 48, 1));
+  const ImageDifference again = deltaE00(renderSphere(full, day.lights, 48), renderSphere(mine, day.lights, 48));
   INFO("daylight pick " << d.chosenName << ": reported " << d.scores[d.chosen].meanDeltaE << ", recomputed " << again.mean);
   CHECK(again.mean == Approx(d.scores[d.chosen].meanDeltaE).epsilon(1e-6));
   CHECK(again.p99 == Approx(d.scores[d.chosen].p99DeltaE).epsilon(1e-6));
   CHECK(again.mean <= 1.0);
   // The same for a candidate that misses: RGB×RGB's error under daylight, recomputed.
   const std::vector<XyzTable> rgb9{XyzTable(candidates[1].xyzWeights(pairs, w), candidates[1].channels, t.hasData, t.resolution)};
-  const ImageDifference miss = deltaE00(renderSphere(full, day.lights, 48, 1), renderSphere(rgb9, day.lights, 48, 1));
+  const ImageDifference miss = deltaE00(renderSphere(full, day.lights, 48), renderSphere(rgb9, day.lights, 48));
   CHECK(miss.mean > 1.0);
   CHECK(miss.mean == Approx(d.scores[1].meanDeltaE).epsilon(1e-6));
   // The smallest within tolerance: everything smaller misses it.
   for (std::size_t k = 0; k < d.scores.size(); ++k)
     if (d.scores[k].bytes < d.scores[d.chosen].bytes) CHECK_FALSE(d.scores[k].withinTolerance);
+}
+
+TEST_CASE("scene render: the threaded row runner renders what one thread does", "[render]") {
+  const PairSet pairs;
+  const TableData t = materialTruthTable("speckled", 8);
+  const std::vector<XyzTable> tables{XyzTable(pairWeights(pairs, cieD65()), t.means, t.hasData, t.resolution)};
+  const RenderScene day = builtinScene("daylight", 45);
+  const SphereImage one = renderSphere(tables, day.lights, 45);
+  for (unsigned threads : {2u, 3u, 0u}) CHECK(renderSphere(tables, day.lights, 45, threadedRows(threads)).xyz == one.xyz);
 }
 
 TEST_CASE("scene render: a non-fluorescent shipped material renders the same spectrally as bispectrally", "[render]") {
@@ -85,7 +94,7 @@ TEST_CASE("scene render: a non-fluorescent shipped material renders the same spe
   const TableData white = materialTruthTable("spectralon", 16);
   const std::vector<XyzTable> d65{XyzTable(pairWeights(pairs, cieD65()), white.means, white.hasData, white.resolution)};
   const std::vector<DirectionalLight> light{rigLight(0.0)};
-  const SphereImage img = renderSphere(d65, light, 41, 1);
+  const SphereImage img = renderSphere(d65, light, 41);
   const Eigen::Vector2d xy = *xyChromaticity(img.xyz[20 * 41 + 20].cast<double>());
   CHECK(xy.x() == Approx(0.3127).margin(2e-3));
   CHECK(xy.y() == Approx(0.3290).margin(2e-3));
@@ -243,7 +252,7 @@ TEST_CASE("exports: a rendering as OpenEXR reads back channel for channel", "[re
   const TableData t = materialTruthTable("fluorescent-orange", 8);
   const std::vector<XyzTable> tables{XyzTable(pairWeights(pairs, cieD65()), t.means, t.hasData, t.resolution)};
   const std::vector<DirectionalLight> light{rigLight(30.0)};
-  const SphereImage img = renderSphere(tables, light, 40, 1);
+  const SphereImage img = renderSphere(tables, light, 40);
   writeSphereExr(img, dir / "o.exr");
   Imf::InputFile in((dir / "o.exr").string().c_str());
   const Imath::Box2i window = in.header().dataWindow();

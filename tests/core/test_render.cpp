@@ -1,6 +1,8 @@
 // test_render.cpp — the rendering maths: illuminants, pair weights, the XYZ table's
 // interpolation and coverage, the sphere renderer.
+#include <algorithm>
 #include <cmath>
+#include <functional>
 #include <numbers>
 #include <random>
 
@@ -49,7 +51,7 @@ TEST_CASE("render: a white Lambertian table under D65 renders to sRGB white, dar
   const auto means = lambertianMeans(pairs, [](double) { return 1.0; }, [](double, double) { return 0.0; });
   const std::vector<XyzTable> tables{XyzTable(w, means, allData(), kResolution)};
   const std::vector<DirectionalLight> light{rigLight(0.0)};
-  const SphereImage img = renderSphere(tables, light, 65, 2);
+  const SphereImage img = renderSphere(tables, light, 65);
   const Eigen::Vector3d rgb = xyzToLinearSrgb(centre(img).cast<double>());
   INFO("centre linear sRGB " << rgb.transpose());
   CHECK(rgb.x() == Approx(1.0).margin(2e-3));
@@ -115,8 +117,8 @@ TEST_CASE("render: under UV-A only fluorescence is seen, and a non-fluorescent m
   const auto plain = lambertianMeans(pairs, reflectance, [](double, double) { return 0.0; });
   const auto glowing = lambertianMeans(pairs, reflectance, fluorescence);
   const std::vector<DirectionalLight> light{rigLight(0.0)};
-  const Eigen::Vector3f dark = centre(renderSphere(std::vector<XyzTable>{XyzTable(uv, plain, allData(), kResolution)}, light, 33, 1));
-  const Eigen::Vector3f glow = centre(renderSphere(std::vector<XyzTable>{XyzTable(uv, glowing, allData(), kResolution)}, light, 33, 1));
+  const Eigen::Vector3f dark = centre(renderSphere(std::vector<XyzTable>{XyzTable(uv, plain, allData(), kResolution)}, light, 33));
+  const Eigen::Vector3f glow = centre(renderSphere(std::vector<XyzTable>{XyzTable(uv, glowing, allData(), kResolution)}, light, 33));
   INFO("UV-A: plain " << dark.transpose() << ", fluorescent " << glow.transpose());
   CHECK(glow.y() > 0);
   // The 380 nm band has no diagonal pair (the emission grid starts at 400 nm): plain reflects only
@@ -128,8 +130,8 @@ TEST_CASE("render: under UV-A only fluorescence is seen, and a non-fluorescent m
   CHECK(xy.y() > 0.5);
   // Under D65 the fluorescent one exceeds the plain one only by the reradiated part: never less.
   const PairWeights d65 = pairWeights(pairs, cieD65());
-  const Eigen::Vector3f a = centre(renderSphere(std::vector<XyzTable>{XyzTable(d65, plain, allData(), kResolution)}, light, 33, 1));
-  const Eigen::Vector3f b = centre(renderSphere(std::vector<XyzTable>{XyzTable(d65, glowing, allData(), kResolution)}, light, 33, 1));
+  const Eigen::Vector3f a = centre(renderSphere(std::vector<XyzTable>{XyzTable(d65, plain, allData(), kResolution)}, light, 33));
+  const Eigen::Vector3f b = centre(renderSphere(std::vector<XyzTable>{XyzTable(d65, glowing, allData(), kResolution)}, light, 33));
   CHECK((b - a).minCoeff() >= 0.0f);
   CHECK(b.y() > a.y());
   // A non-fluorescent material below the white everywhere renders below the white diffuser.
@@ -185,10 +187,10 @@ TEST_CASE("render: bins without data are left out of the lookup, and the sphere 
   // Light at 120° from the camera: θd = 60° everywhere — nothing of the sphere is covered.
   const std::vector<XyzTable> tables{table};
   const std::vector<DirectionalLight> grazing{rigLight(120.0)};
-  const SphereImage img = renderSphere(tables, grazing, 48, 2);
+  const SphereImage img = renderSphere(tables, grazing, 48);
   CHECK(img.uncovered(0.5f) > 100);
   const std::vector<DirectionalLight> frontal{rigLight(20.0)};
-  CHECK(renderSphere(tables, frontal, 48, 2).uncovered(0.5f) == 0);
+  CHECK(renderSphere(tables, frontal, 48).uncovered(0.5f) == 0);
 }
 
 TEST_CASE("render: a sky environment lights a white sphere's top with the sky's irradiance", "[render]") {
@@ -197,7 +199,7 @@ TEST_CASE("render: a sky environment lights a white sphere's top with the sky's 
       XyzTable(pairWeights(pairs, cieD65()), lambertianMeans(pairs, [](double) { return 1.0; }, [](double, double) { return 0.0; }),
                allData(), kResolution)};
   const std::vector<DirectionalLight> sky = skyEnvironment(4096, 0, 0, 1.0, 0.0);
-  const SphereImage img = renderSphere(tables, sky, 101, 2);
+  const SphereImage img = renderSphere(tables, sky, 101);
   // The pixel whose normal points up (world +y) sees the whole upper hemisphere: E = skyScale.
   // Its normal is (0, 0.96·…): take the top row of the sphere at the middle column.
   std::size_t top = 0;
@@ -211,6 +213,23 @@ TEST_CASE("render: a sky environment lights a white sphere's top with the sky's 
   // The bottom half faces the black ground and half the sky: darker than the top.
   const std::size_t bottom = static_cast<std::size_t>((img.sizePx - 1 - (top / img.sizePx)) * img.sizePx + img.sizePx / 2);
   CHECK(img.xyz[bottom].y() < 0.2f * img.xyz[top].y());
+}
+
+TEST_CASE("render: a row runner that splits and reorders the rows gives the same image", "[render]") {
+  const PairSet pairs;
+  const auto means = lambertianMeans(pairs, [](double nm) { return nm > 550 ? 0.7 : 0.2; }, [](double, double) { return 0.001; });
+  const std::vector<XyzTable> tables{XyzTable(pairWeights(pairs, cieIlluminantA()), means, allData(), kResolution)};
+  const std::vector<DirectionalLight> lights = skyEnvironment(32, 0, 0);
+  const SphereImage serial = renderSphere(tables, lights, 37);
+  std::size_t calls = 0;
+  const RowRunner backwards = [&](int rows, const std::function<void(int, int)>& render) {
+    for (int y1 = rows; y1 > 0; y1 -= 5, ++calls) render(std::max(0, y1 - 5), y1);
+  };
+  const SphereImage split = renderSphere(tables, lights, 37, backwards);
+  CHECK(calls == 8);
+  CHECK(split.xyz == serial.xyz);
+  CHECK(split.coverage == serial.coverage);
+  CHECK(split.onSphere == serial.onSphere);
 }
 
 TEST_CASE("render: bad input is refused naming what is wrong", "[render]") {

@@ -11,6 +11,9 @@
 
 namespace brrdf::client {
 
+/// A RowRunner (core/render.hpp) that splits the rows over `threads` threads (0: the hardware's).
+[[nodiscard]] RowRunner threadedRows(unsigned threads = 0);
+
 /// An illuminant by name: d65, a, f11, e (equal energy), white-led, uva (365 nm black light),
 /// planck:KELVIN, led:PEAK_NM:FWHM_NM, or a spectral file (any other value, or file:PATH):
 /// CSV lines "wavelength_nm,value" (ascending), '#' comments and a header line allowed

@@ -15,6 +15,7 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <functional>
 #include <span>
 #include <string>
 #include <utility>
@@ -155,10 +156,16 @@ struct SphereImage {
   [[nodiscard]] std::size_t uncovered(float minCoverage) const;
 };
 
+/// How renderSphere runs its rows: called once with the row count and a function that renders
+/// rows [y0, y1) (safe to call from several threads on disjoint ranges). Empty: all rows in the
+/// calling thread. core starts no threads; the client brings a runner that does
+/// (client/scene_render.hpp threadedRows).
+using RowRunner = std::function<void(int rows, const std::function<void(int y0, int y1)>& render)>;
+
 /// Renders the sphere: per pixel, per light with cosθi > 0, XYZ += tables[light.illuminant]
-/// looked up at the pixel's (θh, θd, φd) × cosθi × scale. Rows are split over `threads` (0: the
-/// hardware's). Throws InvalidInput for sizePx outside 8…8192 or a light naming a missing table.
+/// looked up at the pixel's (θh, θd, φd) × cosθi × scale. Throws InvalidInput for sizePx outside
+/// 8…8192 or a light naming a missing table.
 [[nodiscard]] SphereImage renderSphere(std::span<const XyzTable> tables, std::span<const DirectionalLight> lights,
-                                       int sizePx, unsigned threads = 0);
+                                       int sizePx, const RowRunner& runRows = {});
 
 }  // namespace brrdf

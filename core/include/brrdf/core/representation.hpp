@@ -123,6 +123,6 @@ struct RepresentationChoice {
 [[nodiscard]] RepresentationChoice chooseRepresentation(const PairSet& pairs, const TableData& table,
                                                         std::span<const Representation> candidates, const RenderScene& scene,
                                                         const DeltaETolerance& tolerance = {},
-                                                        std::vector<SphereImage>* renderings = nullptr);
+                                                        std::vector<SphereImage>* renderings = nullptr, const RowRunner& runRows = {});
 
 }  // namespace brrdf
