@@ -2,7 +2,6 @@
 // as JSON. Long work (follow, fetch) survives a lost connection by reconnecting.
 #include "brrdf/client/commands.hpp"
 
-#include <png.h>
 #include <sys/stat.h>
 
 #include <algorithm>
@@ -18,6 +17,7 @@
 
 #include "brrdf/client/output.hpp"
 #include "brrdf/client/exports.hpp"
+#include "brrdf/client/image_files.hpp"
 #include "brrdf/client/scene_render.hpp"
 #include "brrdf/core/colour.hpp"
 
@@ -248,13 +248,11 @@ int endOf(const Output& o, const v1::Session& s) {
 }
 
 void writeGray16Png(const std::string& file, int width, int height, const std::vector<std::uint16_t>& pixels) {
-  png_image image{};
-  image.version = PNG_IMAGE_VERSION;
-  image.width = static_cast<png_uint_32>(width);
-  image.height = static_cast<png_uint_32>(height);
-  image.format = PNG_FORMAT_LINEAR_Y;  // 16-bit grey, as the camera's Mono16
-  if (png_image_write_to_file(&image, file.c_str(), 0, pixels.data(), 0, nullptr) == 0)
-    throw ClientError(kExitFailure, "IO", "cannot write " + file + ": " + image.message, "check the folder exists and is writable");
+  try {
+    writePngGray16(file, width, height, pixels);  // 16-bit grey, as the camera's Mono16
+  } catch (const std::exception& e) {
+    throw ClientError(kExitFailure, "IO", e.what(), "check the folder exists and is writable");
+  }
 }
 
 void writePgm(const std::string& file, int width, int height, const std::vector<std::uint16_t>& pixels) {

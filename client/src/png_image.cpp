@@ -1,6 +1,8 @@
 // png_image.cpp — the report's raster helpers: RGB image, PNG writer, colour maps.
 #include "png_image.hpp"
 
+#include "brrdf/client/image_files.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -48,19 +50,7 @@ void RgbImage::strokeRect(int x, int y, int w, int h, Rgb c) {
 }
 
 void writePng(const std::filesystem::path& file, const RgbImage& image) {
-  if (image.width <= 0 || image.height <= 0 ||
-      image.pixels.size() != static_cast<std::size_t>(image.width) * static_cast<std::size_t>(image.height) * 3)
-    throw std::runtime_error("cannot write " + file.string() + ": the image is empty or inconsistent");
-  png_image png{};
-  png.version = PNG_IMAGE_VERSION;
-  png.width = static_cast<png_uint_32>(image.width);
-  png.height = static_cast<png_uint_32>(image.height);
-  png.format = PNG_FORMAT_RGB;
-  if (!png_image_write_to_file(&png, file.c_str(), 0, image.pixels.data(), 0, nullptr)) {
-    const std::string message = png.message;
-    png_image_free(&png);
-    throw std::runtime_error("cannot write " + file.string() + ": " + message);
-  }
+  writePngRgb8(file, image.width, image.height, image.pixels);
 }
 
 namespace {
@@ -124,3 +114,36 @@ std::vector<double> distinct(std::vector<double> v) {
 }
 
 }  // namespace brrdf::client::detail
+
+namespace brrdf::client {
+namespace {
+
+template <class Pixel>
+void writeWith(const std::filesystem::path& file, int width, int height, const std::vector<Pixel>& pixels, int channels,
+               png_uint_32 format) {
+  if (width <= 0 || height <= 0 ||
+      pixels.size() != static_cast<std::size_t>(width) * static_cast<std::size_t>(height) * static_cast<std::size_t>(channels))
+    throw std::runtime_error("cannot write " + file.string() + ": the image is empty or inconsistent");
+  png_image png{};
+  png.version = PNG_IMAGE_VERSION;
+  png.width = static_cast<png_uint_32>(width);
+  png.height = static_cast<png_uint_32>(height);
+  png.format = format;
+  if (!png_image_write_to_file(&png, file.c_str(), 0, pixels.data(), 0, nullptr)) {
+    const std::string message = png.message;
+    png_image_free(&png);
+    throw std::runtime_error("cannot write " + file.string() + ": " + message);
+  }
+}
+
+}  // namespace
+
+void writePngRgb8(const std::filesystem::path& file, int width, int height, const std::vector<std::uint8_t>& rgb) {
+  writeWith(file, width, height, rgb, 3, PNG_FORMAT_RGB);
+}
+
+void writePngGray16(const std::filesystem::path& file, int width, int height, const std::vector<std::uint16_t>& grey) {
+  writeWith(file, width, height, grey, 1, PNG_FORMAT_LINEAR_Y);
+}
+
+}  // namespace brrdf::client

@@ -18,7 +18,7 @@
 #include <string>
 #include <vector>
 
-#include <png.h>
+#include "brrdf/client/image_files.hpp"
 
 #include "brrdf/core/colour.hpp"
 #include "brrdf/core/geometry.hpp"
@@ -95,13 +95,7 @@ struct DemoCamera {
 };
 
 void writePng(const fs::path& path, int width, int height, const std::vector<std::uint8_t>& rgb) {
-  png_image image{};
-  image.version = PNG_IMAGE_VERSION;
-  image.width = static_cast<png_uint_32>(width);
-  image.height = static_cast<png_uint_32>(height);
-  image.format = PNG_FORMAT_RGB;
-  if (!png_image_write_to_file(&image, path.c_str(), 0, rgb.data(), 0, nullptr))
-    throw std::runtime_error("cannot write " + path.string() + ": " + image.message);
+  brrdf::client::writePngRgb8(path, width, height, rgb);
 }
 
 // A perceptual false-colour map (dark blue → yellow) for one scalar in [0, 1].
