@@ -153,6 +153,9 @@ int main(int argc, char** argv) {
   render->add_option("--export-merl", so.exportMerl, "write the table's diagonal as a MERL binary BRDF (linear sRGB under D65)");
   render->add_option("--merl-band", so.merlBand, "with --export-merl: this emission band (index) in all three channels instead");
   render->add_option("--size", ro.sizePx, "image size (px)")->capture_default_str();
+  bool measuredOnly = false;
+  render->add_flag("--measured-only", measuredOnly,
+                   "a session's bins the diffusion fill made hold no data: the angles only the fill reached are marked");
   render->add_option("--exr", ro.exr, "also write the linear rendering as OpenEXR (X, Y, Z, R, G, B, coverage)");
   render->add_option("--beta", ro.betaDeg, "light–sphere–camera angle (deg; 0: the session's middle angle)");
   render->add_option("--illuminant", illuminant, "d65, a or e")->check(CLI::IsMember({"d65", "a", "e"}))->capture_default_str();
@@ -191,6 +194,7 @@ int main(int argc, char** argv) {
   o.bar = !json && !noProgress && isatty(STDERR_FILENO) == 1;
   try {
     if (render->parsed()) {
+      ro.includeFilled = so.includeFilled = !measuredOnly;
       so.choose = choose || !so.scenes.empty() || !so.sheetPrefix.empty() || !so.writeChosen.empty() ||
                   (so.exportTable.empty() && so.exportMerl.empty());
       if (choose || !so.scenes.empty() || !so.sheetPrefix.empty() || !so.material.empty() || !so.exportTable.empty() || !so.exportMerl.empty() ||

@@ -788,7 +788,7 @@ int renderScenesCommand(const Output& o, const std::string& sessionFile, const S
   std::string title;
   try {
     if (options.material.empty()) {
-      SessionTable st = sessionTable(sessionFile);
+      SessionTable st = sessionTable(sessionFile, options.includeFilled);
       pairs = std::move(st.pairs);
       table = std::move(st.table);
     } else {

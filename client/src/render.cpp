@@ -43,7 +43,7 @@ RenderResult renderSphere(const std::filesystem::path& sessionFile, const std::f
   if (!std::isfinite(options.betaDeg) || std::abs(options.betaDeg) >= 180.0)
     throw std::runtime_error("render angle β = " + std::to_string(options.betaDeg) +
                              "°: must lie strictly between −180° and 180°");
-  const SessionTable st = sessionTable(sessionFile);
+  const SessionTable st = sessionTable(sessionFile, options.includeFilled);
   double betaDeg = options.betaDeg;
   if (betaDeg == 0.0) {
     const std::vector<double> angles = detail::distinct(st.anglesDeg);

@@ -277,7 +277,7 @@ std::optional<WavelengthGrid> gridThrough(std::vector<double> nm) {
 
 }  // namespace
 
-SessionTable sessionTable(const std::filesystem::path& file) {
+SessionTable sessionTable(const std::filesystem::path& file, bool includeFilled) {
   try {
     store::SessionReader reader = store::SessionReader::open(file);
     const store::SessionMetadata& m = reader.summary().metadata;
@@ -299,7 +299,7 @@ SessionTable sessionTable(const std::filesystem::path& file) {
         throw std::runtime_error("/table slab of pair " + std::to_string(p) + " has " + std::to_string(slab.mean.size()) + " bins, expected " +
                                  std::to_string(bins));
       for (std::size_t b = 0; b < bins; ++b) {
-        const bool has = slab.state[b] != 0 && std::isfinite(slab.mean[b]);
+        const bool has = slab.state[b] != 0 && (includeFilled || slab.state[b] != 2) && std::isfinite(slab.mean[b]);
         if (!has) slab.mean[b] = 0.0f;
         t.hasData[b] |= has ? 1 : 0;
         entries += has ? 1 : 0;

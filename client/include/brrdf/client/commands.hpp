@@ -85,6 +85,7 @@ struct SceneRenderOptions {
   std::string exportMerl;      ///< the diagonal as a MERL binary BRDF
   int merlBand = -1;           ///< its emission band (index), −1: linear sRGB under D65
   std::string writeChosen;     ///< the smallest representation every scene accepts, as a representation file
+  bool includeFilled = true;   ///< a session's diffusion-filled bins count as data
 };
 int renderScenesCommand(const Output& o, const std::string& sessionFile, const SceneRenderOptions& options);
 int reportCommand(const Output& o, const std::string& sessionFile, const std::string& folder, const ReportOptions& options);

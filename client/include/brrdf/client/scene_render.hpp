@@ -49,9 +49,11 @@ struct SessionTable {
   TableData table;
   std::vector<double> anglesDeg;
 };
+/// With `includeFilled` false, bins the diffusion fill made (state 2) hold no data either: the
+/// renderings then mark the angles no measurement or reconstruction reached.
 /// Throws std::runtime_error naming the file when it is not a session file, has no data yet, or
 /// its wavelengths lie on no uniform grid.
-[[nodiscard]] SessionTable sessionTable(const std::filesystem::path& file);
+[[nodiscard]] SessionTable sessionTable(const std::filesystem::path& file, bool includeFilled = true);
 
 /// A rendered sphere as an 8-bit sRGB PNG: linear sRGB × `exposure`, clipped; pixels whose
 /// lookups found no data near (coverage < ½) drawn as a magenta checker; off the sphere black.
