@@ -210,7 +210,7 @@ XyzTable::Lookup XyzTable::at(const HalfDiff& angles) const {
       index = index * static_cast<std::size_t>(n) + static_cast<std::size_t>(hi ? a[k].i1 : a[k].i0);
     }
     if (w <= 0.0 || !hasData_[index]) continue;
-    sum += w * Eigen::Vector3d(xyz_[3 * index], xyz_[3 * index + 1], xyz_[3 * index + 2]);
+    sum += w * Eigen::Vector3f(xyz_[3 * index], xyz_[3 * index + 1], xyz_[3 * index + 2]).cast<double>();
     weight += w;
   }
   Lookup out;
@@ -296,7 +296,7 @@ SphereImage renderSphere(std::span<const XyzTable> tables, std::span<const Direc
           const XyzTable::Lookup hit = tables[l.illuminant].at(toHalfDiffWorldUnchecked(normal, l.towardsLight, wo));
           const double w = cosI * l.scale;
           xyz += w * hit.xyz.cast<double>();
-          covered += w * double{hit.coverage};
+          covered += w * static_cast<double>(hit.coverage);
           lit += w;
         }
         img.xyz[i] = xyz.cast<float>();

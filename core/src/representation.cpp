@@ -32,7 +32,7 @@ void checkTable(const PairSet& pairs, const TableData& t) {
 double value(const TableData& t, std::size_t pair, std::size_t bin) {
   if (t.means[pair].empty()) return 0.0;
   const float f = t.means[pair][bin];
-  return std::isfinite(f) ? double{f} : 0.0;
+  return std::isfinite(f) ? static_cast<double>(f) : 0.0;
 }
 
 /// The bins with data (rows) × pairs (columns).
@@ -237,7 +237,7 @@ Representation rgbRepresentation(const PairSet& pairs, const TableData& table, c
   for (std::size_t o = 0; o < em.size(); ++o) {
     const auto c = static_cast<std::size_t>(rgbChannelOf(em.at(o)));
     const double share = s[static_cast<Eigen::Index>(excitationIndex(pairs, em.at(o)))] / weight[c];
-    for (std::size_t b = 0; b < bins; ++b) r.channels[c][b] += static_cast<float>(share * double{folded[o][b]});
+    for (std::size_t b = 0; b < bins; ++b) r.channels[c][b] += static_cast<float>(share * static_cast<double>(folded[o][b]));
   }
   r.bytes = 3 * bins * sizeof(float);
   return r;
@@ -281,7 +281,7 @@ double displayExposure(const SphereImage& image) {
   if (y.empty()) return 1.0;
   const auto k = static_cast<std::size_t>(0.99 * static_cast<double>(y.size() - 1));
   std::nth_element(y.begin(), y.begin() + static_cast<std::ptrdiff_t>(k), y.end());
-  return y[k] > 0 ? 1.0 / double{y[k]} : 1.0;
+  return y[k] > 0 ? 1.0 / static_cast<double>(y[k]) : 1.0;
 }
 
 ImageDifference deltaE00(const SphereImage& reference, const SphereImage& test) {
