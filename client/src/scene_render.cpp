@@ -409,16 +409,15 @@ SheetResult writeComparisonSheet(const PairSet& pairs, const TableData& table, c
     result.sceneNames.push_back(scene.name);
     result.choices.push_back(choice);
     const double exposure = displayExposure(images.front());
-    const auto imageOf = [&](const std::string& name) -> std::pair<const SphereImage*, const RepresentationScore*> {
-      if (name == "bispectral") return {&images.front(), nullptr};
+    const auto imageOf = [&](const std::string& name) -> const SphereImage* {
       for (std::size_t k = 0; k < candidates.size(); ++k)
-        if (choice.scores[k].name == name) return {&images[1 + k], &choice.scores[k]};
-      return {&images.front(), nullptr};
+        if (choice.scores[k].name == name) return &images[1 + k];
+      return &images.front();  // the bispectral table itself
     };
     std::vector<std::string> names = shown;
     names.push_back(choice.chosen < candidates.size() ? choice.scores[choice.chosen].name : "bispectral");
     for (int c = 0; c < columns; ++c) {
-      const auto [img, score] = imageOf(names[static_cast<std::size_t>(c)]);
+      const SphereImage* img = imageOf(names[static_cast<std::size_t>(c)]);
       const ImageDifference d = deltaE00(images.front(), *img);
       drawSphere(sheet, c * tile, static_cast<int>(row) * 2 * tile, *img, exposure);
       for (int y = 0; y < tile; ++y)
