@@ -10,31 +10,17 @@ every pair in its (λi, λo) cell; unmeasurable cells (λo < λi) are NaN; and i
 bin-centre value is from the truth at the exact directions (the table's binning error).
 """
 import json
-import re
 import sys
 
 import numpy as np
 
+from docs_recipe import recipe
+
 MARKER = "<!-- recipe: matrix_at (tested by tests/client/check_numpy_recipe.py) -->"
 
 
-def recipe(docs_path):
-    text = open(docs_path, encoding="utf-8").read()
-    at = text.find(MARKER)
-    if at < 0:
-        sys.exit(f"FAIL: {docs_path} has no {MARKER}")
-    block = re.search(r"```python\n(.*?)```", text[at:], re.S)
-    code = block.group(1)
-    lines = [l for l in code.splitlines() if l.strip()]
-    if len(lines) > 10:
-        sys.exit(f"FAIL: the recipe has {len(lines)} lines, more than 10")
-    scope = {}
-    exec(code, scope)
-    return scope["matrix_at"], len(lines)
-
-
 def main(docs_path, session, truth_path):
-    matrix_at, n_lines = recipe(docs_path)
+    matrix_at, n_lines = recipe(docs_path, MARKER, "matrix_at")
     truth = json.load(open(truth_path))
     failures = 0
     for c in truth["cases"]:

@@ -5,30 +5,17 @@ materials' ground truth, and checks them against physics the materials state.
 Usage: check_table_export.py DOCS.md BRRDFCTL WORKDIR
 Spectralon: 170 pairs in the table's order, diagonal = rho/pi with rho in 0.95..1 where has_data,
 off-diagonal exactly 0 (a non-fluorescent white, crosstalk-free truth); fluorescent-orange: its
-450 -> 560 nm reradiation is above 0 somewhere.
+440 -> 560 nm reradiation is above 0 somewhere.
 """
 import os
-import re
 import subprocess
 import sys
 
 import numpy as np
 
+from docs_recipe import recipe
+
 MARKER = "<!-- recipe: load_brrdf_table (tested by tests/client/check_table_export.py) -->"
-
-
-def loader(docs_path):
-    text = open(docs_path, encoding="utf-8").read()
-    at = text.find(MARKER)
-    if at < 0:
-        sys.exit(f"FAIL: {docs_path} has no {MARKER}")
-    code = re.search(r"```python\n(.*?)```", text[at:], re.S).group(1)
-    lines = [l for l in code.splitlines() if l.strip()]
-    if len(lines) > 10:
-        sys.exit(f"FAIL: the loader has {len(lines)} lines, more than 10")
-    scope = {}
-    exec(code, scope)
-    return scope["load_brrdf_table"], len(lines)
 
 
 def export(brrdfctl, material, path):
@@ -37,7 +24,7 @@ def export(brrdfctl, material, path):
 
 
 def main(docs, brrdfctl, work):
-    load, n_lines = loader(docs)
+    load, n_lines = recipe(docs, MARKER, "load_brrdf_table")
     os.makedirs(work, exist_ok=True)
     white, orange = os.path.join(work, "spectralon.brrdf"), os.path.join(work, "orange.brrdf")
     export(brrdfctl, "spectralon", white)
