@@ -16,14 +16,6 @@
 namespace brrdf {
 namespace {
 
-std::string num(double v) {
-  std::string s = std::to_string(v);
-  if (s.find('.') != std::string::npos) {
-    s.erase(s.find_last_not_of('0') + 1);
-    if (!s.empty() && s.back() == '.') s.pop_back();
-  }
-  return s;
-}
 
 SampledSpectrum fromTable(double firstNm, double lastNm, const double* values, std::size_t n) {
   const WavelengthGrid grid(firstNm, lastNm, 1.0);
@@ -32,7 +24,7 @@ SampledSpectrum fromTable(double firstNm, double lastNm, const double* values, s
 
 void requireTemperature(double temperatureK) {
   if (!std::isfinite(temperatureK) || !(temperatureK > 0.0))
-    throw InvalidInput("planck: temperatureK must be finite and > 0 K, got " + num(temperatureK));
+    throw InvalidInput("planck: temperatureK must be finite and > 0 K, got " + formatNumber(temperatureK));
 }
 
 // ∫ a b c dλ over the common support: every factor is linear between the union of the knots,
@@ -60,8 +52,8 @@ double integrateTripleProduct(const SampledSpectrum& a, const SampledSpectrum& b
 
 void requireFinite(const Eigen::Vector3d& v, const char* what) {
   if (!v.allFinite())
-    throw InvalidInput(std::string(what) + " must be finite, got (" + num(v.x()) + ", " +
-                       num(v.y()) + ", " + num(v.z()) + ")");
+    throw InvalidInput(std::string(what) + " must be finite, got (" + formatNumber(v.x()) + ", " +
+                       formatNumber(v.y()) + ", " + formatNumber(v.z()) + ")");
 }
 
 double degToRad(double deg) { return deg * std::numbers::pi / 180.0; }
@@ -96,7 +88,7 @@ const SampledSpectrum& cieD65() {
 // ---------------------------------------------------------------------------------------------
 double planckSpectralRadiance(double wavelengthNm, double temperatureK) {
   if (!std::isfinite(wavelengthNm) || !(wavelengthNm > 0.0))
-    throw InvalidInput("planck: wavelengthNm must be finite and > 0 nm, got " + num(wavelengthNm));
+    throw InvalidInput("planck: wavelengthNm must be finite and > 0 nm, got " + formatNumber(wavelengthNm));
   requireTemperature(temperatureK);
   constexpr double h = kPlanckConstantJs, c = kSpeedOfLightMPerS, k = kBoltzmannConstantJPerK;
   const double lambdaM = wavelengthNm * 1e-9;
@@ -112,7 +104,7 @@ SampledSpectrum planckSpectrum(double temperatureK, const WavelengthGrid& grid) 
   requireTemperature(temperatureK);
   if (!(grid.firstNm() > 0.0))
     throw InvalidInput("planck: the grid must start above 0 nm, got first " +
-                       num(grid.firstNm()) + " nm");
+                       formatNumber(grid.firstNm()) + " nm");
   std::vector<double> values(grid.size());
   for (std::size_t i = 0; i < grid.size(); ++i)
     values[i] = planckSpectralRadiance(grid.at(i), temperatureK);
@@ -132,8 +124,8 @@ Eigen::Vector3d reflectanceToXyz(const SampledSpectrum& reflectance,
   const CieObserver& cmf = cie1931Observer();
   const double norm = integrateProduct(illuminant, cmf.y, kCieMinNm, kCieMaxNm);
   if (!(norm > 0.0))
-    throw InvalidInput("reflectanceToXyz: illuminant has no luminance in " + num(kCieMinNm) +
-                       "–" + num(kCieMaxNm) + " nm (∫ I ȳ dλ = " + num(norm) +
+    throw InvalidInput("reflectanceToXyz: illuminant has no luminance in " + formatNumber(kCieMinNm) +
+                       "–" + formatNumber(kCieMaxNm) + " nm (∫ I ȳ dλ = " + formatNumber(norm) +
                        "), expected > 0");
   return Eigen::Vector3d(integrateTripleProduct(reflectance, illuminant, cmf.x),
                          integrateTripleProduct(reflectance, illuminant, cmf.y),
@@ -149,7 +141,7 @@ std::optional<Eigen::Vector2d> xyChromaticity(const Eigen::Vector3d& xyz) {
 
 Eigen::Vector3d xyToXyz(double x, double y, double luminanceY) {
   if (!std::isfinite(x) || !std::isfinite(y) || !(y > 0.0) || !std::isfinite(luminanceY))
-    throw InvalidInput("xyToXyz: chromaticity (" + num(x) + ", " + num(y) +
+    throw InvalidInput("xyToXyz: chromaticity (" + formatNumber(x) + ", " + formatNumber(y) +
                        ") and luminance must be finite with y > 0");
   return {x / y * luminanceY, luminanceY, (1.0 - x - y) / y * luminanceY};
 }
@@ -204,7 +196,7 @@ Eigen::Vector3d xyzToLab(const Eigen::Vector3d& xyz, const Eigen::Vector3d& whit
   requireFinite(xyz, "xyzToLab: xyz");
   if (!whiteXyz.allFinite() || !(whiteXyz.minCoeff() > 0.0))
     throw InvalidInput("xyzToLab: whiteXyz must be finite and > 0 in every component, got (" +
-                       num(whiteXyz.x()) + ", " + num(whiteXyz.y()) + ", " + num(whiteXyz.z()) +
+                       formatNumber(whiteXyz.x()) + ", " + formatNumber(whiteXyz.y()) + ", " + formatNumber(whiteXyz.z()) +
                        ")");
   const double fx = labF(xyz.x() / whiteXyz.x());
   const double fy = labF(xyz.y() / whiteXyz.y());
@@ -219,7 +211,7 @@ double ciede2000(const Eigen::Vector3d& lab1, const Eigen::Vector3d& lab2, doubl
   for (const auto& [name, k] : {std::pair{"kL", kL}, std::pair{"kC", kC}, std::pair{"kH", kH}})
     if (!std::isfinite(k) || !(k > 0.0))
       throw InvalidInput(std::string("ciede2000: ") + name + " must be finite and > 0, got " +
-                         num(k));
+                         formatNumber(k));
 
   const double L1 = lab1.x(), a1 = lab1.y(), b1 = lab1.z();
   const double L2 = lab2.x(), a2 = lab2.y(), b2 = lab2.z();

@@ -16,24 +16,18 @@ namespace {
 constexpr double kDegToRad = std::numbers::pi / 180.0;
 constexpr std::size_t kMinEdgePoints = 8;
 
-std::string num(double v) {
-  std::string s = std::to_string(v);
-  s.erase(s.find_last_not_of('0') + 1);
-  if (!s.empty() && s.back() == '.') s.pop_back();
-  return s;
-}
 
 void requireFinite(double v, const char* what) {
-  if (!std::isfinite(v)) throw InvalidInput(std::string(what) + " is not finite (" + num(v) + ")");
+  if (!std::isfinite(v)) throw InvalidInput(std::string(what) + " is not finite (" + formatNumber(v) + ")");
 }
 
 void validateCamera(const CameraIntrinsics& c, const char* fn) {
   const std::string p = std::string(fn) + ": camera.";
   if (!std::isfinite(c.focalPx) || !(c.focalPx > 0.0))
-    throw InvalidInput(p + "focalPx must be finite and > 0, got " + num(c.focalPx));
+    throw InvalidInput(p + "focalPx must be finite and > 0, got " + formatNumber(c.focalPx));
   if (!std::isfinite(c.principalXPx) || !std::isfinite(c.principalYPx))
-    throw InvalidInput(p + "principal point (" + num(c.principalXPx) + ", " +
-                       num(c.principalYPx) + ") is not finite");
+    throw InvalidInput(p + "principal point (" + formatNumber(c.principalXPx) + ", " +
+                       formatNumber(c.principalYPx) + ") is not finite");
   if (c.widthPx <= 0 || c.heightPx <= 0)
     throw InvalidInput(p + "image size " + std::to_string(c.widthPx) + " × " +
                        std::to_string(c.heightPx) + " px, expected both > 0");
@@ -234,24 +228,24 @@ void RigGeometry::validate() const {
   constexpr const char* fn = "rig geometry";
   const std::string p = std::string(fn) + ": ";
   if (!std::isfinite(sphereRadiusMm) || !(sphereRadiusMm > 0.0))
-    throw InvalidInput(p + "sphereRadiusMm must be finite and > 0, got " + num(sphereRadiusMm));
+    throw InvalidInput(p + "sphereRadiusMm must be finite and > 0, got " + formatNumber(sphereRadiusMm));
   if (!sphereCentreMm.allFinite())
     throw InvalidInput(p + "sphereCentreMm is not finite");
   if (!(sphereCentreMm.z() > sphereRadiusMm))
-    throw InvalidInput(p + "sphereCentreMm.z = " + num(sphereCentreMm.z()) +
-                       " mm, expected > sphereRadiusMm = " + num(sphereRadiusMm) +
+    throw InvalidInput(p + "sphereCentreMm.z = " + formatNumber(sphereCentreMm.z()) +
+                       " mm, expected > sphereRadiusMm = " + formatNumber(sphereRadiusMm) +
                        " mm (the whole sphere in front of the camera; a camera inside or "
                        "beside the sphere sees no outline)");
   validateCamera(camera, fn);
   if (!std::isfinite(lightDistanceMm) || !(lightDistanceMm > sphereRadiusMm))
-    throw InvalidInput(p + "lightDistanceMm = " + num(lightDistanceMm) +
-                       " mm, expected > sphereRadiusMm = " + num(sphereRadiusMm) +
+    throw InvalidInput(p + "lightDistanceMm = " + formatNumber(lightDistanceMm) +
+                       " mm, expected > sphereRadiusMm = " + formatNumber(sphereRadiusMm) +
                        " mm (the light must be outside the sphere)");
   if (!std::isfinite(lightElevationDeg) || !(std::abs(lightElevationDeg) < 90.0))
-    throw InvalidInput(p + "lightElevationDeg = " + num(lightElevationDeg) +
+    throw InvalidInput(p + "lightElevationDeg = " + formatNumber(lightElevationDeg) +
                        "°, expected within (−90°, 90°)");
   if (!std::isfinite(betaDeg) || !(std::abs(betaDeg) <= 180.0))
-    throw InvalidInput(p + "betaDeg = " + num(betaDeg) + "°, expected within [−180°, 180°]");
+    throw InvalidInput(p + "betaDeg = " + formatNumber(betaDeg) + "°, expected within [−180°, 180°]");
 }
 
 RigGeometry RigGeometry::defaultRig(double betaDeg) {
@@ -522,10 +516,10 @@ std::optional<Eigen::Vector3d> sphereCentreFromCircle(const ImageCircle& circle,
                                                       double sphereRadiusMm) {
   if (!std::isfinite(sphereRadiusMm) || !(sphereRadiusMm > 0.0))
     throw InvalidInput("sphereCentreFromCircle: sphereRadiusMm must be finite and > 0, got " +
-                       num(sphereRadiusMm));
+                       formatNumber(sphereRadiusMm));
   if (!std::isfinite(camera.focalPx) || !(camera.focalPx > 0.0))
     throw InvalidInput("sphereCentreFromCircle: camera.focalPx must be finite and > 0, got " +
-                       num(camera.focalPx));
+                       formatNumber(camera.focalPx));
   if (!std::isfinite(circle.centreXPx) || !std::isfinite(circle.centreYPx) ||
       !std::isfinite(circle.radiusPx) || !(circle.radiusPx > 0.0))
     return std::nullopt;
@@ -570,10 +564,10 @@ std::optional<Eigen::Vector3d> sphereCentreFromEdgePoints(
     double sphereRadiusMm) {
   if (!std::isfinite(sphereRadiusMm) || !(sphereRadiusMm > 0.0))
     throw InvalidInput("sphereCentreFromEdgePoints: sphereRadiusMm must be finite and > 0, got " +
-                       num(sphereRadiusMm));
+                       formatNumber(sphereRadiusMm));
   if (!std::isfinite(camera.focalPx) || !(camera.focalPx > 0.0))
     throw InvalidInput("sphereCentreFromEdgePoints: camera.focalPx must be finite and > 0, got " +
-                       num(camera.focalPx));
+                       formatNumber(camera.focalPx));
   if (edgePointsPx.size() < kMinEdgePoints) return std::nullopt;
   // Every outline ray r satisfies r·c = cos α (c the unit direction to the centre), i.e.
   // r·w = 1 with w = c / cos α: linear least squares, exact for any field angle.

@@ -15,12 +15,6 @@ namespace {
 constexpr double kPi = std::numbers::pi;
 constexpr double kSpectrumMinNm = 300.0, kSpectrumMaxNm = 830.0;
 
-std::string num(double v) {
-  std::string s = std::to_string(v);
-  while (s.size() > 1 && s.back() == '0') s.pop_back();
-  if (!s.empty() && s.back() == '.') s.pop_back();
-  return s;
-}
 
 /// A spectrum sampled at 1 nm over [loNm, hiNm] from a function, scaled so that its value at
 /// `referenceNm` is `reference`.
@@ -48,7 +42,7 @@ double gaussian(double nm, double peakNm, double fwhmNm) {
 
 SampledSpectrum blackbodyIlluminant(double kelvin) {
   if (!(kelvin >= 100.0 && kelvin <= 1e6))
-    throw InvalidInput("black body at " + num(kelvin) + " K: the temperature must lie in 100 K…10⁶ K");
+    throw InvalidInput("black body at " + formatNumber(kelvin) + " K: the temperature must lie in 100 K…10⁶ K");
   return sampled([kelvin](double nm) { return planckSpectralRadiance(nm, kelvin); }, 560.0, 100.0);
 }
 
@@ -68,7 +62,7 @@ SampledSpectrum cieIlluminantF11() {
 
 SampledSpectrum ledIlluminant(double peakNm, double fwhmNm) {
   if (!(peakNm >= 250.0 && peakNm <= 1000.0) || !(fwhmNm >= 1.0 && fwhmNm <= 200.0))
-    throw InvalidInput("LED of peak " + num(peakNm) + " nm, FWHM " + num(fwhmNm) +
+    throw InvalidInput("LED of peak " + formatNumber(peakNm) + " nm, FWHM " + formatNumber(fwhmNm) +
                        " nm: the peak must lie in 250…1000 nm and the FWHM in 1…200 nm");
   // Sampled out to 4 FWHM on either side (e⁻⁴⁴ of the peak there), wherever that lies.
   const double lo = std::floor(peakNm - 4.0 * fwhmNm), hi = std::ceil(peakNm + 4.0 * fwhmNm);
@@ -85,7 +79,7 @@ SampledSpectrum mixIlluminants(std::span<const std::pair<double, SampledSpectrum
   if (parts.empty()) throw InvalidInput("a mixture of illuminants needs at least one part");
   double lo = 1e9, hi = -1e9;
   for (const auto& [w, s] : parts) {
-    if (!(w >= 0.0) || !std::isfinite(w)) throw InvalidInput("a mixture weight of " + num(w) + ": weights must be finite and ≥ 0");
+    if (!(w >= 0.0) || !std::isfinite(w)) throw InvalidInput("a mixture weight of " + formatNumber(w) + ": weights must be finite and ≥ 0");
     if (s.empty()) throw InvalidInput("a mixture part is an empty spectrum");
     lo = std::min(lo, std::floor(s.minNm())), hi = std::max(hi, std::ceil(s.maxNm()));
   }

@@ -12,12 +12,7 @@ namespace {
 
 constexpr double kGridToleranceNm = 1e-6;
 
-std::string nm(double v) {
-  std::string s = std::to_string(v);
-  s.erase(s.find_last_not_of('0') + 1);
-  if (!s.empty() && s.back() == '.') s.pop_back();
-  return s + " nm";
-}
+std::string nm(double v) { return formatNumber(v) + " nm"; }
 
 }  // namespace
 

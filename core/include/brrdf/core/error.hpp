@@ -15,4 +15,15 @@ public:
   using std::invalid_argument::invalid_argument;
 };
 
+/// A value as an InvalidInput message names it: std::to_string without its trailing zeros
+/// ("0.25", "100", "-5").
+[[nodiscard]] inline std::string formatNumber(double v) {
+  std::string s = std::to_string(v);
+  if (s.find('.') != std::string::npos) {
+    s.erase(s.find_last_not_of('0') + 1);
+    if (!s.empty() && s.back() == '.') s.pop_back();
+  }
+  return s;
+}
+
 }  // namespace brrdf
