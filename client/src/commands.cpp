@@ -72,11 +72,6 @@ std::string degList(const google::protobuf::RepeatedField<double>& v) {
   return out;
 }
 
-std::string fixed(double v, int digits) {
-  char buf[48];
-  std::snprintf(buf, sizeof buf, "%.*f", digits, v);
-  return buf;
-}
 
 // ---- the lease ----------------------------------------------------------------------------------
 
@@ -113,9 +108,9 @@ std::string describeStatus(const v1::RigStatus& s, const std::string& server) {
   for (const v1::DeviceStatus& d : s.devices())
     rows.push_back({d.name(), d.connected() ? "yes" : "NO", d.identity(), d.error()});
   std::string out = "brrdfd at " + server + ", rig time " + formatDuration(s.now().seconds()) + "\n" + formatTable(rows);
-  out += "turntable  β = " + fixed(s.turntable_deg(), 2) + "°" + (s.turntable_homed() ? ", homed" : ", NOT homed") +
+  out += "turntable  β = " + formatFixed(s.turntable_deg(), 2) + "°" + (s.turntable_homed() ? ", homed" : ", NOT homed") +
          (s.turntable_moving() ? ", moving" : "") + "\n";
-  out += "filters    illumination " + fixed(s.illumination_nm(), 1) + " nm, detection " + fixed(s.detection_nm(), 1) + " nm\n";
+  out += "filters    illumination " + formatFixed(s.illumination_nm(), 1) + " nm, detection " + formatFixed(s.detection_nm(), 1) + " nm\n";
   out += "LED wheel  slot " + std::to_string(s.led_wheel_slot()) + "\n";
   out += "lock       " + (s.lock().client_name().empty() ? std::string("free")
                                                          : "held by \"" + s.lock().client_name() + "\", " +
@@ -127,9 +122,9 @@ std::string describeStatus(const v1::RigStatus& s, const std::string& server) {
 std::string statusOneLine(const v1::RigStatus& s) {
   int connected = 0;
   for (const v1::DeviceStatus& d : s.devices()) connected += d.connected() ? 1 : 0;
-  return "rig " + formatDuration(s.now().seconds()) + "  β " + fixed(s.turntable_deg(), 2) + "°" +
-         (s.turntable_moving() ? " (moving)" : "") + "  λi " + fixed(s.illumination_nm(), 1) + "  λo " +
-         fixed(s.detection_nm(), 1) + "  slot " + std::to_string(s.led_wheel_slot()) + "  devices " +
+  return "rig " + formatDuration(s.now().seconds()) + "  β " + formatFixed(s.turntable_deg(), 2) + "°" +
+         (s.turntable_moving() ? " (moving)" : "") + "  λi " + formatFixed(s.illumination_nm(), 1) + "  λo " +
+         formatFixed(s.detection_nm(), 1) + "  slot " + std::to_string(s.led_wheel_slot()) + "  devices " +
          std::to_string(connected) + "/" + std::to_string(s.devices_size()) + "  lock " +
          (s.lock().client_name().empty() ? std::string("free") : s.lock().client_name()) + "  session " +
          (s.running_session_id().empty() ? std::string("-") : s.running_session_id());
@@ -459,7 +454,7 @@ int snapCommand(Connection& c, const Output& o, double exposureUs, bool dark, co
                 .number("mean_dn", mean).integer("min_dn", lo).integer("max_dn", hi).text("file", file).str());
   else
     o.print(std::to_string(width) + "×" + std::to_string(height) + " frame, " + formatDuration(exposure * 1e-6) + (dark ? " dark" : "") +
-            ": mean " + fixed(mean, 1) + " DN, min " + std::to_string(lo) + ", max " + std::to_string(hi) +
+            ": mean " + formatFixed(mean, 1) + " DN, min " + std::to_string(lo) + ", max " + std::to_string(hi) +
             (file.empty() ? "" : "; saved as " + file));
   return kExitOk;
 }
@@ -817,13 +812,14 @@ int renderScenesCommand(const Output& o, const std::string& sessionFile, const S
   for (RenderScene& s : scenes) s.sizePx = options.sizePx;  // one sheet, one tile size
   const DeltaETolerance tolerance{options.meanDeltaE, options.p99DeltaE};
   std::vector<RepresentationChoice> choices;
+  std::vector<Representation> candidates;
   SheetResult sheet;
   try {
+    candidates = candidateRepresentations(pairs, table, cieD65());
     if (!options.sheetPrefix.empty()) {
-      sheet = writeComparisonSheet(pairs, table, title, scenes, options.sheetPrefix, tolerance);
+      sheet = writeComparisonSheet(pairs, table, candidates, title, scenes, options.sheetPrefix, tolerance);
       choices = sheet.choices;
     } else {
-      const std::vector<Representation> candidates = candidateRepresentations(pairs, table, cieD65());
       for (const RenderScene& s : scenes) choices.push_back(chooseRepresentation(pairs, table, candidates, s, tolerance, nullptr, threadedRows()));
     }
   } catch (const std::exception& e) {
@@ -833,7 +829,6 @@ int renderScenesCommand(const Output& o, const std::string& sessionFile, const S
   std::string chosenFile;
   if (!options.writeChosen.empty()) {
     try {
-      const std::vector<Representation> candidates = candidateRepresentations(pairs, table, cieD65());
       std::size_t best = candidates.size() - 1;  // the bispectral table
       for (std::size_t k = 0; k < candidates.size(); ++k) {
         const bool everywhere = std::all_of(choices.begin(), choices.end(), [&](const RepresentationChoice& c) { return c.scores[k].withinTolerance; });
@@ -858,8 +853,8 @@ int renderScenesCommand(const Output& o, const std::string& sessionFile, const S
                                  .raw("scores", scores).str();
     const RepresentationScore* chosen = c.chosen < c.scores.size() ? &c.scores[c.chosen] : nullptr;
     text += scenes[i].name + ": " + c.chosenName +
-            (chosen ? " (" + std::to_string(chosen->bytes) + " bytes, mean ΔE00 " + fixed(chosen->meanDeltaE, 3) + ", 99th percentile " +
-                          fixed(chosen->p99DeltaE, 3) + ")"
+            (chosen ? " (" + std::to_string(chosen->bytes) + " bytes, mean ΔE00 " + formatFixed(chosen->meanDeltaE, 3) + ", 99th percentile " +
+                          formatFixed(chosen->p99DeltaE, 3) + ")"
                     : std::string()) +
             "; among RGB, RGB×RGB, spectral, bispectral: " + papersChoice(c) + "\n";
   }
@@ -890,13 +885,13 @@ int reportCommand(const Output& o, const std::string& sessionFile, const std::st
   std::string text = (r.calibration.rfind("uncalibrated", 0) == 0 ? "UNCALIBRATED — " : "") + r.calibration + "\nreport: " + r.index.string() + " (" + std::to_string(r.images.size()) + " images)\nrig time " +
                      formatDuration(r.rigTimeS) + " vs " + formatDuration(r.fullPlanRigTimeS) + " for the FULL plan" +
                      (r.fullPlanExtrapolated ? " (extrapolated)" : "") +
-                     (r.fullPlanRigTimeS > 0 ? " = " + fixed(r.rigTimeS / r.fullPlanRigTimeS, 2) + "×" : "");
+                     (r.fullPlanRigTimeS > 0 ? " = " + formatFixed(r.rigTimeS / r.fullPlanRigTimeS, 2) + "×" : "");
   const auto accuracyLine = [](const AccuracyFigures& a) {
     return "\naccuracy vs " + a.material + (a.scaleFitted ? " (fitted per-pair scale)" : " (no scale, sr^-1)") +
-           ": PSNR measured " + fixed(a.psnrMeasuredDb, 1) + " dB, reconstructed " +
-           (std::isfinite(a.psnrReconstructedDb) ? fixed(a.psnrReconstructedDb, 1) + " dB" : std::string("-")) +
-           "; relative RMSE " + fixed(a.relativeRmseMeasured, 4) + " / " +
-           (std::isfinite(a.relativeRmseReconstructed) ? fixed(a.relativeRmseReconstructed, 4) : std::string("-"));
+           ": PSNR measured " + formatFixed(a.psnrMeasuredDb, 1) + " dB, reconstructed " +
+           (std::isfinite(a.psnrReconstructedDb) ? formatFixed(a.psnrReconstructedDb, 1) + " dB" : std::string("-")) +
+           "; relative RMSE " + formatFixed(a.relativeRmseMeasured, 4) + " / " +
+           (std::isfinite(a.relativeRmseReconstructed) ? formatFixed(a.relativeRmseReconstructed, 4) : std::string("-"));
   };
   if (r.accuracy) text += accuracyLine(*r.accuracy);
   if (r.accuracyFittedScale) text += accuracyLine(*r.accuracyFittedScale);

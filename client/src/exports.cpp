@@ -15,6 +15,7 @@
 #include <vector>
 
 #include "brrdf/client/output.hpp"
+#include "brrdf/client/scene_render.hpp"
 #include "brrdf/core/colour.hpp"
 #include "brrdf/core/render.hpp"
 
@@ -33,18 +34,49 @@ std::string field(const std::string& json, const std::string& key, const std::fi
   return json.substr(at + tag.size());
 }
 
+/// The pairs as the headers list them: [[λi, λo], …].
+std::string pairListJson(const PairSet& pairs) {
+  std::string list = "[";
+  for (std::size_t p = 0; p < pairs.size(); ++p)
+    list += (p ? "," : "") + std::string("[") + jsonNumber(pairs[p].excitationNm) + "," + jsonNumber(pairs[p].emissionNm) + "]";
+  return list + "]";
+}
+
+/// A header's pairs as the pair set of their grids; refused unless they are every pair of those
+/// grids in the set's order (what the writers write).
+PairSet pairsOfHeader(const std::string& header, const std::filesystem::path& file) {
+  std::vector<double> ex, em;
+  std::istringstream list(field(header, "pairs", file));
+  char c = 0;
+  list >> c;  // '['
+  while (list >> c && c == '[') {
+    double a = 0, b = 0;
+    char comma = 0, close = 0;
+    list >> a >> comma >> b >> close;
+    ex.push_back(a), em.push_back(b);
+    list >> c;  // ',' or ']'
+    if (c == ']') break;
+  }
+  if (ex.empty()) throw std::runtime_error(file.string() + ": the header lists no pairs");
+  const std::optional<WavelengthGrid> exGrid = uniformGridThrough(ex), emGrid = uniformGridThrough(em);
+  if (!exGrid || !emGrid) throw std::runtime_error(file.string() + ": the pairs lie on no uniform grid");
+  PairSet pairs(*exGrid, *emGrid);
+  if (pairs.size() != ex.size()) throw std::runtime_error(file.string() + ": the pairs are not every pair of their grids");
+  for (std::size_t p = 0; p < ex.size(); ++p) {
+    const std::optional<std::size_t> at = pairs.indexOf(ex[p], em[p]);
+    if (!at || *at != p) throw std::runtime_error(file.string() + ": the pairs are not in the pair set's order");
+  }
+  return pairs;
+}
+
 }  // namespace
 
 void writeTableExport(const std::filesystem::path& file, const PairSet& pairs, const TableData& table, const std::string& description) {
   const std::size_t bins = AngularBinning(table.resolution).binCount();
-  std::string pairList = "[";
-  for (std::size_t p = 0; p < pairs.size(); ++p)
-    pairList += (p ? "," : "") + std::string("[") + jsonNumber(pairs[p].excitationNm) + "," + jsonNumber(pairs[p].emissionNm) + "]";
-  pairList += "]";
   const std::string header =
       JsonObject()
           .integer("resolution", table.resolution)
-          .raw("pairs", pairList)
+          .raw("pairs", pairListJson(pairs))
           .text("layout", "f: float32 [pair][theta_h][theta_d][phi_d], then has_data: uint8 [theta_h][theta_d][phi_d]")
           .text("binning", "theta_h = (i+0.5)^2/N * 90 deg (square-root axis), theta_d = (j+0.5)/N * 90 deg, phi_d = (k+0.5)/N * 180 deg (folded, mirror)")
           .text("units", "diagonal sr^-1, off-diagonal sr^-1 per band (relative to an ideal white); 0 where has_data is 0")
@@ -73,37 +105,13 @@ TableExport readTableExport(const std::filesystem::path& file) {
   TableExport e;
   e.table.resolution = std::stoi(field(header, "resolution", file));
   if (e.table.resolution < 2 || e.table.resolution > 256) throw std::runtime_error(file.string() + ": resolution out of range");
-  // pairs: [[λi,λo],…]
-  std::vector<double> ex, em;
-  std::istringstream list(field(header, "pairs", file));
-  char c = 0;
-  list >> c;  // '['
-  while (list >> c && c == '[') {
-    double a = 0, b = 0;
-    char comma = 0, close = 0;
-    list >> a >> comma >> b >> close;
-    ex.push_back(a), em.push_back(b);
-    list >> c;  // ',' or ']'
-    if (c == ']') break;
-  }
-  if (ex.empty()) throw std::runtime_error(file.string() + ": the header lists no pairs");
-  const auto grid = [&](std::vector<double> v) {
-    std::sort(v.begin(), v.end());
-    v.erase(std::unique(v.begin(), v.end()), v.end());
-    return v.size() == 1 ? WavelengthGrid(v[0], v[0], 20.0) : WavelengthGrid(v.front(), v.back(), v[1] - v[0]);
-  };
-  e.pairs = PairSet(grid(ex), grid(em));
-  if (e.pairs.size() != ex.size()) throw std::runtime_error(file.string() + ": the pairs are not every pair of their grids");
+  e.pairs = pairsOfHeader(header, file);
   const std::size_t bins = AngularBinning(e.table.resolution).binCount();
   e.table.means.assign(e.pairs.size(), std::vector<float>(bins));
-  for (std::size_t p = 0; p < ex.size(); ++p) {
-    const std::optional<std::size_t> at = e.pairs.indexOf(ex[p], em[p]);
-    if (!at || *at != p) throw std::runtime_error(file.string() + ": the pairs are not in the pair set's order");
-    in.read(reinterpret_cast<char*>(e.table.means[p].data()), static_cast<std::streamsize>(bins * sizeof(float)));
-  }
+  for (std::vector<float>& m : e.table.means) in.read(reinterpret_cast<char*>(m.data()), static_cast<std::streamsize>(bins * sizeof(float)));
   e.table.hasData.resize(bins);
   in.read(reinterpret_cast<char*>(e.table.hasData.data()), static_cast<std::streamsize>(bins));
-  if (!in) throw std::runtime_error(file.string() + " is truncated: the header promises " + std::to_string(ex.size()) + " × " +
+  if (!in) throw std::runtime_error(file.string() + " is truncated: the header promises " + std::to_string(e.pairs.size()) + " × " +
                                     std::to_string(bins) + " values");
   const std::size_t d = header.find("\"description\":\"");
   if (d != std::string::npos) e.description = header.substr(d + 15, header.find('"', d + 15) - d - 15);
@@ -151,17 +159,13 @@ void writeRepresentation(const std::filesystem::path& file, const PairSet& pairs
     default:
       arrays = "[{\"name\":\"f\",\"shape\":[" + k + "," + cube + "]}]";
   }
-  std::string pairList = "[";
-  for (std::size_t i = 0; i < pairs.size(); ++i)
-    pairList += (i ? "," : "") + std::string("[") + jsonNumber(pairs[i].excitationNm) + "," + jsonNumber(pairs[i].emissionNm) + "]";
-  pairList += "]";
   const bool folded = r.kind == RepresentationKind::kSpectral || r.kind == RepresentationKind::kRgb || r.kind == RepresentationKind::kRgbXRgb;
   const std::string header = JsonObject()
                                  .text("representation", r.name())
                                  .text("kind", kindName(r.kind))
                                  .integer("terms", static_cast<std::int64_t>(r.terms))
                                  .integer("resolution", table.resolution)
-                                 .raw("pairs", pairList)
+                                 .raw("pairs", pairListJson(pairs))
                                  .text("folded_under", folded ? "D65" : "")
                                  .text("channels", "RGB: B < 490 nm <= G < 580 nm <= R (band centres); spectral: the emission bands")
                                  .raw("arrays", arrays)
@@ -206,26 +210,7 @@ Representation readRepresentation(const std::filesystem::path& file, PairSet& pa
   r.terms = static_cast<std::size_t>(std::stoul(field(header, "terms", file)));
   shape.resolution = std::stoi(field(header, "resolution", file));
   if (shape.resolution < 2 || shape.resolution > 256) throw std::runtime_error(file.string() + ": resolution out of range");
-  // The pair set: written as every pair of its grids, in order (as the table export).
-  std::vector<double> ex, em;
-  std::istringstream list(field(header, "pairs", file));
-  char c = 0;
-  list >> c;
-  while (list >> c && c == '[') {
-    double a = 0, b = 0;
-    char comma = 0, close = 0;
-    list >> a >> comma >> b >> close;
-    ex.push_back(a), em.push_back(b);
-    list >> c;
-    if (c == ']') break;
-  }
-  const auto grid = [](std::vector<double> v) {
-    std::sort(v.begin(), v.end());
-    v.erase(std::unique(v.begin(), v.end()), v.end());
-    return v.size() == 1 ? WavelengthGrid(v[0], v[0], 20.0) : WavelengthGrid(v.front(), v.back(), v[1] - v[0]);
-  };
-  if (ex.empty()) throw std::runtime_error(file.string() + ": the header lists no pairs");
-  pairs = PairSet(grid(ex), grid(em));
+  pairs = pairsOfHeader(header, file);
   const std::size_t bins = AngularBinning(shape.resolution).binCount(), p = pairs.size(), n = r.terms;
   const auto readFloats = [&](std::size_t count) {
     std::vector<float> v(count);

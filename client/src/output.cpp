@@ -86,6 +86,12 @@ std::string formatDuration(double seconds) {
   return buf;
 }
 
+std::string formatFixed(double v, int digits) {
+  char buf[48];
+  std::snprintf(buf, sizeof buf, "%.*f", digits, v);
+  return buf;
+}
+
 std::string formatBytes(std::uint64_t bytes) {
   const double b = static_cast<double>(bytes);
   char buf[32];

@@ -21,16 +21,16 @@
 namespace brrdf::client {
 namespace {
 
-SampledSpectrum illuminantSpectrum(Illuminant illuminant) {
+const char* illuminantName(Illuminant illuminant) {
   switch (illuminant) {
     case Illuminant::kD65:
-      return cieD65();
+      return "d65";
     case Illuminant::kA:
-      return cieIlluminantA();
+      return "a";
     case Illuminant::kE:
       break;
   }
-  return SampledSpectrum({300.0, 830.0}, {1.0, 1.0});
+  return "e";
 }
 
 }  // namespace
@@ -50,7 +50,7 @@ RenderResult renderSphere(const std::filesystem::path& sessionFile, const std::f
     betaDeg = angles.empty() ? 40.0 : angles[angles.size() / 2];
   }
   const std::vector<XyzTable> tables{
-      XyzTable(pairWeights(st.pairs, illuminantSpectrum(options.illuminant)), st.table.means, st.table.hasData, st.table.resolution)};
+      XyzTable(pairWeights(st.pairs, illuminantByName(illuminantName(options.illuminant))), st.table.means, st.table.hasData, st.table.resolution)};
   const std::vector<DirectionalLight> light{rigLight(betaDeg)};
   const SphereImage image = brrdf::renderSphere(tables, light, options.sizePx, threadedRows());
   writeSpherePng(image, displayExposure(image), png);

@@ -2,6 +2,8 @@
 // representation choice and comparison sheets (scene_render.hpp).
 #include "brrdf/client/scene_render.hpp"
 
+#include "brrdf/client/output.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <fstream>
@@ -45,17 +47,10 @@ std::vector<std::string> split(const std::string& s, char c) {
   return out;
 }
 
-std::string fixedText(double v, int digits) {
-  std::ostringstream s;
-  s.setf(std::ios::fixed);
-  s.precision(digits);
-  s << v;
-  return s.str();
-}
 
 std::string bytesText(std::size_t b) {
-  if (b >= 1000000) return fixedText(static_cast<double>(b) / 1e6, 2) + " MB";
-  return fixedText(static_cast<double>(b) / 1e3, 1) + " kB";
+  if (b >= 1000000) return formatFixed(static_cast<double>(b) / 1e6, 2) + " MB";
+  return formatFixed(static_cast<double>(b) / 1e3, 1) + " kB";
 }
 
 }  // namespace
@@ -89,7 +84,7 @@ SampledSpectrum readSpectrumFile(const std::filesystem::path& file) {
     value.push_back(parseNumber(cells[1], where + " value"));
     if (value.back() < 0) throw std::runtime_error(where + ": a spectral power of " + cells[1] + " is negative");
     if (nm.size() > 1 && !(nm.back() > nm[nm.size() - 2]))
-      throw std::runtime_error(where + ": wavelengths must increase (" + cells[0] + " nm after " + fixedText(nm[nm.size() - 2], 1) + " nm)");
+      throw std::runtime_error(where + ": wavelengths must increase (" + cells[0] + " nm after " + formatFixed(nm[nm.size() - 2], 1) + " nm)");
   }
   if (nm.size() < 2) throw std::runtime_error("spectral file " + file.string() + " holds fewer than 2 samples");
   return SampledSpectrum(std::move(nm), std::move(value));
@@ -261,12 +256,8 @@ TableData materialTruthTable(const std::string& nameOrFile, int resolution) {
   return t;
 }
 
-namespace {
-
-/// The uniform grid through sorted distinct wavelengths (one wavelength: a grid of one).
-std::optional<WavelengthGrid> gridThrough(std::vector<double> nm) {
-  std::sort(nm.begin(), nm.end());
-  nm.erase(std::unique(nm.begin(), nm.end(), [](double a, double b) { return std::abs(a - b) < 1e-6; }), nm.end());
+std::optional<WavelengthGrid> uniformGridThrough(std::vector<double> wavelengthsNm) {
+  const std::vector<double> nm = detail::distinct(std::move(wavelengthsNm));
   if (nm.empty()) return std::nullopt;
   if (nm.size() == 1) return WavelengthGrid(nm.front(), nm.front(), 20.0);
   const double step = nm[1] - nm[0];
@@ -275,14 +266,12 @@ std::optional<WavelengthGrid> gridThrough(std::vector<double> nm) {
   return WavelengthGrid(nm.front(), nm.back(), step);
 }
 
-}  // namespace
-
 SessionTable sessionTable(const std::filesystem::path& file, bool includeFilled) {
   try {
     store::SessionReader reader = store::SessionReader::open(file);
     const store::SessionMetadata& m = reader.summary().metadata;
     if (m.excitationNm.empty() || m.emissionNm.size() != m.excitationNm.size()) throw std::runtime_error("it has no wavelength pairs (/pairs is empty)");
-    const std::optional<WavelengthGrid> ex = gridThrough(m.excitationNm), em = gridThrough(m.emissionNm);
+    const std::optional<WavelengthGrid> ex = uniformGridThrough(m.excitationNm), em = uniformGridThrough(m.emissionNm);
     if (!ex || !em) throw std::runtime_error("its wavelengths lie on no uniform grid: the renderer's bands are the grid steps");
     SessionTable out{PairSet(*ex, *em), TableData{}, m.anglesDeg};
     TableData& t = out.table;
@@ -293,7 +282,7 @@ SessionTable sessionTable(const std::filesystem::path& file, bool includeFilled)
     std::size_t entries = 0;
     for (std::size_t p = 0; p < m.excitationNm.size(); ++p) {
       const std::optional<std::size_t> at = out.pairs.indexOf(m.excitationNm[p], m.emissionNm[p]);
-      if (!at) throw std::runtime_error("pair " + std::to_string(p) + " (" + fixedText(m.excitationNm[p], 1) + "/" + fixedText(m.emissionNm[p], 1) + " nm) has λo < λi");
+      if (!at) throw std::runtime_error("pair " + std::to_string(p) + " (" + formatFixed(m.excitationNm[p], 1) + "/" + formatFixed(m.emissionNm[p], 1) + " nm) has λo < λi");
       store::TableSlab slab = reader.tableSlab(p);
       if (slab.mean.size() != bins || slab.state.size() != bins)
         throw std::runtime_error("/table slab of pair " + std::to_string(p) + " has " + std::to_string(slab.mean.size()) + " bins, expected " +
@@ -382,11 +371,10 @@ std::string papersChoice(const RepresentationChoice& choice) {
   return best ? best->name : "bispectral";
 }
 
-SheetResult writeComparisonSheet(const PairSet& pairs, const TableData& table, const std::string& title,
-                                 const std::vector<RenderScene>& scenes, const std::filesystem::path& prefix,
-                                 const DeltaETolerance& tolerance) {
+SheetResult writeComparisonSheet(const PairSet& pairs, const TableData& table, const std::vector<Representation>& candidates,
+                                 const std::string& title, const std::vector<RenderScene>& scenes,
+                                 const std::filesystem::path& prefix, const DeltaETolerance& tolerance) {
   if (scenes.empty()) throw std::runtime_error("a comparison sheet needs at least one scene");
-  const std::vector<Representation> candidates = candidateRepresentations(pairs, table, cieD65());
   // The sheet's columns: the paper's comparison (Fig. 14) and the choice.
   const std::vector<std::string> shown{"bispectral", "RGB×RGB", "spectral", "RGB"};
   const int tile = scenes.front().sizePx;
@@ -429,8 +417,8 @@ SheetResult writeComparisonSheet(const PairSet& pairs, const TableData& table, c
     md << "## " << scene.name << "\n\nchosen: **" << choice.chosenName << "**; among the paper's four (RGB, RGB×RGB, spectral, bispectral): **"
        << papersChoice(choice) << "**\n\n| representation | bytes | mean ΔE00 | 99th pct | max | within |\n|---|---|---|---|---|---|\n";
     for (const RepresentationScore& s : choice.scores)
-      md << "| " << s.name << " | " << bytesText(s.bytes) << " | " << fixedText(s.meanDeltaE, 3) << " | " << fixedText(s.p99DeltaE, 3) << " | "
-         << fixedText(s.maxDeltaE, 3) << " | " << (s.withinTolerance ? "yes" : "no") << " |\n";
+      md << "| " << s.name << " | " << bytesText(s.bytes) << " | " << formatFixed(s.meanDeltaE, 3) << " | " << formatFixed(s.p99DeltaE, 3) << " | "
+         << formatFixed(s.maxDeltaE, 3) << " | " << (s.withinTolerance ? "yes" : "no") << " |\n";
     md << "\n";
   }
   for (int x = 0; x < sheet.width; ++x)  // the colour bar: ΔE00 0 → 10

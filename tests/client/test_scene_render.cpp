@@ -137,7 +137,8 @@ TEST_CASE("scene render: a comparison sheet is written with every scene's scores
   const fs::path dir = freshDir("sheet");
   const PairSet pairs;
   const TableData t = materialTruthTable("fluorescent-orange", 12);
-  const SheetResult r = writeComparisonSheet(pairs, t, "orange", {builtinScene("incandescent", 32), builtinScene("uva", 32)}, dir / "orange");
+  const SheetResult r = writeComparisonSheet(pairs, t, candidateRepresentations(pairs, t, cieD65()), "orange",
+                                             {builtinScene("incandescent", 32), builtinScene("uva", 32)}, dir / "orange");
   CHECK(fs::file_size(r.png) > 1000);
   std::ifstream md(r.markdown);
   const std::string text((std::istreambuf_iterator<char>(md)), std::istreambuf_iterator<char>());

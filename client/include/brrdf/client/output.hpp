@@ -38,6 +38,8 @@ private:
 [[nodiscard]] std::string formatDuration(double seconds);
 /// "519 MB", "1.2 GB", "850 kB" (SI, as disks are sold).
 [[nodiscard]] std::string formatBytes(std::uint64_t bytes);
+/// `v` with `digits` decimals ("%.*f").
+[[nodiscard]] std::string formatFixed(double v, int digits);
 
 /// Columns padded to their widest cell; the first row is the header.
 [[nodiscard]] std::string formatTable(const std::vector<std::vector<std::string>>& rows);

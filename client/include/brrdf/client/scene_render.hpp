@@ -3,6 +3,7 @@
 #pragma once
 
 #include <filesystem>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -40,6 +41,10 @@ namespace brrdf::client {
 /// table's units (box bands of the grid step, crosstalk-free: what a calibrated capture holds),
 /// at every bin centre of an N³ table. Throws std::runtime_error naming the material.
 [[nodiscard]] TableData materialTruthTable(const std::string& nameOrFile, int resolution);
+
+/// The uniform grid through `wavelengthsNm` (distinct within 10⁻⁶ nm; one wavelength: a grid of
+/// one), or nullopt when there are none or their steps differ.
+[[nodiscard]] std::optional<WavelengthGrid> uniformGridThrough(std::vector<double> wavelengthsNm);
 
 /// A session file's table (/table, as the capture left it: measured, filled and reconstructed
 /// bins hold data) on the pair set of its grids — the uniform excitation and emission grids its
@@ -80,13 +85,14 @@ struct SheetResult {
   std::vector<RepresentationChoice> choices;  ///< per scene
 };
 
-/// The comparison sheet of one table under `scenes`: per scene a row of spheres (bispectral,
+/// The comparison sheet of one table under `scenes`, choosing among `candidates`
+/// (candidateRepresentations; it must hold the paper's four): per scene a row of spheres (bispectral,
 /// RGB×RGB, spectral, RGB, and the representation the scene chose), exposed alike, and under it
 /// the ΔE00 map of each against the bispectral one (0…10, clipped; a colour bar at the bottom);
 /// `<prefix>.png`, and `<prefix>.md` with the scores of every candidate and the choice.
 /// Pixels whose lookups found no data nearby (coverage < ½) are drawn as a magenta checker.
-SheetResult writeComparisonSheet(const PairSet& pairs, const TableData& table, const std::string& title,
-                                 const std::vector<RenderScene>& scenes, const std::filesystem::path& prefix,
-                                 const DeltaETolerance& tolerance = {});
+SheetResult writeComparisonSheet(const PairSet& pairs, const TableData& table, const std::vector<Representation>& candidates,
+                                 const std::string& title, const std::vector<RenderScene>& scenes,
+                                 const std::filesystem::path& prefix, const DeltaETolerance& tolerance = {});
 
 }  // namespace brrdf::client
