@@ -316,17 +316,19 @@ RepresentationChoice chooseRepresentation(const PairSet& pairs, const TableData&
   if (scene.illuminants.empty() || scene.lights.empty()) throw InvalidInput("scene " + scene.name + " has no light");
   std::vector<PairWeights> weights;
   for (const SampledSpectrum& s : scene.illuminants) weights.push_back(pairWeights(pairs, s));
-  const auto render = [&](const Representation& r) {
+  // The reference straight from the table's means (a bispectral Representation would copy them).
+  const auto render = [&](const Representation* r) {
     std::vector<XyzTable> tables;
-    for (const PairWeights& w : weights) tables.emplace_back(r.xyzWeights(pairs, w), r.channels, table.hasData, table.resolution);
+    for (const PairWeights& w : weights)
+      tables.emplace_back(r ? r->xyzWeights(pairs, w) : w.xyz, r ? r->channels : table.means, table.hasData, table.resolution);
     return renderSphere(tables, scene.lights, scene.sizePx, runRows);
   };
-  const SphereImage full = render(bispectralRepresentation(pairs, table));
+  const SphereImage full = render(nullptr);
   if (renderings) renderings->assign(1, full);
   RepresentationChoice choice;
   choice.chosen = candidates.size();
   for (std::size_t k = 0; k < candidates.size(); ++k) {
-    const SphereImage img = render(candidates[k]);
+    const SphereImage img = render(&candidates[k]);
     const ImageDifference d = deltaE00(full, img);
     RepresentationScore s{candidates[k].name(), candidates[k].bytes, d.mean, d.p99, d.max,
                           d.mean <= tolerance.mean && d.p99 <= tolerance.p99};
