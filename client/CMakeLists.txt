@@ -16,6 +16,9 @@ target_link_libraries(brrdf_client
   PUBLIC brrdf::core brrdf::store brrdf::sim brrdf::proto gRPC::grpc++ brrdf::options
   PRIVATE PNG::PNG tomlplusplus::tomlplusplus OpenSSL::Crypto OpenEXR::OpenEXR)
 brrdf_optimize(brrdf_client)
+# The report's figure script, for runs from the build tree (installed: share/brrdf/report_figures.py).
+target_compile_definitions(brrdf_client PRIVATE
+  BRRDF_REPORT_FIGURES_SCRIPT="${CMAKE_CURRENT_SOURCE_DIR}/python/report_figures.py")
 
 add_executable(brrdfctl app/main.cpp)
 target_link_libraries(brrdfctl PRIVATE brrdf::client CLI11::CLI11 brrdf::options brrdf::build_info)

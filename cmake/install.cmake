@@ -31,6 +31,8 @@ install(FILES ${CMAKE_BINARY_DIR}/deploy/etc/brrdfd.toml ${CMAKE_BINARY_DIR}/dep
 
 install(DIRECTORY ${PROJECT_SOURCE_DIR}/simulator/materials/ DESTINATION ${CMAKE_INSTALL_DATADIR}/brrdf/materials
         FILES_MATCHING PATTERN "*.toml")
+# brrdfctl report's figures: figures.json drawn with matplotlib (client/src/figure_set.hpp).
+install(FILES ${PROJECT_SOURCE_DIR}/client/python/report_figures.py DESTINATION ${CMAKE_INSTALL_DATADIR}/brrdf)
 
 # The Python client: the generated brrdf.v1 stubs as a package, and brrdf-capture.
 install(DIRECTORY ${PROJECT_BINARY_DIR}/proto/python/brrdf DESTINATION lib/python3/dist-packages
@@ -90,7 +92,7 @@ set(CPACK_DEBIAN_PACKAGE_SECTION science)
 set(CPACK_DEBIAN_PACKAGE_SHLIBDEPS ON)  # dpkg-shlibdeps: every shared library the binaries link
 set(CPACK_DEBIAN_PACKAGE_GENERATE_SHLIBS OFF)
 # What dpkg-shlibdeps cannot see: sysusers/tmpfiles at install, the Python client's modules.
-set(CPACK_DEBIAN_PACKAGE_DEPENDS "systemd, python3, python3-grpcio, python3-protobuf")
+set(CPACK_DEBIAN_PACKAGE_DEPENDS "systemd, python3, python3-grpcio, python3-protobuf, python3-matplotlib")
 set(CPACK_DEBIAN_PACKAGE_RECOMMENDS "python3-h5py, hdf5-filter-plugin-blosc-serial, hdf5-tools")
 set(CPACK_DEBIAN_PACKAGE_CONTROL_EXTRA
     ${PROJECT_SOURCE_DIR}/deploy/debian/conffiles ${PROJECT_SOURCE_DIR}/deploy/debian/postinst

@@ -24,6 +24,7 @@ add_library(brrdf_core STATIC
   src/reconstruction.cpp
   src/render.cpp
   src/representation.cpp
+  src/still_life.cpp
 )
 add_library(brrdf::core ALIAS brrdf_core)
 target_include_directories(brrdf_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)

@@ -30,6 +30,8 @@ packages=(
   python3 python3-numpy python3-h5py python3-pymodbus python3-serial-asyncio python3-grpcio python3-protobuf
   python3-grpc-tools
   python3-matplotlib
+  # the report page checked in a real browser (tests/client/check_report_page.py)
+  chromium chromium-driver python3-selenium
 )
 
 missing=()

@@ -159,11 +159,18 @@ int main(int argc, char** argv) {
   render->add_option("--exr", ro.exr, "also write the linear rendering as OpenEXR (X, Y, Z, R, G, B, coverage)");
   render->add_option("--beta", ro.betaDeg, "light–sphere–camera angle (deg; 0: the session's middle angle)");
   render->add_option("--illuminant", illuminant, "d65, a or e")->check(CLI::IsMember({"d65", "a", "e"}))->capture_default_str();
+  render->add_option("--still-life", so.stillLifePrefix,
+                     "also write PREFIX-SCENE.png: the table as bispectral, RGB×RGB, spectral and RGB spheres on a ground "
+                     "plane under each scene's lights, with shadows");
+  render->add_option("--still-life-width", so.stillLifeWidthPx, "the still life's width (px)")->capture_default_str();
   auto* report = app.add_subcommand("report", "write a report folder for a session file (no daemon needed)");
   ReportOptions rep;
   std::string truth;
   report->add_option("FILE", sessionFile, "session file (.h5)")->required()->check(CLI::ExistingFile);
-  report->add_option("-o,--output", outFile, "the folder to write (index.html, PNGs, report.json)")->required();
+  report->add_option("-o,--output", outFile, "the folder to write (index.html, figures as PNG/PDF/SVG, report.json)")->required();
+  bool noFigures = false;
+  report->add_flag("--no-figures", noFigures,
+                   "write figures.json but do not draw it (the figures need /usr/bin/python3 with matplotlib)");
   report->add_option("--truth", truth, "compare with this simulator material (default: automatic for simulator sessions)");
   std::string simRig;
   report->add_option("--sim-rig", simRig,
@@ -195,10 +202,10 @@ int main(int argc, char** argv) {
   try {
     if (render->parsed()) {
       ro.includeFilled = so.includeFilled = !measuredOnly;
-      so.choose = choose || !so.scenes.empty() || !so.sheetPrefix.empty() || !so.writeChosen.empty() ||
+      so.choose = choose || !so.scenes.empty() || !so.sheetPrefix.empty() || !so.writeChosen.empty() || !so.stillLifePrefix.empty() ||
                   (so.exportTable.empty() && so.exportMerl.empty());
       if (choose || !so.scenes.empty() || !so.sheetPrefix.empty() || !so.material.empty() || !so.exportTable.empty() || !so.exportMerl.empty() ||
-          !so.writeChosen.empty())
+          !so.writeChosen.empty() || !so.stillLifePrefix.empty())
         return renderScenesCommand(o, sessionFile, so);
       ro.illuminant = illuminant == "a" ? Illuminant::kA : illuminant == "e" ? Illuminant::kE : Illuminant::kD65;
       if (sessionFile.empty()) throw ClientError(kExitUsage, "USAGE", "render needs a session FILE (or --material with --scene/--choose/--sheet)", "");
@@ -207,6 +214,7 @@ int main(int argc, char** argv) {
     if (report->parsed()) {
       if (!truth.empty()) rep.truthMaterial = truth;
       rep.simRigConfig = simRig;
+      rep.drawFigures = !noFigures;
       return reportCommand(o, sessionFile, outFile, rep);
     }
     Settings settings;

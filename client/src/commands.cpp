@@ -825,6 +825,16 @@ int renderScenesCommand(const Output& o, const std::string& sessionFile, const S
   } catch (const std::exception& e) {
     throw ClientError(kExitFailure, "RENDER", e.what(), "");
   }
+  std::vector<StillLifeResult> stillLifes;
+  if (!options.stillLifePrefix.empty()) {
+    try {
+      for (const RenderScene& s : scenes)
+        stillLifes.push_back(writeStillLife(pairs, table, candidates, {"bispectral", "RGB×RGB", "spectral", "RGB"}, s,
+                                            options.stillLifeWidthPx, options.stillLifePrefix + "-" + s.name + ".png"));
+    } catch (const std::exception& e) {
+      throw ClientError(kExitFailure, "RENDER", e.what(), "");
+    }
+  }
   // The file of the smallest representation every scene accepts (the bispectral table when none).
   std::string chosenFile;
   if (!options.writeChosen.empty()) {
@@ -863,10 +873,19 @@ int renderScenesCommand(const Output& o, const std::string& sessionFile, const S
   out.text("table", title).raw("scenes", json);
   if (!sheet.png.empty()) out.text("sheet_png", sheet.png.string()).text("sheet_markdown", sheet.markdown.string());
   if (!chosenFile.empty()) out.raw("chosen_file", JsonObject().text("file", options.writeChosen).text("representation", chosenFile).str());
+  std::string stillJson = "[", stillText;
+  for (const StillLifeResult& r : stillLifes) {
+    stillJson += (stillJson.size() > 1 ? "," : "") + JsonObject().text("file", r.png.string()).integer("width_px", r.widthPx)
+                                                         .integer("height_px", r.heightPx)
+                                                         .integer("uncovered_pixels", static_cast<std::int64_t>(r.uncoveredPixels)).str();
+    stillText += "still life: " + r.png.string() + " (bispectral | RGB×RGB | spectral | RGB)\n";
+  }
+  if (!stillLifes.empty()) out.raw("still_lifes", stillJson + "]");
   if (o.json) o.print(out.str());
   else
     o.print(text + (sheet.png.empty() ? std::string() : "sheet: " + sheet.png.string() + ", scores: " + sheet.markdown.string()) +
-            (chosenFile.empty() ? std::string() : (sheet.png.empty() ? "" : "\n") + options.writeChosen + ": " + chosenFile + ", accepted by every scene"));
+            (chosenFile.empty() ? std::string() : (sheet.png.empty() ? "" : "\n") + options.writeChosen + ": " + chosenFile + ", accepted by every scene") +
+            (stillText.empty() ? std::string() : (sheet.png.empty() && chosenFile.empty() ? "" : "\n") + stillText.substr(0, stillText.size() - 1)));
   return kExitOk;
 }
 

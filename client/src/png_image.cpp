@@ -73,36 +73,12 @@ constexpr double kViridis[9][3] = {
     {0.267, 0.005, 0.329}, {0.283, 0.141, 0.458}, {0.254, 0.265, 0.530},
     {0.207, 0.372, 0.553}, {0.164, 0.471, 0.558}, {0.128, 0.567, 0.551},
     {0.135, 0.659, 0.518}, {0.478, 0.821, 0.318}, {0.993, 0.906, 0.144}};
-// blue → white → red (ColorBrewer RdBu, reversed)
-constexpr double kDiverging[7][3] = {
-    {0.129, 0.400, 0.675}, {0.404, 0.663, 0.812}, {0.820, 0.898, 0.941}, {0.969, 0.969, 0.969},
-    {0.992, 0.859, 0.780}, {0.937, 0.541, 0.384}, {0.698, 0.094, 0.169}};
 
 }  // namespace
 
 Rgb sequentialColour(double t) {
   if (!std::isfinite(t)) t = 0.0;
   return interpolate(kViridis, 9, t);
-}
-
-Rgb divergingColour(double t) {
-  if (!std::isfinite(t)) t = 0.0;
-  return interpolate(kDiverging, 7, (std::clamp(t, -1.0, 1.0) + 1.0) / 2.0);
-}
-
-std::string cssColour(Rgb c) {
-  char buf[8];
-  std::snprintf(buf, sizeof buf, "#%02x%02x%02x", c[0], c[1], c[2]);
-  return buf;
-}
-
-std::string cssGradient(bool diverging, int stops) {
-  std::string s = "linear-gradient(to right";
-  for (int i = 0; i < stops; ++i) {
-    const double t = static_cast<double>(i) / (stops - 1);
-    s += ", " + cssColour(diverging ? divergingColour(2.0 * t - 1.0) : sequentialColour(t));
-  }
-  return s + ")";
 }
 
 std::vector<double> distinct(std::vector<double> v) {

@@ -1,6 +1,6 @@
 // png_image.hpp — private to brrdf_client: an 8-bit RGB raster, a PNG writer (libpng's simplified
-// API) and the colour maps the report's false-colour images use. No text is drawn into images:
-// captions, axes and legends live in the HTML next to them.
+// API) and the sequential colour map of the comparison sheets' ΔE maps. The report's figures,
+// with their axes and colour bars, are drawn by matplotlib instead (figure_set.hpp).
 #pragma once
 
 #include <array>
@@ -34,14 +34,8 @@ void writePng(const std::filesystem::path& file, const RgbImage& image);
 
 /// Sequential map (an approximation of viridis: dark blue → green → yellow) for t ∈ [0, 1].
 [[nodiscard]] Rgb sequentialColour(double t);
-/// Diverging map (blue → white → red) for t ∈ [−1, 1].
-[[nodiscard]] Rgb divergingColour(double t);
 /// Sorted distinct values (closer than 1e-6 count as one): the wavelength and angle axes of a
 /// session's pairs and angles.
 [[nodiscard]] std::vector<double> distinct(std::vector<double> v);
-/// "#rrggbb".
-[[nodiscard]] std::string cssColour(Rgb c);
-/// A CSS linear-gradient (left → right) sampling a map at `stops` points over its domain.
-[[nodiscard]] std::string cssGradient(bool diverging, int stops = 11);
 
 }  // namespace brrdf::client::detail

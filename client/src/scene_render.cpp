@@ -20,6 +20,7 @@
 #include <ImfOutputFile.h>
 
 #include "brrdf/core/colour.hpp"
+#include "brrdf/core/still_life.hpp"
 #include "brrdf/sim/ground_truth.hpp"
 #include "brrdf/sim/material_file.hpp"
 #include "brrdf/store/session_file.hpp"
@@ -152,13 +153,15 @@ RenderScene readSceneFile(const std::filesystem::path& file) {
       if (std::find(keys.begin(), keys.end(), key.str()) == keys.end())
         throw std::runtime_error(where + ": unknown key '" + (at.empty() ? "" : at + ".") + std::string(key.str()) + "'");
   };
-  known(t, {"name", "size_px", "illuminant", "light", "environment"}, "");
-  for (const char* list : {"illuminant", "light"})
+  known(t, {"name", "size_px", "illuminant", "light", "area_light", "environment"}, "");
+  for (const char* list : {"illuminant", "light", "area_light"})
     if (const toml::array* a = t[list].as_array())
       for (std::size_t i = 0; i < a->size(); ++i)
         if (const toml::table* e = a->get(i)->as_table())
-          known(*e, std::string(list) == "illuminant" ? std::initializer_list<std::string_view>{"name", "spectrum"}
-                                                       : std::initializer_list<std::string_view>{"illuminant", "beta_deg", "direction", "scale"},
+          known(*e,
+                std::string(list) == "illuminant" ? std::initializer_list<std::string_view>{"name", "spectrum"}
+                : std::string(list) == "light"    ? std::initializer_list<std::string_view>{"illuminant", "beta_deg", "direction", "scale"}
+                                                  : std::initializer_list<std::string_view>{"illuminant", "position", "radius", "scale", "samples"},
                 std::string(list) + "[" + std::to_string(i) + "]");
   if (const toml::table* env = t["environment"].as_table())
     known(*env, {"sky", "ground", "samples", "sky_scale", "ground_albedo"}, "environment");
@@ -211,6 +214,26 @@ RenderScene readSceneFile(const std::filesystem::path& file) {
       }
     }
   }
+  if (const toml::array* list = t["area_light"].as_array()) {
+    for (std::size_t i = 0; i < list->size(); ++i) {
+      const toml::table* entry = list->get(i)->as_table();
+      const std::string key = "area_light[" + std::to_string(i) + "]";
+      if (!entry) throw std::runtime_error(where + ": " + key + " must be a table");
+      AreaLight a;
+      a.illuminant = indexOf((*entry)["illuminant"].value_or(names.front()), key + ".illuminant");
+      const toml::array* position = (*entry)["position"].as_array();
+      if (!position || position->size() != 3) throw std::runtime_error(where + ": " + key + " needs position = [x, y, z] (world, +y up)");
+      a.centre = {position->get(0)->value_or(0.0), position->get(1)->value_or(0.0), position->get(2)->value_or(0.0)};
+      a.radius = (*entry)["radius"].value_or(0.75);
+      a.scale = (*entry)["scale"].value_or(1.0);
+      a.samples = static_cast<int>((*entry)["samples"].value_or(int64_t{24}));
+      if (!(a.centre.norm() > 1e-9)) throw std::runtime_error(where + ": " + key + ".position must not be the origin");
+      if (!(a.radius >= 0)) throw std::runtime_error(where + ": " + key + ".radius must be ≥ 0");
+      if (!(a.scale >= 0)) throw std::runtime_error(where + ": " + key + ".scale must be ≥ 0");
+      if (a.samples < 1 || a.samples > 4096) throw std::runtime_error(where + ": " + key + ".samples must lie in 1…4096");
+      s.areaLights.push_back(a);
+    }
+  }
   if (const toml::table* env = t["environment"].as_table()) {
     const std::size_t sky = indexOf((*env)["sky"].value_or(names.front()), "environment.sky");
     const std::size_t ground = indexOf((*env)["ground"].value_or((*env)["sky"].value_or(names.front())), "environment.ground");
@@ -219,7 +242,7 @@ RenderScene readSceneFile(const std::filesystem::path& file) {
     for (DirectionalLight& l : skyEnvironment(samples, sky, ground, (*env)["sky_scale"].value_or(1.0), (*env)["ground_albedo"].value_or(0.2)))
       s.lights.push_back(l);
   }
-  if (s.lights.empty()) throw std::runtime_error(where + ": no [[light]] and no [environment]");
+  if (s.lights.empty() && s.areaLights.empty()) throw std::runtime_error(where + ": no [[light]], [[area_light]] or [environment]");
   return s;
 }
 
@@ -304,15 +327,21 @@ SessionTable sessionTable(const std::filesystem::path& file, bool includeFilled)
 
 namespace {
 
+/// XYZ × exposure as an 8-bit sRGB pixel (negative and non-finite channels black, clipped at 1).
+detail::Rgb srgb8(const Eigen::Vector3f& xyz, double exposure) {
+  const Eigen::Vector3d rgb = xyzToLinearSrgb(xyz.cast<double>() * exposure);
+  detail::Rgb px{};
+  for (int k = 0; k < 3; ++k) px[static_cast<std::size_t>(k)] = encodeSrgb8(std::isfinite(rgb[k]) ? std::max(0.0, rgb[k]) : 0.0);
+  return px;
+}
+
 /// One sphere drawn into `out` at (x0, y0): see writeSpherePng.
 void drawSphere(detail::RgbImage& out, int x0, int y0, const SphereImage& img, double exposure) {
   for (int y = 0; y < img.sizePx; ++y)
     for (int x = 0; x < img.sizePx; ++x) {
       const std::size_t i = static_cast<std::size_t>(y * img.sizePx + x);
       if (!img.onSphere[i]) continue;
-      const Eigen::Vector3d rgb = xyzToLinearSrgb(img.xyz[i].cast<double>() * exposure);
-      detail::Rgb px{};
-      for (int k = 0; k < 3; ++k) px[static_cast<std::size_t>(k)] = encodeSrgb8(std::isfinite(rgb[k]) ? std::max(0.0, rgb[k]) : 0.0);
+      detail::Rgb px = srgb8(img.xyz[i], exposure);
       if (img.coverage[i] < 0.5f && ((x / 4 + y / 4) % 2 == 0)) px = {255, 0, 255};  // no data near: said so
       out.set(x0 + x, y0 + y, px);
     }
@@ -346,6 +375,65 @@ void writeSphereExr(const SphereImage& image, const std::filesystem::path& file)
   } catch (const std::exception& e) {
     throw std::runtime_error("cannot write " + file.string() + ": " + e.what());
   }
+}
+
+StillLifeResult writeStillLife(const PairSet& pairs, const TableData& table, const std::vector<Representation>& candidates,
+                               const std::vector<std::string>& shown, const RenderScene& scene, int widthPx,
+                               const std::filesystem::path& png) {
+  if (shown.empty()) throw std::runtime_error("a still life needs at least one representation to show");
+  std::vector<PairWeights> weights;
+  std::vector<Eigen::Vector3d> whites;
+  for (const SampledSpectrum& il : scene.illuminants) {
+    weights.push_back(pairWeights(pairs, il));
+    whites.push_back(weights.back().whiteXyz);
+  }
+  std::vector<std::vector<XyzTable>> materials;
+  for (const std::string& name : shown) {
+    const auto it = std::find_if(candidates.begin(), candidates.end(), [&](const Representation& r) { return r.name() == name; });
+    if (it == candidates.end() && name != "bispectral")
+      throw std::runtime_error("still life: no representation '" + name + "' among the candidates");
+    std::vector<XyzTable> tables;
+    for (const PairWeights& w : weights)
+      tables.emplace_back(it != candidates.end() ? it->xyzWeights(pairs, w) : w.xyz, it != candidates.end() ? it->channels : table.means,
+                          table.hasData, table.resolution);
+    materials.push_back(std::move(tables));
+  }
+  StillLife life = sphereRow(shown.size(), widthPx);
+  // The rig's lights lie in the turntable plane, level with a lone sphere: on the ground they would
+  // graze it and throw each sphere's shadow onto its neighbour. Raised 35° (same azimuth), they light
+  // the ground and cast the shadows onto it. Lights above or below the plane (an environment) stay.
+  constexpr double kRaise = 35.0 * std::numbers::pi / 180.0;
+  for (DirectionalLight l : scene.lights) {
+    if (std::abs(l.towardsLight.y()) < 1e-9)
+      l.towardsLight = (std::cos(kRaise) * l.towardsLight + std::sin(kRaise) * Eigen::Vector3d::UnitY()).normalized();
+    life.lights.push_back(l);
+  }
+  life.areaLights = scene.areaLights;
+  const StillLifeImage image = renderStillLife(life, materials, whites, threadedRows());
+  const double exposure = stillLifeExposure(image);
+  detail::RgbImage out(image.widthPx, image.heightPx, {0, 0, 0});
+  StillLifeResult result{png, shown, image.widthPx, image.heightPx, 0, std::vector<double>(shown.size(), 0.0)};
+  std::vector<std::size_t> spherePixels(shown.size(), 0);
+  for (int y = 0; y < image.heightPx; ++y)
+    for (int x = 0; x < image.widthPx; ++x) {
+      const std::size_t i = static_cast<std::size_t>(y) * static_cast<std::size_t>(image.widthPx) + static_cast<std::size_t>(x);
+      if (image.object[i] == 0) {
+        out.set(x, y, {38, 40, 46});  // no sky drawn: a neutral backdrop
+        continue;
+      }
+      if (image.object[i] >= 2) {
+        const std::size_t k = image.object[i] - 2u;
+        result.meanY[k] += static_cast<double>(image.xyz[i].y());
+        ++spherePixels[k];
+      }
+      const bool uncovered = image.object[i] >= 2 && image.coverage[i] < 0.5f;
+      result.uncoveredPixels += uncovered;
+      out.set(x, y, uncovered && ((x / 4 + y / 4) % 2 == 0) ? detail::Rgb{255, 0, 255} : srgb8(image.xyz[i], exposure));
+    }
+  for (std::size_t k = 0; k < shown.size(); ++k)
+    if (spherePixels[k] > 0) result.meanY[k] /= static_cast<double>(spherePixels[k]);
+  detail::writePng(png, out);
+  return result;
 }
 
 void writeSpherePng(const SphereImage& image, double exposure, const std::filesystem::path& file) {

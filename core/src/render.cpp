@@ -6,6 +6,8 @@
 #include <cmath>
 #include <numbers>
 
+#include <Eigen/Geometry>
+
 #include "brrdf/core/colour.hpp"
 #include "brrdf/core/error.hpp"
 
@@ -218,6 +220,34 @@ XyzTable::Lookup XyzTable::at(const HalfDiff& angles) const {
 DirectionalLight rigLight(double betaDeg, std::size_t illuminant, double scale) {
   const double b = betaDeg * kPi / 180.0;
   return {Eigen::Vector3d(std::sin(b), 0.0, -std::cos(b)), illuminant, scale};
+}
+
+std::vector<Eigen::Vector3d> areaLightSamples(const AreaLight& light) {
+  const double d0 = light.centre.norm();
+  if (!(light.radius >= 0) || !std::isfinite(light.radius) || light.samples < 1 || !light.centre.allFinite() || !(d0 > 1e-9))
+    throw InvalidInput("an area light needs a finite radius ≥ 0, at least one sample and a centre away from the origin");
+  const Eigen::Vector3d n = -light.centre / d0;  // the disc faces the origin
+  const Eigen::Vector3d helper = std::abs(n.y()) < 0.9 ? Eigen::Vector3d::UnitY() : Eigen::Vector3d::UnitX();
+  const Eigen::Vector3d t1 = n.cross(helper).normalized(), t2 = n.cross(t1);
+  const double golden = kPi * (3.0 - std::sqrt(5.0));
+  std::vector<Eigen::Vector3d> out;
+  for (int k = 0; k < light.samples; ++k) {
+    const double r = light.radius * std::sqrt((k + 0.5) / light.samples), phi = k * golden;
+    out.push_back(light.centre + r * (std::cos(phi) * t1 + std::sin(phi) * t2));
+  }
+  return out;
+}
+
+std::vector<DirectionalLight> distantLights(const AreaLight& light) {
+  const Eigen::Vector3d n = -light.centre.normalized();
+  const double d0Sq = light.centre.squaredNorm();
+  std::vector<DirectionalLight> out;
+  for (const Eigen::Vector3d& q : areaLightSamples(light)) {
+    const Eigen::Vector3d towards = q.normalized();
+    const double cosL = std::max(0.0, -n.dot(towards));  // the disc's own cosine towards the origin
+    out.push_back({towards, light.illuminant, light.scale * cosL * d0Sq / q.squaredNorm() / light.samples});
+  }
+  return out;
 }
 
 std::vector<DirectionalLight> skyEnvironment(std::size_t samples, std::size_t sky, std::size_t ground, double skyScale,

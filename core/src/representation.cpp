@@ -309,11 +309,21 @@ ImageDifference deltaE00(const SphereImage& reference, const SphereImage& test) 
   return d;
 }
 
+std::vector<DirectionalLight> RenderScene::sphereLights() const {
+  std::vector<DirectionalLight> out = lights;
+  for (const AreaLight& a : areaLights) {
+    const std::vector<DirectionalLight> d = distantLights(a);
+    out.insert(out.end(), d.begin(), d.end());
+  }
+  return out;
+}
+
 RepresentationChoice chooseRepresentation(const PairSet& pairs, const TableData& table, std::span<const Representation> candidates,
                                           const RenderScene& scene, const DeltaETolerance& tolerance,
                                           std::vector<SphereImage>* renderings, const RowRunner& runRows) {
   checkTable(pairs, table);
-  if (scene.illuminants.empty() || scene.lights.empty()) throw InvalidInput("scene " + scene.name + " has no light");
+  const std::vector<DirectionalLight> lights = scene.sphereLights();
+  if (scene.illuminants.empty() || lights.empty()) throw InvalidInput("scene " + scene.name + " has no light");
   std::vector<PairWeights> weights;
   for (const SampledSpectrum& s : scene.illuminants) weights.push_back(pairWeights(pairs, s));
   // The reference straight from the table's means (a bispectral Representation would copy them).
@@ -321,7 +331,7 @@ RepresentationChoice chooseRepresentation(const PairSet& pairs, const TableData&
     std::vector<XyzTable> tables;
     for (const PairWeights& w : weights)
       tables.emplace_back(r ? r->xyzWeights(pairs, w) : w.xyz, r ? r->channels : table.means, table.hasData, table.resolution);
-    return renderSphere(tables, scene.lights, scene.sizePx, runRows);
+    return renderSphere(tables, lights, scene.sizePx, runRows);
   };
   const SphereImage full = render(nullptr);
   if (renderings) renderings->assign(1, full);

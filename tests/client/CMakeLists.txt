@@ -45,3 +45,11 @@ add_test(NAME "client: the table export's numpy loader of docs/render.md"
                  ${PROJECT_SOURCE_DIR}/docs/render.md $<TARGET_FILE:brrdfctl> ${CMAKE_CURRENT_BINARY_DIR}/table_export)
 set_tests_properties("client: the table export's numpy loader of docs/render.md" PROPERTIES
   ENVIRONMENT "BRRDF_MATERIALS_DIR=${PROJECT_SOURCE_DIR}/simulator/materials")
+
+# The report page in a real browser: figures drawn (PNG, PDF, SVG), colour ranges set by what is
+# shown, and headless Chromium loading index.html with every image decoded and no console error.
+add_test(NAME "client: the report page loads in headless Chromium"
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/check_report_page.py $<TARGET_FILE:brrdfctl>
+                 $<TARGET_FILE:brrdf_write_truth_session> ${CMAKE_CURRENT_BINARY_DIR}/report_page)
+set_tests_properties("client: the report page loads in headless Chromium" PROPERTIES
+  TIMEOUT 600 ENVIRONMENT "BRRDF_MATERIALS_DIR=${PROJECT_SOURCE_DIR}/simulator/materials")

@@ -48,6 +48,8 @@ struct SampleSpec {
   bool scaled = true;             // per-pair scales s_p = 50 · (1 + 0.25 p)
   int reconstructedEvery = 5;     // every k-th truth bin becomes state 3 (0: none)
   double perturbation = 0.1;      // reconstructed bins: truth · s · (1 + δ)
+  int filledEvery = 0;            // every k-th other truth bin becomes state 2 (0: none)
+  double fillError = 0.2;         // filled bins: truth · s · (1 − ε)
   bool simulatorDevices = true;
   double fullPlanRigTimeS = 0;
   bool pca = true;
@@ -55,6 +57,8 @@ struct SampleSpec {
   /// crosstalk (in sr⁻¹) times calibrationError.
   bool calibrated = false;
   double calibrationError = 1.0;
+  /// An emission band (720 nm) beyond the excitation grid: no diagonal pair to fold it into.
+  bool emissionBeyond = false;
 };
 
 struct Sample {
@@ -64,15 +68,15 @@ struct Sample {
   std::vector<std::vector<std::uint8_t>> state;
 };
 
-brrdf::PairSet smallPairs() {
-  return brrdf::PairSet(brrdf::WavelengthGrid(400, 680, 40), brrdf::WavelengthGrid(400, 720, 40));
+brrdf::PairSet smallPairs(bool emissionBeyond = false) {
+  return brrdf::PairSet(brrdf::WavelengthGrid(400, 680, 40), brrdf::WavelengthGrid(400, emissionBeyond ? 720 : 680, 40));
 }
 
 double scaleOf(const SampleSpec& spec, std::size_t p) { return spec.scaled ? 50.0 * (1.0 + 0.25 * static_cast<double>(p)) : 1.0; }
 
 Sample writeSample(const fs::path& file, const SampleSpec& spec) {
   fs::remove(file);
-  const brrdf::PairSet pairs = smallPairs();
+  const brrdf::PairSet pairs = smallPairs(spec.emissionBeyond);
   const brrdf::AngularBinning binning(spec.n);
   const brrdf::sim::Material material = brrdf::sim::loadMaterial(spec.material, kMaterials);
   // The bands brrdf-sim's built-in rig measures through: what the report integrates its truth over.
@@ -129,9 +133,11 @@ Sample writeSample(const fs::path& file, const SampleSpec& spec) {
     for (std::size_t b = 0; b < bins; ++b) {
       if (sample.truth.state(p, b) != brrdf::BinState::kMeasured) continue;
       const double t = double{sample.truth.stats(p, b).mean} * scaleOf(spec, p) * spec.calibrationError;
-      const bool reconstructed = spec.reconstructedEvery > 0 && (k++ % static_cast<std::size_t>(spec.reconstructedEvery)) == 1;
-      slab.mean[b] = static_cast<float>(reconstructed ? t * (1.0 + spec.perturbation) : t);
-      slab.state[b] = reconstructed ? 3 : 1;
+      const std::size_t index = k++;
+      const bool reconstructed = spec.reconstructedEvery > 0 && (index % static_cast<std::size_t>(spec.reconstructedEvery)) == 1;
+      const bool filled = !reconstructed && spec.filledEvery > 0 && (index % static_cast<std::size_t>(spec.filledEvery)) == 3;
+      slab.mean[b] = static_cast<float>(reconstructed ? t * (1.0 + spec.perturbation) : filled ? t * (1.0 - spec.fillError) : t);
+      slab.state[b] = reconstructed ? 3 : filled ? 2 : 1;
       slab.count[b] = 1;
     }
     sample.state.push_back(slab.state);
@@ -236,8 +242,11 @@ TEST_CASE("report: exact truth × per-pair scale is recovered, perturbed reconst
           "[report]") {
   const fs::path dir = freshDir("accuracy");
   SampleSpec spec;
+  spec.filledEvery = 7;
   const Sample sample = writeSample(dir / "session.h5", spec);
-  const ReportResult r = brrdf::client::writeReport(sample.file, dir / "out", ReportOptions{});
+  ReportOptions numbersOnly;
+  numbersOnly.drawFigures = false;  // the numbers: the figures are the folder test's
+  const ReportResult r = brrdf::client::writeReport(sample.file, dir / "out", numbersOnly);
 
   // The expected figures for the reconstructed bins: f/s = t (1 + δ) exactly (the scale is fitted
   // on the exact measured bins), so ‖f − t‖/‖t‖ = δ and PSNR = 10 log10(peak² / mean((δ t)²)).
@@ -269,6 +278,29 @@ TEST_CASE("report: exact truth × per-pair scale is recovered, perturbed reconst
     CHECK(a.perPair[p].excitationNm == sample.pairs[p].excitationNm);
     CHECK(a.perPair[p].relativeRmseReconstructed == Approx(spec.perturbation).epsilon(1e-3));
   }
+  // The classes: diagonal and fluorescent pairs apart, measured / filled / reconstructed apart; the
+  // fill's error (ε) and the reconstruction's (δ) each in their own class, none in the measured.
+  REQUIRE(a.classes.size() == 6);
+  std::array<std::array<std::size_t, 4>, 2> expected{};
+  for (std::size_t p = 0; p < sample.pairs.size(); ++p) {
+    const bool diagonal = sample.pairs[p].excitationNm == sample.pairs[p].emissionNm;
+    for (std::size_t b = 0; b < sample.truth.binCount(); ++b)
+      if (sample.state[p][b] != 0) ++expected[diagonal ? 0 : 1][sample.state[p][b]];
+  }
+  for (std::size_t d = 0; d < 2; ++d)
+    for (std::size_t k = 0; k < 3; ++k) {
+      const brrdf::client::AccuracyClass& c = a.classes[d * 3 + k];
+      INFO(c.pairs << " " << c.state);
+      CHECK(c.pairs == (d == 0 ? "diagonal" : "fluorescent"));
+      CHECK(c.state == std::array<const char*, 3>{"measured", "filled", "reconstructed"}[k]);
+      CHECK(c.entries == expected[d][k + 1]);
+      REQUIRE(c.entries > 0);
+      const double error = k == 0 ? 0.0 : k == 1 ? spec.fillError : spec.perturbation;
+      CHECK(c.relativeRmse == Approx(error).margin(1e-4));
+    }
+  CHECK(a.classes[0].entries + a.classes[3].entries == a.measuredBins);
+  CHECK(a.classes[2].entries + a.classes[5].entries == a.reconstructedBins);
+  CHECK_THAT(r.json, Catch::Contains("\"classes\": [") && Catch::Contains("\"state\": \"filled\""));
   std::printf("[report] fluorescent-yellow N=8: measured PSNR %.2f dB (rel. RMSE %.3g, %zu entries); "
               "reconstructed PSNR %.2f dB (expected %.2f), rel. RMSE %.4f (%zu entries)\n",
               a.psnrMeasuredDb, a.relativeRmseMeasured, a.measuredBins, a.psnrReconstructedDb, expectedPsnr,
@@ -289,7 +321,9 @@ TEST_CASE("report: a calibrated table is scored as it stands, the fitted scale b
   spec.reconstructedEvery = 0;
   spec.calibrationError = 1.02;  // the calibration's scale 2 % off
   const Sample sample = writeSample(dir / "session.h5", spec);
-  const ReportResult r = brrdf::client::writeReport(sample.file, dir / "out", ReportOptions{});
+  ReportOptions numbersOnly;
+  numbersOnly.drawFigures = false;
+  const ReportResult r = brrdf::client::writeReport(sample.file, dir / "out", numbersOnly);
   REQUIRE(r.accuracy.has_value());
   REQUIRE(r.accuracyFittedScale.has_value());
   // No scale: the 2 % shows, every pair's s is 1.
@@ -311,14 +345,14 @@ TEST_CASE("report: a calibrated table is scored as it stands, the fitted scale b
   SampleSpec plain = spec;
   plain.calibrated = false;
   const Sample uncal = writeSample(dir / "uncalibrated.h5", plain);
-  const ReportResult u = brrdf::client::writeReport(uncal.file, dir / "out-uncal", ReportOptions{});
+  const ReportResult u = brrdf::client::writeReport(uncal.file, dir / "out-uncal", numbersOnly);
   REQUIRE(u.accuracy.has_value());
   CHECK(u.accuracy->scaleFitted);
   CHECK_FALSE(u.accuracyFittedScale.has_value());
   CHECK_THAT(u.json, Catch::Contains("\"accuracy_fitted_scale\": null"));
 
   // A brrdf-sim rig config that is not there is named.
-  ReportOptions badRig;
+  ReportOptions badRig = numbersOnly;
   badRig.simRigConfig = dir / "no-such-rig.toml";
   CHECK_THROWS_WITH(brrdf::client::writeReport(sample.file, dir / "out-bad", badRig), Catch::Contains("--sim-rig") && Catch::Contains("no-such-rig.toml"));
 }
@@ -353,31 +387,44 @@ TEST_CASE("report: the folder holds index.html, report.json and every PNG, with 
     CHECK(page.substr(h1 + 6, 22) == "<p><b>UNCALIBRATED</b>");  // right after "</h1>\n"
   }
 
-  // matrices (+ truth), PCA components, the slice, two spheres
+  // The figures, each as PNG (in the page), PDF and SVG (vector: text as text), and the renderings.
   const auto has = [&](const std::string& name) {
     return std::find(r.images.begin(), r.images.end(), out / name) != r.images.end();
   };
-  for (const char* name : {"matrix-1.png", "truth-matrix-1.png", "pca-1.png", "pca-2.png", "slice.png",
-                           "sphere-d65.png", "sphere-a.png"})
-    CHECK(has(name));
-  CHECK(r.images.size() >= 7);
-  const std::size_t rows = sample.pairs.excitationGrid().size(), cols = sample.pairs.emissionGrid().size();
+  const std::vector<std::string> figureNames{"accuracy", "accuracy-per-pair", "matrix-1", "matrix-2", "spectra", "slice-1",
+                                             "renderings", "representations", "pca-eigenvalues", "pca-components", "rig-time"};
+  for (const std::string& name : figureNames) {
+    INFO(name);
+    CHECK(has(name + ".png"));
+    CHECK(std::find(r.vectorFigures.begin(), r.vectorFigures.end(), out / (name + ".pdf")) != r.vectorFigures.end());
+    CHECK(readText(out / (name + ".pdf")).rfind("%PDF-", 0) == 0);
+    const std::string svg = readText(out / (name + ".svg"));
+    CHECK(svg.find("<svg") != std::string::npos);
+    CHECK(svg.find("</svg>") != std::string::npos);
+  }
+  // Axis labels are text in the SVG: a reader can see what the axes are.
+  CHECK(readText(out / "matrix-1.svg").find("emission λo (nm)") != std::string::npos);
+  CHECK(readText(out / "slice-1.svg").find("θd (°)") != std::string::npos);
+  for (const char* light : {"d65", "a", "f11", "white-led", "uva"}) CHECK(has(std::string("sphere-") + light + ".png"));
   for (const fs::path& img : r.images) {
     INFO(img);
     REQUIRE(fs::exists(img));
     const PngInfo info = readPngHeader(img);
     CHECK(info.ok);
-    const std::string name = img.filename().string();
-    if (name.rfind("sphere-", 0) == 0) {
+    if (img.filename().string().rfind("sphere-", 0) == 0) {
       CHECK(info.width == 256);
       CHECK(info.height == 256);
-    } else if (name.find("matrix") != std::string::npos || name.rfind("pca-", 0) == 0) {
-      CHECK(info.width == cols * 20 + 2);  // 18 px cells, 2 px gaps
-      CHECK(info.height == rows * 20 + 2);
-    } else if (name == "slice.png") {
-      CHECK(info.width == 3 * 16 * 16 + 2 * 8);  // table | truth | states
-      CHECK(info.height == 16 * 16);
+    } else {
+      CHECK(info.width >= 400);  // 150 dpi figures with axes and colour bars
+      CHECK(info.height >= 200);
     }
+  }
+  // The representation choice under three scenes: a grey Lambertian-like table needs no bispectral matrix.
+  REQUIRE(r.representations.size() == 3);
+  for (const auto& sc : r.representations) {
+    INFO(sc.scene << " chose " << sc.chosen);
+    CHECK_FALSE(sc.scores.empty());
+    CHECK(sc.chosen != "bispectral");
   }
 
   // The HTML is self-contained and names what it shows.
@@ -390,9 +437,12 @@ TEST_CASE("report: the folder holds index.html, report.json and every PNG, with 
   CHECK(html.find("report test &lt;spectralon&gt;") != std::string::npos);
   CHECK(html.find("PCA_STEERED") != std::string::npos);
   CHECK(html.find("θh = ") != std::string::npos);
-  CHECK(html.find("linear-gradient") != std::string::npos);
+  CHECK(html.find("θi = ") != std::string::npos);
   CHECK(html.find("&quot;quoted&quot; &amp; &lt;escaped&gt;") != std::string::npos);
-  for (const fs::path& img : r.images) CHECK(html.find("src=\"" + img.filename().string() + "\"") != std::string::npos);
+  for (const std::string& name : figureNames) {
+    CHECK(html.find("src=\"" + name + ".png\"") != std::string::npos);
+    CHECK(html.find("href=\"" + name + ".pdf\"") != std::string::npos);
+  }
 
   // report.json: what ReportResult.json holds, valid JSON, snake_case keys.
   const std::string json = readText(out / "report.json");
@@ -415,9 +465,14 @@ TEST_CASE("report: no reconstructed bins give null, not NaN, a non-simulator ses
   spec.reconstructedEvery = 0;
   spec.simulatorDevices = false;
   spec.pca = false;
+  spec.emissionBeyond = true;
   const Sample sample = writeSample(dir / "session.h5", spec);
 
   const ReportResult plain = brrdf::client::writeReport(sample.file, dir / "plain", ReportOptions{});
+  // A 720 nm emission band without a diagonal pair: no reduction can fold it — said, not a crash.
+  CHECK(plain.representations.empty());
+  CHECK_THAT(plain.representationNote, Catch::Contains("no representation choice") && Catch::Contains("720"));
+  CHECK_THAT(plain.json, Catch::Contains("\"representation_note\": \"no representation choice"));
   CHECK_FALSE(plain.accuracy.has_value());
   CHECK(plain.json.find("\"accuracy\": null") != std::string::npos);
   CHECK(pythonJsonParses(dir / "plain" / "report.json"));
@@ -426,6 +481,7 @@ TEST_CASE("report: no reconstructed bins give null, not NaN, a non-simulator ses
                      [](const fs::path& p) { return p.filename().string().rfind("pca-", 0) == 0; }));
 
   ReportOptions withTruth;
+  withTruth.drawFigures = false;
   withTruth.truthMaterial = "fluorescent-yellow";
   withTruth.materialsDir = kMaterials;
   const ReportResult r = brrdf::client::writeReport(sample.file, dir / "truth", withTruth);
@@ -529,4 +585,21 @@ TEST_CASE("report and render: files that are not sessions, and empty tables, are
   std::ofstream(blocker) << "x";
   CHECK_THROWS_WITH(brrdf::client::writeReport(s.file, blocker / "out", ReportOptions{}),
                     Catch::Contains("blocker"));
+
+  // No interpreter for the figures: the error names it and the package to install; the numbers
+  // (report.json) and the page are written all the same, the page saying why figures are missing.
+  ::setenv("BRRDF_PYTHON", "/nonexistent/python3", 1);
+  CHECK_THROWS_WITH(brrdf::client::writeReport(s.file, dir / "no-python", ReportOptions{}),
+                    Catch::Contains("/nonexistent/python3") && Catch::Contains("python3-matplotlib"));
+  ::unsetenv("BRRDF_PYTHON");
+  CHECK(fs::exists(dir / "no-python" / "report.json"));
+  CHECK(fs::exists(dir / "no-python" / "figures.json"));
+  CHECK(readText(dir / "no-python" / "index.html").find("The figures could not be drawn") != std::string::npos);
+  // A figure script that fails: its complaint is in the error.
+  const fs::path failing = dir / "failing_figures.py";
+  std::ofstream(failing) << "import sys\nsys.stderr.write('report_figures: figure matrix-1: ValueError: boom\\n')\nsys.exit(1)\n";
+  ::setenv("BRRDF_REPORT_FIGURES", failing.c_str(), 1);
+  CHECK_THROWS_WITH(brrdf::client::writeReport(s.file, dir / "failing", ReportOptions{}),
+                    Catch::Contains("matrix-1: ValueError: boom") && Catch::Contains("figures.log"));
+  ::unsetenv("BRRDF_REPORT_FIGURES");
 }

@@ -124,6 +124,19 @@ TEST_CASE("scene render: scene files and spectral files, and their errors named"
   CHECK_THROWS_WITH(readSceneFile(dir / "undefined.toml"), Catch::Contains("'b', which is not defined"));
   writeText(dir / "nolight.toml", "[[illuminant]]\nname = \"a\"\nspectrum = \"planck:3000\"\n");
   CHECK_THROWS_WITH(readSceneFile(dir / "nolight.toml"), Catch::Contains("no [[light]]"));
+  // An area light alone is a light: kept as a disc for the still life, seen by a sphere as its samples.
+  writeText(dir / "area.toml", "[[illuminant]]\nname = \"lamp\"\nspectrum = \"a\"\n"
+                               "[[area_light]]\nilluminant = \"lamp\"\nposition = [2, 6, -3]\nradius = 1.5\nscale = 2\nsamples = 12\n");
+  const RenderScene area = readSceneFile(dir / "area.toml");
+  REQUIRE(area.areaLights.size() == 1);
+  CHECK(area.lights.empty());
+  CHECK(area.areaLights[0].centre.isApprox(Eigen::Vector3d(2, 6, -3)));
+  CHECK(area.areaLights[0].radius == 1.5);
+  CHECK(area.sphereLights().size() == 12);
+  writeText(dir / "area-bad.toml", "[[illuminant]]\nname = \"lamp\"\nspectrum = \"a\"\n[[area_light]]\nradius = 1\n");
+  CHECK_THROWS_WITH(readSceneFile(dir / "area-bad.toml"), Catch::Contains("area_light[0] needs position"));
+  writeText(dir / "area-typo.toml", "[[illuminant]]\nname = \"lamp\"\nspectrum = \"a\"\n[[area_light]]\nposition = [0, 5, 0]\nradus = 1\n");
+  CHECK_THROWS_WITH(readSceneFile(dir / "area-typo.toml"), Catch::Contains("unknown key 'area_light[0].radus'"));
   writeText(dir / "bad.csv", "400,1\n390,2\n");
   CHECK_THROWS_WITH(readSpectrumFile(dir / "bad.csv"), Catch::Contains("line 2") && Catch::Contains("increase"));
   CHECK_THROWS_WITH(illuminantByName("led:9000:10"), Catch::Contains("peak"));
@@ -300,5 +313,37 @@ TEST_CASE("exports: every representation's file reads back to the channels it wa
   PairSet p2;
   TableData s2;
   CHECK_THROWS_WITH(readRepresentation(dir / "junk.brrdfrep", p2, s2), Catch::Contains("not a representation file"));
+  fs::remove_all(dir);
+}
+
+TEST_CASE("scene render: the still life shows the glow under UV-A only where the representation keeps it", "[render]") {
+  const fs::path dir = freshDir("still-life");
+  const PairSet pairs;
+  const TableData t = materialTruthTable("fluorescent-yellow", 16);
+  const std::vector<Representation> candidates = candidateRepresentations(pairs, t, cieD65(), 2);
+  const std::vector<std::string> shown{"bispectral", "RGB×RGB", "spectral", "RGB"};
+  const StillLifeResult uv = writeStillLife(pairs, t, candidates, shown, builtinScene("uva", 32), 200, dir / "uva.png");
+  CHECK(fs::file_size(dir / "uva.png") > 1000);
+  CHECK(uv.widthPx == 200);
+  REQUIRE(uv.meanY.size() == 4);
+  INFO("mean Y under UV-A: bispectral " << uv.meanY[0] << ", RGB×RGB " << uv.meanY[1] << ", spectral " << uv.meanY[2] << ", RGB " << uv.meanY[3]);
+  // The glow: the bispectral sphere re-emits visible light; the diagonal-only models see the UV as nothing.
+  CHECK(uv.meanY[0] > 0);
+  CHECK(uv.meanY[2] < 0.01 * uv.meanY[0]);
+  CHECK(uv.meanY[3] < 0.01 * uv.meanY[0]);
+  CHECK(std::abs(uv.meanY[1] - uv.meanY[0]) > 0.2 * uv.meanY[0]);  // RGB×RGB gets the amount wrong
+  // Under D65, which it was folded for, the spectral model renders as the bispectral table: the
+  // same place in the row (each place sees the light and the camera at its own angles).
+  RenderScene d65;
+  d65.name = "d65";
+  d65.illuminants = {cieD65()};
+  d65.lights = {DirectionalLight{Eigen::Vector3d(0.3, 0.8, -0.5).normalized(), 0, 1.0}};
+  const StillLifeResult day = writeStillLife(pairs, t, candidates, {"bispectral", "spectral"}, d65, 160, dir / "day.png");
+  const StillLifeResult swapped = writeStillLife(pairs, t, candidates, {"spectral", "bispectral"}, d65, 160, dir / "day2.png");
+  INFO("mean Y under D65, left: bispectral " << day.meanY[0] << ", spectral " << swapped.meanY[0]);
+  CHECK(swapped.meanY[0] == Approx(day.meanY[0]).epsilon(1e-4));
+  CHECK(swapped.meanY[1] == Approx(day.meanY[1]).epsilon(1e-4));
+  CHECK_THROWS_WITH(writeStillLife(pairs, t, candidates, {"PCA n=9"}, builtinScene("uva", 32), 100, dir / "x.png"),
+                    Catch::Contains("'PCA n=9'"));
   fs::remove_all(dir);
 }

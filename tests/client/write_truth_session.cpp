@@ -1,12 +1,15 @@
 // write_truth_session — a session file whose table is a simulator material's exact truth at every
 // bin centre, and a JSON file of that truth at a few direction pairs: what
 // check_numpy_recipe.py scores docs/file-format.md's numpy recipe against.
-// Usage: brrdf_write_truth_session MATERIAL SESSION.h5 TRUTH.json
+// Usage: brrdf_write_truth_session MATERIAL SESSION.h5 TRUTH.json [--calibrated]
+// --calibrated: the file says so (a calibration path), as the truth is in sr⁻¹ and free of the
+// filters' crosstalk, what a calibrated capture holds — brrdfctl report then scores it as it stands.
 #include <cmath>
 #include <cstdio>
 #include <exception>
 #include <filesystem>
 #include <fstream>
+#include <string>
 
 #include "brrdf/core/rusinkiewicz.hpp"
 #include "brrdf/sim/ground_truth.hpp"
@@ -40,8 +43,9 @@ void writeVector(std::ofstream& out, const Eigen::VectorXd& v) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  if (argc != 4) {
-    std::fprintf(stderr, "usage: %s MATERIAL SESSION.h5 TRUTH.json\n", argv[0]);
+  const bool calibrated = argc == 5 && std::string(argv[4]) == "--calibrated";
+  if (argc != 4 && !calibrated) {
+    std::fprintf(stderr, "usage: %s MATERIAL SESSION.h5 TRUTH.json [--calibrated]\n", argv[0]);
     return 2;
   }
   try {
@@ -64,6 +68,10 @@ int main(int argc, char** argv) {
     m.rigConfigToml = "";
     m.tableResolution = kResolution;
     m.frameWidthPx = m.frameHeightPx = 1;
+    if (calibrated) {
+      m.calibrationPath = "ground truth (sr^-1, crosstalk-free)";
+      m.calibrationSha256 = std::string(64, '0');
+    }
     for (std::size_t p = 0; p < pairs.size(); ++p) {
       m.excitationNm.push_back(pairs[p].excitationNm);
       m.emissionNm.push_back(pairs[p].emissionNm);

@@ -86,6 +86,8 @@ struct SceneRenderOptions {
   int merlBand = -1;           ///< its emission band (index), −1: linear sRGB under D65
   std::string writeChosen;     ///< the smallest representation every scene accepts, as a representation file
   bool includeFilled = true;   ///< a session's diffusion-filled bins count as data
+  std::string stillLifePrefix; ///< <prefix>-<scene>.png: bispectral | RGB×RGB | spectral | RGB spheres on a ground
+  int stillLifeWidthPx = 960;
 };
 int renderScenesCommand(const Output& o, const std::string& sessionFile, const SceneRenderOptions& options);
 int reportCommand(const Output& o, const std::string& sessionFile, const std::string& folder, const ReportOptions& options);

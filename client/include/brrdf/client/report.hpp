@@ -1,5 +1,5 @@
 // report.hpp — what `brrdfctl report` and `brrdfctl render` make of a session file: a folder a
-// person opens (index.html + PNGs + report.json) and sphere renderings. Reads the file with
+// person opens (index.html, figures as PNG + PDF + SVG, report.json) and sphere renderings. Reads the file with
 // brrdf::store only: no daemon needed, the file is self-describing (docs/file-format.md).
 #pragma once
 
@@ -49,6 +49,18 @@ struct PairAccuracy {
   std::size_t reconstructedBins = 0;
 };
 
+/// The entries of one class: the pairs on the diagonal (λo = λi, reflection) or off it
+/// (fluorescence), in one bin state (measured, filled by the diffusion fill, reconstructed from the
+/// PCA basis). The PSNR's peak is the largest truth among the class's own entries, so a class of
+/// faint fluorescent pairs is not scored against the diagonal's peak.
+struct AccuracyClass {
+  std::string pairs;            // "diagonal" or "fluorescent"
+  std::string state;            // "measured", "filled" or "reconstructed"
+  std::size_t entries = 0;      // (pair, bin) entries compared
+  double psnrDb = 0;            // NaN when there are none
+  double relativeRmse = 0;
+};
+
 struct AccuracyFigures {
   std::string material;               // the simulator material compared with
   bool scaleFitted = false;           // s fitted per pair (false: the table as it stands, s = 1)
@@ -59,6 +71,8 @@ struct AccuracyFigures {
   std::size_t measuredBins = 0;       // (pair, bin) entries compared
   std::size_t reconstructedBins = 0;
   std::vector<PairAccuracy> perPair;  // one per row of /pairs (PairSet order of the file)
+  /// diagonal × {measured, filled, reconstructed}, then fluorescent × the same: six classes.
+  std::vector<AccuracyClass> classes;
 };
 
 struct ReportOptions {
@@ -67,12 +81,32 @@ struct ReportOptions {
   /// The brrdf-sim rig config the session was captured on (its --rig file); empty: brrdf-sim's
   /// built-in rig. Its bands are the ones the truth is integrated over.
   std::filesystem::path simRigConfig;
+  /// Draw the figures (report_figures.py under /usr/bin/python3 with matplotlib, or $BRRDF_PYTHON);
+  /// false: figures.json and the page's numbers only, the page says the figures were not drawn.
+  bool drawFigures = true;
+};
+
+/// What the representation choice found under one built-in scene (representation.hpp).
+struct SceneChoice {
+  std::string scene;
+  std::string chosen;           // the smallest within tolerance, or "bispectral"
+  std::string papersChoice;     // among RGB, RGB×RGB, spectral, bispectral only
+  struct Score {
+    std::string name;
+    std::size_t bytes = 0;
+    double meanDeltaE = 0, p99DeltaE = 0;
+    bool withinTolerance = false;
+  };
+  std::vector<Score> scores;
 };
 
 struct ReportResult {
   std::filesystem::path folder;
   std::filesystem::path index;                 // folder / "index.html"
-  std::vector<std::filesystem::path> images;   // every PNG written
+  std::vector<std::filesystem::path> images;   // every PNG written (figures and renderings)
+  std::vector<std::filesystem::path> vectorFigures;  // every figure also as PDF and SVG
+  std::vector<SceneChoice> representations;    // daylight, incandescent, UV-A
+  std::string representationNote;              // why there is no choice (empty when there is)
   double rigTimeS = 0;                         // rig time the session spent (its steps)
   double fullPlanRigTimeS = 0;                 // what a FULL plan of the same angles/pairs would take
   bool fullPlanExtrapolated = false;           // the file did not record it: extrapolated from the steps

@@ -78,6 +78,23 @@ void writeSphereExr(const SphereImage& image, const std::filesystem::path& file)
 /// within tolerance in `choice`'s scores ("bispectral" when none of the three reductions is).
 [[nodiscard]] std::string papersChoice(const RepresentationChoice& choice);
 
+/// The paper's teaser as a still life: one sphere per representation named in `shown` (names as
+/// Representation::name(); "bispectral" is the table itself), in a row on a grey ground under the
+/// scene's lights and area lights, shadows included (the rig-plane lights, level with the spheres,
+/// raised 35° so they light the ground), all exposed alike (stillLifeExposure), 8-bit
+/// sRGB PNG. Pixels whose lookups found no data near are a magenta checker. Throws
+/// std::runtime_error naming a representation that is not among `candidates`.
+struct StillLifeResult {
+  std::filesystem::path png;
+  std::vector<std::string> shown;
+  int widthPx = 0, heightPx = 0;
+  std::size_t uncoveredPixels = 0;  ///< sphere pixels drawn as "no data near"
+  std::vector<double> meanY;        ///< per sphere (the order of `shown`): mean Y over its pixels, unexposed
+};
+StillLifeResult writeStillLife(const PairSet& pairs, const TableData& table, const std::vector<Representation>& candidates,
+                               const std::vector<std::string>& shown, const RenderScene& scene, int widthPx,
+                               const std::filesystem::path& png);
+
 struct SheetResult {
   std::filesystem::path png;
   std::filesystem::path markdown;

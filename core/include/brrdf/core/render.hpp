@@ -133,6 +133,26 @@ struct DirectionalLight {
   double scale = 1.0;
 };
 
+/// A disc light of radius `radius` at `centre` facing the world origin, sampled at `samples`
+/// points (a Fibonacci spiral). `scale` is the irradiance the whole disc gives a surface at the
+/// origin facing it, relative to the illuminant's white (as DirectionalLight's). The still life
+/// (still_life.hpp) shades with its samples as points (soft shadows, 1/d² falloff); a lone sphere
+/// at the origin sees it as distantLights() gives.
+struct AreaLight {
+  Eigen::Vector3d centre{3.0, 5.0, -2.0};
+  double radius = 0.75;
+  std::size_t illuminant = 0;
+  double scale = 1.0;
+  int samples = 24;
+};
+
+/// The sample points of an area light, on its disc. Throws InvalidInput for a radius < 0, no
+/// samples, or a centre at the origin.
+[[nodiscard]] std::vector<Eigen::Vector3d> areaLightSamples(const AreaLight& light);
+/// The area light as distant lights seen from the origin: one per sample, towards it, each with
+/// scale · cos(at the disc) / samples.
+[[nodiscard]] std::vector<DirectionalLight> distantLights(const AreaLight& light);
+
 /// The rig's light at turntable angle β: ωi = (sin β, 0, −cos β), the camera on −z (as in
 /// core/geometry.hpp; β = 0 lights the sphere from the camera).
 [[nodiscard]] DirectionalLight rigLight(double betaDeg, std::size_t illuminant = 0, double scale = 1.0);

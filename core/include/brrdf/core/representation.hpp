@@ -76,12 +76,16 @@ struct Representation {
 // ---------------------------------------------------------------------------------------------
 // The scene-driven choice
 
-/// A scene: illuminant spectra, the lights (each names one of them), the image size.
+/// A scene: illuminant spectra, the lights (each names one of them), the image size. Area lights
+/// light a sphere as distantLights() gives, and a still life (still_life.hpp) as points.
 struct RenderScene {
   std::string name;
   std::vector<SampledSpectrum> illuminants;
   std::vector<DirectionalLight> lights;
+  std::vector<AreaLight> areaLights;
   int sizePx = 128;
+  /// `lights` and every area light's distantLights(): what a lone sphere at the origin sees.
+  [[nodiscard]] std::vector<DirectionalLight> sphereLights() const;
 };
 
 /// The tolerance a representation must stay within against the full bispectral rendering.
