@@ -100,6 +100,12 @@ file=$(ls -t /var/lib/brrdf/sessions/*.h5 | head -n 1)
 [ "$(stat -c %U "$file")" = brrdf ] || die "$file is not brrdf's"
 h5ls "$file/frames" >/dev/null || die "$file does not read"
 
+echo "== a report with the installed figure script"
+/usr/bin/brrdfctl report "$file" -o "$work/report" --truth spectralon >/dev/null || die "brrdfctl report failed"
+for f in accuracy.pdf accuracy.svg matrix-1.png renderings.png index.html; do
+  [ -s "$work/report/$f" ] || die "the report has no $f (share/brrdf/report_figures.py under /usr/bin/python3)"
+done
+
 echo "== SIGTERM"
 $SUDO kill -TERM "$daemon_pid"
 rc=0

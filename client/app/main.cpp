@@ -157,6 +157,8 @@ int main(int argc, char** argv) {
   render->add_flag("--measured-only", measuredOnly,
                    "a session's bins the diffusion fill made hold no data: the angles only the fill reached are marked");
   render->add_option("--exr", ro.exr, "also write the linear rendering as OpenEXR (X, Y, Z, R, G, B, coverage)");
+  render->add_flag("--exr-spectral", ro.exrSpectral,
+                   "and in the OpenEXR one channel per emission band (S0.<nm>nm: the light leaving per band, docs/render.md)");
   render->add_option("--beta", ro.betaDeg, "light–sphere–camera angle (deg; 0: the session's middle angle)");
   render->add_option("--illuminant", illuminant, "d65, a or e")->check(CLI::IsMember({"d65", "a", "e"}))->capture_default_str();
   render->add_option("--still-life", so.stillLifePrefix,

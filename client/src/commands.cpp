@@ -889,6 +889,21 @@ int renderScenesCommand(const Output& o, const std::string& sessionFile, const S
   return kExitOk;
 }
 
+namespace {
+
+/// "; diagonal measured 61.2 dB, fluorescent measured 31.0 dB, …": the classes with entries.
+std::string classesLine(const AccuracyFigures& a) {
+  std::string line;
+  for (const AccuracyClass& k : a.classes) {
+    if (k.entries == 0) continue;
+    line += (line.empty() ? "\n  by class: " : ", ") + k.pairs + " " + k.state + " " +
+            (std::isinf(k.psnrDb) ? std::string("exact") : std::isfinite(k.psnrDb) ? formatFixed(k.psnrDb, 1) + " dB" : std::string("-"));
+  }
+  return line;
+}
+
+}  // namespace
+
 int reportCommand(const Output& o, const std::string& sessionFile, const std::string& folder, const ReportOptions& options) {
   if (folder.empty()) throw ClientError(kExitUsage, "USAGE", "report needs -o DIR", "");
   ReportResult r;
@@ -910,7 +925,8 @@ int reportCommand(const Output& o, const std::string& sessionFile, const std::st
            ": PSNR measured " + formatFixed(a.psnrMeasuredDb, 1) + " dB, reconstructed " +
            (std::isfinite(a.psnrReconstructedDb) ? formatFixed(a.psnrReconstructedDb, 1) + " dB" : std::string("-")) +
            "; relative RMSE " + formatFixed(a.relativeRmseMeasured, 4) + " / " +
-           (std::isfinite(a.relativeRmseReconstructed) ? formatFixed(a.relativeRmseReconstructed, 4) : std::string("-"));
+           (std::isfinite(a.relativeRmseReconstructed) ? formatFixed(a.relativeRmseReconstructed, 4) : std::string("-")) +
+           classesLine(a);
   };
   if (r.accuracy) text += accuracyLine(*r.accuracy);
   if (r.accuracyFittedScale) text += accuracyLine(*r.accuracyFittedScale);

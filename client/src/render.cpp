@@ -54,7 +54,15 @@ RenderResult renderSphere(const std::filesystem::path& sessionFile, const std::f
   const std::vector<DirectionalLight> light{rigLight(betaDeg)};
   const SphereImage image = brrdf::renderSphere(tables, light, options.sizePx, threadedRows());
   writeSpherePng(image, displayExposure(image), png);
-  if (!options.exr.empty()) writeSphereExr(image, options.exr);
+  if (!options.exr.empty()) {
+    if (options.exrSpectral) {
+      const SpectralPlanes planes = renderSpectralPlanes(st.pairs, st.table, illuminantByName(illuminantName(options.illuminant)), light,
+                                                         options.sizePx);
+      writeSphereExr(image, options.exr, &planes);
+    } else {
+      writeSphereExr(image, options.exr);
+    }
+  }
   return RenderResult{png, options.sizePx, options.sizePx};
 }
 

@@ -613,7 +613,7 @@ std::string renderingsSection(Context& c, const SessionTable& st) {
   const std::vector<double> angles = detail::distinct(st.anglesDeg);
   const double beta = angles.empty() ? 40.0 : angles[angles.size() / 2];
   const std::vector<DirectionalLight> light{rigLight(beta)};
-  std::string panels;
+  std::string panels, links;
   for (const NamedIlluminant& il : kRenderIlluminants) {
     const std::vector<XyzTable> tables{XyzTable(pairWeights(st.pairs, illuminantByName(il.name)), st.table.means,
                                                 st.table.hasData, st.table.resolution)};
@@ -622,6 +622,7 @@ std::string renderingsSection(Context& c, const SessionTable& st) {
     writeSpherePng(image, displayExposure(image), c.folder / file);
     c.result.images.push_back(c.folder / file);
     panels += std::string(panels.empty() ? "" : ", ") + "{\"file\": " + jsonString(file) + ", \"label\": " + jsonString(il.title) + "}";
+    links += std::string(links.empty() ? "" : " · ") + "<a href=\"" + html(file) + "\">" + html(il.name) + "</a>";
   }
   return "<h2>Renderings</h2>\n" +
          c.figures.add("renderings", "images", "The table on a sphere under five illuminants",
@@ -631,7 +632,7 @@ std::string renderingsSection(Context& c, const SessionTable& st) {
                            "rendering equation on the session's pairs with multilinear lookup in the table (docs/render.md), "
                            "CIE 1931 → sRGB, each image exposed so its 99th percentile of the brightest channel is 1 "
                            "(the UV-A image shows only what fluorescence re-emits into the visible). A magenta checker "
-                           "marks pixels whose angles the table holds no data near.");
+                           "marks pixels whose angles the table holds no data near. Each at full size (" + std::to_string(kSizePx) + " px): " + links + ".");
 }
 
 std::string representationSection(Context& c, const SessionTable& st) {

@@ -18,6 +18,7 @@
 #include <ImfFrameBuffer.h>
 #include <ImfHeader.h>
 #include <ImfOutputFile.h>
+#include <ImfStringAttribute.h>
 
 #include "brrdf/core/colour.hpp"
 #include "brrdf/core/still_life.hpp"
@@ -349,25 +350,77 @@ void drawSphere(detail::RgbImage& out, int x0, int y0, const SphereImage& img, d
 
 }  // namespace
 
-void writeSphereExr(const SphereImage& image, const std::filesystem::path& file) {
+SpectralPlanes renderSpectralPlanes(const PairSet& pairs, const TableData& table, const SampledSpectrum& illuminant,
+                                    std::span<const DirectionalLight> lights, int sizePx) {
+  const PairWeights w = pairWeights(pairs, illuminant);
+  const double meanE = w.excitation.size() > 0 ? w.excitation.mean() : 0.0;
+  if (!(meanE > 0)) throw std::runtime_error("spectral channels: the illuminant has no power in the excitation bands");
+  const WavelengthGrid& ex = pairs.excitationGrid();
+  const WavelengthGrid& em = pairs.emissionGrid();
+  SpectralPlanes out;
+  out.wavelengthsNm = em.wavelengthsNm();
+  const std::size_t bands = em.size(), pixels = static_cast<std::size_t>(sizePx) * static_cast<std::size_t>(sizePx);
+  for (std::size_t first = 0; first < bands; first += 3) {
+    // Three emission bands at a time through the renderer: row k picks band first + k.
+    Eigen::Matrix3Xd weights = Eigen::Matrix3Xd::Zero(3, static_cast<Eigen::Index>(pairs.size()));
+    for (std::size_t p = 0; p < pairs.size(); ++p) {
+      const std::size_t o = *em.indexOf(pairs[p].emissionNm), i = *ex.indexOf(pairs[p].excitationNm);
+      if (o >= first && o < first + 3)
+        weights(static_cast<Eigen::Index>(o - first), static_cast<Eigen::Index>(p)) = std::numbers::pi * w.excitation[static_cast<Eigen::Index>(i)] / meanE;
+    }
+    const std::vector<XyzTable> tables{XyzTable(weights, table.means, table.hasData, table.resolution)};
+    const SphereImage img = brrdf::renderSphere(tables, lights, sizePx, threadedRows());
+    for (std::size_t k = 0; k < 3 && first + k < bands; ++k) {
+      std::vector<float> plane(pixels);
+      for (std::size_t px = 0; px < pixels; ++px) plane[px] = img.xyz[px][static_cast<Eigen::Index>(k)];
+      out.planes.push_back(std::move(plane));
+    }
+  }
+  return out;
+}
+
+namespace {
+
+/// "S0.550nm", "S0.552,5nm": Fichet et al.'s emissive channel name (a comma for the decimal point).
+std::string spectralChannelName(double nm) {
+  std::string v = formatFixed(nm, 3);
+  while (!v.empty() && v.back() == '0') v.pop_back();
+  if (!v.empty() && v.back() == '.') v.pop_back();
+  std::replace(v.begin(), v.end(), '.', ',');
+  return "S0." + v + "nm";
+}
+
+}  // namespace
+
+void writeSphereExr(const SphereImage& image, const std::filesystem::path& file, const SpectralPlanes* spectral) {
   const int n = image.sizePx;
   const auto pixels = static_cast<std::size_t>(n) * static_cast<std::size_t>(n);
-  std::vector<float> planes[7];
-  for (auto& p : planes) p.assign(pixels, 0.0f);
+  std::vector<std::string> names{"X", "Y", "Z", "R", "G", "B", "coverage"};
+  std::vector<std::vector<float>> planes(7, std::vector<float>(pixels, 0.0f));
   for (std::size_t i = 0; i < pixels; ++i) {
     const Eigen::Vector3f& xyz = image.xyz[i];
     const Eigen::Vector3d rgb = xyzToLinearSrgb(xyz.cast<double>());
     for (int c = 0; c < 3; ++c) planes[c][i] = xyz[c], planes[3 + c][i] = static_cast<float>(rgb[c]);
     planes[6][i] = image.onSphere[i] ? image.coverage[i] : 0.0f;
   }
-  static const char* kNames[7] = {"X", "Y", "Z", "R", "G", "B", "coverage"};
+  if (spectral) {
+    if (spectral->planes.size() != spectral->wavelengthsNm.size())
+      throw std::runtime_error("cannot write " + file.string() + ": spectral planes and wavelengths differ in number");
+    for (std::size_t k = 0; k < spectral->planes.size(); ++k) {
+      if (spectral->planes[k].size() != pixels)
+        throw std::runtime_error("cannot write " + file.string() + ": a spectral plane is not the sphere's size");
+      names.push_back(spectralChannelName(spectral->wavelengthsNm[k]));
+      planes.push_back(spectral->planes[k]);
+    }
+  }
   try {
     Imf::Header header(n, n);
+    if (spectral) header.insert("spectralLayoutVersion", Imf::StringAttribute("1.0"));
     Imf::FrameBuffer frame;
-    for (int c = 0; c < 7; ++c) {
-      header.channels().insert(kNames[c], Imf::Channel(Imf::FLOAT));
-      frame.insert(kNames[c], Imf::Slice(Imf::FLOAT, reinterpret_cast<char*>(planes[c].data()), sizeof(float),
-                                         sizeof(float) * static_cast<std::size_t>(n)));
+    for (std::size_t c = 0; c < names.size(); ++c) {
+      header.channels().insert(names[c], Imf::Channel(Imf::FLOAT));
+      frame.insert(names[c], Imf::Slice(Imf::FLOAT, reinterpret_cast<char*>(planes[c].data()), sizeof(float),
+                                        sizeof(float) * static_cast<std::size_t>(n)));
     }
     Imf::OutputFile out(file.string().c_str(), header);
     out.setFrameBuffer(frame);
@@ -375,6 +428,12 @@ void writeSphereExr(const SphereImage& image, const std::filesystem::path& file)
   } catch (const std::exception& e) {
     throw std::runtime_error("cannot write " + file.string() + ": " + e.what());
   }
+}
+
+void writeSpherePng(const SphereImage& image, double exposure, const std::filesystem::path& file) {
+  detail::RgbImage out(image.sizePx, image.sizePx);
+  drawSphere(out, 0, 0, image, exposure);
+  detail::writePng(file, out);
 }
 
 StillLifeResult writeStillLife(const PairSet& pairs, const TableData& table, const std::vector<Representation>& candidates,
@@ -436,18 +495,15 @@ StillLifeResult writeStillLife(const PairSet& pairs, const TableData& table, con
   return result;
 }
 
-void writeSpherePng(const SphereImage& image, double exposure, const std::filesystem::path& file) {
-  detail::RgbImage out(image.sizePx, image.sizePx);
-  drawSphere(out, 0, 0, image, exposure);
-  detail::writePng(file, out);
-}
 
 std::vector<Representation> candidateRepresentations(const PairSet& pairs, const TableData& table, const SampledSpectrum& assumed,
                                                      std::size_t maxTerms) {
   std::vector<Representation> out{rgbRepresentation(pairs, table, assumed), rgbXrgbRepresentation(pairs, table, assumed),
                                   spectralRepresentation(pairs, table, assumed)};
-  for (std::size_t n = 1; n <= maxTerms; ++n) out.push_back(pcaRepresentation(pairs, table, n));
-  for (std::size_t n = 1; n <= maxTerms; ++n) out.push_back(separableRepresentation(pairs, table, n));
+  // n terms of P pairs: n < P (at P the model is the table itself, the bispectral candidate).
+  const std::size_t terms = std::min(maxTerms, pairs.size() > 1 ? pairs.size() - 1 : std::size_t{0});
+  for (std::size_t n = 1; n <= terms; ++n) out.push_back(pcaRepresentation(pairs, table, n));
+  for (std::size_t n = 1; n <= terms; ++n) out.push_back(separableRepresentation(pairs, table, n));
   out.push_back(bispectralRepresentation(pairs, table));
   return out;
 }

@@ -695,8 +695,10 @@ class TestCommands(RigTestCase):
                 png_size(file)
         with open(os.path.join(folder, "index.html")) as f:
             html = f.read()
-        for image in report["images"]:
-            self.assertIn(os.path.basename(image), html)
+        for image in report["images"]:  # figures as <img>, the renderings linked full size
+            self.assertIn('"%s"' % os.path.basename(image), html)
+        for figure in report["vector_figures"]:
+            self.assertIn('href="%s"' % os.path.basename(figure), html)
 
     # ---- progress output ----
     def test_progress_bar_on_a_pty(self):

@@ -10,6 +10,7 @@
 #include <ImfFrameBuffer.h>
 #include <ImfHeader.h>
 #include <ImfInputFile.h>
+#include <ImfStringAttribute.h>
 #include <catch2/catch.hpp>
 
 #include "brrdf/client/exports.hpp"
@@ -345,5 +346,52 @@ TEST_CASE("scene render: the still life shows the glow under UV-A only where the
   CHECK(swapped.meanY[1] == Approx(day.meanY[1]).epsilon(1e-4));
   CHECK_THROWS_WITH(writeStillLife(pairs, t, candidates, {"PCA n=9"}, builtinScene("uva", 32), 100, dir / "x.png"),
                     Catch::Contains("'PCA n=9'"));
+  fs::remove_all(dir);
+}
+
+TEST_CASE("scene render: spectral OpenEXR channels hold the light leaving per emission band", "[render]") {
+  const fs::path dir = freshDir("spectral-exr");
+  const PairSet pairs;
+  const std::vector<DirectionalLight> light{rigLight(0.0)};  // light and camera on the axis: the centre pixel faces both
+  const std::size_t centre = 20 * 41 + 20;
+  // A white diffuser reads the light's own shape, E(λo) / Ē, at normal incidence.
+  const TableData white = materialTruthTable("spectralon", 16);
+  const SpectralPlanes w = renderSpectralPlanes(pairs, white, cieIlluminantA(), light, 41);
+  REQUIRE(w.wavelengthsNm.size() == pairs.emissionGrid().size());
+  const PairWeights a = pairWeights(pairs, cieIlluminantA());
+  const double meanE = a.excitation.mean();
+  for (std::size_t o = 0; o < w.planes.size(); ++o) {
+    const std::size_t i = *pairs.excitationGrid().indexOf(w.wavelengthsNm[o]);
+    INFO(w.wavelengthsNm[o] << " nm");
+    // Spectralon's reflectance is 0.95…0.99: within 6 % of the light's shape.
+    CHECK(w.planes[o][centre] == Approx(a.excitation[static_cast<Eigen::Index>(i)] / meanE).epsilon(0.06));
+  }
+  // Under UV-A a non-fluorescent white is dark in the visible; fluorescent-yellow glows at its emission.
+  const SpectralPlanes dark = renderSpectralPlanes(pairs, white, uvaBlackLight(), light, 41);
+  const TableData yellow = materialTruthTable("fluorescent-yellow", 16);
+  const SpectralPlanes glow = renderSpectralPlanes(pairs, yellow, uvaBlackLight(), light, 41);
+  double darkVisible = 0, glowVisible = 0;
+  for (std::size_t o = 0; o < glow.planes.size(); ++o)
+    if (glow.wavelengthsNm[o] >= 480) darkVisible += dark.planes[o][centre], glowVisible += glow.planes[o][centre];
+  INFO("visible (≥ 480 nm) sum under UV-A: spectralon " << darkVisible << ", fluorescent-yellow " << glowVisible);
+  CHECK(glowVisible > 20 * darkVisible);
+  CHECK(glowVisible > 0.01);
+
+  // Written beside X Y Z R G B coverage with Fichet et al.'s names, read back exactly.
+  const std::vector<XyzTable> tables{XyzTable(pairWeights(pairs, uvaBlackLight()), yellow.means, yellow.hasData, yellow.resolution)};
+  const SphereImage img = renderSphere(tables, light, 41);
+  writeSphereExr(img, dir / "s.exr", &glow);
+  Imf::InputFile in((dir / "s.exr").string().c_str());
+  CHECK(in.header().findTypedAttribute<Imf::StringAttribute>("spectralLayoutVersion") != nullptr);
+  CHECK(in.header().channels().findChannel("S0.400nm") != nullptr);
+  CHECK(in.header().channels().findChannel("S0.720nm") != nullptr);
+  CHECK(in.header().channels().findChannel("X") != nullptr);
+  std::vector<float> s560(41 * 41);
+  Imf::FrameBuffer frame;
+  frame.insert("S0.560nm", Imf::Slice(Imf::FLOAT, reinterpret_cast<char*>(s560.data()), sizeof(float), 41 * sizeof(float)));
+  in.setFrameBuffer(frame);
+  in.readPixels(0, 40);
+  const std::size_t k560 = *pairs.emissionGrid().indexOf(560.0);
+  for (std::size_t i = 0; i < s560.size(); ++i) REQUIRE(s560[i] == glow.planes[k560][i]);
   fs::remove_all(dir);
 }

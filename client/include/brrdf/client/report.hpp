@@ -17,6 +17,7 @@ struct RenderOptions {
   double betaDeg = 0;         // light–sphere–camera angle; 0: the session's middle angle
   Illuminant illuminant = Illuminant::kD65;
   std::filesystem::path exr;  // also the linear rendering as OpenEXR (writeSphereExr), if set
+  bool exrSpectral = false;   // and in it one channel per emission band (renderSpectralPlanes)
   bool includeFilled = true;  // false: the diffusion fill's bins hold no data (their angles marked)
 };
 

@@ -4,6 +4,7 @@
 
 #include <filesystem>
 #include <optional>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -64,13 +65,27 @@ struct SessionTable {
 /// lookups found no data near (coverage < ½) drawn as a magenta checker; off the sphere black.
 void writeSpherePng(const SphereImage& image, double exposure, const std::filesystem::path& file);
 
+/// The sphere's spectral radiance per emission band: what leaves it at λo, re-emitted and reflected,
+/// Σ_λi π f(λi, λo) E(λi) / Ē · cosθi per light (Ē: the illuminant's mean over the excitation
+/// bands), so a white diffuser facing the light reads E(λo) / Ē — the light's own shape — and a
+/// fluorescent paint under UV-A its emission spectrum. One plane per emission band, the sphere's
+/// pixel order; rendered in triples of bands through the same renderer (XyzTable's channel form).
+struct SpectralPlanes {
+  std::vector<double> wavelengthsNm;
+  std::vector<std::vector<float>> planes;
+};
+[[nodiscard]] SpectralPlanes renderSpectralPlanes(const PairSet& pairs, const TableData& table, const SampledSpectrum& illuminant,
+                                                  std::span<const DirectionalLight> lights, int sizePx);
+
 /// A rendered sphere as OpenEXR, linear and unexposed (XYZ referred to the light's white): float
-/// channels X, Y, Z, R, G, B (linear sRGB) and coverage (0 off the sphere). Throws
-/// std::runtime_error naming the file.
-void writeSphereExr(const SphereImage& image, const std::filesystem::path& file);
+/// channels X, Y, Z, R, G, B (linear sRGB) and coverage (0 off the sphere), and with `spectral` one
+/// channel per emission band named as Fichet et al.'s spectral OpenEXR layout (JCGT 2021) names
+/// emissive channels, "S0.550nm" (a fractional wavelength "S0.552,5nm"), with the header attribute
+/// spectralLayoutVersion = "1.0". Throws std::runtime_error naming the file.
+void writeSphereExr(const SphereImage& image, const std::filesystem::path& file, const SpectralPlanes* spectral = nullptr);
 
 /// The candidate representations a choice considers: RGB, RGB×RGB and spectral (folded under
-/// `assumed`), PCA and separable with 1…maxTerms terms, and the bispectral table itself.
+/// `assumed`), PCA and separable with 1…maxTerms terms (at most pairs − 1), and the bispectral table itself.
 [[nodiscard]] std::vector<Representation> candidateRepresentations(const PairSet& pairs, const TableData& table,
                                                                    const SampledSpectrum& assumed, std::size_t maxTerms = 6);
 
