@@ -85,6 +85,17 @@ struct ErrorSum {
   }
 };
 
+/// A pair's or the whole table's figures (PairAccuracy and AccuracyFigures name them alike).
+template <class Scores>
+void setScores(Scores& out, const ErrorSum& measured, const ErrorSum& reconstructed) {
+  out.measuredBins = measured.count;
+  out.reconstructedBins = reconstructed.count;
+  out.psnrMeasuredDb = measured.psnrDb();
+  out.psnrReconstructedDb = reconstructed.psnrDb();
+  out.relativeRmseMeasured = measured.relativeRmse();
+  out.relativeRmseReconstructed = reconstructed.relativeRmse();
+}
+
 }  // namespace
 
 bool Session::hasData(std::size_t p, std::size_t b) const {
@@ -252,22 +263,12 @@ AccuracyFigures computeAccuracy(const Session& s, const Truth& truth, bool fitSc
     } else {
       pa.scale = kNaN;  // no positive fit (no measured bins, or anti-correlated): not compared
     }
-    pa.measuredBins = measured.count;
-    pa.reconstructedBins = reconstructed.count;
-    pa.psnrMeasuredDb = measured.psnrDb();
-    pa.psnrReconstructedDb = reconstructed.psnrDb();
-    pa.relativeRmseMeasured = measured.relativeRmse();
-    pa.relativeRmseReconstructed = reconstructed.relativeRmse();
+    setScores(pa, measured, reconstructed);
     measuredAll.add(measured);
     reconstructedAll.add(reconstructed);
     a.perPair.push_back(pa);
   }
-  a.measuredBins = measuredAll.count;
-  a.reconstructedBins = reconstructedAll.count;
-  a.psnrMeasuredDb = measuredAll.psnrDb();
-  a.psnrReconstructedDb = reconstructedAll.psnrDb();
-  a.relativeRmseMeasured = measuredAll.relativeRmse();
-  a.relativeRmseReconstructed = reconstructedAll.relativeRmse();
+  setScores(a, measuredAll, reconstructedAll);
   const char* pairClass[] = {"diagonal", "fluorescent"};
   const char* stateClass[] = {"measured", "filled", "reconstructed"};
   for (std::size_t d = 0; d < 2; ++d)

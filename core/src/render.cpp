@@ -250,6 +250,13 @@ std::vector<DirectionalLight> distantLights(const AreaLight& light) {
   return out;
 }
 
+double exposureOf99thPercentile(std::vector<float> brightest) {
+  if (brightest.empty()) return 1.0;
+  const auto k = static_cast<std::size_t>(0.99 * static_cast<double>(brightest.size() - 1));
+  std::nth_element(brightest.begin(), brightest.begin() + static_cast<std::ptrdiff_t>(k), brightest.end());
+  return brightest[k] > 0 ? 1.0 / static_cast<double>(brightest[k]) : 1.0;
+}
+
 std::vector<DirectionalLight> skyEnvironment(std::size_t samples, std::size_t sky, std::size_t ground, double skyScale,
                                              double groundAlbedo) {
   if (samples < 8) throw InvalidInput("an environment of " + std::to_string(samples) + " directions: at least 8");

@@ -278,10 +278,7 @@ double displayExposure(const SphereImage& image) {
     const double peak = xyzToLinearSrgb(image.xyz[i].cast<double>()).maxCoeff();
     if (peak > 0) y.push_back(static_cast<float>(peak));
   }
-  if (y.empty()) return 1.0;
-  const auto k = static_cast<std::size_t>(0.99 * static_cast<double>(y.size() - 1));
-  std::nth_element(y.begin(), y.begin() + static_cast<std::ptrdiff_t>(k), y.end());
-  return y[k] > 0 ? 1.0 / static_cast<double>(y[k]) : 1.0;
+  return exposureOf99thPercentile(std::move(y));
 }
 
 ImageDifference deltaE00(const SphereImage& reference, const SphereImage& test) {

@@ -188,10 +188,7 @@ double stillLifeExposure(const StillLifeImage& image) {
     const double peak = xyzToLinearSrgb(image.xyz[i].cast<double>()).maxCoeff();
     if (peak > 0) peaks.push_back(static_cast<float>(peak));
   }
-  if (peaks.empty()) return 1.0;
-  const auto k = static_cast<std::size_t>(0.99 * static_cast<double>(peaks.size() - 1));
-  std::nth_element(peaks.begin(), peaks.begin() + static_cast<std::ptrdiff_t>(k), peaks.end());
-  return peaks[k] > 0 ? 1.0 / static_cast<double>(peaks[k]) : 1.0;
+  return exposureOf99thPercentile(std::move(peaks));
 }
 
 }  // namespace brrdf

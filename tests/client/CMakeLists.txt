@@ -48,8 +48,12 @@ set_tests_properties("client: the table export's numpy loader of docs/render.md"
 
 # The report page in a real browser: figures drawn (PNG, PDF, SVG), colour ranges set by what is
 # shown, and headless Chromium loading index.html with every image decoded and no console error.
+# Release build only: under the sanitizers the report's code runs in test_report.cpp already, and
+# a 170-pair report at -O0 would only add minutes to CI.
+if(NOT BRRDF_SANITIZE)
 add_test(NAME "client: the report page loads in headless Chromium"
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/check_report_page.py $<TARGET_FILE:brrdfctl>
                  $<TARGET_FILE:brrdf_write_truth_session> ${CMAKE_CURRENT_BINARY_DIR}/report_page)
 set_tests_properties("client: the report page loads in headless Chromium" PROPERTIES
   TIMEOUT 600 ENVIRONMENT "BRRDF_MATERIALS_DIR=${PROJECT_SOURCE_DIR}/simulator/materials")
+endif()

@@ -182,6 +182,10 @@ struct SphereImage {
 /// (client/scene_render.hpp threadedRows).
 using RowRunner = std::function<void(int rows, const std::function<void(int y0, int y1)>& render)>;
 
+/// 1 / the 99th percentile of `brightest` (each pixel's brightest linear-sRGB channel, positive
+/// ones only), 1 when there are none: the one exposure rule of the sphere, the still life and ΔE.
+[[nodiscard]] double exposureOf99thPercentile(std::vector<float> brightest);
+
 /// Renders the sphere: per pixel, per light with cosθi > 0, XYZ += tables[light.illuminant]
 /// looked up at the pixel's (θh, θd, φd) × cosθi × scale. Throws InvalidInput for sizePx outside
 /// 8…8192 or a light naming a missing table.
