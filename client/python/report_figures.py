@@ -1,10 +1,11 @@
 #!/usr/bin/python3
 """report_figures.py — the figures of a `brrdfctl report` folder, drawn with matplotlib.
 
-    /usr/bin/python3 report_figures.py FOLDER
+    /usr/bin/python3 report_figures.py FOLDER [FIGURES.json]
 
 brrdfctl report computes every number (client/src/report.cpp) and writes FOLDER/figures.json;
-this script only draws it: for each figure NAME it writes NAME.png (150 dpi, for the page) and
+this script only draws it (or the named file in FOLDER: a comparison sheet's chart, brrdfctl
+render --sheet): for each figure NAME it writes NAME.png (150 dpi, for the page) and
 NAME.pdf and NAME.svg (vector, for a paper), with axes, ticks, labels, units and colour bars.
 It never computes a result, so what the page shows is what report.json states.
 
@@ -266,18 +267,20 @@ def draw(spec, folder):
     written = []
     for fmt in FORMATS:
         path = os.path.join(folder, "%s.%s" % (spec["name"], fmt))
-        fig.savefig(path, dpi=150, bbox_inches="tight")
+        # No creation date in the files: the same data draws the same bytes (figures kept in git).
+        metadata = {"svg": {"Date": None}, "pdf": {"CreationDate": None, "ModDate": None}}.get(fmt)
+        fig.savefig(path, dpi=150, bbox_inches="tight", metadata=metadata)
         written.append(path)
     plt.close(fig)
     return written
 
 
 def main(argv):
-    if len(argv) != 2:
-        sys.stderr.write("usage: report_figures.py FOLDER (a brrdfctl report folder with figures.json)\n")
+    if len(argv) not in (2, 3):
+        sys.stderr.write("usage: report_figures.py FOLDER [FIGURES.json] (a brrdfctl report folder with figures.json)\n")
         return 2
     folder = argv[1]
-    source = os.path.join(folder, "figures.json")
+    source = os.path.join(folder, argv[2] if len(argv) == 3 else "figures.json")
     try:
         with open(source, encoding="utf-8") as f:
             figures = json.load(f)["figures"]
@@ -285,7 +288,7 @@ def main(argv):
         sys.stderr.write("report_figures: cannot read %s: %s\n" % (source, e))
         return 1
     # SVG text as text (searchable, editable in a paper's figure), PDF fonts embedded as Type 42.
-    plt.rcParams.update({"svg.fonttype": "none", "pdf.fonttype": 42, "font.size": 9})
+    plt.rcParams.update({"svg.fonttype": "none", "pdf.fonttype": 42, "font.size": 9, "svg.hashsalt": "brrdf"})
     for spec in figures:
         try:
             for path in draw(spec, folder):

@@ -871,7 +871,8 @@ int renderScenesCommand(const Output& o, const std::string& sessionFile, const S
   json += "]";
   JsonObject out;
   out.text("table", title).raw("scenes", json);
-  if (!sheet.png.empty()) out.text("sheet_png", sheet.png.string()).text("sheet_markdown", sheet.markdown.string());
+  if (!sheet.png.empty())
+    out.text("sheet_png", sheet.png.string()).text("sheet_markdown", sheet.markdown.string()).text("sheet_chart", sheet.chart.string());
   if (!chosenFile.empty()) out.raw("chosen_file", JsonObject().text("file", options.writeChosen).text("representation", chosenFile).str());
   std::string stillJson = "[", stillText;
   for (const StillLifeResult& r : stillLifes) {
@@ -883,7 +884,7 @@ int renderScenesCommand(const Output& o, const std::string& sessionFile, const S
   if (!stillLifes.empty()) out.raw("still_lifes", stillJson + "]");
   if (o.json) o.print(out.str());
   else
-    o.print(text + (sheet.png.empty() ? std::string() : "sheet: " + sheet.png.string() + ", scores: " + sheet.markdown.string()) +
+    o.print(text + (sheet.png.empty() ? std::string() : "sheet: " + sheet.png.string() + ", scores: " + sheet.markdown.string() + ", chart: " + sheet.chart.string()) +
             (chosenFile.empty() ? std::string() : (sheet.png.empty() ? "" : "\n") + options.writeChosen + ": " + chosenFile + ", accepted by every scene") +
             (stillText.empty() ? std::string() : (sheet.png.empty() && chosenFile.empty() ? "" : "\n") + stillText.substr(0, stillText.size() - 1)));
   return kExitOk;

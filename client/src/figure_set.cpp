@@ -64,8 +64,28 @@ std::string FigureSet::add(const std::string& name, const std::string& kind, con
          html(name) + ".svg\">SVG</a></span></figcaption></figure>\n";
 }
 
+std::string choiceScatterFields(const std::vector<std::string>& sceneNames, const std::vector<RepresentationChoice>& choices,
+                                double meanTolerance) {
+  std::string series;
+  for (std::size_t i = 0; i < choices.size() && i < sceneNames.size(); ++i) {
+    const RepresentationChoice& choice = choices[i];
+    std::vector<double> bytes, meanDe;
+    std::vector<std::string> names;
+    for (const RepresentationScore& r : choice.scores) {
+      bytes.push_back(static_cast<double>(r.bytes));
+      meanDe.push_back(r.meanDeltaE);
+      names.push_back(r.name);
+    }
+    series += std::string(series.empty() ? "" : ", ") + "{\"label\": " + jsonString(sceneNames[i] + " → " + choice.chosenName) +
+              ", \"x\": " + jsonList(bytes) + ", \"y\": " + jsonList(meanDe) + ", \"names\": " + jsonStrings(names) +
+              ", \"chosen\": " + (choice.chosen < choice.scores.size() ? std::to_string(choice.chosen) : std::string("null")) + "}";
+  }
+  return "\"panels\": [{\"label\": \"\", \"xlabel\": \"size (bytes)\", \"ylabel\": \"mean ΔE00 vs bispectral\", "
+         "\"log_x\": true, \"log_y\": true, \"hline\": " + jsonNumber(meanTolerance) + ", \"floor\": 0.001, \"series\": [" + series + "]}]";
+}
+
 void FigureSet::write() const {
-  const fs::path file = folder_ / "figures.json";
+  const fs::path file = folder_ / dataFile_;
   std::ofstream out(file, std::ios::binary | std::ios::trunc);
   out << "{\"figures\": [\n";
   for (std::size_t i = 0; i < objects_.size(); ++i) out << (i ? ",\n" : "") << objects_[i];
@@ -90,15 +110,15 @@ fs::path FigureSet::script() {
 }
 
 FigureSet::Drawn FigureSet::draw() const {
-  const fs::path py = python(), code = script(), log = folder_ / "figures.log";
+  const fs::path py = python(), code = script(), log = folder_ / (fs::path(dataFile_).stem().string() + ".log");
   const std::string what = py.string() + " " + code.string();
   if (!fs::is_regular_file(code)) throw std::runtime_error("report figures: the script " + code.string() + " is not there");
   posix_spawn_file_actions_t actions;
   posix_spawn_file_actions_init(&actions);
   posix_spawn_file_actions_addopen(&actions, STDOUT_FILENO, log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
   posix_spawn_file_actions_adddup2(&actions, STDOUT_FILENO, STDERR_FILENO);
-  std::string a0 = py.string(), a1 = code.string(), a2 = folder_.string();
-  char* argv[] = {a0.data(), a1.data(), a2.data(), nullptr};
+  std::string a0 = py.string(), a1 = code.string(), a2 = folder_.string(), a3 = dataFile_;
+  char* argv[] = {a0.data(), a1.data(), a2.data(), a3.data(), nullptr};
   pid_t pid = 0;
   const int rc = posix_spawn(&pid, py.c_str(), &actions, nullptr, argv, environ);
   posix_spawn_file_actions_destroy(&actions);
@@ -118,6 +138,8 @@ FigureSet::Drawn FigureSet::draw() const {
     throw std::runtime_error("report figures: " + what + " failed: " + complaint + " (whole output: " + log.string() +
                              "; the figures need python3-matplotlib)");
   }
+  std::error_code removed;
+  fs::remove(log, removed);  // kept only when the drawing failed: then it says why
   Drawn drawn;
   for (const std::string& name : names_) {
     for (const char* ext : {".png", ".pdf", ".svg"}) {

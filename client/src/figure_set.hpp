@@ -9,6 +9,8 @@
 #include <string>
 #include <vector>
 
+#include "brrdf/core/representation.hpp"
+
 namespace brrdf::client::report_detail {
 
 /// JSON text for numbers: NaN and ±inf become null (a bin without data).
@@ -16,12 +18,20 @@ namespace brrdf::client::report_detail {
 [[nodiscard]] std::string jsonMatrix(const std::vector<std::vector<double>>& rows);
 [[nodiscard]] std::string jsonStrings(const std::vector<std::string>& v);
 
+/// The "scatter" figure's fields for representation choices: per scene, every candidate's size
+/// against its mean ΔE00 (log–log, values below 0.001 at 0.001), the mean tolerance as a line, the
+/// choice circled.
+[[nodiscard]] std::string choiceScatterFields(const std::vector<std::string>& sceneNames,
+                                              const std::vector<RepresentationChoice>& choices, double meanTolerance);
+
 /// HTML text with & < > " ' escaped.
 [[nodiscard]] std::string html(std::string_view s);
 
 class FigureSet {
 public:
-  explicit FigureSet(std::filesystem::path folder) : folder_(std::move(folder)) {}
+  /// Figures drawn into `folder`, their data in folder / `dataFile`.
+  explicit FigureSet(std::filesystem::path folder, std::string dataFile = "figures.json")
+      : folder_(std::move(folder)), dataFile_(std::move(dataFile)) {}
 
   /// Adds figure `name` of `kind` ("matrix", "slice", "lines", "bars", "images", "scatter");
   /// `fields` is the rest of its JSON object ("\"panels\": [...], ..."). Returns the HTML
@@ -29,7 +39,7 @@ public:
   std::string add(const std::string& name, const std::string& kind, const std::string& title,
                   const std::string& fields, const std::string& captionHtml);
 
-  /// Writes FOLDER/figures.json. Throws std::runtime_error naming the file.
+  /// Writes the data file. Throws std::runtime_error naming the file.
   void write() const;
 
   /// Runs report_figures.py on the folder and returns the files it wrote (PNG, PDF, SVG of every
@@ -50,6 +60,7 @@ public:
 
 private:
   std::filesystem::path folder_;
+  std::string dataFile_;
   std::vector<std::string> names_;
   std::vector<std::string> objects_;
 };

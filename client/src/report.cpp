@@ -649,7 +649,8 @@ std::string representationSection(Context& c, const SessionTable& st) {
                     "rendered against the full bispectral table under a scene; the smallest within mean ΔE00 ≤ 1 and "
                     "99th percentile ≤ 3 is chosen (docs/render.md; <code>brrdfctl render --choose</code> writes it). "
                     "Rendered at " + std::to_string(kSizePx) + " px.</p>\n";
-  std::string series;
+  std::vector<std::string> sceneNames;
+  std::vector<RepresentationChoice> choices;
   for (const char* sceneName : {"daylight", "incandescent", "uva"}) {
     const RenderScene scene = builtinScene(sceneName, kSizePx);
     const RepresentationChoice choice = chooseRepresentation(st.pairs, st.table, candidates, scene, {}, nullptr, threadedRows());
@@ -657,18 +658,11 @@ std::string representationSection(Context& c, const SessionTable& st) {
     sc.scene = sceneName;
     sc.chosen = choice.chosenName;
     sc.papersChoice = papersChoice(choice);
-    std::vector<double> bytes, meanDe;
-    std::vector<std::string> names;
-    for (const RepresentationScore& r : choice.scores) {
+    for (const RepresentationScore& r : choice.scores)
       sc.scores.push_back(SceneChoice::Score{r.name, r.bytes, r.meanDeltaE, r.p99DeltaE, r.withinTolerance});
-      bytes.push_back(static_cast<double>(r.bytes));
-      meanDe.push_back(r.meanDeltaE);
-      names.push_back(r.name);
-    }
-    series += std::string(series.empty() ? "" : ", ") + "{\"label\": " + jsonString(std::string(sceneName) + " → " + sc.chosen) +
-              ", \"x\": " + jsonList(bytes) + ", \"y\": " + jsonList(meanDe) + ", \"names\": " + jsonStrings(names) +
-              ", \"chosen\": " + (choice.chosen < choice.scores.size() ? std::to_string(choice.chosen) : std::string("null")) + "}";
     c.result.representations.push_back(std::move(sc));
+    sceneNames.push_back(sceneName);
+    choices.push_back(choice);
   }
   sec += "<table><tr><th>representation</th><th>bytes</th>";
   for (const SceneChoice& sc : c.result.representations) sec += "<th>" + html(sc.scene) + " mean / p99 ΔE00</th>";
@@ -689,8 +683,7 @@ std::string representationSection(Context& c, const SessionTable& st) {
     sec += "<b>" + html(sc.scene) + "</b>: " + html(sc.chosen) + " (among the paper's four: " + html(sc.papersChoice) + "). ";
   sec += "Grey cells exceed the tolerance.</p>\n";
   return sec + c.figures.add("representations", "scatter", "Size against rendering error per representation and scene",
-                             "\"panels\": [{\"label\": \"\", \"xlabel\": \"size (bytes)\", \"ylabel\": \"mean ΔE00 vs bispectral\", "
-                             "\"log_x\": true, \"log_y\": true, \"hline\": 1, \"floor\": 0.001, \"series\": [" + series + "]}]",
+                             choiceScatterFields(sceneNames, choices, DeltaETolerance{}.mean),
                              "Every candidate under each scene; the dashed line is the mean tolerance, the circled point "
                              "each scene's choice (none circled: only the full table is within tolerance). Errors below "
                              "0.001 are drawn at 0.001 and named in the table only.");

@@ -25,6 +25,7 @@
 #include "brrdf/sim/ground_truth.hpp"
 #include "brrdf/sim/material_file.hpp"
 #include "brrdf/store/session_file.hpp"
+#include "figure_set.hpp"
 #include "png_image.hpp"
 
 namespace brrdf::client {
@@ -573,7 +574,18 @@ SheetResult writeComparisonSheet(const PairSet& pairs, const TableData& table, c
   result.markdown = prefix;
   result.markdown += ".md";
   detail::writePng(result.png, sheet);
+  // The paper's comparison extended, as a chart: every candidate's size against its error.
+  const std::string chartName = prefix.filename().string() + "-chart";
+  md << "## Size against error\n\n![size against mean ΔE00](" << chartName << ".png) (also [PDF](" << chartName << ".pdf), [SVG]("
+     << chartName << ".svg))\n";
   std::ofstream(result.markdown) << md.str();
+  report_detail::FigureSet chart(prefix.parent_path().empty() ? "." : prefix.parent_path(), chartName + ".json");
+  chart.add(chartName, "scatter", title + ": size against rendering error",
+            report_detail::choiceScatterFields(result.sceneNames, result.choices, tolerance.mean), "");
+  chart.write();
+  (void)chart.draw();
+  result.chart = prefix;
+  result.chart += "-chart.png";
   return result;
 }
 

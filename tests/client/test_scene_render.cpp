@@ -159,6 +159,11 @@ TEST_CASE("scene render: a comparison sheet is written with every scene's scores
   CHECK(text.find("## incandescent") != std::string::npos);
   CHECK(text.find("## uva") != std::string::npos);
   CHECK(text.find("| RGB×RGB |") != std::string::npos);
+  // The chart of size against error, drawn as the report's figures are (PNG, PDF, SVG).
+  CHECK(r.chart.filename().string().find("-chart.png") != std::string::npos);
+  CHECK(fs::file_size(r.chart) > 1000);
+  for (const char* ext : {".pdf", ".svg"}) CHECK(fs::exists(fs::path(r.chart).replace_extension(ext)));
+  CHECK(text.find("-chart.png)") != std::string::npos);
   REQUIRE(r.choices.size() == 2);
   CHECK(r.choices[1].scores.size() == 16);
   fs::remove_all(dir);

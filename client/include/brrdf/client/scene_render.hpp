@@ -113,6 +113,7 @@ StillLifeResult writeStillLife(const PairSet& pairs, const TableData& table, con
 struct SheetResult {
   std::filesystem::path png;
   std::filesystem::path markdown;
+  std::filesystem::path chart;  ///< <prefix>-chart.png (and .pdf, .svg): size against mean ΔE00 per scene
   std::vector<std::string> sceneNames;
   std::vector<RepresentationChoice> choices;  ///< per scene
 };
@@ -121,7 +122,9 @@ struct SheetResult {
 /// (candidateRepresentations; it must hold the paper's four): per scene a row of spheres (bispectral,
 /// RGB×RGB, spectral, RGB, and the representation the scene chose), exposed alike, and under it
 /// the ΔE00 map of each against the bispectral one (0…10, clipped; a colour bar at the bottom);
-/// `<prefix>.png`, and `<prefix>.md` with the scores of every candidate and the choice.
+/// `<prefix>.png`, `<prefix>.md` with the scores of every candidate and the choice, and the chart of
+/// size against mean ΔE00 per representation and scene, `<prefix>-chart.png/.pdf/.svg` (drawn by the
+/// report's figure script: docs/report.md; its data `<prefix>-chart.json`).
 /// Pixels whose lookups found no data nearby (coverage < ½) are drawn as a magenta checker.
 SheetResult writeComparisonSheet(const PairSet& pairs, const TableData& table, const std::vector<Representation>& candidates,
                                  const std::string& title, const std::vector<RenderScene>& scenes,
