@@ -5,6 +5,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <numbers>
 
 #include <ImfChannelList.h>
 #include <ImfFrameBuffer.h>
@@ -399,4 +400,34 @@ TEST_CASE("scene render: spectral OpenEXR channels hold the light leaving per em
   const std::size_t k560 = *pairs.emissionGrid().indexOf(560.0);
   for (std::size_t i = 0; i < s560.size(); ++i) REQUIRE(s560[i] == glow.planes[k560][i]);
   fs::remove_all(dir);
+}
+
+TEST_CASE("scene render: no band leaves more than a perfect diffuser's, except where fluorescence adds at longer wavelengths", "[render]") {
+  const PairSet pairs;
+  const std::vector<DirectionalLight> light{rigLight(30.0)};
+  TableData diffuser = materialTruthTable("spectralon", 16);
+  for (std::size_t p = 0; p < pairs.size(); ++p)  // the perfect diffuser: 1/π on the diagonal, nothing off it
+    for (float& v : diffuser.means[p]) v = pairs[p].isDiagonal() && v > 0 ? static_cast<float>(1.0 / std::numbers::pi) : 0.0f;
+  const TableData paper = materialTruthTable("dayglo-red", 16);  // matte, no coat: a day-glo dye absorbing ~540, emitting ~615 nm
+  TableData reflectionOnly = paper;
+  for (std::size_t p = 0; p < pairs.size(); ++p)
+    if (!pairs[p].isDiagonal()) std::fill(reflectionOnly.means[p].begin(), reflectionOnly.means[p].end(), 0.0f);
+  const SpectralPlanes white = renderSpectralPlanes(pairs, diffuser, cieD65(), light, 41);
+  const SpectralPlanes full = renderSpectralPlanes(pairs, paper, cieD65(), light, 41);
+  const SpectralPlanes reflected = renderSpectralPlanes(pairs, reflectionOnly, cieD65(), light, 41);
+  double firstExcess = 0;  // the shortest band where the paper outshines the diffuser
+  std::size_t pixels = 0;
+  for (std::size_t o = 0; o < full.planes.size(); ++o)
+    for (std::size_t i = 0; i < full.planes[o].size(); ++i) {
+      const double w = white.planes[o][i];
+      if (!(w > 1e-3)) continue;  // off the sphere or unlit
+      ++pixels;
+      REQUIRE(reflected.planes[o][i] <= w * (1 + 1e-4));  // reflection alone: never above the diffuser
+      if (full.planes[o][i] > w * 1.001 && firstExcess == 0) firstExcess = full.wavelengthsNm[o];
+    }
+  INFO("the day-glo paint first outshines the perfect diffuser at " << firstExcess << " nm");
+  CHECK(pixels > 1000);
+  // Brighter than white — day-glo's point — and only where the dye emits, longer than it absorbs.
+  CHECK(firstExcess >= 580);
+  CHECK(firstExcess <= 660);
 }
