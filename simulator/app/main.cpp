@@ -12,6 +12,7 @@
 #include <spdlog/spdlog.h>
 
 #include "brrdf/sim/material_file.hpp"
+#include "brrdf/sim/material_generator.hpp"
 #include "brrdf/sim/rig.hpp"
 #include "brrdf/sim/rig_config.hpp"
 #include "brrdf_build_info.hpp"
@@ -48,7 +49,7 @@ int main(int argc, char** argv) try {
                  "'stepped' (only declared device activity counts, each finished when a client looks: "
                  "no wall time, the same rig time every run)")
       ->check(CLI::IsMember({"scaled", "stepped"}))->capture_default_str();
-  app.add_option("--seed", seed, "noise seed: the same seed gives the same frames")->capture_default_str();
+  app.add_option("--seed", seed, "noise seed: the same seed gives the same frames (with --generate-materials: the first material's seed)")->capture_default_str();
   app.add_option("--faults", faults, "control commands to apply at start, ';'-separated, e.g. "
                                      "'fault camera drop 2; fault wheel stall on'");
   app.add_option("--control-port", controlPort, "control socket port on 127.0.0.1")->capture_default_str();
@@ -56,11 +57,27 @@ int main(int argc, char** argv) try {
   app.add_flag("--no-camera", noCamera, "do not serve the GigE camera");
   app.add_flag("--no-pty", noPty, "serve on TCP only, no ptys");
   app.add_flag("--list-materials", listMaterials, "print the material library and exit");
+  std::filesystem::path generateDir;
+  std::size_t generateCount = 20;
+  std::vector<std::string> generateKinds;
+  app.add_option("--generate-materials", generateDir,
+                 "write --count random, validated materials (seeds --seed, --seed + 1, …) into this folder and exit "
+                 "(docs/materials.md: generated materials)");
+  app.add_option("--count", generateCount, "how many materials --generate-materials writes")->capture_default_str();
+  app.add_option("--kinds", generateKinds, "the kinds to cycle through: paint, paint2, paper, cloth, plain, mix (default: all)")
+      ->delimiter(',');
   app.add_option("--log-level", logLevel, "trace, debug, info, warn, error")->capture_default_str();
   CLI11_PARSE(app, argc, argv);
   spdlog::set_level(spdlog::level::from_str(logLevel));
   spdlog::set_pattern("%Y-%m-%dT%H:%M:%S.%eZ %^%l%$ %v", spdlog::pattern_time_type::utc);  // UTC, with its zone
 
+  if (!generateDir.empty()) {
+    std::vector<brrdf::sim::GeneratedKind> kinds;
+    for (const std::string& k : generateKinds) kinds.push_back(brrdf::sim::kindByName(k));
+    for (const brrdf::sim::GeneratedMaterial& g : brrdf::sim::generateMaterials(generateCount, seed, kinds, generateDir))
+      std::cout << (generateDir / (g.name + ".toml")).string() << "\n";
+    return 0;
+  }
   if (listMaterials) {
     for (const std::string& name : brrdf::sim::listMaterials(materialsDir)) std::cout << name << "\n";
     return 0;
