@@ -926,7 +926,12 @@ ReportResult writeReport(const std::filesystem::path& sessionFile, const std::fi
   sections.push_back(spectraSection(c, geometries));
   sections.push_back(sliceSection(c));
   sections.push_back(renderingsSection(c, table));
-  sections.push_back(representationSection(c, table));
+  if (options.chooseRepresentation) {
+    sections.push_back(representationSection(c, table));
+  } else {
+    result.representationNote = "representation choice skipped (ReportOptions::chooseRepresentation)";
+    sections.push_back("<h2>Which representation this table needs</h2>\n<p>Not chosen in this report.</p>\n");
+  }
   sections.push_back(pcaSection(c));
   sections.push_back(rigTimeSection(c, rt));
   sections.push_back(decisionsSection(s));

@@ -245,7 +245,8 @@ TEST_CASE("report: exact truth × per-pair scale is recovered, perturbed reconst
   spec.filledEvery = 7;
   const Sample sample = writeSample(dir / "session.h5", spec);
   ReportOptions numbersOnly;
-  numbersOnly.drawFigures = false;  // the numbers: the figures are the folder test's
+  numbersOnly.drawFigures = false;  // the numbers: the figures and the choice are the folder test's
+  numbersOnly.chooseRepresentation = false;
   const ReportResult r = brrdf::client::writeReport(sample.file, dir / "out", numbersOnly);
 
   // The expected figures for the reconstructed bins: f/s = t (1 + δ) exactly (the scale is fitted
@@ -323,6 +324,7 @@ TEST_CASE("report: a calibrated table is scored as it stands, the fitted scale b
   const Sample sample = writeSample(dir / "session.h5", spec);
   ReportOptions numbersOnly;
   numbersOnly.drawFigures = false;
+  numbersOnly.chooseRepresentation = false;
   const ReportResult r = brrdf::client::writeReport(sample.file, dir / "out", numbersOnly);
   REQUIRE(r.accuracy.has_value());
   REQUIRE(r.accuracyFittedScale.has_value());
@@ -482,6 +484,7 @@ TEST_CASE("report: no reconstructed bins give null, not NaN, a non-simulator ses
 
   ReportOptions withTruth;
   withTruth.drawFigures = false;
+  withTruth.chooseRepresentation = false;
   withTruth.truthMaterial = "fluorescent-yellow";
   withTruth.materialsDir = kMaterials;
   const ReportResult r = brrdf::client::writeReport(sample.file, dir / "truth", withTruth);
@@ -588,8 +591,10 @@ TEST_CASE("report and render: files that are not sessions, and empty tables, are
 
   // No interpreter for the figures: the error names it and the package to install; the numbers
   // (report.json) and the page are written all the same, the page saying why figures are missing.
+  ReportOptions noChoice;  // the figure script's failures: the choice is the folder test's
+  noChoice.chooseRepresentation = false;
   ::setenv("BRRDF_PYTHON", "/nonexistent/python3", 1);
-  CHECK_THROWS_WITH(brrdf::client::writeReport(s.file, dir / "no-python", ReportOptions{}),
+  CHECK_THROWS_WITH(brrdf::client::writeReport(s.file, dir / "no-python", noChoice),
                     Catch::Contains("/nonexistent/python3") && Catch::Contains("python3-matplotlib"));
   ::unsetenv("BRRDF_PYTHON");
   CHECK(fs::exists(dir / "no-python" / "report.json"));
@@ -599,7 +604,7 @@ TEST_CASE("report and render: files that are not sessions, and empty tables, are
   const fs::path failing = dir / "failing_figures.py";
   std::ofstream(failing) << "import sys\nsys.stderr.write('report_figures: figure matrix-1: ValueError: boom\\n')\nsys.exit(1)\n";
   ::setenv("BRRDF_REPORT_FIGURES", failing.c_str(), 1);
-  CHECK_THROWS_WITH(brrdf::client::writeReport(s.file, dir / "failing", ReportOptions{}),
+  CHECK_THROWS_WITH(brrdf::client::writeReport(s.file, dir / "failing", noChoice),
                     Catch::Contains("matrix-1: ValueError: boom") && Catch::Contains("figures.log"));
   ::unsetenv("BRRDF_REPORT_FIGURES");
 }

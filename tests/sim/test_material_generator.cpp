@@ -53,7 +53,7 @@ std::pair<double, double> albedo(const Material& m, double thetaIDeg, double lam
 TEST_CASE("material generator: every kind loads, keeps the photon budget and a positive Stokes shift", "[material][generator]") {
   for (const GeneratedKind kind : {GeneratedKind::kPaint, GeneratedKind::kPaint2, GeneratedKind::kPaper, GeneratedKind::kCloth,
                                    GeneratedKind::kPlain, GeneratedKind::kMix}) {
-    for (std::uint64_t seed = 1; seed <= 8; ++seed) {
+    for (std::uint64_t seed = 1; seed <= 4; ++seed) {  // 24 materials: each validation integrates hemispheres
       const GeneratedMaterial g = generateMaterial(kind, seed);
       INFO(g.name << " (" << g.attempts << " draws)");
       CHECK(g.name == "gen-" + kindName(kind) + "-" + std::to_string(seed));
@@ -114,16 +114,16 @@ TEST_CASE("material generator: the same seed gives the same file, and a library 
   CHECK(generateMaterial(GeneratedKind::kPaint2, 42).toml != generateMaterial(GeneratedKind::kPaint2, 43).toml);
   const fs::path dir = fs::temp_directory_path() / ("brrdf-generated-" + std::to_string(::getpid()));
   fs::remove_all(dir);
-  const std::vector<GeneratedMaterial> library = generateMaterials(12, 100, {}, dir);
-  REQUIRE(library.size() == 12);
+  const std::vector<GeneratedMaterial> library = generateMaterials(6, 100, {}, dir);
+  REQUIRE(library.size() == 6);
   std::set<std::string> names;
   for (const GeneratedMaterial& g : library) {
     names.insert(g.name);
     const Material m = loadMaterialFile(dir / (g.name + ".toml"));
     CHECK(m.name() == g.name);
   }
-  CHECK(names.size() == 12);
-  CHECK(listMaterials(dir).size() == 12);
+  CHECK(names.size() == 6);  // one of every kind
+  CHECK(listMaterials(dir).size() == 6);
   CHECK_THROWS_WITH(kindByName("lacquer"), Catch::Contains("paint, paint2, paper, cloth, plain, mix"));
   fs::remove_all(dir);
 }

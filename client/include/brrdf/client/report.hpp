@@ -85,6 +85,9 @@ struct ReportOptions {
   /// Draw the figures (report_figures.py under /usr/bin/python3 with matplotlib, or $BRRDF_PYTHON);
   /// false: figures.json and the page's numbers only, the page says the figures were not drawn.
   bool drawFigures = true;
+  /// Choose the representation each of daylight / incandescent / UV-A needs (renders every
+  /// candidate three times: the report's slowest part); false: the section says it was skipped.
+  bool chooseRepresentation = true;
 };
 
 /// What the representation choice found under one built-in scene (representation.hpp).
