@@ -116,15 +116,20 @@ Draft paint(Draw& d, bool secondDye, double coatProbability) {
   return m;
 }
 
+/// An optical brightener: near-UV in (absorption centre in [absorbLoNm, absorbHiNm]), blue out.
+Fluorophore brightener(Draw& d, double absorbLoNm, double absorbHiNm, double peakLo, double peakHi, double emitHiNm) {
+  Fluorophore b;
+  b.name = "optical brightener";
+  b.absorption = {d.uniform(absorbLoNm, absorbHiNm), d.uniform(40, 60), d.uniform(peakLo, peakHi)};
+  b.emission = {d.uniform(425, emitHiNm), d.uniform(40, 60), 1.0};
+  b.quantumYield = d.uniform(0.5, 0.8);
+  return b;
+}
+
 Draft paper(Draw& d) {
   Draft m;
   const double mid = d.uniform(380, 400), low = d.uniform(0.15, 0.3), high = d.uniform(0.75, 0.9);
-  Fluorophore b;
-  b.name = "optical brightener";
-  b.absorption = {d.uniform(345, 375), d.uniform(40, 60), d.uniform(0.4, 0.65)};
-  b.emission = {d.uniform(425, 450), d.uniform(40, 60), 1.0};
-  b.quantumYield = d.uniform(0.5, 0.8);
-  m.fluorophores.push_back(b);
+  m.fluorophores.push_back(brightener(d, 345, 375, 0.4, 0.65, 450));
   m.reflectance = budgeted([&](double nm) { return logistic(nm, mid, 12, low, high); }, m.fluorophores);
   if (d.chance(0.3)) m.coat = Coat{d.uniform(0.12, 0.2), 1.5};  // a satin photo paper
   m.description = std::string("generated: a paper with an optical brightener") + (m.coat ? ", satin coated" : ", matte");
@@ -135,12 +140,7 @@ Draft cloth(Draw& d) {
   Draft m;
   const Gaussian colour{d.uniform(450, 650), d.uniform(60, 160), d.uniform(0.3, 0.6)};
   const double base = d.uniform(0.08, 0.25);
-  Fluorophore b;
-  b.name = "optical brightener";
-  b.absorption = {d.uniform(340, 370), d.uniform(40, 60), d.uniform(0.35, 0.6)};
-  b.emission = {d.uniform(425, 445), d.uniform(40, 60), 1.0};
-  b.quantumYield = d.uniform(0.5, 0.8);
-  m.fluorophores.push_back(b);
+  m.fluorophores.push_back(brightener(d, 340, 370, 0.35, 0.6, 445));
   m.reflectance = budgeted([&](double nm) { return base + colour.at(nm); }, m.fluorophores);
   m.description = "generated: a dyed cloth (band at " + number(std::round(colour.centreNm)) + " nm) with a brightener, matte";
   return m;
