@@ -198,7 +198,9 @@ def draw_bars(spec):
         ax.set_title(panel.get("label", ""), fontsize=10)
         ax.grid(True, axis="y", alpha=0.3)
         if len(groups) > 1:
-            ax.legend(fontsize=7)
+            top = max([v for g in groups for v in g["values"] if v is not None] + [0.0]) or 1.0
+            ax.set_ylim(top=top * 1.25)  # room above the bars for the legend and the values
+            ax.legend(fontsize=7, loc="upper right")
     return fig
 
 
