@@ -44,20 +44,14 @@ RenderResult renderSphere(const std::filesystem::path& sessionFile, const std::f
     throw std::runtime_error("render angle β = " + std::to_string(options.betaDeg) +
                              "°: must lie strictly between −180° and 180°");
   const SessionTable st = sessionTable(sessionFile, options.includeFilled);
-  double betaDeg = options.betaDeg;
-  if (betaDeg == 0.0) {
-    const std::vector<double> angles = detail::distinct(st.anglesDeg);
-    betaDeg = angles.empty() ? 40.0 : angles[angles.size() / 2];
-  }
-  const std::vector<XyzTable> tables{
-      XyzTable(pairWeights(st.pairs, illuminantByName(illuminantName(options.illuminant))), st.table.means, st.table.hasData, st.table.resolution)};
-  const std::vector<DirectionalLight> light{rigLight(betaDeg)};
-  const SphereImage image = brrdf::renderSphere(tables, light, options.sizePx, threadedRows());
+  const double betaDeg = options.betaDeg == 0.0 ? middleAngleDeg(st) : options.betaDeg;
+  const SampledSpectrum illuminant = illuminantByName(illuminantName(options.illuminant));
+  const SphereImage image = rigSphere(st, illuminant, betaDeg, options.sizePx);
   writeSpherePng(image, displayExposure(image), png);
   if (!options.exr.empty()) {
     if (options.exrSpectral) {
-      const SpectralPlanes planes = renderSpectralPlanes(st.pairs, st.table, illuminantByName(illuminantName(options.illuminant)), light,
-                                                         options.sizePx);
+      const std::vector<DirectionalLight> light{rigLight(betaDeg)};
+      const SpectralPlanes planes = renderSpectralPlanes(st.pairs, st.table, illuminant, light, options.sizePx);
       writeSphereExr(image, options.exr, &planes);
     } else {
       writeSphereExr(image, options.exr);

@@ -610,14 +610,10 @@ constexpr NamedIlluminant kRenderIlluminants[] = {{"d65", "D65 daylight"},
 
 std::string renderingsSection(Context& c, const SessionTable& st) {
   constexpr int kSizePx = 256;
-  const std::vector<double> angles = detail::distinct(st.anglesDeg);
-  const double beta = angles.empty() ? 40.0 : angles[angles.size() / 2];
-  const std::vector<DirectionalLight> light{rigLight(beta)};
+  const double beta = middleAngleDeg(st);
   std::string panels, links;
   for (const NamedIlluminant& il : kRenderIlluminants) {
-    const std::vector<XyzTable> tables{XyzTable(pairWeights(st.pairs, illuminantByName(il.name)), st.table.means,
-                                                st.table.hasData, st.table.resolution)};
-    const SphereImage image = brrdf::renderSphere(tables, light, kSizePx, threadedRows());
+    const SphereImage image = rigSphere(st, illuminantByName(il.name), beta, kSizePx);
     const std::string file = std::string("sphere-") + il.name + ".png";
     writeSpherePng(image, displayExposure(image), c.folder / file);
     c.result.images.push_back(c.folder / file);
@@ -918,7 +914,14 @@ ReportResult writeReport(const std::filesystem::path& sessionFile, const std::fi
 
   const EntryCounts counts = countEntries(s);
   const std::vector<Geometry> geometries = pickGeometries(s);
-  const SessionTable table = sessionTable(sessionFile, true);
+  // The renderer's view of the slabs just read (not a second read of the file).
+  const SessionTable table = [&] {
+    try {
+      return sessionTable(m, s.slabs, true);
+    } catch (const std::exception& e) {
+      throw std::runtime_error(sessionFile.string() + ": " + e.what());
+    }
+  }();
   std::vector<std::string> sections;
   sections.push_back(headerSection(c, counts));
   sections.push_back(accuracySection(c));

@@ -291,40 +291,60 @@ std::optional<WavelengthGrid> uniformGridThrough(std::vector<double> wavelengths
   return WavelengthGrid(nm.front(), nm.back(), step);
 }
 
+SessionTable sessionTable(const store::SessionMetadata& m, std::span<const store::TableSlab> slabs, bool includeFilled) {
+  if (m.excitationNm.empty() || m.emissionNm.size() != m.excitationNm.size()) throw std::runtime_error("it has no wavelength pairs (/pairs is empty)");
+  if (slabs.size() != m.excitationNm.size())
+    throw std::runtime_error("/table has " + std::to_string(slabs.size()) + " slabs for " + std::to_string(m.excitationNm.size()) + " pairs");
+  const std::optional<WavelengthGrid> ex = uniformGridThrough(m.excitationNm), em = uniformGridThrough(m.emissionNm);
+  if (!ex || !em) throw std::runtime_error("its wavelengths lie on no uniform grid: the renderer's bands are the grid steps");
+  SessionTable out{PairSet(*ex, *em), TableData{}, m.anglesDeg};
+  TableData& t = out.table;
+  t.resolution = static_cast<int>(m.tableResolution);
+  const std::size_t bins = AngularBinning(t.resolution).binCount();
+  t.hasData.assign(bins, 0);
+  t.means.assign(out.pairs.size(), {});
+  std::size_t entries = 0;
+  for (std::size_t p = 0; p < m.excitationNm.size(); ++p) {
+    const std::optional<std::size_t> at = out.pairs.indexOf(m.excitationNm[p], m.emissionNm[p]);
+    if (!at) throw std::runtime_error("pair " + std::to_string(p) + " (" + formatFixed(m.excitationNm[p], 1) + "/" + formatFixed(m.emissionNm[p], 1) + " nm) has λo < λi");
+    const store::TableSlab& slab = slabs[p];
+    if (slab.mean.size() != bins || slab.state.size() != bins)
+      throw std::runtime_error("/table slab of pair " + std::to_string(p) + " has " + std::to_string(slab.mean.size()) + " bins, expected " +
+                               std::to_string(bins));
+    std::vector<float>& mean = t.means[*at];
+    mean = slab.mean;
+    for (std::size_t b = 0; b < bins; ++b) {
+      const bool has = slab.state[b] != 0 && (includeFilled || slab.state[b] != 2) && std::isfinite(slab.mean[b]);
+      if (!has) mean[b] = 0.0f;
+      t.hasData[b] |= has ? 1 : 0;
+      entries += has ? 1 : 0;
+    }
+  }
+  if (entries == 0) throw std::runtime_error("it has no measured bins yet: is the capture still at its first step?");
+  return out;
+}
+
 SessionTable sessionTable(const std::filesystem::path& file, bool includeFilled) {
   try {
     store::SessionReader reader = store::SessionReader::open(file);
     const store::SessionMetadata& m = reader.summary().metadata;
-    if (m.excitationNm.empty() || m.emissionNm.size() != m.excitationNm.size()) throw std::runtime_error("it has no wavelength pairs (/pairs is empty)");
-    const std::optional<WavelengthGrid> ex = uniformGridThrough(m.excitationNm), em = uniformGridThrough(m.emissionNm);
-    if (!ex || !em) throw std::runtime_error("its wavelengths lie on no uniform grid: the renderer's bands are the grid steps");
-    SessionTable out{PairSet(*ex, *em), TableData{}, m.anglesDeg};
-    TableData& t = out.table;
-    t.resolution = static_cast<int>(m.tableResolution);
-    const std::size_t bins = AngularBinning(t.resolution).binCount();
-    t.hasData.assign(bins, 0);
-    t.means.assign(out.pairs.size(), {});
-    std::size_t entries = 0;
-    for (std::size_t p = 0; p < m.excitationNm.size(); ++p) {
-      const std::optional<std::size_t> at = out.pairs.indexOf(m.excitationNm[p], m.emissionNm[p]);
-      if (!at) throw std::runtime_error("pair " + std::to_string(p) + " (" + formatFixed(m.excitationNm[p], 1) + "/" + formatFixed(m.emissionNm[p], 1) + " nm) has λo < λi");
-      store::TableSlab slab = reader.tableSlab(p);
-      if (slab.mean.size() != bins || slab.state.size() != bins)
-        throw std::runtime_error("/table slab of pair " + std::to_string(p) + " has " + std::to_string(slab.mean.size()) + " bins, expected " +
-                                 std::to_string(bins));
-      for (std::size_t b = 0; b < bins; ++b) {
-        const bool has = slab.state[b] != 0 && (includeFilled || slab.state[b] != 2) && std::isfinite(slab.mean[b]);
-        if (!has) slab.mean[b] = 0.0f;
-        t.hasData[b] |= has ? 1 : 0;
-        entries += has ? 1 : 0;
-      }
-      t.means[*at] = std::move(slab.mean);
-    }
-    if (entries == 0) throw std::runtime_error("it has no measured bins yet: is the capture still at its first step?");
-    return out;
+    std::vector<store::TableSlab> slabs;
+    for (std::size_t p = 0; p < m.excitationNm.size(); ++p) slabs.push_back(reader.tableSlab(p));
+    return sessionTable(m, slabs, includeFilled);
   } catch (const std::exception& e) {
     throw std::runtime_error(file.string() + ": " + e.what());
   }
+}
+
+double middleAngleDeg(const SessionTable& session) {
+  const std::vector<double> angles = detail::distinct(session.anglesDeg);
+  return angles.empty() ? 40.0 : angles[angles.size() / 2];
+}
+
+SphereImage rigSphere(const SessionTable& session, const SampledSpectrum& illuminant, double betaDeg, int sizePx) {
+  const std::vector<XyzTable> tables{xyzTableOf(session.pairs, session.table, nullptr, pairWeights(session.pairs, illuminant))};
+  const std::vector<DirectionalLight> light{rigLight(betaDeg)};
+  return brrdf::renderSphere(tables, light, sizePx, threadedRows());
 }
 
 namespace {
@@ -453,9 +473,7 @@ StillLifeResult writeStillLife(const PairSet& pairs, const TableData& table, con
     if (it == candidates.end() && name != "bispectral")
       throw std::runtime_error("still life: no representation '" + name + "' among the candidates");
     std::vector<XyzTable> tables;
-    for (const PairWeights& w : weights)
-      tables.emplace_back(it != candidates.end() ? it->xyzWeights(pairs, w) : w.xyz, it != candidates.end() ? it->channels : table.means,
-                          table.hasData, table.resolution);
+    for (const PairWeights& w : weights) tables.push_back(xyzTableOf(pairs, table, it != candidates.end() ? &*it : nullptr, w));
     materials.push_back(std::move(tables));
   }
   StillLife life = sphereRow(shown.size(), widthPx);

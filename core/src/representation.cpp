@@ -306,6 +306,11 @@ ImageDifference deltaE00(const SphereImage& reference, const SphereImage& test) 
   return d;
 }
 
+XyzTable xyzTableOf(const PairSet& pairs, const TableData& table, const Representation* representation, const PairWeights& weights) {
+  if (!representation) return XyzTable(weights, table.means, table.hasData, table.resolution);
+  return XyzTable(representation->xyzWeights(pairs, weights), representation->channels, table.hasData, table.resolution);
+}
+
 std::vector<DirectionalLight> RenderScene::sphereLights() const {
   std::vector<DirectionalLight> out = lights;
   for (const AreaLight& a : areaLights) {
@@ -327,7 +332,7 @@ RepresentationChoice chooseRepresentation(const PairSet& pairs, const TableData&
   const auto render = [&](const Representation* r) {
     std::vector<XyzTable> tables;
     for (const PairWeights& w : weights)
-      tables.emplace_back(r ? r->xyzWeights(pairs, w) : w.xyz, r ? r->channels : table.means, table.hasData, table.resolution);
+      tables.push_back(xyzTableOf(pairs, table, r, w));
     return renderSphere(tables, lights, scene.sizePx, runRows);
   };
   const SphereImage full = render(nullptr);

@@ -185,11 +185,15 @@ std::string inlineMaterial(const Draft& m) {
   return s + " }";
 }
 
+/// The comment line every generated file opens with: what wrote it, from which kind and seed.
+std::string fileHeader(const std::string& name, GeneratedKind kind, std::uint64_t seed) {
+  return "# " + name + " — written by brrdf-sim --generate-materials (kind " + kindName(kind) + ", seed " + std::to_string(seed) +
+         "): a random, validated material for scoring on materials nobody tuned on (docs/materials.md).\n";
+}
+
 std::string fileText(const std::string& name, GeneratedKind kind, std::uint64_t seed, const Draft& m) {
   std::ostringstream t;
-  t << "# " << name << " — written by brrdf-sim --generate-materials (kind " << kindName(kind) << ", seed " << seed
-    << "): a random, validated material for scoring on materials nobody tuned on (docs/materials.md).\n"
-    << "name = \"" << name << "\"\ndescription = \"" << m.description << "\"\n\n[body]\nreflectance = " << spectrumTable(m.reflectance)
+  t << fileHeader(name, kind, seed) << "name = \"" << name << "\"\ndescription = \"" << m.description << "\"\n\n[body]\nreflectance = " << spectrumTable(m.reflectance)
     << "\n";
   for (const Fluorophore& f : m.fluorophores)
     t << "\n[[fluorophores]]\nname = \"" << f.name << "\"\nabsorption = " << gaussian(f.absorption) << "\nemission = "
@@ -202,9 +206,7 @@ std::string mixText(const std::string& name, std::uint64_t seed, Draw& d) {
   const Draft ground = paint(d, false, 1.0), speckles = paint(d, d.chance(0.5), 1.0);
   const double fraction = d.uniform(0.05, 0.3), grazing = std::min(0.9, fraction + d.uniform(0.2, 0.5));
   std::ostringstream t;
-  t << "# " << name << " — written by brrdf-sim --generate-materials (kind mix, seed " << seed
-    << "): a random, validated material for scoring on materials nobody tuned on (docs/materials.md).\n"
-    << "name = \"" << name << "\"\ndescription = \"generated: a speckle mix of two fluorescent paints, v = " << number(fraction)
+  t << fileHeader(name, GeneratedKind::kMix, seed) << "name = \"" << name << "\"\ndescription = \"generated: a speckle mix of two fluorescent paints, v = " << number(fraction)
     << " → " << number(grazing) << "\"\n\n[mix]\nfirst = " << inlineMaterial(ground) << "\nsecond = " << inlineMaterial(speckles)
     << "\nfraction = " << number(fraction) << "\ngrazingFraction = " << number(grazing) << "\nexponent = " << number(d.uniform(1.0, 3.0))
     << "\nspeckleSize = " << number(d.uniform(0.015, 0.04)) << "\n";

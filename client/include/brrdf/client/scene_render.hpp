@@ -10,6 +10,7 @@
 
 #include "brrdf/core/representation.hpp"
 #include "brrdf/core/spectral.hpp"
+#include "brrdf/store/session_file.hpp"
 
 namespace brrdf::client {
 
@@ -60,6 +61,18 @@ struct SessionTable {
 /// Throws std::runtime_error naming the file when it is not a session file, has no data yet, or
 /// its wavelengths lie on no uniform grid.
 [[nodiscard]] SessionTable sessionTable(const std::filesystem::path& file, bool includeFilled = true);
+/// The same from a session's metadata and /table slabs already read (one per row of /pairs, in its
+/// order): what brrdfctl report builds from the slabs it scores, rather than reading them twice.
+/// Throws std::runtime_error saying what is wrong (no file name: the caller knows it).
+[[nodiscard]] SessionTable sessionTable(const store::SessionMetadata& metadata, std::span<const store::TableSlab> slabs,
+                                        bool includeFilled = true);
+
+/// The session's middle turntable angle (40° when it records none): where a one-light rendering
+/// puts its light unless told otherwise.
+[[nodiscard]] double middleAngleDeg(const SessionTable& session);
+/// The session's table on a sphere under `illuminant` from the rig's light at turntable angle β
+/// (rigLight): `render FILE -o` and the report's renderings.
+[[nodiscard]] SphereImage rigSphere(const SessionTable& session, const SampledSpectrum& illuminant, double betaDeg, int sizePx);
 
 /// A rendered sphere as an 8-bit sRGB PNG: linear sRGB × `exposure`, clipped; pixels whose
 /// lookups found no data near (coverage < ½) drawn as a magenta checker; off the sphere black.

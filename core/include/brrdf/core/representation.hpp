@@ -59,6 +59,11 @@ struct Representation {
   [[nodiscard]] Eigen::Matrix3Xd xyzWeights(const PairSet& pairs, const PairWeights& weights) const;
 };
 
+/// What the renderer looks up for `representation` under `weights`' illuminant (nullptr: the
+/// table itself): its channels with its 3 × K matrix, the table's bins with data.
+[[nodiscard]] XyzTable xyzTableOf(const PairSet& pairs, const TableData& table, const Representation* representation,
+                                  const PairWeights& weights);
+
 [[nodiscard]] Representation bispectralRepresentation(const PairSet& pairs, const TableData& table);
 /// Throws InvalidInput unless 1 ≤ n < pairs.
 [[nodiscard]] Representation pcaRepresentation(const PairSet& pairs, const TableData& table, std::size_t n);
