@@ -7,8 +7,13 @@
 
 namespace {
 
-brrdf::sim::Material paint() {
+brrdf::sim::Material paint(bool medium = false) {
   brrdf::sim::MaterialComponent m;
+  if (medium) {
+    // Every effect of the model on: a scattering-medium body with fluorescence at depth under a
+    // dispersive lacquer (docs/materials.md §1).
+    m.scattering = brrdf::sim::BodyScattering::kMedium;
+  }
   m.name = "bench-yellow";
   m.reflectance = brrdf::SampledSpectrum({300, 480, 520, 830}, {0.05, 0.05, 0.8, 0.8});
   brrdf::sim::Fluorophore f;
@@ -17,12 +22,22 @@ brrdf::sim::Material paint() {
   f.emission = brrdf::SampledSpectrum({300, 500, 540, 580, 830}, {0, 0, 1, 0, 0});
   f.quantumYield = 0.5;
   m.fluorophores.push_back(f);
-  m.coat = brrdf::sim::ClearCoat{0.08, 1.5};
+  m.coat = brrdf::sim::ClearCoat{0.08, 1.5, medium ? 5200.0 : 0.0};
   return brrdf::sim::Material(m);
 }
 
 const brrdf::sim::Renderer& renderer() {
   static const brrdf::sim::Renderer r(brrdf::sim::SimRigConfig::defaults(), paint(), 1);
+  return r;
+}
+
+const brrdf::sim::Renderer& mediumRenderer() {
+  static const brrdf::sim::Renderer r(brrdf::sim::SimRigConfig::defaults(), paint(true), 1);
+  return r;
+}
+
+const brrdf::sim::Renderer& mediumSmallRenderer() {
+  static const brrdf::sim::Renderer r(brrdf::sim::SimRigConfig::defaults().withResolution(256, 192), paint(true), 1);
   return r;
 }
 
@@ -90,5 +105,33 @@ void BM_RenderFrameNewBeta(benchmark::State& state) {
   }
 }
 BENCHMARK(BM_RenderFrameNewBeta)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+// The same two cases with every effect on (medium body, fluorescence at depth, dispersive coat):
+// the lobe count grows from 3 to the compressed medium's (reported), the per-frame cost with it.
+void mediumFrame(benchmark::State& state, const brrdf::sim::Renderer& r, int width, int height, bool newBeta) {
+  std::vector<std::uint16_t> frame(static_cast<std::size_t>(width) * static_cast<std::size_t>(height));
+  brrdf::sim::FrameState s;
+  s.betaDeg = 45;
+  s.illuminationNm = 440;
+  s.detectionNm = 540;
+  s.exposureUs = 2.0e6;
+  r.render(s, frame);
+  for (auto _ : state) {
+    ++s.frameIndex;
+    if (newBeta) s.betaDeg = s.betaDeg >= 160 ? 5 : s.betaDeg + 5;
+    else s.detectionNm = s.detectionNm >= 700 ? 540 : s.detectionNm + 20;
+    r.render(s, frame);
+    benchmark::DoNotOptimize(frame.data());
+  }
+  state.counters["lobes"] = static_cast<double>(paint(true).lobes().size());
+}
+void BM_RenderFrameMedium(benchmark::State& state) { mediumFrame(state, mediumRenderer(), 1360, 1024, false); }
+void BM_RenderFrameMediumNewBeta(benchmark::State& state) { mediumFrame(state, mediumRenderer(), 1360, 1024, true); }
+void BM_RenderFrameMedium256(benchmark::State& state) { mediumFrame(state, mediumSmallRenderer(), 256, 192, false); }
+void BM_RenderFrameMedium256NewBeta(benchmark::State& state) { mediumFrame(state, mediumSmallRenderer(), 256, 192, true); }
+BENCHMARK(BM_RenderFrameMedium)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_RenderFrameMediumNewBeta)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_RenderFrameMedium256)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_RenderFrameMedium256NewBeta)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 }  // namespace

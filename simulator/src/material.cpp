@@ -1,6 +1,10 @@
 // material.cpp — evaluation, lobe decomposition and physical validation of simulator materials.
 #include "brrdf/sim/material.hpp"
 
+#include "brrdf/sim/radiative_transfer.hpp"
+
+#include <Eigen/SVD>
+
 #include <algorithm>
 #include <array>
 #include <cmath>
@@ -68,20 +72,214 @@ MaterialComponent normalised(MaterialComponent c) {
   return c;
 }
 
-void appendLobes(const MaterialComponent& c, int component, std::vector<Lobe>& lobes) {
-  Lobe body;
-  body.kind = LobeKind::kBody;
-  body.component = component;
-  body.diagonal = c.reflectance;
-  lobes.push_back(std::move(body));
-  if (!c.fluorophores.empty()) {
-    Lobe fluorescence;
-    fluorescence.kind = LobeKind::kFluorescence;
-    fluorescence.component = component;
-    fluorescence.fluorophores = c.fluorophores;
-    lobes.push_back(std::move(fluorescence));
+/// The medium's γ = √(1 − w) at every knot of materialGrid(), from the body's ρ(λ).
+std::vector<double> mediumGamma(const MaterialComponent& c) {
+  const MediumNodes& nodes = MediumNodes::instance();
+  std::vector<double> gamma(materialGrid().size());
+  for (std::size_t j = 0; j < gamma.size(); ++j) gamma[j] = nodes.gammaForAlbedo(c.reflectance.values()[j]);
+  return gamma;
+}
+
+/// `s` times the hat weight of `node` at every knot's γ.
+SampledSpectrum weightedByNode(const SampledSpectrum& s, const std::vector<double>& gamma, std::size_t node) {
+  const MediumNodes& nodes = MediumNodes::instance();
+  std::vector<double> v(gamma.size());
+  for (std::size_t j = 0; j < v.size(); ++j) v[j] = (s.empty() ? 1.0 : s.values()[j]) * nodes.weight(node, gamma[j]);
+  return SampledSpectrum::onGrid(materialGrid(), std::move(v));
+}
+
+bool anyPositive(const SampledSpectrum& s) {
+  return std::any_of(s.values().begin(), s.values().end(), [](double v) { return v > 0.0; });
+}
+
+/// Reradiated energy Σ_λi q a(λi) λi ∫ e/λo (the lobe's spectral weight, summed over λi).
+double fluorescentWeight(const Fluorophore& f) {
+  const std::vector<double> tail = emissionTail(f.emission.values(), {});
+  double sum = 0.0;
+  for (std::size_t j = 0; j < tail.size(); ++j) sum += f.absorption.values()[j] * materialGrid().at(j) * tail[j];
+  return f.quantumYield * sum;
+}
+
+/// A medium body: one body lobe per albedo node the body's γ(λ) touches, and one fluorescence
+/// lobe per (excitation node, emission node) pair that carries at least kNodePairFloor of a
+/// fluorophore's reradiated energy (Gaussian tails would touch every pair).
+constexpr double kNodePairFloor = 1e-6;
+
+double unmixedFactor(const Lobe& lobe, const MaterialComponent& c, const Dirs& d);
+
+/// Medium lobes depend on the directions through cosθi and cosθo only (the H-functions, the
+/// coat's transmission and refraction): tabulated on a kAngularTable² grid in (√cosθi, √cosθo).
+constexpr std::size_t kAngularTable = 65;
+
+double tableCosine(std::size_t index) {
+  const double s = static_cast<double>(index) / (kAngularTable - 1);
+  return s * s;
+}
+
+double bilinear(const std::vector<double>& table, double ci, double co) {
+  auto cell = [](double mu, std::size_t& index, double& t) {
+    const double s = std::sqrt(std::clamp(mu, 0.0, 1.0)) * (kAngularTable - 1);
+    index = std::min(static_cast<std::size_t>(s), kAngularTable - 2);
+    t = s - static_cast<double>(index);
+  };
+  std::size_t a, b;
+  double ta, tb;
+  cell(ci, a, ta);
+  cell(co, b, tb);
+  const auto at = [&](std::size_t i, std::size_t j) { return table[i * kAngularTable + j]; };
+  return (1 - ta) * ((1 - tb) * at(a, b) + tb * at(a, b + 1)) + ta * ((1 - tb) * at(a + 1, b) + tb * at(a + 1, b + 1));
+}
+
+/// The lobes of one kind of a medium body (one per albedo node or node pair, up to a few
+/// hundred) compressed into the few that carry them: g_k weighted by its kernel's size s_k,
+/// A = diag(s) G = U Σ Vᵀ over the angular table, and f = Σ_k g_k K_k = Σ_r (σ_r V_r) Q_r with
+/// Q_r = Σ_k (U_kr / s_k) K_k. Terms below kCompressionFloor σ₁ are dropped (what
+/// tests/sim/test_medium.cpp measures as the compression's error). A compressed lobe's
+/// spectra and yields are signed; only their sum is physical.
+constexpr double kCompressionFloor = 1e-6;
+constexpr std::size_t kMaxCompressedLobes = 24;
+
+std::vector<Lobe> compressed(const std::vector<Lobe>& raw, const MaterialComponent& c,
+                             const std::vector<std::vector<std::size_t>>& partDye = {},
+                             const std::vector<double>& gamma = {}) {
+  if (raw.empty()) return {};
+  const auto k = static_cast<Eigen::Index>(raw.size());
+  const auto n = static_cast<Eigen::Index>(kAngularTable * kAngularTable);
+  Eigen::MatrixXd a(k, n);
+  Eigen::VectorXd size(k);
+  for (Eigen::Index i = 0; i < k; ++i) {
+    const Lobe& lobe = raw[static_cast<std::size_t>(i)];
+    double weight = 0.0;
+    if (lobe.hasDiagonal()) {
+      for (const double v : lobe.diagonal.values()) weight += v * v;
+      weight = std::sqrt(weight / static_cast<double>(lobe.diagonal.values().size()));
+    }
+    for (const Fluorophore& f : lobe.fluorophores) weight += fluorescentWeight(f);
+    size(i) = weight;
+    for (std::size_t p = 0; p < kAngularTable; ++p)
+      for (std::size_t q = 0; q < kAngularTable; ++q) {
+        Dirs d;
+        d.cosThetaI = tableCosine(p);
+        d.cosThetaO = tableCosine(q);
+        a(i, static_cast<Eigen::Index>(p * kAngularTable + q)) = weight * unmixedFactor(lobe, c, d);
+      }
   }
-  if (c.coat) {
+  const Eigen::BDCSVD<Eigen::MatrixXd> svd(a, Eigen::ComputeThinU | Eigen::ComputeThinV);
+  const Eigen::VectorXd& sigma = svd.singularValues();
+  std::vector<Lobe> out;
+  for (Eigen::Index r = 0; r < sigma.size() && out.size() < kMaxCompressedLobes; ++r) {
+    if (!(sigma(r) > kCompressionFloor * sigma(0))) break;
+    Lobe lobe;
+    lobe.kind = raw.front().kind;
+    lobe.component = raw.front().component;
+    auto table = std::make_shared<std::vector<double>>(static_cast<std::size_t>(n));
+    for (Eigen::Index j = 0; j < n; ++j) (*table)[static_cast<std::size_t>(j)] = sigma(r) * svd.matrixV()(j, r);
+    lobe.table = std::move(table);
+    std::vector<double> diagonal(materialGrid().size(), 0.0);
+    bool anyDiagonal = false;
+    for (Eigen::Index i = 0; i < k; ++i) {
+      const Lobe& source = raw[static_cast<std::size_t>(i)];
+      const double coefficient = svd.matrixU()(i, r) / size(i);
+      if (source.hasDiagonal()) {
+        anyDiagonal = true;
+        for (std::size_t j = 0; j < diagonal.size(); ++j) diagonal[j] += coefficient * source.diagonal.values()[j];
+      }
+      for (Fluorophore f : source.fluorophores) {
+        f.quantumYield *= coefficient;
+        lobe.fluorophores.push_back(std::move(f));
+      }
+    }
+    if (anyDiagonal) lobe.diagonal = SampledSpectrum::onGrid(materialGrid(), std::move(diagonal));
+    if (!partDye.empty()) {
+      // The same kernel as the parts, in closed form over the node pairs for kernel().
+      const std::size_t nodes = MediumNodes::instance().size();
+      auto closed = std::make_shared<NodeKernel>();
+      closed->dyes = c.fluorophores;
+      closed->gamma = gamma;
+      closed->weights.assign(c.fluorophores.size(), std::vector<double>(nodes * nodes, 0.0));
+      for (Eigen::Index i = 0; i < k; ++i) {
+        const Lobe& source = raw[static_cast<std::size_t>(i)];
+        const auto cell = static_cast<std::size_t>(source.nodeIn) * nodes + static_cast<std::size_t>(source.nodeOut);
+        for (const std::size_t j : partDye[static_cast<std::size_t>(i)])
+          closed->weights[j][cell] += svd.matrixU()(i, r) / size(i);
+      }
+      lobe.nodeKernel = std::move(closed);
+    }
+    out.push_back(std::move(lobe));
+  }
+  return out;
+}
+
+void appendMediumLobes(const MaterialComponent& c, int component, std::vector<Lobe>& lobes) {
+  const std::vector<double> gamma = mediumGamma(c);
+  const std::size_t count = MediumNodes::instance().size();
+  std::vector<Lobe> bodies, fluorescences;
+  std::vector<std::vector<std::size_t>> partDye;  // which fluorophore each part of a raw lobe is
+  for (std::size_t m = 0; m < count; ++m) {
+    Lobe body;
+    body.kind = LobeKind::kBody;
+    body.component = component;
+    body.diagonal = weightedByNode({}, gamma, m);
+    body.nodeIn = body.nodeOut = static_cast<int>(m);
+    if (anyPositive(body.diagonal)) bodies.push_back(std::move(body));
+  }
+  for (std::size_t m = 0; m < count; ++m)
+    for (std::size_t n = 0; n < count; ++n) {
+      Lobe fluorescence;
+      fluorescence.kind = LobeKind::kFluorescence;
+      fluorescence.component = component;
+      fluorescence.nodeIn = static_cast<int>(m);
+      fluorescence.nodeOut = static_cast<int>(n);
+      std::vector<std::size_t> dyes;
+      for (std::size_t j = 0; j < c.fluorophores.size(); ++j) {
+        const Fluorophore& f = c.fluorophores[j];
+        Fluorophore part = f;
+        part.absorption = weightedByNode(f.absorption, gamma, m);
+        part.emission = weightedByNode(f.emission, gamma, n);
+        const double whole = fluorescentWeight(f);
+        if (whole > 0.0 && fluorescentWeight(part) >= kNodePairFloor * whole) {
+          fluorescence.fluorophores.push_back(std::move(part));
+          dyes.push_back(j);
+        }
+      }
+      if (!fluorescence.hasOffDiagonal()) continue;
+      fluorescence.medium = MediumNodes::instance().fluorescence(m, n);
+      fluorescences.push_back(std::move(fluorescence));
+      partDye.push_back(std::move(dyes));
+    }
+  for (Lobe& lobe : compressed(bodies, c)) lobes.push_back(std::move(lobe));
+  for (Lobe& lobe : compressed(fluorescences, c, partDye, gamma)) lobes.push_back(std::move(lobe));
+}
+
+constexpr std::size_t kIorNodes = 3;
+
+void appendLobes(const MaterialComponent& c, int component, std::vector<Lobe>& lobes) {
+  if (c.scattering == BodyScattering::kMedium) {
+    appendMediumLobes(c, component, lobes);
+  } else {
+    Lobe body;
+    body.kind = LobeKind::kBody;
+    body.component = component;
+    body.diagonal = c.reflectance;
+    lobes.push_back(std::move(body));
+    if (c.roughnessDeg > 0.0) {
+      Lobe bounce;
+      bounce.kind = LobeKind::kInterreflection;
+      bounce.component = component;
+      std::vector<double> squared(c.reflectance.values().begin(), c.reflectance.values().end());
+      for (double& v : squared) v *= v;
+      bounce.diagonal = SampledSpectrum::onGrid(materialGrid(), std::move(squared));
+      lobes.push_back(std::move(bounce));
+    }
+    if (!c.fluorophores.empty()) {
+      Lobe fluorescence;
+      fluorescence.kind = LobeKind::kFluorescence;
+      fluorescence.component = component;
+      fluorescence.fluorophores = c.fluorophores;
+      lobes.push_back(std::move(fluorescence));
+    }
+  }
+  if (c.coat && c.coat->dispersionNm2 == 0.0) {
     Lobe specular;
     specular.kind = LobeKind::kSpecular;
     specular.component = component;
@@ -89,25 +287,95 @@ void appendLobes(const MaterialComponent& c, int component, std::vector<Lobe>& l
     specular.diagonal = SampledSpectrum::onGrid(materialGrid(),
                                                 std::vector<double>(materialGrid().size(), 1.0));
     lobes.push_back(std::move(specular));
+  } else if (c.coat) {
+    // A dispersive coat: F(θd, n(λ)) interpolated linearly in n between kIorNodes indices over
+    // the grid's range of n(λ) (F is smooth in n: ≤ 3·10⁻⁴ relative, tests/sim/test_material.cpp).
+    const WavelengthGrid& grid = materialGrid();
+    const double lo = c.coat->iorAt(kMaterialLastNm), hi = c.coat->iorAt(kMaterialFirstNm);
+    for (std::size_t t = 0; t < kIorNodes; ++t) {
+      const double node = lo + (hi - lo) * static_cast<double>(t) / (kIorNodes - 1);
+      std::vector<double> weight(grid.size());
+      for (std::size_t j = 0; j < grid.size(); ++j) {
+        const double d = std::abs((c.coat->iorAt(grid.at(j)) - lo) / (hi - lo) * (kIorNodes - 1) - static_cast<double>(t));
+        weight[j] = d >= 1.0 ? 0.0 : 1.0 - d;
+      }
+      Lobe specular;
+      specular.kind = LobeKind::kSpecular;
+      specular.component = component;
+      specular.specularIor = node;
+      specular.diagonal = SampledSpectrum::onGrid(grid, std::move(weight));
+      lobes.push_back(std::move(specular));
+    }
   }
 }
 
+/// Cosine of the refracted direction inside a coat of index n (Snell; azimuth unchanged).
+double refractedCosine(double cosTheta, double ior) {
+  return std::sqrt(std::max(0.0, 1.0 - (1.0 - cosTheta * cosTheta) / (ior * ior)));
+}
+
+/// Oren–Nayar (1994), qualitative model: the first-order factor multiplying ρ/π, and the
+/// second-order (interreflection) factor multiplying ρ²/π. σ in radians.
+double orenNayarFirst(double ci, double co, double cosPhi, double sigma) {
+  const double s2 = sigma * sigma;
+  const double a = 1.0 - 0.5 * s2 / (s2 + 0.33);
+  const double b = 0.45 * s2 / (s2 + 0.09);
+  const double ti = std::acos(std::clamp(ci, -1.0, 1.0)), to = std::acos(std::clamp(co, -1.0, 1.0));
+  const double alpha = std::max(ti, to), beta = std::min(ti, to);
+  return a + b * std::max(0.0, cosPhi) * std::sin(alpha) * std::tan(beta);
+}
+
+double orenNayarSecond(double ci, double co, double cosPhi, double sigma) {
+  const double s2 = sigma * sigma;
+  const double beta = std::min(std::acos(std::clamp(ci, -1.0, 1.0)), std::acos(std::clamp(co, -1.0, 1.0)));
+  const double t = 2.0 * beta / kPi;
+  return 0.17 * s2 / (s2 + 0.13) * (1.0 - cosPhi * t * t);
+}
+
+/// cos(φi − φo) from the four cosines: ωi·ωo = cos 2θd = cosθi cosθo + sinθi sinθo cos Δφ.
+double cosAzimuth(const Dirs& d) {
+  const double si = std::sqrt(std::max(0.0, 1.0 - d.cosThetaI * d.cosThetaI));
+  const double so = std::sqrt(std::max(0.0, 1.0 - d.cosThetaO * d.cosThetaO));
+  if (si * so < 1e-12) return 0.0;
+  const double dot = 2.0 * d.cosThetaD * d.cosThetaD - 1.0;
+  return std::clamp((dot - d.cosThetaI * d.cosThetaO) / (si * so), -1.0, 1.0);
+}
+
 /// g of a lobe of component `c`, without any mix weight.
-double unmixedFactor(LobeKind kind, const MaterialComponent& c, const Dirs& d) {
+double unmixedFactor(const Lobe& lobe, const MaterialComponent& c, const Dirs& d) {
   if (!d.aboveSurface()) return 0.0;
-  if (kind == LobeKind::kSpecular) {
+  if (lobe.table) return bilinear(*lobe.table, d.cosThetaI, d.cosThetaO);
+  if (lobe.kind == LobeKind::kSpecular) {
     if (!c.coat || d.cosThetaH <= 0.0 || d.cosThetaD <= 0.0) return 0.0;
     const double alpha = c.coat->roughness;
-    return fresnelDielectric(d.cosThetaD, c.coat->ior) * ggxDistribution(d.cosThetaH, alpha) *
+    const double ior = lobe.specularIor > 0.0 ? lobe.specularIor : c.coat->ior;
+    return fresnelDielectric(d.cosThetaD, ior) * ggxDistribution(d.cosThetaH, alpha) *
            smithG(d.cosThetaI, d.cosThetaO, alpha) / (4.0 * d.cosThetaI * d.cosThetaO);
   }
-  // Body and fluorescence: what enters through the coat, scattered or re-emitted
-  // isotropically in the body, and what of it leaves through the coat again. Internal
-  // reflection at the coat (which would send some light back into the body) is neglected.
+  // Body and fluorescence: what enters through the coat, scattered or re-emitted in the body,
+  // and what of it leaves through the coat again, the body seeing the refracted directions.
+  // Internal reflection at the coat (which would send some light back into the body) is
+  // neglected.
   double transmitted = 1.0;
-  if (c.coat)
+  double ci = d.cosThetaI, co = d.cosThetaO;
+  if (c.coat) {
     transmitted = (1.0 - fresnelDielectric(d.cosThetaI, c.coat->ior)) *
                   (1.0 - fresnelDielectric(d.cosThetaO, c.coat->ior));
+    if (c.scattering == BodyScattering::kMedium || c.roughnessDeg > 0.0) {
+      ci = refractedCosine(ci, c.coat->ior);
+      co = refractedCosine(co, c.coat->ior);
+    }
+  }
+  if (lobe.nodeIn >= 0) {
+    const MediumNodes& nodes = MediumNodes::instance();
+    if (lobe.kind == LobeKind::kBody)
+      return transmitted * mediumReflection(nodes.h(static_cast<std::size_t>(lobe.nodeIn)), ci, co);
+    return transmitted * (*lobe.medium)(ci, co);
+  }
+  const double sigma = c.roughnessDeg * kPi / 180.0;
+  if (lobe.kind == LobeKind::kInterreflection)
+    return transmitted / kPi * orenNayarSecond(ci, co, cosAzimuth(d), sigma);
+  if (c.roughnessDeg > 0.0) return transmitted / kPi * orenNayarFirst(ci, co, cosAzimuth(d), sigma);
   return transmitted / kPi;
 }
 
@@ -128,6 +396,37 @@ std::vector<double> albedosOf(const std::vector<Lobe>& lobes,
   for (std::size_t k = 0; k < lobes.size(); ++k) {
     const Lobe& lobe = lobes[k];
     const MaterialComponent& c = components[static_cast<std::size_t>(lobe.component)];
+    if (lobe.kind != LobeKind::kSpecular && c.roughnessDeg > 0.0) {
+      // Oren–Nayar depends on the azimuth: midpoint rule in (μo, φ), φ ∈ [0, π] by symmetry.
+      constexpr int kMu = 512, kPhi = 128;
+      const Eigen::Vector3d wi(si, 0.0, ci);
+      double sum = 0.0;
+      for (int a = 0; a < kMu; ++a) {
+        const double mu = (a + 0.5) / kMu;
+        const double so = std::sqrt(1.0 - mu * mu);
+        for (int b = 0; b < kPhi; ++b) {
+          const double phi = kPi * (b + 0.5) / kPhi;
+          const Eigen::Vector3d wo(so * std::cos(phi), so * std::sin(phi), mu);
+          sum += unmixedFactor(lobe, c, Dirs::fromLocal(wi, wo)) * mixWeightOf(mix, lobe.component, mu) * mu;
+        }
+      }
+      result[k] = sum * 2.0 * kPi / (kMu * kPhi);  // ∫dμ ∫₀^{2π}dφ = 2 · (1/kMu) · (π/kPhi) · Σ
+      continue;
+    }
+    if (lobe.kind != LobeKind::kSpecular && (lobe.nodeIn >= 0 || lobe.table)) {
+      // A medium lobe depends on θi and θo only: 2π ∫ g μo dμo, midpoint rule in μo.
+      constexpr int kSteps = 2048;
+      double sum = 0.0;
+      for (int j = 0; j < kSteps; ++j) {
+        const double mu = (j + 0.5) / kSteps;
+        Dirs d;
+        d.cosThetaI = ci;
+        d.cosThetaO = mu;
+        sum += unmixedFactor(lobe, c, d) * mixWeightOf(mix, lobe.component, mu) * mu;
+      }
+      result[k] = 2.0 * kPi * sum / kSteps;
+      continue;
+    }
     if (lobe.kind != LobeKind::kSpecular) {
       // g depends on θo only through the coat and the mix: 2π ∫ g μ dμ, midpoint rule in μ.
       constexpr int kSteps = 1024;
@@ -161,7 +460,8 @@ std::vector<double> albedosOf(const std::vector<Lobe>& lobes,
         if (cd <= 0.0) continue;
         const Eigen::Vector3d wo = 2.0 * cd * h - wi;
         if (wo.z() <= 0.0) continue;
-        sum += fresnelDielectric(cd, c.coat->ior) * smithG(ci, wo.z(), alpha) * cd / (ci * ch) *
+        sum += fresnelDielectric(cd, lobe.specularIor > 0.0 ? lobe.specularIor : c.coat->ior) *
+               smithG(ci, wo.z(), alpha) * cd / (ci * ch) *
                mixWeightOf(mix, lobe.component, wo.z());
       }
     }
@@ -287,6 +587,33 @@ double Lobe::diagonalAt(double lambdaNm) const { return hasDiagonal() ? diagonal
 
 double Lobe::kernel(double lambdaINm, double lambdaONm) const {
   if (lambdaONm < lambdaINm || lambdaONm <= 0.0) return 0.0;  // no anti-Stokes emission
+  if (nodeKernel) {
+    const NodeKernel& k = *nodeKernel;
+    const std::size_t nodes = MediumNodes::instance().size();
+    // γ at λ (linear between knots, like every grid spectrum) and its two hat nodes.
+    auto hat = [&](double lambda, std::size_t& node, double& upper) {
+      const double x = std::clamp((lambda - kMaterialFirstNm) / kMaterialStepNm, 0.0,
+                                  static_cast<double>(k.gamma.size() - 1));
+      const auto j = std::min(static_cast<std::size_t>(x), k.gamma.size() - 2);
+      const double g = k.gamma[j] + (x - static_cast<double>(j)) * (k.gamma[j + 1] - k.gamma[j]);
+      const double s = g * static_cast<double>(nodes - 1);
+      node = std::min(static_cast<std::size_t>(s), nodes - 2);
+      upper = s - static_cast<double>(node);
+    };
+    std::size_t m, n;
+    double tm, tn;
+    hat(lambdaINm, m, tm);
+    hat(lambdaONm, n, tn);
+    double sum = 0.0;
+    for (std::size_t j = 0; j < k.dyes.size(); ++j) {
+      const std::vector<double>& c = k.weights[j];
+      const double pairs = (1 - tm) * ((1 - tn) * c[m * nodes + n] + tn * c[m * nodes + n + 1]) +
+                           tm * ((1 - tn) * c[(m + 1) * nodes + n] + tn * c[(m + 1) * nodes + n + 1]);
+      if (pairs != 0.0)
+        sum += pairs * k.dyes[j].quantumYield * k.dyes[j].absorption(lambdaINm) * k.dyes[j].emission(lambdaONm);
+    }
+    return sum * lambdaINm / lambdaONm;
+  }
   double sum = 0.0;
   for (const Fluorophore& f : fluorophores)
     sum += f.quantumYield * f.absorption(lambdaINm) * f.emission(lambdaONm);
@@ -369,14 +696,37 @@ void validateComponent(const MaterialComponent& c, const std::string& source,
     if (!(c.coat->ior >= 1.0 && std::isfinite(c.coat->ior)))
       throw MaterialError(source, prefix + "coat.ior", "a refractive index must be ≥ 1",
                           formatNumber(c.coat->ior));
+    if (!(c.coat->dispersionNm2 >= 0.0 && c.coat->dispersionNm2 <= 30000.0))
+      throw MaterialError(source, prefix + "coat.ior.cauchyB",
+                          "Cauchy B must lie in [0, 30000] nm² (normal dispersion; lacquers 3000–6000)",
+                          formatNumber(c.coat->dispersionNm2));
+    if (!(c.coat->iorAt(kMaterialLastNm) >= 1.0))
+      throw MaterialError(source, prefix + "coat.ior", "the index falls below 1 at 830 nm",
+                          formatNumber(c.coat->iorAt(kMaterialLastNm)));
   }
 
+  if (c.scattering == BodyScattering::kMedium && c.roughnessDeg > 0.0)
+    throw MaterialError(source, prefix + "body.roughness",
+                        "Oren–Nayar roughness applies to a lambertian body; a medium body's angular "
+                        "shape comes from its albedo",
+                        formatNumber(c.roughnessDeg));
+  if (!(c.roughnessDeg >= 0.0 && c.roughnessDeg <= 60.0))
+    throw MaterialError(source, prefix + "body.roughness",
+                        "the Oren–Nayar facet slope σ must lie in [0°, 60°]", formatNumber(c.roughnessDeg));
+
   // Photon budget: a photon is reflected by the body or absorbed by a fluorophore, not both.
+  // In a medium body a dye's absorption is its share of what the body absorbs, so the shares
+  // alone must not exceed 1.
   const MaterialComponent n = normalised(c);
   const WavelengthGrid& grid = materialGrid();
+  const bool medium = c.scattering == BodyScattering::kMedium;
   for (std::size_t j = 0; j < grid.size(); ++j) {
-    double total = n.reflectance.values()[j];
+    double total = medium ? 0.0 : n.reflectance.values()[j];
     for (const Fluorophore& f : n.fluorophores) total += f.absorption.values()[j];
+    if (medium && total > 1.0 + 1e-9)
+      throw MaterialError(source, prefix + "fluorophores[*].absorption(" + formatNm(grid.at(j)) + ")",
+                          "in a medium body the dyes' shares of the absorbed light must add up to ≤ 1",
+                          formatNumber(total));
     if (total > 1.0 + 1e-9)
       throw MaterialError(source,
                           prefix + "body.reflectance + fluorophores[*].absorption(" +
@@ -470,7 +820,7 @@ double Material::mixWeight(int component, double cosThetaO) const {
 
 double Material::unmixedAngularFactor(std::size_t lobe, const Dirs& dirs) const {
   const Lobe& l = lobes_.at(lobe);
-  return unmixedFactor(l.kind, components_[static_cast<std::size_t>(l.component)], dirs);
+  return unmixedFactor(l, components_[static_cast<std::size_t>(l.component)], dirs);
 }
 
 double Material::angularFactor(std::size_t lobe, const Dirs& dirs) const {

@@ -247,9 +247,18 @@ private:
     optionalString(t, "description", c.description);
 
     toml_reader::Table body = requiredTable(t, "body");
-    body.allowOnly({"reflectance"});
+    body.allowOnly({"reflectance", "scattering", "roughness"});
     const toml::node* reflectance = body.node("reflectance", Need::kRequired);
     c.reflectance = spectrum(*reflectance, body.qualified("reflectance"), kReflectance);
+    if (const toml::node* scattering = body.node("scattering")) {
+      remember(body.qualified("scattering"), *scattering);
+      const std::string model = body.stringAt(*scattering, body.qualified("scattering"));
+      if (model == "medium") c.scattering = BodyScattering::kMedium;
+      else if (model != "lambertian")
+        fail(body.qualified("scattering"), scattering, "unknown body model; use \"lambertian\" or \"medium\"",
+             "\"" + model + "\"");
+    }
+    if (body.has("roughness")) c.roughnessDeg = number(body, "roughness");
 
     for (toml_reader::Table& ft : t.tables("fluorophores")) {
       const std::string& p = ft.path();
@@ -268,7 +277,16 @@ private:
       coat.allowOnly({"roughness", "ior"});
       ClearCoat cc;
       cc.roughness = number(coat, "roughness");
-      cc.ior = number(coat, "ior");
+      if (const toml::node* ior = coat.node("ior"); ior && ior->is_table()) {
+        // { cauchyA = …, cauchyB = … }: n(λ) = A + B/λ² (λ in nm), stored as n(550) and B.
+        toml_reader::Table cauchy = requiredTable(coat, "ior");
+        cauchy.allowOnly({"cauchyA", "cauchyB"});
+        const double a = number(cauchy, "cauchyA");
+        cc.dispersionNm2 = number(cauchy, "cauchyB");
+        cc.ior = a + cc.dispersionNm2 / (550.0 * 550.0);
+      } else {
+        cc.ior = number(coat, "ior");
+      }
       c.coat = cc;
     }
     // validateComponent wants the prefix of the component's keys: "" or "mix.first.".

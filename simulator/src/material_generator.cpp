@@ -50,6 +50,7 @@ struct Fluorophore {
 
 struct Coat {
   double roughness, ior;
+  double cauchyB = 0.0;  ///< nm²: n(λ) = ior + B (1/λ² − 1/550²), written as Cauchy A and B
 };
 
 /// A material as drawn, before it is text: the body's reflectance as a function, clipped when written.
@@ -58,6 +59,8 @@ struct Draft {
   std::vector<std::pair<double, double>> reflectance;  // (nm, ρ) on the 5 nm grid
   std::vector<Fluorophore> fluorophores;
   std::optional<Coat> coat;
+  bool medium = false;        ///< a scattering-medium body (docs/materials.md §1)
+  double roughnessDeg = 0.0;  ///< Oren–Nayar σ of a Lambertian body
 };
 
 std::string number(double v) {
@@ -95,7 +98,7 @@ Fluorophore dye(Draw& d, const std::string& name, double absorbLoNm, double abso
 
 std::optional<Coat> maybeCoat(Draw& d, double probability) {
   if (!d.chance(probability)) return std::nullopt;
-  return Coat{d.logUniform(0.02, 0.2), d.uniform(1.45, 1.6)};
+  return Coat{d.logUniform(0.02, 0.2), d.uniform(1.45, 1.6), d.uniform(3000, 6000)};
 }
 
 Draft paint(Draw& d, bool secondDye, double coatProbability) {
@@ -110,6 +113,7 @@ Draft paint(Draw& d, bool secondDye, double coatProbability) {
   }
   m.reflectance = budgeted([&](double nm) { return logistic(nm, mid, width, low, high); }, m.fluorophores);
   m.coat = maybeCoat(d, coatProbability);
+  m.medium = d.chance(0.8);  // most paints: pigment in a binder; some as the first slice's Lambertian
   m.description = "generated: a fluorescent paint, edge at " + number(std::round(mid)) + " nm, " +
                   std::to_string(m.fluorophores.size()) + (m.fluorophores.size() == 1 ? " dye" : " dyes") +
                   (m.coat ? ", coated" : ", matte");
@@ -132,6 +136,7 @@ Draft paper(Draw& d) {
   m.fluorophores.push_back(brightener(d, 345, 375, 0.4, 0.65, 450));
   m.reflectance = budgeted([&](double nm) { return logistic(nm, mid, 12, low, high); }, m.fluorophores);
   if (d.chance(0.3)) m.coat = Coat{d.uniform(0.12, 0.2), 1.5};  // a satin photo paper
+  m.roughnessDeg = d.uniform(5, 15);
   m.description = std::string("generated: a paper with an optical brightener") + (m.coat ? ", satin coated" : ", matte");
   return m;
 }
@@ -142,6 +147,7 @@ Draft cloth(Draw& d) {
   const double base = d.uniform(0.08, 0.25);
   m.fluorophores.push_back(brightener(d, 340, 370, 0.35, 0.6, 445));
   m.reflectance = budgeted([&](double nm) { return base + colour.at(nm); }, m.fluorophores);
+  m.roughnessDeg = d.uniform(20, 35);
   m.description = "generated: a dyed cloth (band at " + number(std::round(colour.centreNm)) + " nm) with a brightener, matte";
   return m;
 }
@@ -152,7 +158,8 @@ Draft plain(Draw& d) {
   const bool falling = d.chance(0.3);
   m.reflectance = budgeted(
       [&](double nm) { return falling ? logistic(nm, mid, width, high, low) : logistic(nm, mid, width, low, high); }, {});
-  m.coat = Coat{d.logUniform(0.02, 0.15), d.uniform(1.45, 1.6)};
+  m.coat = Coat{d.logUniform(0.02, 0.15), d.uniform(1.45, 1.6), d.uniform(3000, 6000)};
+  m.medium = true;
   m.description = "generated: a coated paint without fluorescence (a control)";
   return m;
 }
@@ -173,15 +180,30 @@ std::string fluorophoreInline(const Fluorophore& f) {
          ", quantumYield = " + number(f.quantumYield) + " }";
 }
 
+/// The body's model fields, as `key = value` items ("" for a smooth Lambertian body).
+std::vector<std::string> bodyModel(const Draft& m) {
+  if (m.medium) return {"scattering = \"medium\""};
+  if (m.roughnessDeg > 0.0) return {"roughness = " + number(m.roughnessDeg)};
+  return {};
+}
+
+/// The coat's index: a number, or Cauchy's A and B for a dispersive coat.
+std::string coatIor(const Coat& c) {
+  if (c.cauchyB == 0.0) return number(c.ior);
+  return "{ cauchyA = " + number(c.ior - c.cauchyB / (550.0 * 550.0)) + ", cauchyB = " + number(c.cauchyB) + " }";
+}
+
 /// A draft as the inline table a mix component is: { body = …, fluorophores = […], coat = … }.
 std::string inlineMaterial(const Draft& m) {
-  std::string s = "{ body = { reflectance = " + spectrumTable(m.reflectance) + " }";
+  std::string s = "{ body = { ";
+  for (const std::string& item : bodyModel(m)) s += item + ", ";
+  s += "reflectance = " + spectrumTable(m.reflectance) + " }";
   if (!m.fluorophores.empty()) {
     s += ", fluorophores = [";
     for (std::size_t i = 0; i < m.fluorophores.size(); ++i) s += (i ? ", " : "") + fluorophoreInline(m.fluorophores[i]);
     s += "]";
   }
-  if (m.coat) s += ", coat = { roughness = " + number(m.coat->roughness) + ", ior = " + number(m.coat->ior) + " }";
+  if (m.coat) s += ", coat = { roughness = " + number(m.coat->roughness) + ", ior = " + coatIor(*m.coat) + " }";
   return s + " }";
 }
 
@@ -193,12 +215,13 @@ std::string fileHeader(const std::string& name, GeneratedKind kind, std::uint64_
 
 std::string fileText(const std::string& name, GeneratedKind kind, std::uint64_t seed, const Draft& m) {
   std::ostringstream t;
-  t << fileHeader(name, kind, seed) << "name = \"" << name << "\"\ndescription = \"" << m.description << "\"\n\n[body]\nreflectance = " << spectrumTable(m.reflectance)
-    << "\n";
+  t << fileHeader(name, kind, seed) << "name = \"" << name << "\"\ndescription = \"" << m.description << "\"\n\n[body]\n";
+  for (const std::string& item : bodyModel(m)) t << item << "\n";
+  t << "reflectance = " << spectrumTable(m.reflectance) << "\n";
   for (const Fluorophore& f : m.fluorophores)
     t << "\n[[fluorophores]]\nname = \"" << f.name << "\"\nabsorption = " << gaussian(f.absorption) << "\nemission = "
       << gaussian(f.emission) << "\nquantumYield = " << number(f.quantumYield) << "\n";
-  if (m.coat) t << "\n[coat]\nroughness = " << number(m.coat->roughness) << "\nior = " << number(m.coat->ior) << "\n";
+  if (m.coat) t << "\n[coat]\nroughness = " << number(m.coat->roughness) << "\nior = " << coatIor(*m.coat) << "\n";
   return t.str();
 }
 

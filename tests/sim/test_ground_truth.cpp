@@ -144,7 +144,12 @@ TEST_CASE("fluorescent truth: reradiation where the dye absorbs and emits", "[si
 }
 
 TEST_CASE("the diagonal of a coated paint follows the Fresnel-weighted body", "[sim][truth]") {
-  const Material glossy = loadMaterial("glossy-paint", kLibrary);
+  // The Lambertian body of the first slice (the shipped glossy paint is a scattering medium
+  // now, whose diagonal tests/sim/test_medium.cpp checks against the exact solution).
+  MaterialComponent lambertian = loadMaterial("glossy-paint", kLibrary).component(0);
+  lambertian.scattering = BodyScattering::kLambertian;
+  lambertian.coat->dispersionNm2 = 0.0;
+  const Material glossy(lambertian);
   const PairSet pairs;
   const BandSet bands = makeBandSet(pairs, modelWith(0.0));
   // Off the highlight: θi = 30°, θo = 40° on the far side of the normal, well away from mirror.

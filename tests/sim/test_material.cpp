@@ -43,6 +43,16 @@ Eigen::Vector3d direction(double thetaRad, double phiRad) {
           std::cos(thetaRad)};
 }
 
+/// A shipped material as the first slice modelled it — Lambertian body, non-dispersive coat —
+/// where body and fluorescence share one angular factor: the tests of that model's exact
+/// properties run on it (tests/sim/test_medium.cpp tests the scattering medium).
+Material lambertianOf(const std::string& name) {
+  MaterialComponent c = loadMaterial(name, kLibrary).component(0);
+  c.scattering = BodyScattering::kLambertian;
+  if (c.coat) c.coat->dispersionNm2 = 0.0;
+  return Material(c);
+}
+
 /// Brute-force ∫ g_k cosθo dωo over a (θo, φo) grid, independent of Material::lobeAlbedos.
 double bruteForceLobeAlbedo(const Material& m, std::size_t lobe, double thetaIRad, int nTheta,
                             int nPhi) {
@@ -314,7 +324,7 @@ TEST_CASE("the albedo quadrature agrees with a brute-force hemisphere integral",
 }
 
 TEST_CASE("fluorescent energy: photon yield, Stokes factor, energy albedo", "[sim][material]") {
-  const Material yellow = loadMaterial("fluorescent-yellow", kLibrary);
+  const Material yellow = lambertianOf("fluorescent-yellow");
   const Fluorophore& dye = yellow.component(0).fluorophores.at(0);
   const Dirs d = Dirs::fromLocal(direction(0.2, 0.0), direction(0.4, 2.5));
   const double lambdaI = 450.0;
@@ -346,8 +356,10 @@ TEST_CASE("no reradiation to shorter wavelengths, emission shape independent of 
     for (double li = 300.0; li <= 830.0; li += 7.0)
       for (double lo = 300.0; lo < li; lo += 5.0) REQUIRE(m.reradiationDensity(d, li, lo) == 0.0);
   }
-  // Stokes: f · λo/λi / a(λi) — the photon emission per absorbed photon — does not depend on λi.
-  const Material yellow = loadMaterial("fluorescent-yellow", kLibrary);
+  // Stokes: f · λo/λi / a(λi) — the photon emission per absorbed photon — does not depend on λi
+  // where the fluorescence has one angular shape (in a scattering medium the inner filter makes
+  // it depend on λi, tests/sim/test_medium.cpp).
+  const Material yellow = lambertianOf("fluorescent-yellow");
   const Fluorophore& dye = yellow.component(0).fluorophores.at(0);
   const Dirs d = Dirs::fromLocal(direction(0.1, 0.0), direction(0.6, 3.0));
   for (const double lo : {560.0, 600.0}) {
@@ -442,7 +454,7 @@ TEST_CASE("lobe responses equal a brute-force double integral of the densities",
   CHECK(viaLobes == Approx(direct).epsilon(0.01));
   // Crosstalk falls out of the integrals: a non-fluorescent material still responds through the
   // detection floor, in proportion to it.
-  const Material glossy = loadMaterial("glossy-paint", kLibrary);
+  const Material glossy = lambertianOf("glossy-paint");
   const std::vector<double> cg = glossy.lobeResponses(illumination, detection);
   double expected = 0.0;
   for (double l = 300.0; l <= 830.0; l += 1.0)

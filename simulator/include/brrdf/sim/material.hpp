@@ -14,6 +14,7 @@
 #include "brrdf/core/fresnel.hpp"
 #include "brrdf/core/rusinkiewicz.hpp"
 #include "brrdf/core/spectral.hpp"
+#include "brrdf/sim/radiative_transfer.hpp"
 
 namespace brrdf::sim {
 
@@ -60,14 +61,38 @@ struct Fluorophore {
 /// the exact unpolarised Fresnel reflectance for relative index `ior`.
 struct ClearCoat {
   double roughness = 0.05;  ///< GGX α > 0 (0.02 mirror-like, 0.3 satin)
-  double ior = 1.5;         ///< refractive index relative to air, ≥ 1
+  double ior = 1.5;         ///< refractive index relative to air at 550 nm, ≥ 1
+  /// Cauchy dispersion B, nm²: n(λ) = ior + B (1/λ² − 1/550²) (0: no dispersion; lacquers and
+  /// acrylics 3000–6000). The highlight's colour follows n(λ); the body sees n(550).
+  double dispersionNm2 = 0.0;
+
+  [[nodiscard]] double iorAt(double lambdaNm) const {
+    return ior + dispersionNm2 * (1.0 / (lambdaNm * lambdaNm) - 1.0 / (550.0 * 550.0));
+  }
 };
 
-/// A homogeneous material: Lambertian body, fluorophores in the body, optional clear coat.
+/// How light scatters in the body (docs/materials.md §1).
+enum class BodyScattering : std::uint8_t {
+  /// ρ/π (or Oren–Nayar with `roughnessDeg`): one angular shape for every wavelength, and the
+  /// fluorescence shares it.
+  kLambertian,
+  /// A semi-infinite isotropically scattering medium (Chandrasekhar's H-function solution) whose
+  /// single-scattering albedo at λ follows from ρ(λ): dark wavelengths reflect after few
+  /// scatterings (Lommel–Seeliger shaped), bright ones after many. Fluorophores absorb at depth
+  /// and their emission escapes through the medium's extinction at λo (inner filter), so the
+  /// angular shape depends on λi and λo. `absorption` is then the dye's share of what the body
+  /// absorbs at λ.
+  kMedium,
+};
+
+/// A homogeneous material: body, fluorophores in the body, optional clear coat.
 struct MaterialComponent {
   std::string name;
   std::string description;
   SampledSpectrum reflectance;             ///< ρ(λ) ∈ [0, 1], the body's diffuse albedo
+  BodyScattering scattering = BodyScattering::kLambertian;
+  /// Oren–Nayar facet slope σ in degrees (0 = Lambertian); Lambertian bodies only.
+  double roughnessDeg = 0.0;
   std::vector<Fluorophore> fluorophores;
   std::optional<ClearCoat> coat;
 };
@@ -104,12 +129,24 @@ struct Dirs {
   [[nodiscard]] bool aboveSurface() const { return cosThetaI > 0.0 && cosThetaO > 0.0; }
 };
 
-/// What a lobe stands for. Body and fluorescence share their angular factor (both leave the body
-/// through the coat); they are kept apart so the fluorescent signal can be reported on its own.
+/// What a lobe stands for. For a Lambertian body, body and fluorescence share their angular
+/// factor (both leave the body through the coat); they are kept apart so the fluorescent signal
+/// can be reported on its own. A medium body has one body lobe per albedo node and one
+/// fluorescence lobe per (excitation node, emission node) pair (docs/materials.md §1).
 enum class LobeKind : std::uint8_t {
   kBody,          ///< g = (1 − F(θi))(1 − F(θo))/π, K = ρ(λ) δ(λi − λo)
   kFluorescence,  ///< same g, K = Σ q a(λi) e(λo) λi/λo for λo ≥ λi, 0 below
   kSpecular,      ///< g = F(θd) D(θh) G(θi, θo) / (4 cosθi cosθo), K = δ(λi − λo)
+  kInterreflection,  ///< Oren–Nayar's second-order term: g ∝ σ²/(σ² + 0.13), K = ρ(λ)² δ(λi − λo)
+};
+
+/// The kernel of a compressed medium fluorescence lobe in closed form, for point evaluation:
+/// Σ_j q_j a_j(λi) e_j(λo) Σ_{m,n} C_j(m, n) L_m(γ(λi)) L_n(γ(λo)) — at any (λi, λo) only two
+/// nodes of each hat basis are non-zero, so four terms per dye instead of one per node pair.
+struct NodeKernel {
+  std::vector<Fluorophore> dyes;            ///< the component's fluorophores (emission at unit integral)
+  std::vector<double> gamma;                ///< γ = √(1 − w) at every knot of materialGrid()
+  std::vector<std::vector<double>> weights;  ///< C_j, row-major over (m, n) of MediumNodes
 };
 
 /// One separable term g_k(ωi, ωo) · K_k(λi, λo) of the BRRDF. K_k = diagonal(λ) δ(λi − λo) +
@@ -119,6 +156,20 @@ struct Lobe {
   int component = 0;                       ///< 0 = the ground (A), 1 = the mix's speckles (B)
   SampledSpectrum diagonal;                ///< wavelength-preserving part (empty: none)
   std::vector<Fluorophore> fluorophores;   ///< off-diagonal part, emission unit-normalised
+  /// Medium bodies: the MediumNodes node of the albedo the light meets on the way in (λi) and
+  /// out (λo); −1 for every other lobe.
+  int nodeIn = -1;
+  int nodeOut = -1;
+  /// Specular lobes of a dispersive coat: the index this lobe's Fresnel term uses (the lobe's
+  /// diagonal is the hat weight of n(λ) on it); 0 for the coat's own index.
+  double specularIor = 0.0;
+  /// Medium fluorescence lobes before compression: the node pair's angular factor.
+  std::shared_ptr<const FluorescenceKernel> medium;
+  /// Compressed medium lobes: the angular factor tabulated over (√cosθi, √cosθo), 65 × 65.
+  std::shared_ptr<const std::vector<double>> table;
+  /// Compressed medium fluorescence lobes: kernel() from these instead of the node-pair parts
+  /// in `fluorophores` (which lobeResponses integrates).
+  std::shared_ptr<const NodeKernel> nodeKernel;
 
   [[nodiscard]] bool hasDiagonal() const { return !diagonal.empty(); }
   [[nodiscard]] bool hasOffDiagonal() const { return !fluorophores.empty(); }
