@@ -408,7 +408,20 @@ TEST_CASE("scene render: no band leaves more than a perfect diffuser's, except w
   TableData diffuser = materialTruthTable("spectralon", 16);
   for (std::size_t p = 0; p < pairs.size(); ++p)  // the perfect diffuser: 1/π on the diagonal, nothing off it
     for (float& v : diffuser.means[p]) v = pairs[p].isDiagonal() && v > 0 ? static_cast<float>(1.0 / std::numbers::pi) : 0.0f;
-  const TableData paper = materialTruthTable("dayglo-red", 16);  // matte, no coat: a day-glo dye absorbing ~540, emitting ~615 nm
+  // Matte, no coat: a day-glo dye absorbing ~540, emitting ~615 nm — as a Lambertian body. (The
+  // shipped day-glo red is a scattering medium, whose radiance may exceed a perfect diffuser's
+  // at some geometries by a few per cent — a conservative medium's face-on peak is H(1)²/8 =
+  // 1.057 of it — while its albedo stays ≤ 1: tests/sim/test_medium.cpp.)
+  const fs::path dir = fs::temp_directory_path() / ("brrdf-diffuser-" + std::to_string(::getpid()));
+  fs::create_directories(dir);
+  {
+    std::ifstream shipped(std::string(BRRDF_MATERIALS_DIR) + "/dayglo-red.toml");
+    std::ofstream lambertian(dir / "dayglo-lambertian.toml");
+    for (std::string line; std::getline(shipped, line);)
+      if (line.rfind("scattering", 0) != 0) lambertian << line << "\n";
+  }
+  const TableData paper = materialTruthTable((dir / "dayglo-lambertian.toml").string(), 16);
+  fs::remove_all(dir);
   TableData reflectionOnly = paper;
   for (std::size_t p = 0; p < pairs.size(); ++p)
     if (!pairs[p].isDiagonal()) std::fill(reflectionOnly.means[p].begin(), reflectionOnly.means[p].end(), 0.0f);

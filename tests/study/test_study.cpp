@@ -2,6 +2,7 @@
 #include <algorithm>
 #include <cmath>
 #include <numeric>
+#include <string>
 
 #include <catch2/catch.hpp>
 #include <Eigen/LU>
@@ -125,8 +126,21 @@ TEST_CASE("A metered capture meets its target where the physics allows, far chea
   CHECK(static_cast<double>(met) >= 0.97 * static_cast<double>(total));
 }
 
-TEST_CASE("A held-out angle is reconstructed to the accuracy its own noise predicts", "[study][reconstruction]") {
-  StudyRig rig(sim::loadMaterial("fluorescent-yellow"), small());
+/// The first slice's model of a shipped paint: Lambertian body, non-dispersive coat — body and
+/// fluorescence share one angular factor, so a basis from two angles transfers to any other.
+sim::Material separableOf(const std::string& name) {
+  sim::MaterialComponent c = sim::loadMaterial(name).component(0);
+  c.scattering = sim::BodyScattering::kLambertian;
+  if (c.coat) c.coat->dispersionNm2 = 0.0;
+  return sim::Material(c);
+}
+
+/// Reconstructs 35° from a basis at 5° and 70° (n = 3, k = 6 QR pairs) and compares the error
+/// with what the measured noise alone predicts. `separable`: the world is exactly low-rank, so
+/// the prediction must hold within 3 dB; otherwise the basis does not transfer exactly and the
+/// error must exceed the prediction — the angle-transfer error the physics now has.
+void checkHeldOutAngle(const sim::Material& material, bool separable) {
+  StudyRig rig(material, small());
   FixedBracketData data(rig);
   const std::vector<const AngleSamples*> basis{&data.full(5), &data.full(70)};
   const PcaModel model = computePca(accumulateSamples(basis, Saturation::identity()));
@@ -185,11 +199,17 @@ TEST_CASE("A held-out angle is reconstructed to the accuracy its own noise predi
   const Score score = scoreAngle(view, truth, estimate, weights);
   INFO("noise-derived PSNR " << floorDb << " dB, actual " << actualDb << " dB (rest " << score.psnrRestDb
                              << ", highlight " << score.psnrHighlightDb << "), residual " << score.residual);
+  CHECK(score.residual < 1e-3);
+  if (!separable) {
+    // The scattering medium's angular shape depends on the wavelength: three components from
+    // 5° and 70° leave an error at 35° the noise does not explain (7 dB on fluorescent-yellow).
+    CHECK(actualDb < floorDb - 1.5);
+    return;
+  }
   // Within a factor 2 of the predicted MSE either way (3 dB).
   CHECK(actualDb >= floorDb - 3.0);
   CHECK(actualDb <= floorDb + 3.0);
   CHECK(score.psnrRestDb >= floorDb - 3.0);
-  CHECK(score.residual < 1e-3);
   // And the same held-out angle from 5 random pairs with the paper's P⁺ is flagged unstable or
   // (when it happens to be well conditioned) no better than the noise allows — never silent
   // garbage: an ill-conditioned draw must carry the status.
@@ -205,6 +225,15 @@ TEST_CASE("A held-out angle is reconstructed to the accuracy its own noise predi
                  << toString(paper.diagnostics().status));
     if (s.psnrRestDb < floorDb - 20.0) CHECK(paper.diagnostics().status != ReconstructionStatus::kStable);
   }
+}
+
+TEST_CASE("A held-out angle is reconstructed to the accuracy its own noise predicts", "[study][reconstruction]") {
+  checkHeldOutAngle(separableOf("fluorescent-yellow"), true);
+}
+
+TEST_CASE("A held-out angle of a scattering-medium paint carries an angle-transfer error beyond its noise",
+          "[study][reconstruction]") {
+  checkHeldOutAngle(sim::loadMaterial("fluorescent-yellow"), false);
 }
 
 TEST_CASE("The paper's plans on the simulator's clock: ~45 h of exposure in full, ~5.5 h PCA-steered", "[study][rig_time]") {
@@ -296,7 +325,9 @@ TEST_CASE("the ETA of a metered adaptive plan follows the remaining rig time fro
                     << r.progress.back().first << " s");
     CHECK(worst < 0.4);
     // The first prediction, journalled after the probe survey (2–3 % of the rig time in): within
-    // a fifth of what the plan took (the estimate at creation, the whole ladder, is 8–13× here).
+    // a quarter of what the plan took (the estimate at creation, the whole ladder, is 8–13× here).
+    // On the first slice's separable orange it was within a fifth; the scattering-medium orange
+    // gives 0.207 for PCA_STEERED_METERED (its steered angles guessed before the model exists).
     const auto said = std::find_if(r.decisions.begin(), r.decisions.end(),
                                    [](const std::string& d) { return d.rfind("probe survey of 170 pairs at 5.00°", 0) == 0; });
     REQUIRE(said != r.decisions.end());
@@ -304,6 +335,6 @@ TEST_CASE("the ETA of a metered adaptive plan follows the remaining rig time fro
     REQUIRE(at != std::string::npos);
     const double predictedS = 3600.0 * std::stod(said->substr(at + 18));
     INFO(*said);
-    CHECK(std::abs(predictedS / r.progress.back().first - 1.0) < 0.2);
+    CHECK(std::abs(predictedS / r.progress.back().first - 1.0) < 0.25);
   }
 }
