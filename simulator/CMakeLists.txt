@@ -30,6 +30,15 @@ target_link_libraries(brrdf_sim_model
   PUBLIC brrdf::core brrdf::hal_interfaces Threads::Threads
   PRIVATE tomlplusplus::tomlplusplus brrdf::options)
 brrdf_optimize(brrdf_sim_model)
+# A scattering-medium material solves its radiative transfer once when it loads (Nyström LU per
+# albedo node, an SVD to compress its lobes): a second at -O2, half a minute at the sanitizers'
+# -O0, paid by every test process that loads one. Those two files are built -O2 in every build
+# type (still instrumented under the sanitizers).
+if(BRRDF_SANITIZE OR BRRDF_FUZZ)
+  set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/src/radiative_transfer.cpp
+                              ${CMAKE_CURRENT_SOURCE_DIR}/src/material.cpp
+                              PROPERTIES COMPILE_OPTIONS "-O2")
+endif()
 # Where the shipped material library lives, for `--material <name>` lookups from the build tree.
 target_compile_definitions(brrdf_sim_model PRIVATE
   BRRDF_MATERIALS_DIR="${CMAKE_CURRENT_SOURCE_DIR}/materials")

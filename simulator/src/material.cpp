@@ -3,7 +3,7 @@
 
 #include "brrdf/sim/radiative_transfer.hpp"
 
-#include <Eigen/SVD>
+#include <Eigen/Eigenvalues>
 
 #include <algorithm>
 #include <array>
@@ -11,6 +11,10 @@
 #include <cstdint>
 #include <cstdio>
 #include <numbers>
+#include <map>
+#include <mutex>
+#include <span>
+#include <string>
 #include <utility>
 
 namespace brrdf::sim {
@@ -164,22 +168,26 @@ std::vector<Lobe> compressed(const std::vector<Lobe>& raw, const MaterialCompone
         a(i, static_cast<Eigen::Index>(p * kAngularTable + q)) = weight * unmixedFactor(lobe, c, d);
       }
   }
-  const Eigen::BDCSVD<Eigen::MatrixXd> svd(a, Eigen::ComputeThinU | Eigen::ComputeThinV);
-  const Eigen::VectorXd& sigma = svd.singularValues();
+  // The SVD through the k × k Gram matrix A Aᵀ = U Σ² Uᵀ (k ≤ a few hundred, n = 4225): σ V_r =
+  // Aᵀ U_r. Squaring costs precision only below 10⁻⁸ σ₁, under kCompressionFloor.
+  const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eigen(a * a.transpose());
+  const Eigen::VectorXd lambda = eigen.eigenvalues().reverse();
+  const Eigen::MatrixXd u = eigen.eigenvectors().rowwise().reverse();
   std::vector<Lobe> out;
-  for (Eigen::Index r = 0; r < sigma.size() && out.size() < kMaxCompressedLobes; ++r) {
-    if (!(sigma(r) > kCompressionFloor * sigma(0))) break;
+  for (Eigen::Index r = 0; r < lambda.size() && out.size() < kMaxCompressedLobes; ++r) {
+    if (!(lambda(r) > kCompressionFloor * kCompressionFloor * lambda(0))) break;
     Lobe lobe;
     lobe.kind = raw.front().kind;
     lobe.component = raw.front().component;
     auto table = std::make_shared<std::vector<double>>(static_cast<std::size_t>(n));
-    for (Eigen::Index j = 0; j < n; ++j) (*table)[static_cast<std::size_t>(j)] = sigma(r) * svd.matrixV()(j, r);
+    const Eigen::VectorXd scaled = a.transpose() * u.col(r);  // σ_r V_r
+    for (Eigen::Index j = 0; j < n; ++j) (*table)[static_cast<std::size_t>(j)] = scaled(j);
     lobe.table = std::move(table);
     std::vector<double> diagonal(materialGrid().size(), 0.0);
     bool anyDiagonal = false;
     for (Eigen::Index i = 0; i < k; ++i) {
       const Lobe& source = raw[static_cast<std::size_t>(i)];
-      const double coefficient = svd.matrixU()(i, r) / size(i);
+      const double coefficient = u(i, r) / size(i);
       if (source.hasDiagonal()) {
         anyDiagonal = true;
         for (std::size_t j = 0; j < diagonal.size(); ++j) diagonal[j] += coefficient * source.diagonal.values()[j];
@@ -201,7 +209,7 @@ std::vector<Lobe> compressed(const std::vector<Lobe>& raw, const MaterialCompone
         const Lobe& source = raw[static_cast<std::size_t>(i)];
         const auto cell = static_cast<std::size_t>(source.nodeIn) * nodes + static_cast<std::size_t>(source.nodeOut);
         for (const std::size_t j : partDye[static_cast<std::size_t>(i)])
-          closed->weights[j][cell] += svd.matrixU()(i, r) / size(i);
+          closed->weights[j][cell] += u(i, r) / size(i);
       }
       lobe.nodeKernel = std::move(closed);
     }
@@ -210,8 +218,45 @@ std::vector<Lobe> compressed(const std::vector<Lobe>& raw, const MaterialCompone
   return out;
 }
 
+std::vector<Lobe> buildMediumLobes(const MaterialComponent& c, const std::vector<double>& gamma);
+
+/// A component's compressed medium lobes, kept per content: parsing validates a component, the
+/// Material constructor validates it again and builds it, and the three would compress alike.
 void appendMediumLobes(const MaterialComponent& c, int component, std::vector<Lobe>& lobes) {
   const std::vector<double> gamma = mediumGamma(c);
+  std::string key;
+  auto add = [&key](std::span<const double> values) {
+    key.append(reinterpret_cast<const char*>(values.data()), values.size() * sizeof(double));
+  };
+  add(gamma);
+  for (const Fluorophore& f : c.fluorophores) {
+    add(f.absorption.values());
+    add(f.emission.values());
+    add(std::array{f.quantumYield});
+  }
+  if (c.coat) add(std::array{c.coat->roughness, c.coat->ior, c.coat->dispersionNm2});
+  static std::mutex mutex;
+  static std::map<std::string, std::vector<Lobe>> cache;
+  std::vector<Lobe> built;
+  {
+    std::lock_guard lock(mutex);
+    if (const auto it = cache.find(key); it != cache.end()) built = it->second;
+  }
+  if (built.empty()) {
+    built = buildMediumLobes(c, gamma);
+    std::lock_guard lock(mutex);
+    if (cache.size() >= 64) cache.clear();  // a bound, not an LRU: materials are few per process
+    cache.emplace(key, built);
+  }
+  for (Lobe& lobe : built) {
+    lobe.component = component;
+    lobes.push_back(std::move(lobe));
+  }
+}
+
+std::vector<Lobe> buildMediumLobes(const MaterialComponent& c, const std::vector<double>& gamma) {
+  const int component = 0;
+  std::vector<Lobe> lobes;
   const std::size_t count = MediumNodes::instance().size();
   std::vector<Lobe> bodies, fluorescences;
   std::vector<std::vector<std::size_t>> partDye;  // which fluorophore each part of a raw lobe is
@@ -249,6 +294,7 @@ void appendMediumLobes(const MaterialComponent& c, int component, std::vector<Lo
     }
   for (Lobe& lobe : compressed(bodies, c)) lobes.push_back(std::move(lobe));
   for (Lobe& lobe : compressed(fluorescences, c, partDye, gamma)) lobes.push_back(std::move(lobe));
+  return lobes;
 }
 
 constexpr std::size_t kIorNodes = 3;

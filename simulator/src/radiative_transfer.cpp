@@ -181,12 +181,12 @@ DiffuseField::DiffuseField(const HFunction& medium) : albedo_(medium.albedo()) {
     for (auto& p : psi_) p.assign(2, 0.0);
     return;
   }
-  // Depths: 0.002 at the surface, growing by 4 % to at most 1, down to where the field has
+  // Depths: 0.002 at the surface, growing by 4 % to at most 2, down to where the field has
   // decayed as e^{−kτ} by e^{−30} (a conservative medium does not decay: 300, constant beyond).
   const double k = medium.diffusionExponent();
   const double depth = k > 0.0 ? std::min(30.0 / k, 400.0) : 300.0;
   tau_.push_back(0.0);
-  for (double h = 0.002; tau_.back() < depth; h = std::min(1.0, h * 1.04)) tau_.push_back(tau_.back() + h);
+  for (double h = 0.002; tau_.back() < depth; h = std::min(2.0, h * 1.04)) tau_.push_back(tau_.back() + h);
   const std::size_t n = tau_.size();
 
   // A_ij = ∫ E1(|τ_i − t|) φ_j(t) dt for the hat functions φ_j of the grid, exactly.
@@ -251,10 +251,10 @@ FluorescenceKernel::FluorescenceKernel(const HFunction& in, const DiffuseField& 
     std::vector<double> outAt(tau.size());
     for (std::size_t j = 0; j < tau.size(); ++j) outAt[j] = outField.at(ratio_ * tau[j], b);
     for (std::size_t a = 0; a < m; ++a) {
+      const std::vector<double>& psi = inField.values(a);  // at the field's own depths
       double sum = 0.0;
       for (std::size_t j = 0; j + 1 < tau.size(); ++j)
-        sum += 0.5 * (tau[j + 1] - tau[j]) *
-               (inField.at(tau[j], a) * outAt[j] + inField.at(tau[j + 1], a) * outAt[j + 1]);
+        sum += 0.5 * (tau[j + 1] - tau[j]) * (psi[j] * outAt[j] + psi[j + 1] * outAt[j + 1]);
       diffuseTable_[a * m + b] = sum;
     }
   }

@@ -79,6 +79,8 @@ public:
   /// w = 1, where the field does not decay).
   [[nodiscard]] double at(double tau, std::size_t l) const;
   [[nodiscard]] const std::vector<double>& depths() const { return tau_; }
+  /// Ψ(τ_j; μ_l) at every depth of depths().
+  [[nodiscard]] const std::vector<double>& values(std::size_t l) const { return psi_.at(l); }
 
 private:
   double albedo_;
