@@ -69,11 +69,11 @@ void BM_RenderFrameQuarter(benchmark::State& state) {
 }
 BENCHMARK(BM_RenderFrameQuarter)->Unit(benchmark::kMillisecond)->UseRealTime();
 
-// A frame at the β of the previous one (the common case: 170 pairs × 15 exposures per β):
-// spectral responses for the new filter state, the lobe sum, and the sensor noise.
-void BM_RenderFrame(benchmark::State& state) {
-  const auto& r = renderer();
-  std::vector<std::uint16_t> frame(1360 * 1024);
+// Frames on one renderer: at the β of the previous one (the common case: 170 pairs × 15
+// exposures per β — spectral responses for the new filter state, the lobe sum, the sensor noise),
+// or each after a turntable move (the angular lobe images rebuilt as well).
+void frames(benchmark::State& state, const brrdf::sim::Renderer& r, int width, int height, bool newBeta, std::size_t lobes) {
+  std::vector<std::uint16_t> frame(static_cast<std::size_t>(width) * static_cast<std::size_t>(height));
   brrdf::sim::FrameState s;
   s.betaDeg = 45;
   s.illuminationNm = 440;
@@ -82,53 +82,27 @@ void BM_RenderFrame(benchmark::State& state) {
   r.render(s, frame);  // warm the β cache
   for (auto _ : state) {
     ++s.frameIndex;
-    s.detectionNm = s.detectionNm >= 700 ? 540 : s.detectionNm + 20;
-    r.render(s, frame);
-    benchmark::DoNotOptimize(frame.data());
-  }
-  state.counters["frames/s"] = benchmark::Counter(static_cast<double>(state.iterations()),
-                                                  benchmark::Counter::kIsRate);
-}
-BENCHMARK(BM_RenderFrame)->Unit(benchmark::kMillisecond)->UseRealTime();
-
-// The first frame after a turntable move: the angular lobe images are rebuilt as well.
-void BM_RenderFrameNewBeta(benchmark::State& state) {
-  const auto& r = renderer();
-  std::vector<std::uint16_t> frame(1360 * 1024);
-  brrdf::sim::FrameState s;
-  s.exposureUs = 2.0e6;
-  for (auto _ : state) {
-    ++s.frameIndex;
-    s.betaDeg = s.betaDeg >= 160 ? 5 : s.betaDeg + 5;
-    r.render(s, frame);
-    benchmark::DoNotOptimize(frame.data());
-  }
-}
-BENCHMARK(BM_RenderFrameNewBeta)->Unit(benchmark::kMillisecond)->UseRealTime();
-
-// The same two cases with every effect on (medium body, fluorescence at depth, dispersive coat):
-// the lobe count grows from 3 to the compressed medium's (reported), the per-frame cost with it.
-void mediumFrame(benchmark::State& state, const brrdf::sim::Renderer& r, int width, int height, bool newBeta) {
-  std::vector<std::uint16_t> frame(static_cast<std::size_t>(width) * static_cast<std::size_t>(height));
-  brrdf::sim::FrameState s;
-  s.betaDeg = 45;
-  s.illuminationNm = 440;
-  s.detectionNm = 540;
-  s.exposureUs = 2.0e6;
-  r.render(s, frame);
-  for (auto _ : state) {
-    ++s.frameIndex;
     if (newBeta) s.betaDeg = s.betaDeg >= 160 ? 5 : s.betaDeg + 5;
     else s.detectionNm = s.detectionNm >= 700 ? 540 : s.detectionNm + 20;
     r.render(s, frame);
     benchmark::DoNotOptimize(frame.data());
   }
-  state.counters["lobes"] = static_cast<double>(paint(true).lobes().size());
+  state.counters["frames/s"] = benchmark::Counter(static_cast<double>(state.iterations()), benchmark::Counter::kIsRate);
+  state.counters["lobes"] = static_cast<double>(lobes);
 }
-void BM_RenderFrameMedium(benchmark::State& state) { mediumFrame(state, mediumRenderer(), 1360, 1024, false); }
-void BM_RenderFrameMediumNewBeta(benchmark::State& state) { mediumFrame(state, mediumRenderer(), 1360, 1024, true); }
-void BM_RenderFrameMedium256(benchmark::State& state) { mediumFrame(state, mediumSmallRenderer(), 256, 192, false); }
-void BM_RenderFrameMedium256NewBeta(benchmark::State& state) { mediumFrame(state, mediumSmallRenderer(), 256, 192, true); }
+
+// The first slice's model (Lambertian body under a plain coat: 3 lobes), full sensor.
+void BM_RenderFrame(benchmark::State& state) { frames(state, renderer(), 1360, 1024, false, paint().lobes().size()); }
+void BM_RenderFrameNewBeta(benchmark::State& state) { frames(state, renderer(), 1360, 1024, true, paint().lobes().size()); }
+BENCHMARK(BM_RenderFrame)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_RenderFrameNewBeta)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+// Every effect on (medium body, fluorescence at depth, dispersive coat): the compressed medium's
+// lobes, at the full sensor and at the study's 256 × 192.
+void BM_RenderFrameMedium(benchmark::State& state) { frames(state, mediumRenderer(), 1360, 1024, false, paint(true).lobes().size()); }
+void BM_RenderFrameMediumNewBeta(benchmark::State& state) { frames(state, mediumRenderer(), 1360, 1024, true, paint(true).lobes().size()); }
+void BM_RenderFrameMedium256(benchmark::State& state) { frames(state, mediumSmallRenderer(), 256, 192, false, paint(true).lobes().size()); }
+void BM_RenderFrameMedium256NewBeta(benchmark::State& state) { frames(state, mediumSmallRenderer(), 256, 192, true, paint(true).lobes().size()); }
 BENCHMARK(BM_RenderFrameMedium)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_RenderFrameMediumNewBeta)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_RenderFrameMedium256)->Unit(benchmark::kMillisecond)->UseRealTime();

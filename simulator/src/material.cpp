@@ -120,20 +120,6 @@ double tableCosine(std::size_t index) {
   return s * s;
 }
 
-double bilinear(const std::vector<double>& table, double ci, double co) {
-  auto cell = [](double mu, std::size_t& index, double& t) {
-    const double s = std::sqrt(std::clamp(mu, 0.0, 1.0)) * (kAngularTable - 1);
-    index = std::min(static_cast<std::size_t>(s), kAngularTable - 2);
-    t = s - static_cast<double>(index);
-  };
-  std::size_t a, b;
-  double ta, tb;
-  cell(ci, a, ta);
-  cell(co, b, tb);
-  const auto at = [&](std::size_t i, std::size_t j) { return table[i * kAngularTable + j]; };
-  return (1 - ta) * ((1 - tb) * at(a, b) + tb * at(a, b + 1)) + ta * ((1 - tb) * at(a + 1, b) + tb * at(a + 1, b + 1));
-}
-
 /// The lobes of one kind of a medium body (one per albedo node or node pair, up to a few
 /// hundred) compressed into the few that carry them: g_k weighted by its kernel's size s_k,
 /// A = diag(s) G = U Σ Vᵀ over the angular table, and f = Σ_k g_k K_k = Σ_r (σ_r V_r) Q_r with
@@ -390,7 +376,7 @@ double cosAzimuth(const Dirs& d) {
 /// g of a lobe of component `c`, without any mix weight.
 double unmixedFactor(const Lobe& lobe, const MaterialComponent& c, const Dirs& d) {
   if (!d.aboveSurface()) return 0.0;
-  if (lobe.table) return bilinear(*lobe.table, d.cosThetaI, d.cosThetaO);
+  if (lobe.table) return bilinearOnRootCosines(*lobe.table, kAngularTable, d.cosThetaI, d.cosThetaO);
   if (lobe.kind == LobeKind::kSpecular) {
     if (!c.coat || d.cosThetaH <= 0.0 || d.cosThetaD <= 0.0) return 0.0;
     const double alpha = c.coat->roughness;

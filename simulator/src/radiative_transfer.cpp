@@ -166,6 +166,20 @@ double firstScatterFluence(double tau, double mu, const std::vector<double>& x, 
 
 }  // namespace
 
+double bilinearOnRootCosines(const std::vector<double>& table, std::size_t size, double mu1, double mu2) {
+  auto cell = [size](double mu, std::size_t& index, double& t) {
+    const double s = std::sqrt(std::clamp(mu, 0.0, 1.0)) * static_cast<double>(size - 1);
+    index = std::min(static_cast<std::size_t>(s), size - 2);
+    t = s - static_cast<double>(index);
+  };
+  std::size_t a, b;
+  double ta, tb;
+  cell(mu1, a, ta);
+  cell(mu2, b, tb);
+  const auto at = [&](std::size_t i, std::size_t j) { return table[i * size + j]; };
+  return (1 - ta) * ((1 - tb) * at(a, b) + tb * at(a, b + 1)) + ta * ((1 - tb) * at(a + 1, b) + tb * at(a + 1, b + 1));
+}
+
 double DiffuseField::muGrid(std::size_t l) {
   if (l >= kMuCount) throw std::out_of_range("DiffuseField::muGrid: " + std::to_string(l));
   if (l == 0) return 1e-6;
@@ -267,19 +281,8 @@ double FluorescenceKernel::operator()(double cosThetaI, double cosThetaO) const 
   const HFunction& ho = *out_;
   const double direct = ho(r * ci) * ho(co) / (r * ci + co);
   const double diffuseOut = r > 0.0 ? (hi(co / r) * hi(ci) - 1.0) / (co + r * ci) : 0.0;
-  // The Ψ_i Ψ_o term, bilinear on the (√μi, √μo) grid of DiffuseField::muGrid.
-  constexpr std::size_t m = DiffuseField::kMuCount;
-  auto cell = [](double mu, std::size_t& index, double& t) {
-    const double s = std::sqrt(std::min(mu, 1.0)) * (m - 1);
-    index = std::min(static_cast<std::size_t>(s), m - 2);
-    t = s - static_cast<double>(index);
-  };
-  std::size_t a, b;
-  double ta, tb;
-  cell(ci, a, ta);
-  cell(co, b, tb);
-  const auto at = [&](std::size_t i, std::size_t j) { return diffuseTable_[i * m + j]; };
-  const double both = (1 - ta) * ((1 - tb) * at(a, b) + tb * at(a, b + 1)) + ta * ((1 - tb) * at(a + 1, b) + tb * at(a + 1, b + 1));
+  // The Ψ_i Ψ_o term on the (√μi, √μo) grid of DiffuseField::muGrid (its μ_0 = 10⁻⁶ read as 0).
+  const double both = bilinearOnRootCosines(diffuseTable_, DiffuseField::kMuCount, ci, co);
   return (1.0 - hi.albedo()) / (4.0 * std::numbers::pi) * (direct + diffuseOut + both);
 }
 

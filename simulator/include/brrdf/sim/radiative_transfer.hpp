@@ -60,6 +60,10 @@ private:
 /// The reflection function (w / 4π) H(μi) H(μo) / (μi + μo) of the bare medium, sr⁻¹.
 [[nodiscard]] double mediumReflection(const HFunction& h, double cosThetaI, double cosThetaO);
 
+/// Bilinear interpolation in a square table sampled at cosines μ = (index / (size − 1))², i.e. on a
+/// uniform grid in √μ (fine at grazing, where the angular functions change fastest); row = μ1.
+[[nodiscard]] double bilinearOnRootCosines(const std::vector<double>& table, std::size_t size, double mu1, double mu2);
+
 /// The diffuse fluence Ψ(τ; μ) inside one medium lit by a collimated beam of unit irradiance
 /// from the direction cosine μ: the total fluence is e^{−τ/μ}/μ (the direct beam) + Ψ, and Ψ
 /// solves Ψ = (w/2) ∫ E1(|τ − t|) (e^{−t/μ}/μ + Ψ(t)) dt over t ≥ 0. Solved once per medium by
