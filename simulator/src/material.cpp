@@ -321,7 +321,7 @@ void appendLobes(const MaterialComponent& c, int component, std::vector<Lobe>& l
     lobes.push_back(std::move(specular));
   } else if (c.coat) {
     // A dispersive coat: F(θd, n(λ)) interpolated linearly in n between kIorNodes indices over
-    // the grid's range of n(λ) (F is smooth in n: ≤ 3·10⁻⁴ relative, tests/sim/test_material.cpp).
+    // the grid's range of n(λ) (F is smooth in n: ≤ 3·10⁻⁴ relative, tests/sim/test_medium.cpp).
     const WavelengthGrid& grid = materialGrid();
     const double lo = c.coat->iorAt(kMaterialLastNm), hi = c.coat->iorAt(kMaterialFirstNm);
     for (std::size_t t = 0; t < kIorNodes; ++t) {

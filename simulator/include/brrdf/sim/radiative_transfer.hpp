@@ -126,7 +126,7 @@ private:
 /// γ_m = m / (count − 1) (w_m = 1 − γ_m²), uniformly in γ because H varies as √(1 − w) near
 /// w = 1. Each node is one angular lobe; a wavelength's weight on node m is the hat function
 /// of γ(λ). The interpolant is the simulator's model; its distance from the exact
-/// reflection function at albedos between nodes is what tests/sim/test_material.cpp measures.
+/// reflection function at albedos between nodes is what tests/sim/test_medium.cpp measures.
 class MediumNodes {
 public:
   static constexpr std::size_t kCount = 17;
