@@ -246,6 +246,8 @@ std::vector<Lobe> buildMediumLobes(const MaterialComponent& c, const std::vector
   const std::size_t count = MediumNodes::instance().size();
   std::vector<Lobe> bodies, fluorescences;
   std::vector<std::vector<std::size_t>> partDye;  // which fluorophore each part of a raw lobe is
+  std::vector<double> wholeWeight;                // each fluorophore's reradiated energy, once
+  for (const Fluorophore& f : c.fluorophores) wholeWeight.push_back(fluorescentWeight(f));
   for (std::size_t m = 0; m < count; ++m) {
     Lobe body;
     body.kind = LobeKind::kBody;
@@ -267,7 +269,7 @@ std::vector<Lobe> buildMediumLobes(const MaterialComponent& c, const std::vector
         Fluorophore part = f;
         part.absorption = weightedByNode(f.absorption, gamma, m);
         part.emission = weightedByNode(f.emission, gamma, n);
-        const double whole = fluorescentWeight(f);
+        const double whole = wholeWeight[j];
         if (whole > 0.0 && fluorescentWeight(part) >= kNodePairFloor * whole) {
           fluorescence.fluorophores.push_back(std::move(part));
           dyes.push_back(j);
@@ -327,10 +329,8 @@ void appendLobes(const MaterialComponent& c, int component, std::vector<Lobe>& l
     for (std::size_t t = 0; t < kIorNodes; ++t) {
       const double node = lo + (hi - lo) * static_cast<double>(t) / (kIorNodes - 1);
       std::vector<double> weight(grid.size());
-      for (std::size_t j = 0; j < grid.size(); ++j) {
-        const double d = std::abs((c.coat->iorAt(grid.at(j)) - lo) / (hi - lo) * (kIorNodes - 1) - static_cast<double>(t));
-        weight[j] = d >= 1.0 ? 0.0 : 1.0 - d;
-      }
+      for (std::size_t j = 0; j < grid.size(); ++j)
+        weight[j] = hatWeight((c.coat->iorAt(grid.at(j)) - lo) / (hi - lo) * (kIorNodes - 1), t);
       Lobe specular;
       specular.kind = LobeKind::kSpecular;
       specular.component = component;
@@ -622,25 +622,16 @@ double Lobe::kernel(double lambdaINm, double lambdaONm) const {
   if (nodeKernel) {
     const NodeKernel& k = *nodeKernel;
     const std::size_t nodes = MediumNodes::instance().size();
-    // γ at λ (linear between knots, like every grid spectrum) and its two hat nodes.
-    auto hat = [&](double lambda, std::size_t& node, double& upper) {
-      const double x = std::clamp((lambda - kMaterialFirstNm) / kMaterialStepNm, 0.0,
-                                  static_cast<double>(k.gamma.size() - 1));
-      const auto j = std::min(static_cast<std::size_t>(x), k.gamma.size() - 2);
-      const double g = k.gamma[j] + (x - static_cast<double>(j)) * (k.gamma[j + 1] - k.gamma[j]);
-      const double s = g * static_cast<double>(nodes - 1);
-      node = std::min(static_cast<std::size_t>(s), nodes - 2);
-      upper = s - static_cast<double>(node);
+    // γ at λ (linear between knots, like every grid spectrum), then its cell among the nodes.
+    auto node = [&](double lambda) {
+      const GridCell knot = gridCell((lambda - kMaterialFirstNm) / kMaterialStepNm, k.gamma.size());
+      const double g = k.gamma[knot.index] + knot.fraction * (k.gamma[knot.index + 1] - k.gamma[knot.index]);
+      return gridCell(g * static_cast<double>(nodes - 1), nodes);
     };
-    std::size_t m, n;
-    double tm, tn;
-    hat(lambdaINm, m, tm);
-    hat(lambdaONm, n, tn);
+    const GridCell in = node(lambdaINm), out = node(lambdaONm);
     double sum = 0.0;
     for (std::size_t j = 0; j < k.dyes.size(); ++j) {
-      const std::vector<double>& c = k.weights[j];
-      const double pairs = (1 - tm) * ((1 - tn) * c[m * nodes + n] + tn * c[m * nodes + n + 1]) +
-                           tm * ((1 - tn) * c[(m + 1) * nodes + n] + tn * c[(m + 1) * nodes + n + 1]);
+      const double pairs = bilinearAt(k.weights[j], nodes, in, out);
       if (pairs != 0.0)
         sum += pairs * k.dyes[j].quantumYield * k.dyes[j].absorption(lambdaINm) * k.dyes[j].emission(lambdaONm);
     }

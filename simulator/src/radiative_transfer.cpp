@@ -83,10 +83,9 @@ double HFunction::exact(double mu) const {
 double HFunction::operator()(double mu) const {
   const bool inside = mu <= 1.0;
   const std::vector<double>& table = inside ? table_ : beyond_;
-  const double s = (inside ? std::sqrt(std::max(mu, 0.0)) : 1.0 / mu) * (kTablePoints - 1);
-  const auto i = std::min(static_cast<std::size_t>(s), kTablePoints - 2);
-  const double t = s - static_cast<double>(i);
-  const double value = table[i] + t * (table[i + 1] - table[i]);
+  const GridCell cell = gridCell((inside ? std::sqrt(std::max(mu, 0.0)) : 1.0 / mu) * (kTablePoints - 1), kTablePoints);
+  const std::size_t i = cell.index;
+  const double value = table[i] + cell.fraction * (table[i + 1] - table[i]);
   return inside ? value : value * mu;  // beyond_ holds u·H(1/u)
 }
 
@@ -166,18 +165,29 @@ double firstScatterFluence(double tau, double mu, const std::vector<double>& x, 
 
 }  // namespace
 
-double bilinearOnRootCosines(const std::vector<double>& table, std::size_t size, double mu1, double mu2) {
-  auto cell = [size](double mu, std::size_t& index, double& t) {
-    const double s = std::sqrt(std::clamp(mu, 0.0, 1.0)) * static_cast<double>(size - 1);
-    index = std::min(static_cast<std::size_t>(s), size - 2);
-    t = s - static_cast<double>(index);
-  };
-  std::size_t a, b;
-  double ta, tb;
-  cell(mu1, a, ta);
-  cell(mu2, b, tb);
+GridCell gridCell(double position, std::size_t points) {
+  const double x = std::clamp(position, 0.0, static_cast<double>(points - 1));
+  const std::size_t index = std::min(static_cast<std::size_t>(x), points - 2);
+  return {index, x - static_cast<double>(index)};
+}
+
+double hatWeight(double position, std::size_t node) {
+  const double d = std::abs(position - static_cast<double>(node));
+  return d >= 1.0 ? 0.0 : 1.0 - d;
+}
+
+double bilinearAt(const std::vector<double>& table, std::size_t size, GridCell row, GridCell column) {
+  const std::size_t a = row.index, b = column.index;
+  const double ta = row.fraction, tb = column.fraction;
   const auto at = [&](std::size_t i, std::size_t j) { return table[i * size + j]; };
   return (1 - ta) * ((1 - tb) * at(a, b) + tb * at(a, b + 1)) + ta * ((1 - tb) * at(a + 1, b) + tb * at(a + 1, b + 1));
+}
+
+double bilinearOnRootCosines(const std::vector<double>& table, std::size_t size, double mu1, double mu2) {
+  const auto cell = [size](double mu) {
+    return gridCell(std::sqrt(std::clamp(mu, 0.0, 1.0)) * static_cast<double>(size - 1), size);
+  };
+  return bilinearAt(table, size, cell(mu1), cell(mu2));
 }
 
 double DiffuseField::muGrid(std::size_t l) {
@@ -318,16 +328,12 @@ double MediumNodes::gamma(std::size_t node) const {
   return static_cast<double>(node) / (kCount - 1);
 }
 
-double MediumNodes::weight(std::size_t node, double gamma) const {
-  const double d = std::abs(gamma * (kCount - 1) - static_cast<double>(node));
-  return d >= 1.0 ? 0.0 : 1.0 - d;
-}
+double MediumNodes::weight(std::size_t node, double gamma) const { return hatWeight(gamma * (kCount - 1), node); }
 
 double MediumNodes::bihemisphericalAlbedoAt(double gamma) const {
-  const double s = std::clamp(gamma, 0.0, 1.0) * (kCount - 1);
-  const auto i = std::min(static_cast<std::size_t>(s), kCount - 2);
-  const double t = s - static_cast<double>(i);
-  return bihemispherical_[i] + t * (bihemispherical_[i + 1] - bihemispherical_[i]);
+  const GridCell cell = gridCell(std::clamp(gamma, 0.0, 1.0) * (kCount - 1), kCount);
+  const std::size_t i = cell.index;
+  return bihemispherical_[i] + cell.fraction * (bihemispherical_[i + 1] - bihemispherical_[i]);
 }
 
 double MediumNodes::gammaForAlbedo(double albedo) const {

@@ -60,6 +60,20 @@ private:
 /// The reflection function (w / 4π) H(μi) H(μo) / (μi + μo) of the bare medium, sr⁻¹.
 [[nodiscard]] double mediumReflection(const HFunction& h, double cosThetaI, double cosThetaO);
 
+/// Where `position` (in grid units, clamped into [0, points − 1]) falls on a grid of `points`
+/// samples: the sample below and the fraction of the way to the next (the last interval holds
+/// the last sample, fraction 1). The one interpolation step of every table here.
+struct GridCell {
+  std::size_t index = 0;
+  double fraction = 0.0;
+};
+[[nodiscard]] GridCell gridCell(double position, std::size_t points);
+/// The linear hat weight of grid sample `node` at `position` (grid units): 1 there, 0 from the
+/// neighbouring samples on — the basis every node expansion here (albedo, coat index) uses.
+[[nodiscard]] double hatWeight(double position, std::size_t node);
+/// A row-major square table of size² samples, bilinear between the cells of its rows and columns.
+[[nodiscard]] double bilinearAt(const std::vector<double>& table, std::size_t size, GridCell row, GridCell column);
+
 /// Bilinear interpolation in a square table sampled at cosines μ = (index / (size − 1))², i.e. on a
 /// uniform grid in √μ (fine at grazing, where the angular functions change fastest); row = μ1.
 [[nodiscard]] double bilinearOnRootCosines(const std::vector<double>& table, std::size_t size, double mu1, double mu2);
