@@ -3,6 +3,7 @@
 // about a length are refused naming where, never a crash or a huge allocation.
 #include <catch2/catch.hpp>
 
+#include <cmath>
 #include <cstring>
 #include <map>
 #include <optional>
@@ -110,6 +111,34 @@ TEST_CASE("state archive: a covariance accumulator read back mid-block continues
   const Eigen::MatrixXd a = original.covariance(), b = restored.covariance();
   for (Eigen::Index i = 0; i < a.size(); ++i) CHECK(sameBits(a.data()[i], b.data()[i]));
   CHECK(sameBits(original.meanSquaredNorm(), restored.meanSquaredNorm()));
+}
+
+TEST_CASE("state archive: a covariance accumulator whose totals no samples give is refused") {
+  // Written field by field as the accumulator writes itself: the shapes consistent, the totals
+  // not. Read back, a later covariance() would meet "samples but no weight" (found by the fuzzer).
+  const auto bytes = [](std::uint64_t count, double weight, std::vector<double> pendingWeights) {
+    StateWriter w;
+    std::uint64_t dimension = 2, pending = pendingWeights.size();
+    Eigen::VectorXd mean = Eigen::VectorXd::Zero(2);
+    Eigen::MatrixXd scatter = Eigen::MatrixXd::Zero(2, 2);
+    Eigen::MatrixXd block = Eigen::MatrixXd::Ones(2, static_cast<Eigen::Index>(pending));
+    double sumSquaredNorm = 0.0;
+    w(dimension, pending, weight, count, mean, scatter, sumSquaredNorm);
+    w(block, pendingWeights);
+    return w.bytes();
+  };
+  const auto read = [](const std::vector<std::uint8_t>& b) {
+    CovarianceAccumulator acc(1);
+    StateReader r(b);
+    r(acc);
+    return acc;
+  };
+  CHECK(read(bytes(3, 2.5, {1.0})).sampleCount() == 4);  // consistent: accepted
+  CHECK_THROWS_WITH(read(bytes(5, 0.0, {})), Contains("checkpoint") && Contains("totals"));
+  CHECK_THROWS_WITH(read(bytes(0, 1.0, {})), Contains("totals"));
+  CHECK_THROWS_WITH(read(bytes(1, -1.0, {})), Contains("totals"));
+  CHECK_THROWS_WITH(read(bytes(0, 0.0, {0.0})), Contains("totals"));
+  CHECK_THROWS_WITH(read(bytes(0, 0.0, {std::nan("")})), Contains("totals"));
 }
 
 TEST_CASE("state archive: a binned table keeps only its used bins, reads back equal and refuses another shape") {

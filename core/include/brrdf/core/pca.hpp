@@ -8,6 +8,7 @@
 // covariance by a symmetric eigensolver, which gives the same vectors at a fraction of the memory.
 #pragma once
 
+#include <algorithm>
 #include <cmath>
 #include <cstddef>
 #include <string>
@@ -104,6 +105,15 @@ public:
       if (dimension == 0 || pending > kBlock || block.rows() != d || block.cols() != static_cast<Eigen::Index>(pending) ||
           blockWeights.size() != pending || mean_.size() != d || scatter_.rows() != d || scatter_.cols() != d)
         throw InvalidInput("checkpoint: a covariance accumulator of inconsistent shape");
+      // The totals as add() leaves them: samples counted exactly when weight was added, every
+      // pending weight positive, every number finite — else a later covariance() would call an
+      // accumulator with samples empty, or divide by a weight the samples never had.
+      const bool pendingWeightsValid = std::all_of(blockWeights.begin(), blockWeights.end(),
+                                                   [](double w) { return std::isfinite(w) && w > 0.0; });
+      if (!std::isfinite(weight_) || weight_ < 0.0 || (count == 0) != (weight_ == 0.0) || !pendingWeightsValid ||
+          !std::isfinite(sumSquaredNorm_) || sumSquaredNorm_ < 0.0 || !mean_.allFinite() || !scatter_.allFinite() ||
+          !block.allFinite())
+        throw InvalidInput("checkpoint: a covariance accumulator whose totals no sequence of samples gives");
       dimension_ = dimension, pendingCount_ = pending, count_ = count;
       pending_.setZero(static_cast<Eigen::Index>(dimension_), static_cast<Eigen::Index>(kBlock));
       pending_.leftCols(block.cols()) = block;
