@@ -21,6 +21,10 @@ void FilterBand::validate() const {
                        std::to_string(peakTransmission));
   if (!(leakage >= 0.0 && leakage < 1.0))
     throw InvalidInput("filter band: leakage must lie in [0, 1), got " + std::to_string(leakage));
+  if (!(sideLobeLevel >= 0.0 && sideLobeLevel <= 0.2))
+    throw InvalidInput("filter band: side lobe level must lie in [0, 0.2], got " + std::to_string(sideLobeLevel));
+  if (!(sideLobeOffsetFwhm >= 1.0 && sideLobeOffsetFwhm <= 20.0))
+    throw InvalidInput("filter band: side lobe offset must lie in [1, 20] FWHM, got " + std::to_string(sideLobeOffsetFwhm));
   if (!(blockingHiNm > blockingLoNm))
     throw InvalidInput("filter band: blocking range " + std::to_string(blockingLoNm) + "–" +
                        std::to_string(blockingHiNm) + " nm is empty");
@@ -32,7 +36,12 @@ void FilterBand::validate() const {
 double FilterBand::transmission(double wavelengthNm) const {
   if (wavelengthNm < blockingLoNm || wavelengthNm > blockingHiNm) return 0.0;
   const double x = (wavelengthNm - centreNm) / fwhmNm;
-  return peakTransmission * ((1.0 - leakage) * std::exp(-kFourLn2 * x * x) + leakage);
+  double lobes = std::exp(-kFourLn2 * x * x);
+  if (sideLobeLevel > 0.0) {
+    const double below = x + sideLobeOffsetFwhm, above = x - sideLobeOffsetFwhm;
+    lobes += sideLobeLevel * (std::exp(-kFourLn2 * below * below) + std::exp(-kFourLn2 * above * above));
+  }
+  return peakTransmission * ((1.0 - leakage) * lobes + leakage);
 }
 
 double FilterBand::integrate(const SampledSpectrum& s) const {
@@ -86,6 +95,8 @@ FilterBand TunableFilterModel::bandAt(double centreNm) const {
   band.fwhmNm = fwhmAtMinNm + t * (fwhmAtMaxNm - fwhmAtMinNm);
   band.peakTransmission = peakTransmission;
   band.leakage = leakage;
+  band.sideLobeLevel = sideLobeLevel;
+  band.sideLobeOffsetFwhm = sideLobeOffsetFwhm;
   return band;
 }
 

@@ -112,12 +112,19 @@ std::vector<float> Renderer::signalRate(const FrameState& state) const {
   const std::size_t n = static_cast<std::size_t>(config_.sensor.widthPx) *
                         static_cast<std::size_t>(config_.sensor.heightPx);
   std::vector<float> rate(n, 0.0f);
+  const double scale = config_.electronsPerSPerUnit * config_.sourceDrift.powerAt(state.rigTimeS);
   for (std::size_t k = 0; k < c.size(); ++k) {
-    const auto weight = static_cast<float>(config_.electronsPerSPerUnit * c[k]);
+    const auto weight = static_cast<float>(scale * c[k]);
     if (weight == 0.0f) continue;
     const float* __restrict g = images->lobes[k].data();
     float* __restrict r = rate.data();
     for (std::size_t i = 0; i < n; ++i) r[i] += weight * g[i];
+  }
+  if (config_.strayLightFraction > 0.0 && n > 0) {
+    double total = 0.0;
+    for (float v : rate) total += v;
+    const auto pedestal = static_cast<float>(config_.strayLightFraction * total / static_cast<double>(n));
+    for (float& v : rate) v += pedestal;
   }
   return rate;
 }
@@ -126,7 +133,7 @@ void Renderer::render(const FrameState& state, std::span<std::uint16_t> out) con
   if (!(state.exposureUs > 0.0))
     throw std::invalid_argument("render: exposure must be > 0 µs, got " + std::to_string(state.exposureUs));
   const std::vector<float> rate = signalRate(state);
-  exposeFrame(rate, state.exposureUs * 1e-6, config_.sensor, seed_, state.frameIndex, out);
+  exposeFrame(rate, state.exposureUs * 1e-6, config_.sensor, seed_, state.frameIndex, out, state.rigTimeS);
 }
 
 }  // namespace brrdf::sim

@@ -49,6 +49,11 @@ SpectralModel SimRigConfig::spectralModel() const {
 
 const LedConfig* SimRigConfig::ledInSlot(int slot) const { return brrdf::ledInSlot(leds, slot); }
 
+double SourceDriftConfig::powerAt(double rigTimeS) const {
+  if (perHour == 0.0 && wanderAmplitude == 0.0) return 1.0;
+  return 1.0 + perHour * rigTimeS / 3600.0 + wanderAmplitude * std::sin(6.283185307179586 * rigTimeS / wanderPeriodS);
+}
+
 void SimRigConfig::validate() const {
   const auto fail = [](const std::string& what) { throw RigConfigError("rig config: " + what); };
   try {
@@ -61,6 +66,12 @@ void SimRigConfig::validate() const {
   for (double v : xenonSpectrum.values())
     if (v < 0) fail("source.xenon_spectrum has a negative value");
   if (!(electronsPerSPerUnit > 0)) fail("source.electrons_per_s_per_unit must be > 0");
+  // A drift that could turn the source off or negative within a week of rig time is a typo.
+  if (!(std::abs(sourceDrift.perHour) <= 0.005)) fail("source.drift_per_hour must lie in [−0.005, 0.005]");
+  if (!(sourceDrift.wanderAmplitude >= 0 && sourceDrift.wanderAmplitude <= 0.1))
+    fail("source.wander_amplitude must lie in [0, 0.1]");
+  if (!(sourceDrift.wanderPeriodS >= 1 && sourceDrift.wanderPeriodS <= 1e6)) fail("source.wander_period_s must lie in [1, 1e6]");
+  if (!(strayLightFraction >= 0 && strayLightFraction <= 0.05)) fail("camera.stray_light_fraction must lie in [0, 0.05]");
   for (const auto* f : {&illuminationFilter, &detectionFilter}) {
     const char* name = f == &illuminationFilter ? "illumination_filter" : "detection_filter";
     if (!(f->maxNm > f->minNm)) fail(std::string(name) + ": max_nm must exceed min_nm");
@@ -68,6 +79,9 @@ void SimRigConfig::validate() const {
     if (!(f->peakTransmission > 0 && f->peakTransmission <= 1))
       fail(std::string(name) + ": peak_transmission must lie in (0, 1]");
     if (!(f->leakage >= 0 && f->leakage < 1)) fail(std::string(name) + ": leakage must lie in [0, 1)");
+    if (!(f->sideLobeLevel >= 0 && f->sideLobeLevel <= 0.2)) fail(std::string(name) + ": side_lobe_level must lie in [0, 0.2]");
+    if (!(f->sideLobeOffsetFwhm >= 1 && f->sideLobeOffsetFwhm <= 20))
+      fail(std::string(name) + ": side_lobe_offset_fwhm must lie in [1, 20]");
     if (f->settleMinS < 0 || f->settleMaxS < f->settleMinS)
       fail(std::string(name) + ": need 0 ≤ settle_min_s ≤ settle_max_s");
   }
@@ -108,6 +122,8 @@ void readFilter(Table s, TunableFilterConfig& f) {
   s.number("fwhm_at_max_nm", f.fwhmAtMaxNm);
   s.number("peak_transmission", f.peakTransmission);
   s.number("leakage", f.leakage);
+  s.number("side_lobe_level", f.sideLobeLevel);
+  s.number("side_lobe_offset_fwhm", f.sideLobeOffsetFwhm);
   s.number("settle_min_s", f.settleMinS);
   s.number("settle_max_s", f.settleMaxS);
   s.refuseUnknownKeys();
@@ -139,6 +155,14 @@ void readSections(const toml::table& root, const std::string& source, SimRigConf
   cam.number("readout_s", c.sensor.readoutS);
   cam.number("prnu_rms", c.sensor.prnuRms);
   cam.number("vignetting_at_corner", c.sensor.vignettingAtCorner);
+  cam.number("dsnu_rms", c.sensor.dsnuRms);
+  cam.number("hot_pixel_fraction", c.sensor.hotPixelFraction);
+  cam.number("hot_pixel_dark_current_e_per_s", c.sensor.hotPixelDarkCurrentEPerS);
+  cam.number("warm_up_kelvin", c.sensor.warmUpKelvin);
+  cam.number("warm_up_time_constant_s", c.sensor.warmUpTimeConstantS);
+  cam.number("black_level_dn_per_kelvin", c.sensor.blackLevelDnPerKelvin);
+  cam.number("dark_current_doubling_kelvin", c.sensor.darkCurrentDoublingKelvin);
+  cam.number("stray_light_fraction", c.strayLightFraction);
   readSpectrum(cam, "quantum_efficiency", c.sensor.quantumEfficiency, 0, 1);
   cam.refuseUnknownKeys();
   // The image is the sensor: intrinsics follow its size, and the focal length scales with the
@@ -152,6 +176,9 @@ void readSections(const toml::table& root, const std::string& source, SimRigConf
   Table src = top.child("source");
   readSpectrum(src, "xenon_spectrum", c.xenonSpectrum, 0, toml_reader::kAny);
   src.number("electrons_per_s_per_unit", c.electronsPerSPerUnit);
+  src.number("drift_per_hour", c.sourceDrift.perHour);
+  src.number("wander_amplitude", c.sourceDrift.wanderAmplitude);
+  src.number("wander_period_s", c.sourceDrift.wanderPeriodS);
   src.refuseUnknownKeys();
 
   readFilter(top.child("illumination_filter"), c.illuminationFilter);

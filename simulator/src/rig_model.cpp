@@ -65,12 +65,13 @@ FrameState RigModel::frameState(double exposureUs, std::uint64_t frameIndex) con
 }
 
 void RigModel::exposeAndRender(double exposureUs, std::uint64_t frameIndex, std::span<std::uint16_t> out) {
-  const FrameState state = frameState(exposureUs, frameIndex);
+  FrameState state = frameState(exposureUs, frameIndex);
   double readyS;
   {
     // One sensor: an exposure starts when the previous readout has ended.
     std::lock_guard lock(cameraMutex_);
     const double startS = std::max(clock_.nowS(), cameraBusyUntilS_);
+    state.rigTimeS = startS;
     readyS = startS + exposureUs * 1e-6 + config_.sensor.readoutS;
     cameraBusyUntilS_ = readyS;
   }

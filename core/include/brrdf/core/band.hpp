@@ -9,21 +9,27 @@
 namespace brrdf {
 
 /// The transmission of a liquid-crystal (Lyot) tunable filter tuned to centreNm:
-///   T(λ) = peak · [(1 − leakage) · exp(−4 ln2 (λ − centre)² / fwhm²) + leakage]
-/// inside [blockingLoNm, blockingHiNm] and 0 outside. The Gaussian main lobe stands for the
-/// stacked Lyot stages (VariSpec VIS: 10–20 nm FWHM, paper §4.1); the constant floor is the
-/// finite blocking of the polarizers, which puts a little light of every other wavelength into
-/// every band — the crosstalk that the Spectralon calibration measures (paper §4.2).
+///   T(λ) = peak · [(1 − leakage) · (G(λ − c) + s · (G(λ − c − o) + G(λ − c + o))) + leakage]
+/// with G(x) = exp(−4 ln2 x² / fwhm²), inside [blockingLoNm, blockingHiNm] and 0 outside. The
+/// Gaussian main lobe stands for the stacked Lyot stages (VariSpec VIS: 10–20 nm FWHM, paper
+/// §4.1); the constant floor is the finite blocking of the polarizers, which puts a little light
+/// of every other wavelength into every band — the crosstalk that the Spectralon calibration
+/// measures (paper §4.2). The side lobes (level s = sideLobeLevel of the peak, o =
+/// sideLobeOffsetFwhm · fwhm either side; off by default) are the Lyot stack's secondary
+/// transmission maxima: a neighbour band's light, 1–5 % of the peak in a real filter, which puts
+/// a highlight into the off-diagonal pairs next to the diagonal.
 struct FilterBand {
   double centreNm = 550.0;
   double fwhmNm = 15.0;
   double peakTransmission = 0.4;
   double leakage = 1e-3;          ///< floor as a fraction of the peak
+  double sideLobeLevel = 0.0;     ///< each side lobe's height, as a fraction of the main lobe's
+  double sideLobeOffsetFwhm = 2.0;///< the side lobes' distance from the centre, in FWHM
   double blockingLoNm = 360.0;    ///< range over which the floor applies (the sensor's range)
   double blockingHiNm = 830.0;
 
-  /// Throws InvalidInput for fwhm ≤ 0, peak ∉ (0, 1], leakage ∉ [0, 1), an empty blocking
-  /// range or a centre outside it.
+  /// Throws InvalidInput for fwhm ≤ 0, peak ∉ (0, 1], leakage ∉ [0, 1), side lobes ∉ [0, 0.2]
+  /// or closer than 1 FWHM, an empty blocking range or a centre outside it.
   void validate() const;
 
   [[nodiscard]] double transmission(double wavelengthNm) const;
@@ -52,6 +58,8 @@ struct TunableFilterModel {
   double fwhmAtMaxNm = 20.0;
   double peakTransmission = 0.35;  ///< at band centre, polarizers included
   double leakage = 1e-4;           ///< out-of-band floor, fraction of peak (crosstalk; OD 4)
+  double sideLobeLevel = 0.0;      ///< FilterBand's side lobes (off by default)
+  double sideLobeOffsetFwhm = 2.0;
 
   /// The pass band when tuned to centreNm (throws InvalidInput outside the range).
   [[nodiscard]] FilterBand bandAt(double centreNm) const;

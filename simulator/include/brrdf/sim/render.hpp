@@ -21,6 +21,7 @@ struct FrameState {
   double detectionNm = 560.0;    ///< detection LCTF centre
   double exposureUs = 100000.0;
   std::uint64_t frameIndex = 0;  ///< with the seed, fixes the noise
+  double rigTimeS = 0.0;         ///< the exposure's start on the rig clock (drift, warm-up)
   /// The sphere's centre off the turntable axis (mm, in the frame of the light at β = 0: x right,
   /// y down, z away from the camera), a mounting fault; zero on a well set-up rig.
   Eigen::Vector3d sphereDisplacementMm = Eigen::Vector3d::Zero();

@@ -49,6 +49,19 @@ struct PortsConfig {
   std::filesystem::path ptyLinkDir = "";  ///< if set, symlinks to the ptys are made here
 };
 
+/// The light source over a night (a xenon arc ageing and wandering, an LED's junction warming):
+/// what reaches the sample at rig time t is × (1 + perHour · t / 3600 + wanderAmplitude ·
+/// sin(2π t / wanderPeriodS)), the same for every wavelength and slot. Off by default; a xenon
+/// lamp drifts 0.1–1 % per hour and wanders by a few 0.1 %.
+struct SourceDriftConfig {
+  double perHour = 0.0;
+  double wanderAmplitude = 0.0;
+  double wanderPeriodS = 900.0;
+
+  /// The factor at rig time t (1 when off).
+  [[nodiscard]] double powerAt(double rigTimeS) const;
+};
+
 struct SimRigConfig {
   RigGeometry geometry = RigGeometry::defaultRig(0.0);
   SensorConfig sensor;
@@ -57,6 +70,12 @@ struct SimRigConfig {
   /// Photo-electrons per second per pixel for f = 1 sr⁻¹, cosθi = 1, and a band-integrated
   /// source·filter·filter·QE product of 1 nm: the rig's photometric scale.
   double electronsPerSPerUnit = 8.0e5;
+  SourceDriftConfig sourceDrift;
+  /// Veiling glare: this fraction of the light the sample sends into the lens spreads evenly
+  /// over the sensor (reflections between lens surfaces and in the housing) — every pixel gains
+  /// strayLightFraction × the frame's mean signal, off the sphere too. Off by default; a good
+  /// lens in a blackened enclosure has 10⁻⁴–10⁻³.
+  double strayLightFraction = 0.0;
   TunableFilterConfig illuminationFilter;
   TunableFilterConfig detectionFilter;
   std::vector<LedConfig> leds;
