@@ -41,6 +41,28 @@ const brrdf::sim::Renderer& mediumSmallRenderer() {
   return r;
 }
 
+// Every rig imperfection on as well (docs/simulator.md "The rig's imperfections", the values of
+// deploy/run-campaign.sh --imperfect): the fixed patterns, warm-up, glare, drift, side lobes.
+brrdf::sim::SimRigConfig imperfectRig(int width, int height) {
+  brrdf::sim::SimRigConfig c = brrdf::sim::SimRigConfig::defaults().withResolution(width, height);
+  c.sensor.prnuRms = 0.01, c.sensor.vignettingAtCorner = 0.1, c.sensor.dsnuRms = 0.3;
+  c.sensor.hotPixelFraction = 2e-4, c.sensor.warmUpKelvin = 3.0;
+  c.strayLightFraction = 3e-4;
+  c.sourceDrift.perHour = -0.003, c.sourceDrift.wanderAmplitude = 0.002;
+  for (auto* f : {&c.illuminationFilter, &c.detectionFilter}) f->sideLobeLevel = 0.02, f->sideLobeOffsetFwhm = 2.5;
+  return c;
+}
+
+const brrdf::sim::Renderer& imperfectRenderer() {
+  static const brrdf::sim::Renderer r(imperfectRig(1360, 1024), paint(true), 1);
+  return r;
+}
+
+const brrdf::sim::Renderer& imperfectSmallRenderer() {
+  static const brrdf::sim::Renderer r(imperfectRig(256, 192), paint(true), 1);
+  return r;
+}
+
 // The reduced-resolution rig CI runs full plans on: 340×256, the same optics scaled.
 const brrdf::sim::Renderer& quarterRenderer() {
   static const brrdf::sim::Renderer r = [] {
@@ -79,9 +101,11 @@ void frames(benchmark::State& state, const brrdf::sim::Renderer& r, int width, i
   s.illuminationNm = 440;
   s.detectionNm = 540;
   s.exposureUs = 2.0e6;
-  r.render(s, frame);  // warm the β cache
+  s.rigTimeS = 3600.0;  // an hour into the night: drift and warm-up (where on) at work
+  r.render(s, frame);  // warm the β cache (and the sensor's fixed pattern)
   for (auto _ : state) {
     ++s.frameIndex;
+    s.rigTimeS += 2.35;
     if (newBeta) s.betaDeg = s.betaDeg >= 160 ? 5 : s.betaDeg + 5;
     else s.detectionNm = s.detectionNm >= 700 ? 540 : s.detectionNm + 20;
     r.render(s, frame);
@@ -107,5 +131,11 @@ BENCHMARK(BM_RenderFrameMedium)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_RenderFrameMediumNewBeta)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_RenderFrameMedium256)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_RenderFrameMedium256NewBeta)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+// The same material on a lab's rig: every imperfection of the rig config on.
+void BM_RenderFrameImperfect(benchmark::State& state) { frames(state, imperfectRenderer(), 1360, 1024, false, paint(true).lobes().size()); }
+void BM_RenderFrameImperfect256(benchmark::State& state) { frames(state, imperfectSmallRenderer(), 256, 192, false, paint(true).lobes().size()); }
+BENCHMARK(BM_RenderFrameImperfect)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_RenderFrameImperfect256)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 }  // namespace

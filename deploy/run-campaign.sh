@@ -4,6 +4,7 @@
 #
 #   deploy/run-campaign.sh [--material NAME|FILE.toml] [--quick] [--out DIR] [--measure-full]
 #                          [--seed N] [--camera-address 127.0.0.X] [--angle-step DEG]
+#                          [--imperfect[=LIST]]
 #
 # brrdf-sim (stepped clock: rig time only by device busy time) and brrdfd on private loopback
 # ports, driven by brrdfctl: first a CALIBRATION plan with brrdf-sim showing the Spectralon (the
@@ -32,6 +33,10 @@ Options:
   --angle-step DEG      the full plan's angles 5…150° by DEG instead of 5 (e.g. 15: 10 angles
                         5…140°, basis 5/65/140° — the grid angle nearest 70° as the middle one);
                         how the daemon's memory grows with the angles (docs/campaign.md)
+  --imperfect[=LIST]    the rig with a lab's imperfections (docs/simulator.md "The rig's
+                        imperfections"); LIST picks some, comma-separated, of: gain (PRNU,
+                        vignetting), dark (DSNU, hot pixels), warmup, glare, drift, sidelobes
+                        (default all); results in DIR/<material>+imperfect[-LIST]/
   --camera-address A    where brrdf-sim serves its GigE camera (default 127.0.0.2; see
                         docs/campaign.md "Where the rig is served")
 Environment: BRRDF_BUILD_JOBS (build parallelism, default: all cores),
@@ -48,6 +53,7 @@ measure_full=${BRRDF_CAMPAIGN_MEASURE_FULL:-0}
 seed=1
 camera_address=127.0.0.2
 angle_step=
+imperfect=
 orig_args=("$@")
 while [ $# -gt 0 ]; do
   case "$1" in
@@ -60,6 +66,8 @@ while [ $# -gt 0 ]; do
     --seed) [ $# -ge 2 ] || die "--seed needs a value"; seed=$2; shift 2 ;;
     --camera-address) [ $# -ge 2 ] || die "--camera-address needs a value"; camera_address=$2; shift 2 ;;
     --angle-step) [ $# -ge 2 ] || die "--angle-step needs a value"; angle_step=$2; shift 2 ;;
+    --imperfect) imperfect=gain,dark,warmup,glare,drift,sidelobes; shift ;;
+    --imperfect=*) imperfect=${1#*=}; shift ;;
     -h|--help) usage; exit 0 ;;
     *) usage >&2; die "unknown argument '$1'" ;;
   esac
@@ -102,6 +110,16 @@ else
   label=$material
 fi
 [[ $label =~ ^[A-Za-z0-9._+-]+$ ]] || die "material label '$label' must be letters, digits, . _ + -"
+if [ -n "$imperfect" ]; then
+  IFS=, read -ra imperfections <<<"$imperfect"
+  [ ${#imperfections[@]} -gt 0 ] || die "--imperfect= needs at least one of gain, dark, warmup, glare, drift, sidelobes"
+  for effect in "${imperfections[@]}"; do
+    case "$effect" in gain|dark|warmup|glare|drift|sidelobes) ;;
+      *) die "--imperfect: unknown imperfection '$effect' (gain, dark, warmup, glare, drift, sidelobes)" ;; esac
+  done
+  if [ "$imperfect" = gain,dark,warmup,glare,drift,sidelobes ]; then label=$label+imperfect
+  else label=$label+imperfect-${imperfect//,/-}; fi
+fi
 if ! material_name=$("$tool" check --material "$material" 2>&1); then
   echo "$material_name" >&2
   die "the material cannot be used (nothing was started)"
@@ -159,12 +177,32 @@ rm -rf "$dir/storage" "$dir/reports" "$dir/captures" "$dir/logs"   # a re-run re
 mkdir -p "$dir/storage" "$dir/reports" "$dir/captures" "$dir/logs"
 rm -f "$dir/summary.json" "$dir/index.md" "$dir/scores.json"
 
+# --imperfect: a lab's rig, the typical values of docs/simulator.md "The rig's imperfections".
+camera_imperfections= rig_imperfections=
+has_imperfection() { [[ ",$imperfect," == *",$1,"* ]]; }
+if has_imperfection gain; then camera_imperfections+=$'prnu_rms = 0.01\nvignetting_at_corner = 0.1\n'; fi
+if has_imperfection dark; then
+  camera_imperfections+=$'dsnu_rms = 0.3\nhot_pixel_fraction = 2e-4\nhot_pixel_dark_current_e_per_s = 2000\n'
+fi
+if has_imperfection warmup; then
+  camera_imperfections+=$'warm_up_kelvin = 3\nwarm_up_time_constant_s = 1800\nblack_level_dn_per_kelvin = 2\n'
+fi
+if has_imperfection glare; then camera_imperfections+=$'stray_light_fraction = 3e-4\n'; fi
+if has_imperfection drift; then
+  rig_imperfections+=$'\n[source]\ndrift_per_hour = -0.003\nwander_amplitude = 0.002\nwander_period_s = 900\n'
+fi
+if has_imperfection sidelobes; then
+  for filter in illumination_filter detection_filter; do
+    rig_imperfections+=$'\n['$filter$']\nside_lobe_level = 0.02\nside_lobe_offset_fwhm = 2.5\n'
+  done
+fi
 cat >"$dir/sim-rig.toml" <<EOF
 # brrdf-sim rig config of this campaign (docs/simulator.md "Rig config"): the default rig at a
 # reduced camera resolution (the intrinsics scale with the width, as the daemon's do), on private ports.
 [camera]
 width_px = $width
 height_px = $height
+$camera_imperfections
 
 [ports]
 modbus_tcp = $port_modbus
@@ -172,6 +210,7 @@ illumination_filter_tcp = $port_illum
 detection_filter_tcp = $port_detect
 wheel_tcp = $port_wheel
 camera_interface = "$camera_address"
+$rig_imperfections
 EOF
 
 sed -e "s|127.0.0.1:1502|127.0.0.1:$port_modbus|" -e "s|127.0.0.1:7101|127.0.0.1:$port_illum|" \
