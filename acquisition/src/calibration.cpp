@@ -19,7 +19,7 @@ SampledSpectrum spectrumOf(const hal::SpectrumTable& table) {
 }
 
 TunableFilterModel filterOf(const hal::FilterBandSection& f) {
-  return {f.minNm, f.maxNm, f.fwhmAtMinNm, f.fwhmAtMaxNm, f.peakTransmission, f.leakage};
+  return {f.minNm, f.maxNm, f.fwhmAtMinNm, f.fwhmAtMaxNm, f.peakTransmission, f.leakage, f.sideLobeLevel, f.sideLobeOffsetFwhm};
 }
 
 }  // namespace
@@ -68,8 +68,10 @@ RadiometricCalibration calibrationFromTable(const BinnedTable& table, const Pair
     ref.mean(static_cast<Eigen::Index>(p)) = m.mean;
     ref.varianceOfMean(static_cast<Eigen::Index>(p)) = m.varianceOfMean;
   }
-  const auto bands = [&](double leakage) { return model.withLeakage(leakage).bandSet(pairs, calibrationGrid()); };
-  return fitRadiometricCalibration(pairs, ref, targetReflectanceOf(rig.calibrationTarget), bands, model.detectionFilter.leakage);
+  const auto bands = [&](const BandShape& shape) { return model.withBandShape(shape).bandSet(pairs, calibrationGrid()); };
+  // One shape for both filters: the detection filter's as stated (the fit takes both alike).
+  const BandShape stated{model.detectionFilter.leakage, model.detectionFilter.sideLobeLevel, model.detectionFilter.sideLobeOffsetFwhm};
+  return fitRadiometricCalibration(pairs, ref, targetReflectanceOf(rig.calibrationTarget), bands, stated);
 }
 
 store::CalibrationRecord recordOf(const RadiometricCalibration& c, const hal::CalibrationTargetSection& target) {
@@ -87,6 +89,9 @@ store::CalibrationRecord recordOf(const RadiometricCalibration& c, const hal::Ca
   for (std::size_t k = 0; k < rho.wavelengthsNm().size(); ++k) r.targetReflectance.emplace_back(rho.wavelengthsNm()[k], rho.values()[k]);
   r.leakage = c.leakage;
   r.nominalLeakage = c.nominalLeakage;
+  r.sideLobeLevel = c.sideLobeLevel;
+  r.sideLobeOffsetFwhm = c.sideLobeOffsetFwhm;
+  r.nominalSideLobeLevel = c.nominalSideLobeLevel;
   r.crosstalkResidualSigma = c.crosstalkResidualSigma;
   r.crosstalkPairsUsed = c.crosstalkPairsUsed;
   r.flatWidthPx = c.flatWidthPx;
@@ -130,6 +135,9 @@ RadiometricCalibration calibrationOf(const store::CalibrationRecord& r) {
   for (const std::int64_t q : r.crosstalkInputs) c.crosstalkInputs.push_back(static_cast<std::size_t>(q));
   c.leakage = r.leakage;
   c.nominalLeakage = r.nominalLeakage;
+  c.sideLobeLevel = r.sideLobeLevel;
+  c.sideLobeOffsetFwhm = r.sideLobeOffsetFwhm;
+  c.nominalSideLobeLevel = r.nominalSideLobeLevel;
   c.crosstalkResidualSigma = r.crosstalkResidualSigma;
   c.crosstalkPairsUsed = r.crosstalkPairsUsed;
   c.flatWidthPx = r.flatWidthPx;

@@ -1209,9 +1209,14 @@ struct RunEngine::Run {
     d << "calibration: " << pairs.size() << " pairs on " << config.rig.calibrationTarget.name << " (ρ "
       << config.rig.calibrationTarget.reflectance << (config.rig.calibrationTarget.reflectanceSpectrum.empty() ? "" : ", certified spectrum")
       << "); scale " << lo << "…" << hi << " DN/s per sr⁻¹; leakage " << cal->leakage << " fitted (rig config: " << cal->nominalLeakage
-      << "), the reference's off-diagonal entries " << cal->crosstalkResidualSigma << " σ RMS from the crosstalk model over "
+      << ")";
+    if (cal->sideLobeLevel > 0.0 && cal->sideLobeLevel != cal->nominalSideLobeLevel)
+      d << ", filter side lobes " << cal->sideLobeLevel << " of the peak at " << cal->sideLobeOffsetFwhm << " FWHM fitted (rig config: "
+        << cal->nominalSideLobeLevel << ")";
+    d << ", the reference's off-diagonal entries " << cal->crosstalkResidualSigma << " σ RMS from the crosstalk model over "
       << cal->crosstalkPairsUsed << " pairs";
     decide(d.str());
+    if (const std::optional<std::string> w = crosstalkWarning(cal->crosstalkResidualSigma, cal->crosstalkPairsUsed, "this calibration")) notice(Severity::kWarning, "calibration", *w);
     return cal;
   }
 

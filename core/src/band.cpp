@@ -156,6 +156,16 @@ BandSet SpectralModel::bandSet(const PairSet& pairs, const WavelengthGrid& grid)
   return bands;
 }
 
+SpectralModel SpectralModel::withBandShape(const BandShape& shape) const {
+  SpectralModel m = *this;
+  for (TunableFilterModel* f : {&m.illuminationFilter, &m.detectionFilter}) {
+    f->leakage = shape.leakage;
+    f->sideLobeLevel = shape.sideLobeLevel;
+    f->sideLobeOffsetFwhm = shape.sideLobeOffsetFwhm;
+  }
+  return m;
+}
+
 SpectralModel SpectralModel::withLeakage(double leakage) const {
   SpectralModel m = *this;
   m.illuminationFilter.leakage = leakage;

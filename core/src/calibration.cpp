@@ -227,10 +227,10 @@ struct Evaluation {
 };
 
 Evaluation evaluate(const PairSet& pairs, const ReferenceMeasurement& ref, const SampledSpectrum& rho,
-                    const NominalBands& nominal, double leakage) {
+                    const NominalBands& nominal, const BandShape& shape) {
   Evaluation e;
-  e.leakage = leakage;
-  const BandSet bands = nominal(leakage);
+  e.leakage = shape.leakage;
+  const BandSet bands = nominal(shape);
   e.model = pairResponseModel(pairs, bands);
   const Eigen::VectorXd rhoBar = bandAveraged(pairs, bands, rho);
   const auto P = static_cast<Eigen::Index>(pairs.size());
@@ -277,11 +277,59 @@ Evaluation evaluate(const PairSet& pairs, const ReferenceMeasurement& ref, const
   return e;
 }
 
+/// A band shape with its leakage fitted, and the evaluation there.
+struct FittedShape {
+  BandShape shape;
+  Evaluation evaluation;
+  [[nodiscard]] double chi2() const { return evaluation.chi2; }
+  [[nodiscard]] double sigma() const {
+    return evaluation.used > 0 ? std::sqrt(evaluation.chi2 / static_cast<double>(evaluation.used)) : 0.0;
+  }
+};
+
+/// The leakage of `shape` (its side lobes held) by a log-spaced scan over [1e-7, 0.2], then
+/// golden section around the best point.
+FittedShape fitLeakage(const PairSet& pairs, const ReferenceMeasurement& reference, const SampledSpectrum& targetReflectance,
+                       const NominalBands& nominalBands, BandShape shape) {
+  const auto chi2At = [&](double logLeakage) {
+    BandShape s = shape;
+    s.leakage = std::exp(logLeakage);
+    return evaluate(pairs, reference, targetReflectance, nominalBands, s).chi2;
+  };
+  const double lo = std::log(1e-7), hi = std::log(0.2);
+  constexpr int kScan = 41;
+  std::vector<double> logs(kScan), chi(kScan);
+  std::size_t best = 0;
+  for (int k = 0; k < kScan; ++k) {
+    logs[static_cast<std::size_t>(k)] = lo + (hi - lo) * k / (kScan - 1);
+    chi[static_cast<std::size_t>(k)] = chi2At(logs[static_cast<std::size_t>(k)]);
+    if (chi[static_cast<std::size_t>(k)] < chi[best]) best = static_cast<std::size_t>(k);
+  }
+  double a = logs[best == 0 ? 0 : best - 1], b = logs[std::min<std::size_t>(best + 1, kScan - 1)];
+  const double g = (std::sqrt(5.0) - 1.0) / 2.0;
+  double c = b - g * (b - a), d = a + g * (b - a);
+  double fc = chi2At(c), fd = chi2At(d);
+  for (int it = 0; it < 30; ++it) {
+    if (fc < fd) {
+      b = d, d = c, fd = fc;
+      c = b - g * (b - a);
+      fc = chi2At(c);
+    } else {
+      a = c, c = d, fc = fd;
+      d = a + g * (b - a);
+      fd = chi2At(d);
+    }
+  }
+  shape.leakage = std::exp(0.5 * (a + b));
+  if (chi[best] < std::min(fc, fd)) shape.leakage = std::exp(logs[best]);
+  return {shape, evaluate(pairs, reference, targetReflectance, nominalBands, shape)};
+}
+
 }  // namespace
 
 RadiometricCalibration fitRadiometricCalibration(const PairSet& pairs, const ReferenceMeasurement& reference,
                                                  const SampledSpectrum& targetReflectance, const NominalBands& nominalBands,
-                                                 double nominalLeakage) {
+                                                 const BandShape& nominal) {
   const auto P = static_cast<Eigen::Index>(pairs.size());
   if (reference.mean.size() != P || reference.varianceOfMean.size() != P)
     throw InvalidInput("calibration: the reference has " + std::to_string(reference.mean.size()) + " means and " +
@@ -296,36 +344,59 @@ RadiometricCalibration fitRadiometricCalibration(const PairSet& pairs, const Ref
       throw InvalidInput("calibration: the reference's diagonal pair at " + std::to_string(pairs[d].excitationNm) +
                          " nm measured " + std::to_string(m) + " (must be > 0): no light, or the target is not in view");
   }
-  // The leakage: log-spaced scan, then golden section around the best point.
-  const double lo = std::log(1e-7), hi = std::log(0.2);
-  constexpr int kScan = 41;
-  std::vector<double> logs(kScan), chi(kScan);
-  std::size_t best = 0;
-  for (int k = 0; k < kScan; ++k) {
-    logs[static_cast<std::size_t>(k)] = lo + (hi - lo) * k / (kScan - 1);
-    chi[static_cast<std::size_t>(k)] =
-        evaluate(pairs, reference, targetReflectance, nominalBands, std::exp(logs[static_cast<std::size_t>(k)])).chi2;
-    if (chi[static_cast<std::size_t>(k)] < chi[best]) best = static_cast<std::size_t>(k);
-  }
-  double a = logs[best == 0 ? 0 : best - 1], b = logs[std::min<std::size_t>(best + 1, kScan - 1)];
-  const double g = (std::sqrt(5.0) - 1.0) / 2.0;
-  double c = b - g * (b - a), d = a + g * (b - a);
-  double fc = evaluate(pairs, reference, targetReflectance, nominalBands, std::exp(c)).chi2;
-  double fd = evaluate(pairs, reference, targetReflectance, nominalBands, std::exp(d)).chi2;
-  for (int it = 0; it < 30; ++it) {
-    if (fc < fd) {
-      b = d, d = c, fd = fc;
-      c = b - g * (b - a);
-      fc = evaluate(pairs, reference, targetReflectance, nominalBands, std::exp(c)).chi2;
-    } else {
-      a = c, c = d, fc = fd;
-      d = a + g * (b - a);
-      fd = evaluate(pairs, reference, targetReflectance, nominalBands, std::exp(d)).chi2;
+  // The stated side lobes first; only a reference they leave unexplained searches for others.
+  // The floor reaches every pair, the side lobes the pairs 1–4 FWHM off the diagonal, but a
+  // floor fitted without side lobes rises to stand in for them: so the search alternates — the
+  // side lobes scanned and refined at the current leakage (one evaluation per point), then the
+  // leakage fitted at the shape found — until the shape settles (at most 5 rounds).
+  FittedShape fit = fitLeakage(pairs, reference, targetReflectance, nominalBands, nominal);
+  if (fit.sigma() > kCrosstalkExplainedSigma) {
+    const auto chi2Of = [&](const BandShape& shape) {
+      return evaluate(pairs, reference, targetReflectance, nominalBands, shape).chi2;
+    };
+    FittedShape current = fit;
+    for (int round = 0; round < 5; ++round) {
+      BandShape best = current.shape;
+      double bestChi2 = current.chi2();
+      for (const double offset : {1.5, 2.0, 2.5, 3.0, 3.5, 4.0})
+        for (const double level : {0.002, 0.005, 0.01, 0.02, 0.04, 0.08}) {
+          BandShape shape = current.shape;
+          shape.sideLobeLevel = level, shape.sideLobeOffsetFwhm = offset;
+          if (const double chi2 = chi2Of(shape); chi2 < bestChi2) best = shape, bestChi2 = chi2;
+        }
+      if (best.sideLobeLevel > 0.0) {
+        // Golden section on log(level) about the best point.
+        const auto at = [&](double logLevel) {
+          BandShape shape = best;
+          shape.sideLobeLevel = std::exp(logLevel);
+          return chi2Of(shape);
+        };
+        double a = std::log(best.sideLobeLevel / 2.5), b = std::log(std::min(0.2, best.sideLobeLevel * 2.5));
+        const double g = (std::sqrt(5.0) - 1.0) / 2.0;
+        double c = b - g * (b - a), d = a + g * (b - a);
+        double fc = at(c), fd = at(d);
+        for (int it = 0; it < 20; ++it) {
+          if (fc < fd) {
+            b = d, d = c, fd = fc;
+            c = b - g * (b - a);
+            fc = at(c);
+          } else {
+            a = c, c = d, fc = fd;
+            d = a + g * (b - a);
+            fd = at(d);
+          }
+        }
+        if (std::min(fc, fd) < bestChi2) best.sideLobeLevel = std::exp(0.5 * (a + b));
+      }
+      FittedShape next = fitLeakage(pairs, reference, targetReflectance, nominalBands, best);
+      const bool settled = next.chi2() >= current.chi2() * (1.0 - 1e-3);
+      if (next.chi2() < current.chi2()) current = std::move(next);
+      if (settled) break;
     }
+    if (current.chi2() < fit.chi2()) fit = std::move(current);
   }
-  double leakage = std::exp(0.5 * (a + b));
-  if (chi[best] < std::min(fc, fd)) leakage = std::exp(logs[best]);
-  const Evaluation e = evaluate(pairs, reference, targetReflectance, nominalBands, leakage);
+  const Evaluation& e = fit.evaluation;
+  const double leakage = fit.shape.leakage;
 
   RadiometricCalibration cal;
   for (const WavelengthPair& p : pairs.pairs()) cal.excitationNm.push_back(p.excitationNm), cal.emissionNm.push_back(p.emissionNm);
@@ -336,10 +407,22 @@ RadiometricCalibration fitRadiometricCalibration(const PairSet& pairs, const Ref
   cal.crosstalk = jointCrosstalkMatrix(e.model);
   for (std::size_t p = 0; p < pairs.size(); ++p) cal.crosstalkInputs.push_back(p);
   cal.leakage = leakage;
-  cal.nominalLeakage = nominalLeakage;
+  cal.nominalLeakage = nominal.leakage;
+  cal.sideLobeLevel = fit.shape.sideLobeLevel;
+  cal.sideLobeOffsetFwhm = fit.shape.sideLobeLevel > 0.0 ? fit.shape.sideLobeOffsetFwhm : 0.0;
+  cal.nominalSideLobeLevel = nominal.sideLobeLevel;
   cal.crosstalkPairsUsed = e.used;
   cal.crosstalkResidualSigma = e.used > 0 ? std::sqrt(e.chi2 / static_cast<double>(e.used)) : 0.0;
   return cal;
+}
+
+std::optional<std::string> crosstalkWarning(double residualSigma, std::size_t pairsUsed, const std::string& which) {
+  if (!(residualSigma > kCrosstalkExplainedSigma)) return std::nullopt;
+  return which + ": the reference's off-diagonal entries stand " + formatNumber(residualSigma) + " σ RMS from the crosstalk model over " +
+         std::to_string(pairsUsed) +
+         " pairs (explained: ≤ 3 σ), so the correction leaves reflected light in the fluorescent entries — the filters' curves differ "
+         "from the rig config's [spectral] section (leakage and side lobes were fitted), or light or dark signal reaches the camera "
+         "that the darks do not remove (stray light, a warming sensor)";
 }
 
 std::size_t correctCrosstalk(const RadiometricCalibration& calibration, std::span<float> values, std::span<float> variances) {

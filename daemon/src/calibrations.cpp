@@ -91,6 +91,9 @@ std::vector<std::string> calibrationWarnings(const store::CalibrationRecord& rec
                   l->configuredElevationDeg, l->configuredDistanceMm);
     out.push_back(text);
   }
+  if (const std::optional<std::string> w =
+          crosstalkWarning(record.crosstalkResidualSigma, record.crosstalkPairsUsed, "calibration " + record.sessionId))
+    out.push_back(*w);
   for (const store::DeviceRecord& then : record.devices) {
     const store::DeviceRecord* now = role(devices, then.role);
     if (now && now->serial != then.serial)

@@ -113,6 +113,8 @@ Result<RigConfig> parseRigConfig(std::string_view text, std::string_view sourceN
       b.number("fwhm_at_max_nm", f->fwhmAtMaxNm, 0.1, 200);
       b.number("peak_transmission", f->peakTransmission, 1e-6, 1);
       b.number("leakage", f->leakage, 0, 0.5);
+      b.number("side_lobe_level", f->sideLobeLevel, 0, 0.2);
+      b.number("side_lobe_offset_fwhm", f->sideLobeOffsetFwhm, 1, 20);
       b.refuseUnknownKeys();
       if (!(f->maxNm >= f->minNm)) b.fail("max_nm", "must not be below min_nm");
     }

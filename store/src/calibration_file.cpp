@@ -71,6 +71,9 @@ void writeCalibrationFile(const std::filesystem::path& file, const CalibrationRe
     writeStringAttr(ctx, f, "rig_config_sha256", r.rigConfigSha256);
     writeDoubleAttr(ctx, f, "leakage", r.leakage);
     writeDoubleAttr(ctx, f, "nominal_leakage", r.nominalLeakage);
+    writeDoubleAttr(ctx, f, "side_lobe_level", r.sideLobeLevel);
+    writeDoubleAttr(ctx, f, "side_lobe_offset_fwhm", r.sideLobeOffsetFwhm);
+    writeDoubleAttr(ctx, f, "nominal_side_lobe_level", r.nominalSideLobeLevel);
     writeDoubleAttr(ctx, f, "crosstalk_residual_sigma", r.crosstalkResidualSigma);
     writeIntAttr(ctx, f, "crosstalk_pairs_used", static_cast<std::int64_t>(r.crosstalkPairsUsed));
     std::vector<double> pairs;
@@ -161,6 +164,9 @@ CalibrationRecord readOpen(const Context& ctx, hid_t f) {
   r.rigConfigSha256 = readStringAttr(ctx, f, "rig_config_sha256");
   r.leakage = readOptionalDoubleAttr(ctx, f, "leakage", 0.0);
   r.nominalLeakage = readOptionalDoubleAttr(ctx, f, "nominal_leakage", 0.0);
+  r.sideLobeLevel = readOptionalDoubleAttr(ctx, f, "side_lobe_level", 0.0);
+  r.sideLobeOffsetFwhm = readOptionalDoubleAttr(ctx, f, "side_lobe_offset_fwhm", 0.0);
+  r.nominalSideLobeLevel = readOptionalDoubleAttr(ctx, f, "nominal_side_lobe_level", 0.0);
   r.crosstalkResidualSigma = readOptionalDoubleAttr(ctx, f, "crosstalk_residual_sigma", 0.0);
   r.crosstalkPairsUsed = static_cast<std::uint64_t>(readIntAttr(ctx, f, "crosstalk_pairs_used"));
   std::vector<hsize_t> dims;

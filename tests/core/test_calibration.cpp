@@ -20,7 +20,7 @@ namespace {
 
 /// Gaussian filter bands with a floor on both branches, a blue-weak source and a red-weak QE:
 /// N differs from pair to pair, as on a rig.
-BandSet gaussianBands(const PairSet& pairs, double leakage, double fwhmNm = 15.0) {
+BandSet gaussianBands(const PairSet& pairs, const BandShape& shape, double fwhmNm = 15.0) {
   BandSet b;
   auto source = [](double nm) { return 0.3 + 0.7 * (nm - 360.0) / 470.0; };
   auto qe = [](double nm) { return 0.9 - 0.6 * (nm - 360.0) / 470.0; };
@@ -30,10 +30,18 @@ BandSet gaussianBands(const PairSet& pairs, double leakage, double fwhmNm = 15.0
     return SampledSpectrum(std::move(x), std::move(v));
   };
   for (const double li : pairs.excitationGrid().wavelengthsNm())
-    b.illumination.push_back(sampled(FilterBand{.centreNm = li, .fwhmNm = fwhmNm, .peakTransmission = 0.35, .leakage = leakage}, source));
+    b.illumination.push_back(sampled(FilterBand{.centreNm = li, .fwhmNm = fwhmNm, .peakTransmission = 0.35, .leakage = shape.leakage,
+                                                .sideLobeLevel = shape.sideLobeLevel, .sideLobeOffsetFwhm = shape.sideLobeOffsetFwhm},
+                                     source));
   for (const double lo : pairs.emissionGrid().wavelengthsNm())
-    b.detection.push_back(sampled(FilterBand{.centreNm = lo, .fwhmNm = fwhmNm, .peakTransmission = 0.35, .leakage = leakage}, qe));
+    b.detection.push_back(sampled(FilterBand{.centreNm = lo, .fwhmNm = fwhmNm, .peakTransmission = 0.35, .leakage = shape.leakage,
+                                             .sideLobeLevel = shape.sideLobeLevel, .sideLobeOffsetFwhm = shape.sideLobeOffsetFwhm},
+                                  qe));
   return b;
+}
+
+BandSet gaussianBands(const PairSet& pairs, double leakage, double fwhmNm = 15.0) {
+  return gaussianBands(pairs, BandShape{leakage}, fwhmNm);
 }
 
 SampledSpectrum flat(double v) { return SampledSpectrum({360.0, 830.0}, {v, v}); }
@@ -86,7 +94,7 @@ TEST_CASE("fitRadiometricCalibration recovers the scale, the leakage and a cross
   ref.mean = (A * truth.normalisation.array() * spectralon.array()).matrix();
   ref.varianceOfMean = (1e-6 * ref.mean.array().square()).matrix();  // 0.1 % of each mean
   const RadiometricCalibration cal =
-      fitRadiometricCalibration(pairs, ref, flat(0.99), [&](double l) { return gaussianBands(pairs, l); }, 1e-4);
+      fitRadiometricCalibration(pairs, ref, flat(0.99), [&](const BandShape& b) { return gaussianBands(pairs, b); }, BandShape{1e-4});
   CHECK(cal.leakage == Approx(trueLeakage).epsilon(0.01));
   CHECK(cal.nominalLeakage == 1e-4);
   for (std::size_t p = 0; p < pairs.size(); ++p)
@@ -122,6 +130,69 @@ TEST_CASE("fitRadiometricCalibration recovers the scale, the leakage and a cross
   CHECK(variances[p] == Approx(1e-8 * (1.0 + cal.crosstalk.row(static_cast<Eigen::Index>(p)).squaredNorm())).epsilon(1e-5));
 }
 
+TEST_CASE("fitRadiometricCalibration finds side lobes the rig config does not state, and says when nothing explains the filters", "[calibration]") {
+  // The filters pass 3 % side lobes 2.5 FWHM from the centre (a Lyot stack's secondary maxima)
+  // and leak 1e-3; the rig config states neither. With the floor alone the reference's
+  // off-diagonal entries stand far from the model; with the side lobes fitted they are explained
+  // and a coloured material's reflected light is removed from its off-diagonal pairs.
+  const PairSet pairs;
+  const BandShape truth{1e-3, 0.03, 2.5};
+  const BandSet rig = gaussianBands(pairs, truth);
+  const PairResponseModel response = pairResponseModel(pairs, rig);
+  ReferenceMeasurement ref;
+  ref.mean = (response.normalisation.array() * reflectedEntries(pairs, rig, flat(0.99)).array()).matrix();
+  ref.varianceOfMean = (1e-6 * ref.mean.array().square()).matrix();
+  const auto bands = [&](const BandShape& b) { return gaussianBands(pairs, b); };
+  const RadiometricCalibration cal = fitRadiometricCalibration(pairs, ref, flat(0.99), bands, BandShape{1e-4});
+  INFO("fitted leakage " << cal.leakage << ", side lobes " << cal.sideLobeLevel << " at " << cal.sideLobeOffsetFwhm
+                         << " FWHM, residual " << cal.crosstalkResidualSigma << " σ");
+  CHECK(cal.sideLobeLevel == Approx(0.03).epsilon(0.05));
+  CHECK(cal.sideLobeOffsetFwhm == 2.5);
+  CHECK(cal.leakage == Approx(1e-3).epsilon(0.1));
+  CHECK(cal.nominalSideLobeLevel == 0.0);
+  CHECK(cal.crosstalkResidualSigma < kCrosstalkExplainedSigma);
+  for (std::size_t p = 0; p < pairs.size(); ++p)
+    CHECK(cal.scale(static_cast<Eigen::Index>(p)) == Approx(response.normalisation(static_cast<Eigen::Index>(p))).epsilon(2e-3));
+
+  // The floor-only model on the same reference: what the calibration would have been.
+  const RadiometricCalibration floorOnly = [&] {
+    const auto noLobes = [&](const BandShape& b) { return gaussianBands(pairs, BandShape{b.leakage}); };
+    return fitRadiometricCalibration(pairs, ref, flat(0.99), noLobes, BandShape{1e-4});
+  }();
+  CHECK(floorOnly.sideLobeLevel == 0.0);
+  CHECK(floorOnly.crosstalkResidualSigma > 10 * kCrosstalkExplainedSigma);
+
+  std::vector<double> nm, rho;
+  for (double l = 360; l <= 830; l += 5) nm.push_back(l), rho.push_back(0.1 + 0.5 * std::exp(-std::pow((l - 530) / 50, 2)));
+  const Eigen::VectorXd green = reflectedEntries(pairs, rig, SampledSpectrum(nm, rho));
+  const auto worstLeft = [&](const RadiometricCalibration& c) {
+    std::vector<float> values(green.data(), green.data() + green.size()), variances(values.size(), 1e-8f);
+    (void)correctCrosstalk(c, values, variances);
+    double worst = 0;
+    for (const std::size_t p : pairs.offDiagonalIndices()) worst = std::max(worst, std::abs(double{values[p]}));
+    return worst;
+  };
+  double before = 0;
+  for (const std::size_t p : pairs.offDiagonalIndices()) before = std::max(before, green(static_cast<Eigen::Index>(p)));
+  INFO("green's worst off-diagonal entry " << before << " as measured, " << worstLeft(floorOnly) << " floor-only, "
+                                           << worstLeft(cal) << " with the side lobes");
+  // What is left: ρ's curvature between the diagonal knots, which the side lobes sample farther out.
+  CHECK(worstLeft(cal) < 0.02 * before);
+  CHECK(worstLeft(floorOnly) > 10 * worstLeft(cal));
+
+  // Off-diagonal entries no filter shape gives (each scaled by 1 ± 0.5 at random: light the
+  // enclosure scatters, a filter out of its datasheet): the residual says the model fails.
+  ReferenceMeasurement scrambled = ref;
+  std::uint32_t state = 12345;
+  for (const std::size_t p : pairs.offDiagonalIndices()) {
+    state = state * 1664525u + 1013904223u;
+    scrambled.mean(static_cast<Eigen::Index>(p)) *= (state >> 31) ? 1.5 : 0.5;
+  }
+  const RadiometricCalibration unexplained = fitRadiometricCalibration(pairs, scrambled, flat(0.99), bands, BandShape{1e-4});
+  INFO("scrambled crosstalk: residual " << unexplained.crosstalkResidualSigma << " σ");
+  CHECK(unexplained.crosstalkResidualSigma > kCrosstalkExplainedSigma);
+}
+
 TEST_CASE("correctCrosstalk leaves a pair whose diagonal inputs are unknown and counts it", "[calibration]") {
   const PairSet pairs;
   const BandSet rig = gaussianBands(pairs, 1e-3);
@@ -130,7 +201,7 @@ TEST_CASE("correctCrosstalk leaves a pair whose diagonal inputs are unknown and 
   ref.mean = (m.normalisation.array() * reflectedEntries(pairs, rig, flat(0.99)).array()).matrix();
   ref.varianceOfMean = (1e-6 * ref.mean.array().square()).matrix();
   const RadiometricCalibration cal =
-      fitRadiometricCalibration(pairs, ref, flat(0.99), [&](double l) { return gaussianBands(pairs, l); }, 1e-3);
+      fitRadiometricCalibration(pairs, ref, flat(0.99), [&](const BandShape& b) { return gaussianBands(pairs, b); }, BandShape{1e-3});
   std::vector<float> values(pairs.size(), 0.01f), variances(pairs.size(), 0.0f);
   values[*pairs.indexOf(560, 560)] = std::nanf("");  // an empty bin of one diagonal pair
   // Every off-diagonal pair leaks a little of 560 nm (the floor): none can be corrected.
@@ -141,14 +212,14 @@ TEST_CASE("correctCrosstalk leaves a pair whose diagonal inputs are unknown and 
 
 TEST_CASE("fitRadiometricCalibration names what is wrong with its input", "[calibration]") {
   const PairSet pairs;
-  const auto bands = [&](double l) { return gaussianBands(pairs, l); };
+  const auto bands = [&](const BandShape& b) { return gaussianBands(pairs, b); };
   ReferenceMeasurement ref{Eigen::VectorXd::Ones(static_cast<Eigen::Index>(pairs.size())),
                            Eigen::VectorXd::Ones(static_cast<Eigen::Index>(pairs.size()))};
-  CHECK_THROWS_WITH(fitRadiometricCalibration(pairs, ReferenceMeasurement{Eigen::VectorXd::Ones(3), Eigen::VectorXd::Ones(3)}, flat(0.99), bands, 1e-4),
+  CHECK_THROWS_WITH(fitRadiometricCalibration(pairs, ReferenceMeasurement{Eigen::VectorXd::Ones(3), Eigen::VectorXd::Ones(3)}, flat(0.99), bands, BandShape{1e-4}),
                     Contains("3 means"));
-  CHECK_THROWS_WITH(fitRadiometricCalibration(pairs, ref, flat(1.5), bands, 1e-4), Contains("(0, 1.2]"));
+  CHECK_THROWS_WITH(fitRadiometricCalibration(pairs, ref, flat(1.5), bands, BandShape{1e-4}), Contains("(0, 1.2]"));
   ref.mean(static_cast<Eigen::Index>(*pairs.indexOf(600, 600))) = 0.0;
-  CHECK_THROWS_WITH(fitRadiometricCalibration(pairs, ref, flat(0.99), bands, 1e-4), Contains("600.000000 nm measured 0"));
+  CHECK_THROWS_WITH(fitRadiometricCalibration(pairs, ref, flat(0.99), bands, BandShape{1e-4}), Contains("600.000000 nm measured 0"));
   BandSet wrong = gaussianBands(pairs, 1e-4);
   wrong.detection.pop_back();
   CHECK_THROWS_WITH(pairResponseModel(pairs, wrong), Contains("16 detection spectra"));
@@ -194,7 +265,7 @@ TEST_CASE("the joint correction removes a fluorescent paint's reflected leak wit
   ref.mean = (model.normalisation.array() * reflectedEntries(pairs, rig, flat(0.99)).array()).matrix();
   ref.varianceOfMean = (1e-6 * ref.mean.array().square()).matrix();
   const RadiometricCalibration cal =
-      fitRadiometricCalibration(pairs, ref, flat(0.99), [&](double l) { return gaussianBands(pairs, l); }, 1e-4);
+      fitRadiometricCalibration(pairs, ref, flat(0.99), [&](const BandShape& b) { return gaussianBands(pairs, b); }, BandShape{1e-4});
   REQUIRE(cal.leakage == Approx(leakage).epsilon(0.01));
   REQUIRE(cal.crosstalkInputs.size() == pairs.size());
 

@@ -137,6 +137,7 @@ TEST_CASE("[spectral] and [calibration_target]: the transmission curves a calibr
   CHECK(none->calibrationTarget.reflectance == 0.99);
   const Result<RigConfig> c = parseRigConfig(
       "[spectral]\nsource = [[300, 0.5], [800, 1.0]]\n[spectral.detection_filter]\nleakage = 2e-3\nfwhm_at_max_nm = 18\n"
+      "side_lobe_level = 0.02\nside_lobe_offset_fwhm = 2.5\n"
       "[calibration_target]\nname = \"tile-7\"\nreflectance_spectrum = [[380, 0.97], [720, 0.99]]\n",
       "rig.toml");
   INFO((c.ok() ? std::string() : c.error().what()));
@@ -147,6 +148,9 @@ TEST_CASE("[spectral] and [calibration_target]: the transmission curves a calibr
   CHECK(c->spectral.detectionFilter.leakage == 2e-3);
   CHECK(c->spectral.detectionFilter.fwhmAtMaxNm == 18);
   CHECK(c->spectral.illuminationFilter.leakage == 1e-4);
+  CHECK(c->spectral.detectionFilter.sideLobeLevel == 0.02);
+  CHECK(c->spectral.detectionFilter.sideLobeOffsetFwhm == 2.5);
+  CHECK(c->spectral.illuminationFilter.sideLobeLevel == 0.0);
   CHECK(c->calibrationTarget.name == "tile-7");
   CHECK(c->calibrationTarget.reflectanceSpectrum.back().second == 0.99);
   const auto error = [](const std::string& toml) {
@@ -157,6 +161,7 @@ TEST_CASE("[spectral] and [calibration_target]: the transmission curves a calibr
   CHECK_THAT(error("[spectral]\ncamera_qe = [[400, 1.5], [500, 0.5]]\n"), Contains("spectral.camera_qe: value 1.5"));
   CHECK_THAT(error("[spectral.illumination_filter]\nleakge = 1e-3\n"), Contains("spectral.illumination_filter.leakge: is not a known key"));
   CHECK_THAT(error("[calibration_target]\nreflectance = 2\n"), Contains("calibration_target.reflectance"));
+  CHECK_THAT(error("[spectral.detection_filter]\nside_lobe_level = 0.5\n"), Contains("spectral.detection_filter.side_lobe_level"));
 }
 
 TEST_CASE("the rig config is as strict as every reader: no NaN or infinity, no deep nesting, no key both a table and a value",

@@ -65,6 +65,14 @@ struct TunableFilterModel {
   [[nodiscard]] FilterBand bandAt(double centreNm) const;
 };
 
+/// What a calibration fits of both filters' shape: the blocking floor and the side lobes
+/// (FilterBand's fields of the same names), the same for the two filters.
+struct BandShape {
+  double leakage = 1e-4;
+  double sideLobeLevel = 0.0;
+  double sideLobeOffsetFwhm = 2.0;
+};
+
 /// A near-UV LED on the wheel: a Gaussian emission, bypassing the illumination filter.
 struct LedModel {
   int slot = 2;
@@ -114,6 +122,8 @@ struct SpectralModel {
   [[nodiscard]] BandSet bandSet(const PairSet& pairs, const WavelengthGrid& grid) const;
   /// The same rig with both filters' leakage set to `leakage`.
   [[nodiscard]] SpectralModel withLeakage(double leakage) const;
+  /// The same rig with both filters' leakage and side lobes set to `shape`'s.
+  [[nodiscard]] SpectralModel withBandShape(const BandShape& shape) const;
 };
 
 }  // namespace brrdf

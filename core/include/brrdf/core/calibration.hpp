@@ -118,6 +118,10 @@ struct RadiometricCalibration {
   std::vector<std::size_t> crosstalkInputs;  ///< the pair index each column of `crosstalk` reads
   double leakage = 0.0;           ///< the filters' out-of-band floor the crosstalk was fitted with
   double nominalLeakage = 0.0;    ///< the rig config's
+  /// The filters' side lobes the crosstalk was fitted with (level 0: none), and the rig config's.
+  double sideLobeLevel = 0.0;
+  double sideLobeOffsetFwhm = 0.0;
+  double nominalSideLobeLevel = 0.0;
   /// The reference's off-diagonal entries against the fitted crosstalk: RMS of the residual in
   /// units of its noise (≈ 1 when the model explains the reference), over the pairs used.
   double crosstalkResidualSigma = 0.0;
@@ -140,20 +144,34 @@ struct RadiometricCalibration {
   [[nodiscard]] std::optional<std::size_t> pairIndex(double excitationNm, double emissionNm) const;
 };
 
-/// The nominal band set at a given leakage (both filters' out-of-band floor, fraction of peak):
-/// what the rig config's transmission curves give.
-using NominalBands = std::function<BandSet(double leakage)>;
+/// The nominal band set at a given shape (both filters' out-of-band floor and side lobes):
+/// what the rig config's transmission curves give with these fitted.
+using NominalBands = std::function<BandSet(const BandShape& shape)>;
+
+/// Above this RMS (in units of the reference's noise) of the reference's off-diagonal entries
+/// from the crosstalk model at the stated side lobes, the calibration searches for side lobes;
+/// above it after the search, the crosstalk model does not explain the filters (a warning).
+inline constexpr double kCrosstalkExplainedSigma = 3.0;
+
+/// What a calibration (named `which`) whose reference's off-diagonal entries stand
+/// `residualSigma` RMS from its crosstalk model says to every session that uses it; nullopt when
+/// the model explains them (≤ kCrosstalkExplainedSigma).
+[[nodiscard]] std::optional<std::string> crosstalkWarning(double residualSigma, std::size_t pairsUsed, const std::string& which);
 
 /// Fits the calibration from a reference of certified reflectance `targetReflectance` (ρ,
 /// dimensionless) measured through every pair: s on the diagonal from ρ's band average, the
 /// off-diagonal s from N's nominal ratios (the diagonal at λi, or at λo where λi has none), the
 /// leakage by least squares of the reference's off-diagonal entries against W(leakage)·ρ/π
 /// (log-spaced scan over [1e-7, 0.2], then golden section), and X = W at the fitted leakage.
+/// When that leaves the entries more than kCrosstalkExplainedSigma from the model, the filters'
+/// side lobes are fitted as well (a grid of levels 0.2–8 % and offsets 1.5–4 FWHM and golden
+/// section on the level at the current leakage, then the leakage again, until the shape
+/// settles): a neighbour band's light that no floor explains. The least χ² wins; crosstalkResidualSigma says how well it explains the reference.
 /// Throws InvalidInput for a measurement that does not match the pairs, a non-positive diagonal
 /// or a reflectance outside (0, 1.2].
 [[nodiscard]] RadiometricCalibration fitRadiometricCalibration(const PairSet& pairs, const ReferenceMeasurement& reference,
                                                                const SampledSpectrum& targetReflectance,
-                                                               const NominalBands& nominalBands, double nominalLeakage);
+                                                               const NominalBands& nominalBands, const BandShape& nominal);
 
 /// The flat field from a Lambertian target: a pair's image rate / geometric factor is one value
 /// c_p — the same at every angle — times the camera's per-pixel response (PRNU, vignetting, dust)

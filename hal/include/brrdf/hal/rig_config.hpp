@@ -91,6 +91,10 @@ struct FilterBandSection {
   double fwhmAtMaxNm = 20.0;
   double peakTransmission = 0.35;
   double leakage = 1e-4;
+  /// The Lyot stack's secondary pass bands, if the datasheet shows them: each this fraction of
+  /// the peak, this many FWHM either side (the calibration fits them when the reference needs).
+  double sideLobeLevel = 0.0;
+  double sideLobeOffsetFwhm = 2.0;
 };
 
 /// The transmission curves of the illumination and detection branch (paper §4.2: the spectral

@@ -5,7 +5,8 @@
 // Layout (docs/file-format.md):
 //   /  attributes: format "brrdf-calibration", format_version 2, created_utc, session_id
 //      (the calibration session), target_name, software_version, rig_config_sha256,
-//      leakage, nominal_leakage, crosstalk_residual_sigma, crosstalk_pairs_used
+//      leakage, nominal_leakage, crosstalk_residual_sigma, crosstalk_pairs_used,
+//      side_lobe_level, side_lobe_offset_fwhm, nominal_side_lobe_level (absent in older files: 0)
 //   /pairs              (P, 2) float64 [excitation_nm, emission_nm]
 //   /scale              (P) float64: table entry (DN/s per unit of the geometric factor) per sr⁻¹
 //   /scale_variance     (P) float64
@@ -65,6 +66,7 @@ struct CalibrationRecord {
   double flatRms = 0.0;
   std::vector<float> darkOffsetDn, darkRateDnPerS;  ///< H × W each
   double leakage = 0.0, nominalLeakage = 0.0, crosstalkResidualSigma = 0.0;
+  double sideLobeLevel = 0.0, sideLobeOffsetFwhm = 0.0, nominalSideLobeLevel = 0.0;
   std::uint64_t crosstalkPairsUsed = 0;
   std::optional<LightPositionRecord> lightPosition;  ///< nullopt: not measured
 };
