@@ -35,7 +35,9 @@ target_compile_options(brrdf_core PRIVATE -Wdouble-promotion)
 brrdf_optimize(brrdf_core)
 # The turntable-angle fit is ~10⁸ small fixed-size Eigen products per angle: unoptimised (a
 # sanitizer build) it is ~100× slower than at -O2, too slow for the daemon's own tests. Under the
-# sanitizers it is still instrumented — only the optimizer stays on.
+# sanitizers it is still instrumented — only the optimizer stays on. The calibration's fit is
+# the same kind of code: a few thousand evaluations of its 170-pair band model when it searches
+# for the filters' side lobes (minutes at -O0).
 if(BRRDF_SANITIZE)
-  set_source_files_properties(src/turntable_check.cpp PROPERTIES COMPILE_OPTIONS "-O2")
+  set_source_files_properties(src/turntable_check.cpp src/calibration.cpp PROPERTIES COMPILE_OPTIONS "-O2")
 endif()

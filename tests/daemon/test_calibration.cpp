@@ -191,6 +191,17 @@ TEST_CASE("calibrationWarnings: age, rig config digest and device serials, each 
   REQUIRE(rig.size() == 1);
   CHECK_THAT(rig[0], Catch::Matchers::Contains(r.rigConfigSha256.substr(0, 12)));
   CHECK_THAT(rig[0], Catch::Matchers::Contains(daemon::sha256Hex(rigToml + "# moved\n").substr(0, 12)));
+  // A crosstalk model that does not explain its reference (> 3 σ RMS): the figure and what to check.
+  store::CalibrationRecord unexplained = r;
+  unexplained.crosstalkResidualSigma = 87.2;
+  unexplained.crosstalkPairsUsed = 153;
+  const std::vector<std::string> crosstalk = daemon::calibrationWarnings(unexplained, rigToml, same, 30, "2026-12-02T09:00:00Z");
+  REQUIRE(crosstalk.size() == 1);
+  CHECK_THAT(crosstalk[0], Catch::Matchers::Contains("calibration 20261201-090000-0001: the reference's off-diagonal entries stand 87.2 σ RMS "
+                                                     "from the crosstalk model over 153 pairs"));
+  CHECK_THAT(crosstalk[0], Catch::Matchers::Contains("[spectral]"));
+  unexplained.crosstalkResidualSigma = 2.9;  // explained
+  CHECK(daemon::calibrationWarnings(unexplained, rigToml, same, 30, "2026-12-02T09:00:00Z").empty());
   // The calibration found the light off, and the rig config is the same: both positions.
   store::CalibrationRecord moved = r;
   moved.lightPosition = store::LightPositionRecord{.images = 9, .angles = 3, .elevationDeg = 0.5, .elevationSigmaDeg = 0.006,
