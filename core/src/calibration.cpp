@@ -277,6 +277,30 @@ Evaluation evaluate(const PairSet& pairs, const ReferenceMeasurement& ref, const
   return e;
 }
 
+/// The minimum of a unimodal f on [a, b] by golden section: the bracket's midpoint after
+/// `iterations` steps, and the least value f took at the bracket's interior points.
+struct GoldenMinimum {
+  double x = 0.0;
+  double value = 0.0;
+};
+GoldenMinimum goldenSection(const std::function<double(double)>& f, double a, double b, int iterations) {
+  const double g = (std::sqrt(5.0) - 1.0) / 2.0;
+  double c = b - g * (b - a), d = a + g * (b - a);
+  double fc = f(c), fd = f(d);
+  for (int it = 0; it < iterations; ++it) {
+    if (fc < fd) {
+      b = d, d = c, fd = fc;
+      c = b - g * (b - a);
+      fc = f(c);
+    } else {
+      a = c, c = d, fc = fd;
+      d = a + g * (b - a);
+      fd = f(d);
+    }
+  }
+  return {0.5 * (a + b), std::min(fc, fd)};
+}
+
 /// A band shape with its leakage fitted, and the evaluation there.
 struct FittedShape {
   BandShape shape;
@@ -305,23 +329,9 @@ FittedShape fitLeakage(const PairSet& pairs, const ReferenceMeasurement& referen
     chi[static_cast<std::size_t>(k)] = chi2At(logs[static_cast<std::size_t>(k)]);
     if (chi[static_cast<std::size_t>(k)] < chi[best]) best = static_cast<std::size_t>(k);
   }
-  double a = logs[best == 0 ? 0 : best - 1], b = logs[std::min<std::size_t>(best + 1, kScan - 1)];
-  const double g = (std::sqrt(5.0) - 1.0) / 2.0;
-  double c = b - g * (b - a), d = a + g * (b - a);
-  double fc = chi2At(c), fd = chi2At(d);
-  for (int it = 0; it < 30; ++it) {
-    if (fc < fd) {
-      b = d, d = c, fd = fc;
-      c = b - g * (b - a);
-      fc = chi2At(c);
-    } else {
-      a = c, c = d, fc = fd;
-      d = a + g * (b - a);
-      fd = chi2At(d);
-    }
-  }
-  shape.leakage = std::exp(0.5 * (a + b));
-  if (chi[best] < std::min(fc, fd)) shape.leakage = std::exp(logs[best]);
+  const GoldenMinimum refined =
+      goldenSection(chi2At, logs[best == 0 ? 0 : best - 1], logs[std::min<std::size_t>(best + 1, kScan - 1)], 30);
+  shape.leakage = std::exp(chi[best] < refined.value ? logs[best] : refined.x);
   return {shape, evaluate(pairs, reference, targetReflectance, nominalBands, shape)};
 }
 
@@ -371,22 +381,9 @@ RadiometricCalibration fitRadiometricCalibration(const PairSet& pairs, const Ref
           shape.sideLobeLevel = std::exp(logLevel);
           return chi2Of(shape);
         };
-        double a = std::log(best.sideLobeLevel / 2.5), b = std::log(std::min(0.2, best.sideLobeLevel * 2.5));
-        const double g = (std::sqrt(5.0) - 1.0) / 2.0;
-        double c = b - g * (b - a), d = a + g * (b - a);
-        double fc = at(c), fd = at(d);
-        for (int it = 0; it < 20; ++it) {
-          if (fc < fd) {
-            b = d, d = c, fd = fc;
-            c = b - g * (b - a);
-            fc = at(c);
-          } else {
-            a = c, c = d, fc = fd;
-            d = a + g * (b - a);
-            fd = at(d);
-          }
-        }
-        if (std::min(fc, fd) < bestChi2) best.sideLobeLevel = std::exp(0.5 * (a + b));
+        const GoldenMinimum refined =
+            goldenSection(at, std::log(best.sideLobeLevel / 2.5), std::log(std::min(0.2, best.sideLobeLevel * 2.5)), 20);
+        if (refined.value < bestChi2) best.sideLobeLevel = std::exp(refined.x);
       }
       FittedShape next = fitLeakage(pairs, reference, targetReflectance, nominalBands, best);
       const bool settled = next.chi2() >= current.chi2() * (1.0 - 1e-3);
