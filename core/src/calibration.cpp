@@ -9,6 +9,7 @@
 #include <Eigen/LU>
 
 #include "brrdf/core/error.hpp"
+#include "brrdf/core/golden_section.hpp"
 
 namespace brrdf {
 namespace {
@@ -277,30 +278,6 @@ Evaluation evaluate(const PairSet& pairs, const ReferenceMeasurement& ref, const
   return e;
 }
 
-/// The minimum of a unimodal f on [a, b] by golden section: the bracket's midpoint after
-/// `iterations` steps, and the least value f took at the bracket's interior points.
-struct GoldenMinimum {
-  double x = 0.0;
-  double value = 0.0;
-};
-GoldenMinimum goldenSection(const std::function<double(double)>& f, double a, double b, int iterations) {
-  const double g = (std::sqrt(5.0) - 1.0) / 2.0;
-  double c = b - g * (b - a), d = a + g * (b - a);
-  double fc = f(c), fd = f(d);
-  for (int it = 0; it < iterations; ++it) {
-    if (fc < fd) {
-      b = d, d = c, fd = fc;
-      c = b - g * (b - a);
-      fc = f(c);
-    } else {
-      a = c, c = d, fc = fd;
-      d = a + g * (b - a);
-      fd = f(d);
-    }
-  }
-  return {0.5 * (a + b), std::min(fc, fd)};
-}
-
 /// A band shape with its leakage fitted, and the evaluation there.
 struct FittedShape {
   BandShape shape;
@@ -330,7 +307,7 @@ FittedShape fitLeakage(const PairSet& pairs, const ReferenceMeasurement& referen
     if (chi[static_cast<std::size_t>(k)] < chi[best]) best = static_cast<std::size_t>(k);
   }
   const GoldenMinimum refined =
-      goldenSection(chi2At, logs[best == 0 ? 0 : best - 1], logs[std::min<std::size_t>(best + 1, kScan - 1)], 30);
+      goldenSectionMinimum(chi2At, logs[best == 0 ? 0 : best - 1], logs[std::min<std::size_t>(best + 1, kScan - 1)], 0.0, 30);
   shape.leakage = std::exp(chi[best] < refined.value ? logs[best] : refined.x);
   return {shape, evaluate(pairs, reference, targetReflectance, nominalBands, shape)};
 }
@@ -382,7 +359,7 @@ RadiometricCalibration fitRadiometricCalibration(const PairSet& pairs, const Ref
           return chi2Of(shape);
         };
         const GoldenMinimum refined =
-            goldenSection(at, std::log(best.sideLobeLevel / 2.5), std::log(std::min(0.2, best.sideLobeLevel * 2.5)), 20);
+            goldenSectionMinimum(at, std::log(best.sideLobeLevel / 2.5), std::log(std::min(0.2, best.sideLobeLevel * 2.5)), 0.0, 20);
         if (refined.value < bestChi2) best.sideLobeLevel = std::exp(refined.x);
       }
       FittedShape next = fitLeakage(pairs, reference, targetReflectance, nominalBands, best);

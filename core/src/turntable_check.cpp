@@ -13,6 +13,7 @@
 
 #include "brrdf/core/error.hpp"
 #include "brrdf/core/fresnel.hpp"
+#include "brrdf/core/golden_section.hpp"
 
 namespace brrdf {
 namespace {
@@ -47,24 +48,6 @@ struct Fit {
   Eigen::Matrix<double, kLinear, kLinear> normal = Eigen::Matrix<double, kLinear, kLinear>::Zero();
   double coat = 1.5;
 };
-
-/// Golden-section minimum of f on [lo, hi] to `tolerance`.
-template <typename F>
-double goldenMinimumOf(F&& f, double lo, double hi, double tolerance) {
-  const double g = (std::sqrt(5.0) - 1.0) / 2.0;
-  double a = hi - g * (hi - lo), b = lo + g * (hi - lo);
-  double fa = f(a), fb = f(b);
-  while (hi - lo > tolerance) {
-    if (fa < fb) {
-      hi = b, b = a, fb = fa;
-      a = hi - g * (hi - lo), fa = f(a);
-    } else {
-      lo = a, a = b, fa = fb;
-      b = lo + g * (hi - lo), fb = f(b);
-    }
-  }
-  return 0.5 * (lo + hi);
-}
 
 /// A Gauss–Newton step in the light's pose and the pose's covariance (TerminatorModel::poseNormal).
 struct PoseNormal {
@@ -120,7 +103,7 @@ public:
   [[nodiscard]] Fit at(double betaDeg) const {
     double coat = 1.5;
     Fit best = atCoat(betaDeg, coat);
-    const double n = goldenMinimumOf([&](double c) { return atCoat(betaDeg, c).chi2; }, kCoatMin, kCoatMax, 1e-3);
+    const double n = goldenSectionMinimum([&](double c) { return atCoat(betaDeg, c).chi2; }, kCoatMin, kCoatMax, 1e-3).x;
     if (Fit fit = atCoat(betaDeg, n); fit.chi2 < best.chi2) best = fit, coat = n;
     best.coat = coat;
     return best;
@@ -292,7 +275,7 @@ std::optional<TurntableAngleEstimate> fitOnce(TerminatorModel& model, const RigG
     e.chi2RiseAtNominal = chi2(nominal) - fit.chi2;
     return e;
   }
-  betaHat = goldenMinimumOf(chi2, nominal + (best - 1) * half / n, nominal + (best + 1) * half / n, 1e-5);
+  betaHat = goldenSectionMinimum(chi2, nominal + (best - 1) * half / n, nominal + (best + 1) * half / n, 1e-5).x;
   const Fit fit = model.at(betaHat);
   if (!significant(fit)) return std::nullopt;
   const double h = 0.02;

@@ -14,17 +14,23 @@
 namespace brrdf::sim {
 namespace {
 
+/// splitmix64's output function of z + γ: the seeding of the noise stream and the fixed patterns'
+/// per-pixel hashes.
+std::uint64_t mix64(std::uint64_t z) {
+  z += 0x9e3779b97f4a7c15ull;
+  z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ull;
+  z = (z ^ (z >> 27)) * 0x94d049bb133111ebull;
+  return z ^ (z >> 31);
+}
+
 // xoshiro256+ seeded by splitmix64: fast, good statistical quality for simulation, and a
 // stream fully determined by (seed, frame index).
 struct Rng {
   std::uint64_t s[4];
   explicit Rng(std::uint64_t seed) {
     for (auto& v : s) {
+      v = mix64(seed);
       seed += 0x9e3779b97f4a7c15ull;
-      std::uint64_t z = seed;
-      z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ull;
-      z = (z ^ (z >> 27)) * 0x94d049bb133111ebull;
-      v = z ^ (z >> 31);
     }
   }
   static std::uint64_t rotl(std::uint64_t x, int k) { return (x << k) | (x >> (64 - k)); }
@@ -73,13 +79,6 @@ double poisson(Rng& rng, double mean) {
     k += 1.0;
   }
   return k;
-}
-
-std::uint64_t mix64(std::uint64_t z) {
-  z += 0x9e3779b97f4a7c15ull;
-  z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ull;
-  z = (z ^ (z >> 27)) * 0x94d049bb133111ebull;
-  return z ^ (z >> 31);
 }
 
 // The fixed patterns' salts: one hash per pattern, so PRNU, DSNU and the hot pixels are
