@@ -8,8 +8,9 @@ target_link_libraries(brrdf_study PUBLIC brrdf::acquisition brrdf::sim_model brr
 brrdf_optimize(brrdf_study)
 
 find_package(CLI11 REQUIRED)
-add_executable(brrdf-study main.cpp)
+add_executable(brrdf-study main.cpp evaluation.cpp)
 target_link_libraries(brrdf-study PRIVATE brrdf_study CLI11::CLI11 brrdf::options brrdf::build_info)
 target_compile_definitions(brrdf-study PRIVATE
-  BRRDF_STUDY_PLOT_SCRIPT="${CMAKE_CURRENT_SOURCE_DIR}/plot_study.py")
+  BRRDF_STUDY_PLOT_SCRIPT="${CMAKE_CURRENT_SOURCE_DIR}/plot_study.py"
+  BRRDF_STUDY_EVALUATE_SCRIPT="${CMAKE_CURRENT_SOURCE_DIR}/evaluate_summary.py")
 brrdf_optimize(brrdf-study)

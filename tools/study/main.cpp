@@ -23,6 +23,8 @@
 #include "brrdf_build_info.hpp"
 #include "angle_check.hpp"
 #include "calibration_check.hpp"
+#include "csv.hpp"
+#include "evaluation.hpp"
 #include "study.hpp"
 
 namespace fs = std::filesystem;
@@ -30,29 +32,6 @@ using namespace brrdf;
 using namespace brrdf::study;
 
 namespace {
-
-struct Csv {
-  std::ofstream out;
-  Csv(const fs::path& path, const std::string& header) : out(path) {
-    if (!out) throw std::runtime_error("cannot write " + path.string());
-    out << header << "\n";
-    out << std::setprecision(6);
-  }
-  // Fields are unquoted: a comma inside a string field becomes ';' so the columns stay put.
-  static std::string field(std::string s) {
-    std::replace(s.begin(), s.end(), ',', ';');
-    return s;
-  }
-  template <typename T>
-  static const T& field(const T& v) { return v; }
-  template <typename... T>
-  void row(const T&... fields) {
-    std::size_t i = 0;
-    ((out << (i++ ? "," : "") << field(fields)), ...);
-    out << "\n";
-    out.flush();
-  }
-};
 
 struct Settings {
   fs::path out = "out/study";
@@ -70,6 +49,8 @@ struct Settings {
   std::string angleCheckMaterial = "fluorescent-orange";
   std::vector<double> angleCheckAngles;
   OursOptions ours;
+  bool evaluate = false;
+  EvaluationSettings evaluation;
 };
 
 /// Two-sided 95 % quantile of Student's t with `dof` degrees of freedom (1…30; the normal's beyond).
@@ -281,22 +262,6 @@ std::vector<double> projectedResidual(const PcaModel& model, const Saturation& s
   return err;
 }
 
-// Ours' reconstruction on the fixed-bracket data (Fig. 10): QR pairs, weighted MAP, saturated.
-Eigen::MatrixXf oursOnFixedData(StudyRig& rig, FixedBracketData& data, const std::vector<double>& basisAngles,
-                                double evalAngle, std::size_t n, std::size_t k, std::string& note) {
-  std::vector<const AngleSamples*> basis;
-  for (double b : basisAngles) basis.push_back(&data.full(b));
-  const Saturation sat(diffuseLevel(basis, rig.pairs()));
-  const PcaModel model = computePca(accumulateSamples(basis, sat));
-  const PairSelection sel = selectQrPivot(model.basis(n), k);
-  ReconstructionOptions ro;
-  ro.rank = n;
-  const Reconstructor rec(model, sat, sel.pairs, ro);
-  const AngleReconstruction est = reconstructAngle(rec, data.pairs(evalAngle, sel.pairs));
-  note = "cond " + std::to_string(sel.conditionNumber) + ", " + toString(est.status);
-  return est.estimate;
-}
-
 struct MaterialSummary {
   std::string material;
   double fullH, paperH, oursH, oracleH;
@@ -349,11 +314,11 @@ MaterialSummary studyMaterial(const Settings& settings, const std::string& name,
       fig10Csv.row(name, saturated ? "saturated-pca" : "standard-pca", 5, 5, s.psnrHighlightDb, s.psnrRestDb, s.deltaE,
                    s.residual);
     }
-    std::string note;
-    const Eigen::MatrixXf ours = oursOnFixedData(rig, data, {5, 70}, 35, 5, 5, note);
-    const Score s = scoreAngle(rig.view(35), truth, ours, w);
+    // Ours' reconstruction (QR pairs, weighted MAP) in the saturated domain on the same data.
+    const PlanResult ours = runOursModelFixedBracket(rig, data, p10, {.n = 5, .k = 5, .saturated = true});
+    const Score s = scoreAngle(rig.view(35), truth, ours.estimates.at(35), w);
     fig10Csv.row(name, "ours", 5, 5, s.psnrHighlightDb, s.psnrRestDb, s.deltaE, s.residual);
-    decisions << "fig10 ours: " << note << "\n";
+    decisions << "fig10 ours: cond " << std::to_string(ours.conditionNumber) << ", " << ours.status << "\n";
   }
 
   // --- speed against accuracy -----------------------------------------------------------------
@@ -536,7 +501,33 @@ int main(int argc, char** argv) try {
   app.add_option("--angle-check-material", settings.angleCheckMaterial, "material of --angle-check")->capture_default_str();
   app.add_option("--angle-check-angles", settings.angleCheckAngles,
                  "the plan's angles of --angle-check (default 20,50,80,120; the slip is injected at 50°)")->delimiter(',');
+  EvaluationSettings& ev = settings.evaluation;
+  app.add_flag("--evaluate", settings.evaluate,
+               "only the evaluation: every strategy on the tuning set and the evaluation set (library + generated "
+               "materials) over several noise seeds, against the truth and the full plan's measurement (evaluation.csv, "
+               "evaluation.md)");
+  app.add_option("--tuning-materials", ev.tuningMaterials, "--evaluate: the tuning set (reported apart)")
+      ->delimiter(',')->capture_default_str();
+  app.add_option("--evaluation-materials", ev.evaluationMaterials, "--evaluate: library materials of the evaluation set")
+      ->delimiter(',')->capture_default_str();
+  app.add_option("--generated", ev.generated, "--evaluate: generated materials added to the evaluation set")
+      ->capture_default_str();
+  app.add_option("--generated-seed", ev.generatedSeed, "--evaluate: the generator's first seed")->capture_default_str();
+  app.add_option("--seeds", ev.seeds, "--evaluate: noise seeds per material")->check(CLI::Range(1, 100))->capture_default_str();
+  app.add_option("--first-seed", ev.firstSeed, "--evaluate: the first noise seed")->capture_default_str();
+  app.add_option("--jobs", ev.jobs, "--evaluate: worker processes")->check(CLI::Range(1, 64))->capture_default_str();
+  app.add_option("--eval-angles", ev.evalAnglesDeg, "--evaluate: the scored (non-basis) angles")->delimiter(',')
+      ->capture_default_str();
+  app.add_flag("--check", ev.check, "--evaluate: assert the run's structural claims (exit 3 if one fails)");
   CLI11_PARSE(app, argc, argv);
+  if (settings.evaluate) {
+    ev.out = settings.out;
+    if (settings.widthPx > 0) ev.widthPx = settings.widthPx;
+    if (settings.heightPx > 0) ev.heightPx = settings.heightPx;
+    ev.plots = settings.plots;
+    ev.ours = settings.ours;
+    return runEvaluation(ev);
+  }
   if (settings.calibrationSweep) return runCalibrationSweep(settings.out, settings.calibrationSweepSeeds);
   if (settings.angleCheck) return runAngleCheckStudy(settings.out, settings.angleCheckSeeds, settings.angleCheckFirstSeed, settings.angleCheckMaterial,
                                                         settings.angleCheckAngles);

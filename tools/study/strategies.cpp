@@ -183,6 +183,36 @@ PlanResult runPaper(StudyRig& rig, FixedBracketData& data, const StudyPlan& plan
   return r;
 }
 
+PlanResult runOursModelFixedBracket(StudyRig& rig, FixedBracketData& data, const StudyPlan& plan,
+                                    const OursModelOptions& options) {
+  PlanResult r;
+  r.strategy = "ours-model-fixed-bracket";
+  std::vector<const AngleSamples*> basis;
+  for (double beta : plan.basisAnglesDeg) basis.push_back(&data.full(beta));
+  const Saturation saturation = options.saturated ? Saturation(diffuseLevel(basis, rig.pairs())) : Saturation::identity();
+  const PcaModel model = computePca(accumulateSamples(basis, saturation));
+  const PairSelection selection = selectQrPivot(model.basis(options.n), options.k);
+  ReconstructionOptions ro;
+  ro.rank = options.n;
+  const Reconstructor reconstructor(model, saturation, selection.pairs, ro);
+  r.label = std::string(options.saturated ? "sat" : "std") + " n=" + std::to_string(options.n) + " k=" + std::to_string(options.k);
+  r.pairsPerAngle = options.k;
+  r.rank = options.n;
+  r.saturated = options.saturated;
+  r.conditionNumber = selection.conditionNumber;
+  r.decisions.push_back(r.label + ": QR pairs " + pairList(rig.pairs(), selection.pairs) + ", cond " +
+                        std::to_string(selection.conditionNumber));
+  r.rigTime = fixedPlanRigTime(rig, plan, selection.pairs);
+  ReconstructionStatus worst = ReconstructionStatus::kStable;
+  for (double beta : plan.evalAnglesDeg) {
+    const AngleReconstruction a = reconstructAngle(reconstructor, data.pairs(beta, selection.pairs));
+    r.estimates[beta] = a.estimate;
+    if (static_cast<int>(a.status) > static_cast<int>(worst)) worst = a.status;
+  }
+  r.status = toString(worst);
+  return r;
+}
+
 // --- the engine ------------------------------------------------------------------------------
 
 namespace {

@@ -134,6 +134,14 @@ private:
 /// Scores an estimate (pixels × pairs) against the truth at one angle.
 [[nodiscard]] Score scoreAngle(const AngleView& view, const Eigen::MatrixXf& truth,
                                const Eigen::MatrixXf& estimate, const Eigen::MatrixXd& renderWeights);
+/// Scores an estimate against a reference (the truth, or a measured table) on the display: both
+/// rendered under D65 as scoreAngle does, exposed so the reference's brightest channel is 1,
+/// sRGB-encoded (IEC 61966-2-1) and clamped to [0, 1] — the image a viewer sees, as the paper's
+/// Fig. 10 PSNRs are. Unquantized (an 8-bit image would floor the rest's PSNR near 59 dB). The
+/// split into highlight and rest is the linear reference's (> ½ of its peak), as in
+/// scoreAngle. Reference rows with a non-finite entry are left out of the score.
+[[nodiscard]] Score scoreAngleDisplay(const AngleView& view, const Eigen::MatrixXf& reference,
+                                      const Eigen::MatrixXf& estimate, const Eigen::MatrixXd& renderWeights);
 
 // ---------------------------------------------------------------------------------------------
 // Strategies
@@ -211,6 +219,19 @@ struct PaperOptions {
 };
 [[nodiscard]] PlanResult runPaper(StudyRig& rig, FixedBracketData& data, const StudyPlan& plan,
                                   const PaperOptions& options);
+
+/// Ours' model without its metering: the reconstruction OURS uses (QR-pivoted pairs for n
+/// components, the weighted MAP estimate), with its order (n, k) given, on the paper's
+/// fixed-bracket data — so a plan's gain can be split into what its model and what its metering
+/// buy. Standard PCA unless `saturated` (OURS' engine runs the standard one). An analysis like
+/// runPaper: rig time is the fixed plan's with those k pairs.
+struct OursModelOptions {
+  std::size_t n = 5;
+  std::size_t k = 5;
+  bool saturated = false;
+};
+[[nodiscard]] PlanResult runOursModelFixedBracket(StudyRig& rig, FixedBracketData& data, const StudyPlan& plan,
+                                                  const OursModelOptions& options);
 
 /// Ours: the acquisition engine's OURS (docs/acquisition.md) — the code brrdfd runs — in-process
 /// on this rig's material, conditions and seed; what a study may set of it.

@@ -221,6 +221,47 @@ Score scoreAngle(const AngleView& view, const Eigen::MatrixXf& truth, const Eige
   return s;
 }
 
+Score scoreAngleDisplay(const AngleView& view, const Eigen::MatrixXf& reference, const Eigen::MatrixXf& estimate,
+                        const Eigen::MatrixXd& renderWeights) {
+  if (reference.rows() != estimate.rows() || reference.cols() != estimate.cols())
+    throw std::invalid_argument("score: estimate and reference differ in size");
+  std::vector<Eigen::Index> rows;
+  for (Eigen::Index i = 0; i < reference.rows(); ++i)
+    if (reference.row(i).allFinite()) rows.push_back(i);
+  if (rows.empty()) throw std::invalid_argument("score: the reference has no finite row");
+  Eigen::MatrixXf ref(static_cast<Eigen::Index>(rows.size()), reference.cols()), est(ref.rows(), ref.cols());
+  AngleView kept = view;
+  kept.pixels.clear();
+  kept.geometric.resize(ref.rows());
+  for (std::size_t j = 0; j < rows.size(); ++j) {
+    ref.row(static_cast<Eigen::Index>(j)) = reference.row(rows[j]);
+    // A non-finite estimate is scored as black: the display shows nothing there.
+    est.row(static_cast<Eigen::Index>(j)) = estimate.row(rows[j]).unaryExpr([](float v) { return std::isfinite(v) ? v : 0.0f; });
+    kept.geometric[static_cast<Eigen::Index>(j)] = view.geometric[rows[j]];
+  }
+  Score s = scoreAngle(kept, ref, est, renderWeights);  // ΔE and residual as on the linear rendering
+  const Eigen::MatrixXd rgbR = (ref.cast<double>() * renderWeights).array().colwise() * kept.geometric.array();
+  const Eigen::MatrixXd rgbE = (est.cast<double>() * renderWeights).array().colwise() * kept.geometric.array();
+  const double peak = rgbR.maxCoeff();
+  if (!(peak > 0.0)) throw std::invalid_argument("score: the reference renders black");
+  const auto display = [peak](double linear) { return std::clamp(encodeSrgb(std::max(linear, 0.0) / peak), 0.0, 1.0); };
+  double sseHighlight = 0, sseRest = 0;
+  std::size_t nHighlight = 0, nRest = 0;
+  for (Eigen::Index i = 0; i < rgbR.rows(); ++i)
+    for (Eigen::Index c = 0; c < 3; ++c) {
+      const double d = display(rgbE(i, c)) - display(rgbR(i, c));
+      if (rgbR(i, c) > 0.5 * peak) sseHighlight += d * d, ++nHighlight;
+      else sseRest += d * d, ++nRest;
+    }
+  const auto db = [](double sse, std::size_t n) {
+    if (n == 0) return std::numeric_limits<double>::quiet_NaN();
+    return 10.0 * std::log10(1.0 / std::max(sse / static_cast<double>(n), 1e-30));  // 300 dB for an exact match
+  };
+  s.psnrHighlightDb = db(sseHighlight, nHighlight);
+  s.psnrRestDb = db(sseRest, nRest);
+  return s;
+}
+
 Score meanScore(const std::vector<Score>& scores) {
   Score m;
   if (scores.empty()) return m;
