@@ -525,7 +525,11 @@ int main(int argc, char** argv) try {
     if (settings.widthPx > 0) ev.widthPx = settings.widthPx;
     if (settings.heightPx > 0) ev.heightPx = settings.heightPx;
     ev.plots = settings.plots;
-    ev.ours = settings.ours;
+    // brrdfd's policy unless one is given here.
+    if (app.count("--snr")) ev.ours.metering.snr = settings.ours.metering.snr;
+    if (app.count("--floor")) ev.ours.metering.floorFraction = settings.ours.metering.floorFraction;
+    if (app.count("--target-rest-db")) ev.ours.targetRestDb = settings.ours.targetRestDb;
+    if (app.count("--target-highlight-db")) ev.ours.targetHighlightDb = settings.ours.targetHighlightDb;
     return runEvaluation(ev);
   }
   if (settings.calibrationSweep) return runCalibrationSweep(settings.out, settings.calibrationSweepSeeds);
