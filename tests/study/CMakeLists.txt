@@ -21,3 +21,19 @@ if(NOT BRRDF_SANITIZE)
            COMMAND brrdf-study --out ${CMAKE_BINARY_DIR}/study-default)
   set_tests_properties("study: brrdf-study default run" PROPERTIES TIMEOUT 1800)
 endif()
+
+# The evaluation's summary script against hand-made runs (no build needed).
+add_test(NAME "study: evaluate_summary.py intervals, pairing and checks"
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_evaluate_summary.py)
+
+# The evaluation as CI runs it: a tuning material and a generated one over two noise seeds at a
+# small size, every strategy, and its structural claims asserted (--check: disjoint sets, a row
+# for every strategy of every task, finite figures, intervals). The published run is
+# docs/study.md's command.
+if(NOT BRRDF_SANITIZE)
+  add_test(NAME "study: brrdf-study --evaluate small run, checked"
+           COMMAND brrdf-study --evaluate --tuning-materials pink --evaluation-materials none --generated 1
+                   --generated-seed 9001 --seeds 2 --width 40 --height 30 --no-plots --check
+                   --out ${CMAKE_BINARY_DIR}/study-evaluate)
+  set_tests_properties("study: brrdf-study --evaluate small run, checked" PROPERTIES TIMEOUT 900)
+endif()

@@ -1,6 +1,7 @@
 // test_study.cpp — the study pipeline against the simulator's physics.
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <numeric>
 #include <string>
 
@@ -337,4 +338,40 @@ TEST_CASE("the ETA of a metered adaptive plan follows the remaining rig time fro
     INFO(*said);
     CHECK(std::abs(predictedS / r.progress.back().first - 1.0) < 0.25);
   }
+}
+
+TEST_CASE("The display score: the reference's peak at 1, sRGB-encoded, the highlight split on the linear reference",
+          "[study][score]") {
+  // Two pairs; only the first renders, equally into R, G and B: a pixel's RGB is (f₀g, f₀g, f₀g).
+  Eigen::MatrixXd weights = Eigen::MatrixXd::Zero(2, 3);
+  weights.row(0).setOnes();
+  AngleView view;
+  view.geometric = Eigen::VectorXd::Ones(5);
+  Eigen::MatrixXf reference(5, 2), estimate(5, 2);
+  reference.col(1).setConstant(7.0f);  // does not render: its error must not count
+  estimate.col(1).setConstant(-3.0f);
+  reference.col(0) << 2.0f, 0.4f, 0.2f, 0.1f, std::numeric_limits<float>::quiet_NaN();
+  estimate.col(0) << 1.8f, 0.4f, 0.2f, 0.12f, 5.0f;
+  // The definition, written out: linear / peak (2.0), IEC 61966-2-1's encoding, clamped.
+  const auto enc = [](double l) { return l <= 0.0031308 ? 12.92 * l : 1.055 * std::pow(l, 1.0 / 2.4) - 0.055; };
+  const double dHighlight = enc(1.8 / 2.0) - enc(1.0), dRest = enc(0.12 / 2.0) - enc(0.1 / 2.0);
+  const Score s = scoreAngleDisplay(view, reference, estimate, weights);
+  // The NaN reference row (pixel 5) is left out; pixel 1 alone is above ½ of the peak.
+  CHECK(s.psnrHighlightDb == Approx(-10.0 * std::log10(dHighlight * dHighlight)).epsilon(1e-6));
+  CHECK(s.psnrRestDb == Approx(-10.0 * std::log10(dRest * dRest / 3.0)).epsilon(1e-6));
+  // On the display a small error in the dark weighs more than on the linear scale: the rest's
+  // display PSNR is below its linear one.
+  const Eigen::MatrixXf r4 = reference.topRows(4), e4 = estimate.topRows(4);
+  AngleView v4 = view;
+  v4.geometric = Eigen::VectorXd::Ones(4);
+  CHECK(s.psnrRestDb < scoreAngle(v4, r4, e4, weights).psnrRestDb);
+
+  // An exact match scores the cap; an estimate below zero shows black.
+  CHECK(scoreAngleDisplay(view, reference, reference.unaryExpr([](float v) { return std::isfinite(v) ? v : 0.0f; }), weights)
+            .psnrRestDb >= 299.0);
+  Eigen::MatrixXf black = estimate;
+  black(3, 0) = -1.0f;
+  const double dBlack = enc(0.0) - enc(0.1 / 2.0);
+  CHECK(scoreAngleDisplay(view, reference, black, weights).psnrRestDb == Approx(-10.0 * std::log10(dBlack * dBlack / 3.0)).epsilon(1e-6));
+  CHECK_THROWS_AS(scoreAngleDisplay(view, reference, estimate.topRows(4), weights), std::invalid_argument);
 }

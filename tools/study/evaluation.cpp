@@ -161,9 +161,9 @@ std::vector<Task> buildTasks(const EvaluationSettings& settings) {
   };
   std::vector<Entry> entries;
   for (const std::string& m : settings.tuningMaterials)
-    if (!m.empty()) entries.push_back({"tuning", m, "library", sim::loadMaterial(m)});
+    if (!m.empty() && m != "none") entries.push_back({"tuning", m, "library", sim::loadMaterial(m)});
   for (const std::string& m : settings.evaluationMaterials)
-    if (!m.empty()) entries.push_back({"evaluation", m, "library", sim::loadMaterial(m)});
+    if (!m.empty() && m != "none") entries.push_back({"evaluation", m, "library", sim::loadMaterial(m)});
   if (settings.generated > 0) {
     const fs::path folder = settings.out / "materials";
     for (const sim::GeneratedMaterial& g : sim::generateMaterials(settings.generated, settings.generatedSeed, {}, folder))

@@ -506,9 +506,9 @@ int main(int argc, char** argv) try {
                "only the evaluation: every strategy on the tuning set and the evaluation set (library + generated "
                "materials) over several noise seeds, against the truth and the full plan's measurement (evaluation.csv, "
                "evaluation.md)");
-  app.add_option("--tuning-materials", ev.tuningMaterials, "--evaluate: the tuning set (reported apart)")
+  app.add_option("--tuning-materials", ev.tuningMaterials, "--evaluate: the tuning set (reported apart; none: empty)")
       ->delimiter(',')->capture_default_str();
-  app.add_option("--evaluation-materials", ev.evaluationMaterials, "--evaluate: library materials of the evaluation set")
+  app.add_option("--evaluation-materials", ev.evaluationMaterials, "--evaluate: library materials of the evaluation set (none: only generated ones)")
       ->delimiter(',')->capture_default_str();
   app.add_option("--generated", ev.generated, "--evaluate: generated materials added to the evaluation set")
       ->capture_default_str();
