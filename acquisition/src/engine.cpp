@@ -209,6 +209,8 @@ struct RunEngine::Run {
   /// an angle's reconstruction.
   void apply(std::size_t i, FollowUp&& follow) {
     for (const std::string& d : follow.decisions) decide(d);
+    if (!replaying)  // a resumed run's warnings are in the file already
+      for (const std::string& w : follow.warnings) notice(Severity::kWarning, "", w);
     if (follow.pca && !replaying) writer.writePca(*follow.pca);
     bool changed = false;
     if (follow.planFromHere) {

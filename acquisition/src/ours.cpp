@@ -499,6 +499,8 @@ private:
     if (worst.empty()) {
       rank_ = 2, k0_ = 5;
       out.decisions.push_back("no held-out evidence: n = 2, k = 5 by default");
+      out.warnings.push_back("OURS: no basis angle could be held out, so the model order n = 2, k = 5 is a default, not "
+                             "evidence: the targets are not verified");
       return;
     }
     // The target, unless the data cannot show it: the held-out reference is itself a
@@ -542,6 +544,20 @@ private:
     s << (met ? "" : "; NO model meets both targets: best compromise taken") << "; predicted " << w.costS / 3600.0
       << " h for the steered angles)";
     out.decisions.push_back(s.str());
+    if (!met) {
+      std::ostringstream warning;
+      warning << "OURS: no model order meets the targets on the held-out evidence (the best compromise, n = " << rank_ << ", k = " << k0_
+        << ", shows rest " << w.rest << " / highlight " << w.highlight << " dB against " << restTarget << " / " << highlightTarget
+        << " dB): the table is expected to fall short of them";
+      out.warnings.push_back(warning.str());
+    } else if (restTarget < targetRestDb_ || highlightTarget < targetHighlightDb_) {
+      std::ostringstream warning;
+      warning << "OURS: the held-out measurement can show at most rest " << bestRest << " / highlight " << bestHighlight
+        << " dB, below the targets " << targetRestDb_ << " / " << targetHighlightDb_
+        << " dB: they cannot be verified, and the model was chosen for " << restTarget << " / " << highlightTarget
+        << " dB (measure the basis angles to a higher SNR to verify more)";
+      out.warnings.push_back(warning.str());
+    }
   }
 
   /// The reconstruction of every sphere pixel of the angle from the measured images (for the

@@ -44,8 +44,8 @@ def task_rows(task, set_, material, seed, **over):
 
 
 class EvaluateSummary(unittest.TestCase):
-    def run_script(self, rows, *args):
-        d = tempfile.mkdtemp(prefix="evaluate-summary-")
+    def run_script(self, rows, *args, directory=None):
+        d = directory or tempfile.mkdtemp(prefix="evaluate-summary-")
         with open(os.path.join(d, "evaluation.csv"), "w", newline="") as f:
             w = csv.DictWriter(f, fieldnames=HEADER)
             w.writeheader()
@@ -83,6 +83,22 @@ class EvaluateSummary(unittest.TestCase):
         self.assertEqual(summary[("tuning", "ours")]["materials"], "1")
         # Ours asked 70 / 65 dB of itself and got 58–63 / 50 with status "stable": every run says so.
         self.assertIn('missed in 4 of 4 runs; 4 of those reported "stable"', p.stdout)
+
+    def test_ours_journal_on_its_targets_is_counted_against_the_truth(self):
+        rows = self.good_rows()
+        for r in rows:  # seed 2 of material a meets 70 / 65 dB on the truth
+            if r["strategy"] == "ours" and r["material"] == "a" and r["seed"] == 2:
+                r["truth_rest_db"], r["truth_highlight_db"] = 71.0, 66.0
+        d = tempfile.mkdtemp(prefix="evaluate-summary-")
+        with open(os.path.join(d, "evaluation_decisions.txt"), "w") as f:
+            f.write("== evaluation a seed 1\nours: model order from held-out basis angle(s) 70°: n = 4, k = 6 (…, lowered from 70 / 65 dB …)\n")
+            f.write("== evaluation a seed 2\nours: model order from held-out basis angle(s) 70°: n = 4, k = 6 (worst …)\n")
+            f.write("== evaluation b seed 1\nours: model order from held-out basis angle(s) 70°: n = 4, k = 6 (…; NO model meets both targets …)\n")
+        p, _ = self.run_script(rows, "--check", directory=d)
+        self.assertEqual(p.returncode, 0, p.stderr)
+        self.assertIn("| a model met the targets on the held-out angle | 1 | 1 |", p.stdout)
+        self.assertIn("| the held-out measurement could not show the targets (lowered to what it could) | 1 | 0 |", p.stdout)
+        self.assertIn("| no model met even the lowered targets (best compromise) | 1 | 0 |", p.stdout)
 
     def test_a_material_in_both_sets_fails_the_check(self):
         rows = self.good_rows() + task_rows(99, "tuning", "a", 1)

@@ -291,6 +291,30 @@ TEST_CASE("the engine in-process: PCA_STEERED_METERED is the paper's model with 
   }
 }
 
+TEST_CASE("OURS warns when its held-out evidence cannot show its targets, and is silent when it can", "[study][engine]") {
+  const sim::Material material = sim::loadMaterial("fluorescent-orange");
+  StudyRig rig(material, small());
+  StudyPlan plan;
+  for (double b = 5; b <= 150; b += 25) plan.anglesDeg.push_back(b);  // 5, 30, …, 130
+  plan.basisAnglesDeg = {5, 80, 130};
+  plan.evalAnglesDeg = {30};
+  OursOptions options;
+  options.metering = {.snr = 300.0, .floorFraction = 0.5};
+  // 120 / 110 dB: no measurement at SNR 300 can show that; the run must say so, not "stable".
+  options.targetRestDb = 120.0, options.targetHighlightDb = 110.0;
+  const PlanResult unverifiable = runOurs(rig, plan, options);
+  REQUIRE(unverifiable.warnings.size() == 1);
+  CHECK_THAT(unverifiable.warnings[0], Catch::Matchers::Contains("cannot be verified") &&
+                                           Catch::Matchers::Contains("below the targets 120 / 110 dB"));
+  CHECK(unverifiable.status == "targets unverified");
+  // 20 / 20 dB: any model shows that on the held-out angle.
+  options.targetRestDb = 20.0, options.targetHighlightDb = 20.0;
+  const PlanResult easy = runOurs(rig, plan, options);
+  CHECK(easy.warnings.empty());
+  CHECK(easy.status != "targets unverified");
+  CHECK(easy.status != "below its targets");
+}
+
 namespace {
 
 /// The worst |ETA − remaining| / remaining from `fromFraction` of the run's rig time until 90 %

@@ -257,6 +257,9 @@ PlanResult runSpecOnEngine(StudyRig& rig, const StudyPlan& plan, const acquisiti
     }
   };
   listener.progress = [&r](const acq::ProgressEvent& p) { r.progress.emplace_back(p.rigTimeSpentS, p.etaS); };
+  listener.notice = [&r](const acq::NoticeEvent& n) {
+    if (n.severity == acq::Severity::kWarning && n.device.empty() && n.message.rfind("OURS:", 0) == 0) r.warnings.push_back(n.message);
+  };
   static std::atomic<int> counter{0};
   const std::filesystem::path file = std::filesystem::temp_directory_path() /
                                      ("brrdf-study-" + std::to_string(::getpid()) + "-" + std::to_string(counter++) + ".h5");
@@ -275,6 +278,11 @@ PlanResult runSpecOnEngine(StudyRig& rig, const StudyPlan& plan, const acquisiti
     if (d.find("design ") != std::string::npos && d.find("stable") == std::string::npos) r.status = "unstable design";
   }
   if (r.flagged) r.status = "recovered";
+  // What the strategy itself said it could not promise outranks "stable".
+  for (const std::string& w : r.warnings)
+    r.status = w.find("no model order meets") != std::string::npos ? "below its targets"
+               : r.status == "below its targets"                   ? r.status
+                                                                    : "targets unverified";
   return r;
 }
 

@@ -154,6 +154,7 @@ struct PlanResult {
   std::map<double, Eigen::MatrixXf> estimates;  ///< evaluation angle → pixels × pairs
   std::map<double, AngleSamples> measured;      ///< ours: what it measured at the evaluation angles
   std::vector<std::string> decisions;           ///< what the adaptive plan decided, and why
+  std::vector<std::string> warnings;            ///< the strategy's WARNING notices (OURS: a target missed or unverified)
   std::string status = "stable";                ///< worst reconstruction status seen
   double conditionNumber = 0.0;                 ///< of the (last) design
   bool flagged = false;                         ///< an instability was detected …

@@ -48,6 +48,9 @@ struct AngleReconstruction {
 /// What a strategy asks for after a step.
 struct FollowUp {
   std::vector<std::string> decisions;     ///< journalled with the step, in order
+  /// What the strategy cannot promise (a target no model meets, or one its evidence cannot show):
+  /// each a WARNING notice of the session, so a run that falls short never reads as "stable".
+  std::vector<std::string> warnings;
   std::vector<ExecStep> measureNext;      ///< inserted right after this step (indices renumbered)
   std::vector<ExecStep> measureLater;     ///< appended at the end of the plan
   /// Replaces every step planned after this one (a model that changed changes the pairs of the
