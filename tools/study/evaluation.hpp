@@ -15,11 +15,13 @@ namespace brrdf::study {
 
 struct EvaluationSettings {
   std::filesystem::path out = "out/study-evaluation";
-  /// The materials the policy's constants were tuned on (reported apart, never pooled).
-  std::vector<std::string> tuningMaterials = {"fluorescent-yellow", "pink", "green"};
-  /// Library materials in the evaluation set (must not meet the tuning set).
-  std::vector<std::string> evaluationMaterials = {"fluorescent-orange", "fluorescent-red", "dayglo-red", "white-paper",
-                                                  "white-cloth", "speckled", "glossy-paint"};
+  /// The materials the policy's constants were tuned on (reported apart, never pooled): the
+  /// study's CI material and the first slice's tuning (yellow, pink, green) and the campaign's
+  /// four that brrdfd's metering and targets were set on (orange, green, white-paper, speckled).
+  std::vector<std::string> tuningMaterials = {"fluorescent-yellow", "pink", "green", "fluorescent-orange", "white-paper",
+                                              "speckled"};
+  /// Library materials in the evaluation set (must not meet the tuning set): nobody tuned on these.
+  std::vector<std::string> evaluationMaterials = {"fluorescent-red", "dayglo-red", "white-cloth", "glossy-paint"};
   std::size_t generated = 20;          ///< generated materials added to the evaluation set
   std::uint64_t generatedSeed = 7001;  ///< their first generator seed (sim::generateMaterials)
   int seeds = 5;                       ///< noise seeds per material
