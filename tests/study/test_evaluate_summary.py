@@ -59,9 +59,10 @@ class EvaluateSummary(unittest.TestCase):
         # Two evaluation materials, two seeds; ours' rest PSNR vs the paper's differs by +1/+3 on
         # material a and −2/0 on material b; ours' rig time 0.5 h and 0.25 h on b.
         for m, seed, ours_rest, ours_h in (("a", 1, 61.0, 0.5), ("a", 2, 63.0, 0.5), ("b", 1, 58.0, 0.25), ("b", 2, 60.0, 0.25)):
-            rows += task_rows(t, "evaluation", m, seed, ours={"rest": ours_rest, "hours": ours_h})
+            rows += task_rows(t, "evaluation", m, seed, ours={"rest": ours_rest, "hours": ours_h, "status": "targets unverified"})
             t += 1
-        rows += task_rows(t, "tuning", "c", 1) + task_rows(t + 1, "tuning", "c", 2)
+        rows += task_rows(t, "tuning", "c", 1, ours={"status": "below its targets"}) + \
+            task_rows(t + 1, "tuning", "c", 2, ours={"status": "below its targets"})
         return rows
 
     def test_good_run_passes_its_checks_and_its_figures_are_the_hand_computed_ones(self):
@@ -81,8 +82,8 @@ class EvaluateSummary(unittest.TestCase):
             summary = {(r["set"], r["strategy"]): r for r in csv.DictReader(f)}
         self.assertAlmostEqual(float(summary[("evaluation", "ours")]["measured_srgb_rest_db_mean"]), 60.5, places=3)
         self.assertEqual(summary[("tuning", "ours")]["materials"], "1")
-        # Ours asked 70 / 65 dB of itself and got 58–63 / 50 with status "stable": every run says so.
-        self.assertIn('missed in 4 of 4 runs; 4 of those reported "stable"', p.stdout)
+        # Ours asked 70 / 65 dB of itself and got 58–63 / 50, and said so in every run.
+        self.assertIn('missed in 4 of 4 runs; 0 of those reported "stable"', p.stdout)
 
     def test_ours_journal_on_its_targets_is_counted_against_the_truth(self):
         rows = self.good_rows()
@@ -99,6 +100,21 @@ class EvaluateSummary(unittest.TestCase):
         self.assertIn("| a model met the targets on the held-out angle | 1 | 1 |", p.stdout)
         self.assertIn("| the held-out measurement could not show the targets (lowered to what it could) | 1 | 0 |", p.stdout)
         self.assertIn("| no model met even the lowered targets (best compromise) | 1 | 0 |", p.stdout)
+
+    def test_ours_short_of_its_targets_while_stable_fails_the_check(self):
+        rows = self.good_rows()
+        for r in rows:
+            if r["strategy"] == "ours" and r["material"] == "b" and r["seed"] == 1:
+                r["status"] = "stable"
+        p, _ = self.run_script(rows, "--check")
+        self.assertEqual(p.returncode, 3)
+        self.assertIn('b seed 1 ours: 58.0 / 50.0 dB on the truth, below its targets 70 / 65 dB, with status "stable"', p.stderr)
+        # Meeting them, "stable" is what it should say.
+        for r in rows:
+            if r["strategy"] == "ours" and r["material"] == "b" and r["seed"] == 1:
+                r["truth_rest_db"], r["truth_highlight_db"] = 70.5, 65.5
+        p, _ = self.run_script(rows, "--check")
+        self.assertEqual(p.returncode, 0, p.stderr)
 
     def test_a_material_in_both_sets_fails_the_check(self):
         rows = self.good_rows() + task_rows(99, "tuning", "a", 1)

@@ -26,7 +26,9 @@ fails: the tuning and evaluation sets are disjoint; every material x seed has
 a row for every strategy (a failed strategy is a row with status "failed: ...");
 every figure is finite where the strategy ran; each material has at least two
 seeds; the fixed-bracket analyses (paper-*, ours-model-fixed-bracket) cost
-the fixed plan's rig time, below the full plan's.
+the fixed plan's rig time, below the full plan's; OURS met its own targets on
+the truth or its status says it could not ("targets unverified", "below its
+targets": never "stable" below them).
 
 Exit status: 0 good, 1 unreadable CSV, 2 bad command line, 3 a check failed.
 Runs with /usr/bin/python3 (numpy; matplotlib for the charts, Agg backend).
@@ -73,6 +75,10 @@ METRICS = [  # column, short name
 # the paper's k = 5, at rest and highlight PSNR >= the paper's (mean and lower
 # 95 % bound, against the measured reference).
 PAPER = "paper-saturated"
+
+
+# The statuses by which OURS says it could not promise its targets (its WARNING notices).
+OURS_SHORT = ("targets unverified", "below its targets")
 
 
 class CheckFailed(Exception):
@@ -159,6 +165,11 @@ def check(rows):
                 raise CheckFailed(f"{material} seed {seed} {s}: not finite or not positive: {bad or ['rig_hours']}")
             if s in FIXED_BRACKET and not r["rig_hours"] < by["full"]["rig_hours"]:
                 raise CheckFailed(f"{material} seed {seed} {s}: rig time {r['rig_hours']:.2f} h not below FULL's")
+            if s == "ours" and (r["truth_rest_db"] < r["target_rest_db"] or r["truth_highlight_db"] < r["target_highlight_db"]) \
+                    and r["status"] not in OURS_SHORT:
+                raise CheckFailed(f"{material} seed {seed} ours: {r['truth_rest_db']:.1f} / {r['truth_highlight_db']:.1f} dB on the "
+                                  f"truth, below its targets {r['target_rest_db']:.0f} / {r['target_highlight_db']:.0f} dB, "
+                                  f"with status \"{r['status']}\" (it must say it fell short)")
     seeds = defaultdict(set)
     for (material, seed) in tasks:
         seeds[material].add(seed)
