@@ -26,14 +26,6 @@ StudyConditions small() {
   return c;
 }
 
-StudyPlan paperPlan() {
-  StudyPlan plan;
-  for (double b = 5; b <= 150; b += 5) plan.anglesDeg.push_back(b);
-  plan.basisAnglesDeg = {5, 70, 150};
-  plan.evalAnglesDeg = {35};
-  return plan;
-}
-
 }  // namespace
 
 TEST_CASE("Study truth is the simulator's ground truth at each sphere pixel", "[study]") {
@@ -41,7 +33,7 @@ TEST_CASE("Study truth is the simulator's ground truth at each sphere pixel", "[
   StudyRig rig(material, small());
   const double beta = 35;
   const AngleView& view = rig.view(beta);
-  const Eigen::MatrixXf truth = rig.truth(beta);
+  const Eigen::MatrixXf& truth = rig.truth(beta);
   // The same pixels' directions from the geometry, evaluated by GroundTruth directly.
   RigGeometry geometry = rig.config().geometry;
   geometry.betaDeg = beta;
@@ -70,7 +62,7 @@ TEST_CASE("Calibrated HDR measurements are unbiased and their variance is calibr
   StudyRig rig(sim::loadMaterial("fluorescent-orange"), small());
   const double beta = 35;
   AngleSamples samples = rig.emptySamples(beta);
-  const Eigen::MatrixXf truth = rig.truth(beta);
+  const Eigen::MatrixXf& truth = rig.truth(beta);
   const std::size_t diagonal = *rig.pairs().indexOf(560, 560), fluorescent = *rig.pairs().indexOf(480, 600);
   for (std::size_t p : {diagonal, fluorescent}) {
     rig.capture(beta, p, ExposureLadder::paper().exposuresUs, samples);
@@ -99,7 +91,7 @@ TEST_CASE("A metered capture meets its target where the physics allows, far chea
   StudyRig rig(sim::loadMaterial("fluorescent-yellow"), small());
   const double beta = 35;
   AngleSamples samples = rig.emptySamples(beta);
-  const Eigen::MatrixXf truth = rig.truth(beta);
+  const Eigen::MatrixXf& truth = rig.truth(beta);
   const std::size_t p = *rig.pairs().indexOf(460, 540);
   const AngleView& view = rig.view(beta);
   MeteringTarget target;
@@ -154,7 +146,7 @@ void checkHeldOutAngle(const sim::Material& material, bool separable) {
   const double beta = 35;
   const AngleSamples& measured = data.pairs(beta, sel.pairs);
   const AngleView& view = rig.view(beta);
-  const Eigen::MatrixXf truth = rig.truth(beta);
+  const Eigen::MatrixXf& truth = rig.truth(beta);
   const Eigen::MatrixXd weights = renderWeightsD65(rig.pairs());
   // The noise floor, derived independently of the Reconstructor: per pixel the posterior
   // covariance A⁻¹ of the basis coefficients, A = PᵀWP + Λ⁻¹ with W = 1/(v + τ) from the
@@ -239,7 +231,7 @@ TEST_CASE("A held-out angle of a scattering-medium paint carries an angle-transf
 
 TEST_CASE("The paper's plans on the simulator's clock: ~45 h of exposure in full, ~5.5 h PCA-steered", "[study][rig_time]") {
   StudyRig rig(sim::loadMaterial("spectralon"), small());
-  const StudyPlan plan = paperPlan();
+  const StudyPlan plan = paperPlan({35});
   std::vector<std::size_t> all(rig.pairs().size());
   std::iota(all.begin(), all.end(), std::size_t{0});
   const sim::RigTimeBreakdown full = fixedPlanRigTime(rig, plan, all);
@@ -379,23 +371,23 @@ TEST_CASE("The display score: the reference's peak at 1, sRGB-encoded, the highl
   // The definition, written out: linear / peak (2.0), IEC 61966-2-1's encoding, clamped.
   const auto enc = [](double l) { return l <= 0.0031308 ? 12.92 * l : 1.055 * std::pow(l, 1.0 / 2.4) - 0.055; };
   const double dHighlight = enc(1.8 / 2.0) - enc(1.0), dRest = enc(0.12 / 2.0) - enc(0.1 / 2.0);
-  const Score s = scoreAngleDisplay(view, reference, estimate, weights);
+  const HighlightPsnr s = displayPsnr(view, reference, estimate, weights);
   // The NaN reference row (pixel 5) is left out; pixel 1 alone is above ½ of the peak.
-  CHECK(s.psnrHighlightDb == Approx(-10.0 * std::log10(dHighlight * dHighlight)).epsilon(1e-6));
-  CHECK(s.psnrRestDb == Approx(-10.0 * std::log10(dRest * dRest / 3.0)).epsilon(1e-6));
+  CHECK(s.highlightDb == Approx(-10.0 * std::log10(dHighlight * dHighlight)).epsilon(1e-6));
+  CHECK(s.restDb == Approx(-10.0 * std::log10(dRest * dRest / 3.0)).epsilon(1e-6));
   // On the display a small error in the dark weighs more than on the linear scale: the rest's
   // display PSNR is below its linear one.
   const Eigen::MatrixXf r4 = reference.topRows(4), e4 = estimate.topRows(4);
   AngleView v4 = view;
   v4.geometric = Eigen::VectorXd::Ones(4);
-  CHECK(s.psnrRestDb < scoreAngle(v4, r4, e4, weights).psnrRestDb);
+  CHECK(s.restDb < scoreAngle(v4, r4, e4, weights).psnrRestDb);
 
   // An exact match scores the cap; an estimate below zero shows black.
-  CHECK(scoreAngleDisplay(view, reference, reference.unaryExpr([](float v) { return std::isfinite(v) ? v : 0.0f; }), weights)
-            .psnrRestDb >= 299.0);
+  CHECK(displayPsnr(view, reference, reference.unaryExpr([](float v) { return std::isfinite(v) ? v : 0.0f; }), weights)
+            .restDb >= 299.0);
   Eigen::MatrixXf black = estimate;
   black(3, 0) = -1.0f;
   const double dBlack = enc(0.0) - enc(0.1 / 2.0);
-  CHECK(scoreAngleDisplay(view, reference, black, weights).psnrRestDb == Approx(-10.0 * std::log10(dBlack * dBlack / 3.0)).epsilon(1e-6));
-  CHECK_THROWS_AS(scoreAngleDisplay(view, reference, estimate.topRows(4), weights), std::invalid_argument);
+  CHECK(displayPsnr(view, reference, black, weights).restDb == Approx(-10.0 * std::log10(dBlack * dBlack / 3.0)).epsilon(1e-6));
+  CHECK_THROWS_AS(displayPsnr(view, reference, estimate.topRows(4), weights), std::invalid_argument);
 }

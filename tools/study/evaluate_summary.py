@@ -61,6 +61,8 @@ LABEL = {
     "ours-model-fixed-bracket": "ours' model, paper bracket",
     "paper-metered": "PCA_STEERED_METERED k = 5 (engine)",
 }
+# The rows that take the pair count OURS chose: absent when OURS failed.
+NEED_OURS_ORDER = {"paper-saturated-at-ours-k", "paper-standard-at-ours-k", "ours-model-fixed-bracket"}
 FIXED_BRACKET = {"paper-saturated", "paper-standard", "paper-saturated-at-ours-k",
                  "paper-standard-at-ours-k", "ours-model-fixed-bracket"}
 METRICS = [  # column, short name
@@ -151,7 +153,8 @@ def check(rows):
     for r in rows:
         tasks[(r["material"], r["seed"])][r["strategy"]] = r
     for (material, seed), by in tasks.items():
-        missing = [s for s in STRATEGIES if s not in by and not (s in ("paper-saturated-at-ours-k", "paper-standard-at-ours-k", "ours-model-fixed-bracket") and by.get("ours", {}).get("status", "").startswith("failed"))]
+        ours_failed = by.get("ours", {}).get("status", "").startswith("failed")
+        missing = [s for s in STRATEGIES if s not in by and not (ours_failed and s in NEED_OURS_ORDER)]
         if missing:
             raise CheckFailed(f"{material} seed {seed}: no row for {missing}")
         for s, r in by.items():

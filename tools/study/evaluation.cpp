@@ -42,29 +42,28 @@ struct Task {
   std::uint64_t seed = 0;
 };
 
-StudyPlan evaluationPlan(const std::vector<double>& evalAnglesDeg) {
-  StudyPlan plan;
-  for (double b = 5; b <= 150; b += 5) plan.anglesDeg.push_back(b);
-  plan.basisAnglesDeg = {5, 70, 150};  // the paper's 0°, 70°, 150°; this stage's lower limit is 5°
-  plan.evalAnglesDeg = evalAnglesDeg;
-  return plan;
-}
-
 /// Per-angle scores averaged over the plan's evaluation angles (PSNR in dB).
 struct Scores {
-  Score truthLinear, truthDisplay, measuredDisplay;
+  Score truthLinear;
+  HighlightPsnr truthDisplay, measuredDisplay;
 };
 
 Scores scoreAll(StudyRig& rig, const PlanResult& r, const std::map<double, Eigen::MatrixXf>& measuredReference) {
   const Eigen::MatrixXd w = renderWeightsD65(rig.pairs());
-  std::vector<Score> linear, display, measured;
+  std::vector<Score> linear;
+  Scores s;
   for (const auto& [beta, estimate] : r.estimates) {
-    const Eigen::MatrixXf truth = rig.truth(beta);
+    const Eigen::MatrixXf& truth = rig.truth(beta);
     linear.push_back(scoreAngle(rig.view(beta), truth, estimate, w));
-    display.push_back(scoreAngleDisplay(rig.view(beta), truth, estimate, w));
-    measured.push_back(scoreAngleDisplay(rig.view(beta), measuredReference.at(beta), estimate, w));
+    const HighlightPsnr t = displayPsnr(rig.view(beta), truth, estimate, w);
+    const HighlightPsnr m = displayPsnr(rig.view(beta), measuredReference.at(beta), estimate, w);
+    s.truthDisplay.restDb += t.restDb, s.truthDisplay.highlightDb += t.highlightDb;
+    s.measuredDisplay.restDb += m.restDb, s.measuredDisplay.highlightDb += m.highlightDb;
   }
-  return {meanScore(linear), meanScore(display), meanScore(measured)};
+  const auto n = static_cast<double>(linear.size());
+  for (HighlightPsnr* p : {&s.truthDisplay, &s.measuredDisplay}) p->restDb /= n, p->highlightDb /= n;
+  s.truthLinear = meanScore(linear);
+  return s;
 }
 
 /// Runs every strategy on one material and seed, a row each into `rows`.
@@ -77,7 +76,7 @@ void runTask(std::size_t index, const Task& task, const EvaluationSettings& sett
   conditions.seed = task.seed;
   StudyRig rig(task.material, conditions);
   FixedBracketData data(rig);
-  const StudyPlan plan = evaluationPlan(settings.evalAnglesDeg);
+  const StudyPlan plan = paperPlan(settings.evalAnglesDeg);
   const double nan = std::numeric_limits<double>::quiet_NaN();
   decisions << "== " << task.set << " " << task.name << " seed " << task.seed << "\n";
 
@@ -91,14 +90,14 @@ void runTask(std::size_t index, const Task& task, const EvaluationSettings& sett
     const Scores s = scoreAll(rig, r, reference);
     const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
     rows.row(index, task.set, task.name, task.kind, task.seed, r.strategy, r.label, r.pairsPerAngle, r.rank,
-             r.rigTime.totalS() / 3600.0, s.truthLinear.psnrRestDb, s.truthLinear.psnrHighlightDb, s.truthDisplay.psnrRestDb,
-             s.truthDisplay.psnrHighlightDb, isReference ? nan : s.measuredDisplay.psnrRestDb,
-             isReference ? nan : s.measuredDisplay.psnrHighlightDb, s.truthLinear.deltaE, s.truthLinear.residual, r.status,
+             r.rigTime.totalS() / 3600.0, s.truthLinear.psnrRestDb, s.truthLinear.psnrHighlightDb, s.truthDisplay.restDb,
+             s.truthDisplay.highlightDb, isReference ? nan : s.measuredDisplay.restDb,
+             isReference ? nan : s.measuredDisplay.highlightDb, s.truthLinear.deltaE, s.truthLinear.residual, r.status,
              r.flagged ? 1 : 0, targetRest, targetHighlight, wall);
     std::printf("%-10s %-22s seed %-4llu %-26s %-14s %6.2f h  truth rest %5.1f / hl %5.1f dB  display vs measured %5.1f / %5.1f dB  %s\n",
                 task.set.c_str(), task.name.c_str(), static_cast<unsigned long long>(task.seed), r.strategy.c_str(),
                 r.label.c_str(), r.rigTime.totalS() / 3600.0, s.truthLinear.psnrRestDb, s.truthLinear.psnrHighlightDb,
-                s.measuredDisplay.psnrRestDb, s.measuredDisplay.psnrHighlightDb, r.status.c_str());
+                s.measuredDisplay.restDb, s.measuredDisplay.highlightDb, r.status.c_str());
     std::fflush(stdout);
   };
   // A strategy that fails is a row with its reason as the status, never a lost task.

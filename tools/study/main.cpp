@@ -210,16 +210,7 @@ double hours(const sim::RigTimeBreakdown& b) { return b.totalS() / 3600.0; }
 double exposureHours(const sim::RigTimeBreakdown& b) { return b.exposureS / 3600.0; }
 
 StudyPlan defaultPlan(bool full) {
-  StudyPlan plan;
-  for (double b = 5; b <= 150; b += 5) plan.anglesDeg.push_back(b);
-  // The paper's basis angles are 0°, 70°, 150°; the stage's lower limit here is 5°.
-  plan.basisAnglesDeg = {5, 70, 150};
-  if (full) {
-    plan.evalAnglesDeg = {15, 35, 55, 95, 115, 135};
-  } else {
-    plan.evalAnglesDeg = {35, 110};
-  }
-  return plan;
+  return paperPlan(full ? std::vector<double>{15, 35, 55, 95, 115, 135} : std::vector<double>{35, 110});
 }
 
 std::string fmtAngles(const std::vector<double>& a) {
@@ -304,7 +295,7 @@ MaterialSummary studyMaterial(const Settings& settings, const std::string& name,
     p10.basisAnglesDeg = {5, 70};
     p10.evalAnglesDeg = {35};
     const Eigen::MatrixXd w = renderWeightsD65(rig.pairs());
-    const Eigen::MatrixXf truth = rig.truth(35);
+    const Eigen::MatrixXf& truth = rig.truth(35);
     for (const bool saturated : {false, true}) {
       PaperOptions po;
       po.k = 5;

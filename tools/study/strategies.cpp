@@ -59,6 +59,14 @@ struct Charger {
 
 }  // namespace
 
+StudyPlan paperPlan(std::vector<double> evalAnglesDeg) {
+  StudyPlan plan;
+  for (double b = 5; b <= 150; b += 5) plan.anglesDeg.push_back(b);
+  plan.basisAnglesDeg = {5, 70, 150};
+  plan.evalAnglesDeg = std::move(evalAnglesDeg);
+  return plan;
+}
+
 // --- shared fixed-bracket data ----------------------------------------------------------------
 
 const AngleSamples& FixedBracketData::full(double betaDeg) { return pairs(betaDeg, allPairs(rig_.pairs())); }
@@ -151,15 +159,23 @@ PlanResult runFull(StudyRig& rig, FixedBracketData& data, const StudyPlan& plan)
   return r;
 }
 
+namespace {
+/// The PCA of the plan's fully measured basis angles (fixed bracket), in the saturated domain or
+/// the standard one: what the fixed-bracket analyses reconstruct with.
+std::pair<Saturation, PcaModel> basisModel(StudyRig& rig, FixedBracketData& data, const StudyPlan& plan, bool saturated) {
+  std::vector<const AngleSamples*> basis;
+  for (double beta : plan.basisAnglesDeg) basis.push_back(&data.full(beta));
+  const Saturation saturation = saturated ? Saturation(diffuseLevel(basis, rig.pairs())) : Saturation::identity();
+  return {saturation, computePca(accumulateSamples(basis, saturation))};
+}
+}  // namespace
+
 // --- the paper --------------------------------------------------------------------------------
 
 PlanResult runPaper(StudyRig& rig, FixedBracketData& data, const StudyPlan& plan, const PaperOptions& options) {
   PlanResult r;
   r.strategy = options.selection == SelectionMethod::kRandom ? "random" : "paper";
-  std::vector<const AngleSamples*> basis;
-  for (double beta : plan.basisAnglesDeg) basis.push_back(&data.full(beta));
-  const Saturation saturation = options.saturated ? Saturation(diffuseLevel(basis, rig.pairs())) : Saturation::identity();
-  const PcaModel model = computePca(accumulateSamples(basis, saturation));
+  const auto [saturation, model] = basisModel(rig, data, plan, options.saturated);
   const Eigen::MatrixXd b = model.basis(options.k);
   const PairSelection selection = options.selection == SelectionMethod::kRandom
                                       ? selectRandom(b, options.k, options.randomSeed)
@@ -187,10 +203,7 @@ PlanResult runOursModelFixedBracket(StudyRig& rig, FixedBracketData& data, const
                                     const OursModelOptions& options) {
   PlanResult r;
   r.strategy = "ours-model-fixed-bracket";
-  std::vector<const AngleSamples*> basis;
-  for (double beta : plan.basisAnglesDeg) basis.push_back(&data.full(beta));
-  const Saturation saturation = options.saturated ? Saturation(diffuseLevel(basis, rig.pairs())) : Saturation::identity();
-  const PcaModel model = computePca(accumulateSamples(basis, saturation));
+  const auto [saturation, model] = basisModel(rig, data, plan, options.saturated);
   const PairSelection selection = selectQrPivot(model.basis(options.n), options.k);
   ReconstructionOptions ro;
   ro.rank = options.n;
@@ -279,10 +292,11 @@ PlanResult runSpecOnEngine(StudyRig& rig, const StudyPlan& plan, const acquisiti
   }
   if (r.flagged) r.status = "recovered";
   // What the strategy itself said it could not promise outranks "stable".
-  for (const std::string& w : r.warnings)
-    r.status = w.find("no model order meets") != std::string::npos ? "below its targets"
-               : r.status == "below its targets"                   ? r.status
-                                                                    : "targets unverified";
+  if (!r.warnings.empty())
+    r.status = std::any_of(r.warnings.begin(), r.warnings.end(),
+                           [](const std::string& w) { return w.find("no model order meets") != std::string::npos; })
+                   ? "below its targets"
+                   : "targets unverified";
   return r;
 }
 

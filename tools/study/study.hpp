@@ -20,6 +20,7 @@
 #include "brrdf/core/colour.hpp"
 #include "brrdf/core/hdr.hpp"
 #include "brrdf/core/metering.hpp"
+#include "brrdf/core/metrics.hpp"
 #include "brrdf/core/pair_selection.hpp"
 #include "brrdf/core/pca.hpp"
 #include "brrdf/core/reconstruction.hpp"
@@ -89,8 +90,9 @@ public:
   [[nodiscard]] const sim::Material& material() const { return material_; }
 
   [[nodiscard]] const AngleView& view(double betaDeg);
-  /// The exact f at every sphere pixel and pair (noise-free image formation, calibrated).
-  [[nodiscard]] Eigen::MatrixXf truth(double betaDeg);
+  /// The exact f at every sphere pixel and pair (noise-free image formation, calibrated),
+  /// rendered once per angle: every plan is scored against it.
+  [[nodiscard]] const Eigen::MatrixXf& truth(double betaDeg);
   /// The noise-free signal rate (DN/s) of a pair at the sphere pixels: the oracle's knowledge.
   [[nodiscard]] Eigen::VectorXf trueRate(double betaDeg, std::size_t pair);
   /// DN/s that f = 1 sr⁻¹ gives on a pixel of geometric factor 1 for this pair (the Spectralon
@@ -127,6 +129,7 @@ private:
   std::unique_ptr<sim::Renderer> renderer_;
   Eigen::VectorXd normalisation_;
   std::map<double, AngleView> views_;
+  std::map<double, Eigen::MatrixXf> truths_;
   std::map<double, std::vector<std::uint16_t>> darks_;
   std::uint64_t frameIndex_ = 0;
 };
@@ -134,14 +137,15 @@ private:
 /// Scores an estimate (pixels × pairs) against the truth at one angle.
 [[nodiscard]] Score scoreAngle(const AngleView& view, const Eigen::MatrixXf& truth,
                                const Eigen::MatrixXf& estimate, const Eigen::MatrixXd& renderWeights);
-/// Scores an estimate against a reference (the truth, or a measured table) on the display: both
-/// rendered under D65 as scoreAngle does, exposed so the reference's brightest channel is 1,
-/// sRGB-encoded (IEC 61966-2-1) and clamped to [0, 1] — the image a viewer sees, as the paper's
-/// Fig. 10 PSNRs are. Unquantized (an 8-bit image would floor the rest's PSNR near 59 dB). The
-/// split into highlight and rest is the linear reference's (> ½ of its peak), as in
-/// scoreAngle. Reference rows with a non-finite entry are left out of the score.
-[[nodiscard]] Score scoreAngleDisplay(const AngleView& view, const Eigen::MatrixXf& reference,
-                                      const Eigen::MatrixXf& estimate, const Eigen::MatrixXd& renderWeights);
+/// The PSNR of an estimate against a reference (the truth, or a measured table) on the display:
+/// both rendered under D65 as scoreAngle does, exposed so the reference's brightest channel is
+/// 1, sRGB-encoded (IEC 61966-2-1) and clamped to [0, 1] — the image a viewer sees, as the
+/// paper's Fig. 10 PSNRs are — and split as scoreAngle splits (core psnrHighlightSplit, its
+/// threshold the encoded ½ of the peak: the linear reference's highlight). Unquantized (an
+/// 8-bit image would floor the rest's PSNR near 59 dB). Reference rows with a non-finite entry
+/// are left out; a non-finite estimate shows black.
+[[nodiscard]] HighlightPsnr displayPsnr(const AngleView& view, const Eigen::MatrixXf& reference,
+                                        const Eigen::MatrixXf& estimate, const Eigen::MatrixXd& renderWeights);
 
 // ---------------------------------------------------------------------------------------------
 // Strategies
@@ -174,6 +178,9 @@ struct StudyPlan {
   std::vector<double> basisAnglesDeg;  ///< fully measured angles (the paper: 0°, 70°, 150°)
   std::vector<double> evalAnglesDeg;   ///< non-basis angles scored against the truth
 };
+/// The paper's plan: 5…150° by 5° (the paper: 0…150°; the stage's lower limit is 5°), basis 5°,
+/// 70°, 150° (the paper's 0°, 70°, 150°), scored at `evalAnglesDeg`.
+[[nodiscard]] StudyPlan paperPlan(std::vector<double> evalAnglesDeg);
 
 class FixedBracketData {
 public:

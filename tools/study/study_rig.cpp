@@ -89,7 +89,8 @@ Eigen::VectorXf StudyRig::trueRate(double betaDeg, std::size_t pair) {
   return out;
 }
 
-Eigen::MatrixXf StudyRig::truth(double betaDeg) {
+const Eigen::MatrixXf& StudyRig::truth(double betaDeg) {
+  if (const auto it = truths_.find(betaDeg); it != truths_.end()) return it->second;
   const AngleView& v = view(betaDeg);
   Eigen::MatrixXf t(static_cast<Eigen::Index>(v.pixels.size()), static_cast<Eigen::Index>(pairs_.size()));
   // The truth is what the pipeline should report at the commanded angle.
@@ -101,7 +102,7 @@ Eigen::MatrixXf StudyRig::truth(double betaDeg) {
         (rate.cast<double>().array() / (v.geometric.array() * calibration(p))).cast<float>();
   }
   conditions_.angleErrorDeg = saved;
-  return t;
+  return truths_.emplace(betaDeg, std::move(t)).first->second;
 }
 
 AngleSamples StudyRig::emptySamples(double betaDeg) {
@@ -221,45 +222,32 @@ Score scoreAngle(const AngleView& view, const Eigen::MatrixXf& truth, const Eige
   return s;
 }
 
-Score scoreAngleDisplay(const AngleView& view, const Eigen::MatrixXf& reference, const Eigen::MatrixXf& estimate,
-                        const Eigen::MatrixXd& renderWeights) {
+HighlightPsnr displayPsnr(const AngleView& view, const Eigen::MatrixXf& reference, const Eigen::MatrixXf& estimate,
+                          const Eigen::MatrixXd& renderWeights) {
   if (reference.rows() != estimate.rows() || reference.cols() != estimate.cols())
     throw std::invalid_argument("score: estimate and reference differ in size");
-  std::vector<Eigen::Index> rows;
-  for (Eigen::Index i = 0; i < reference.rows(); ++i)
-    if (reference.row(i).allFinite()) rows.push_back(i);
-  if (rows.empty()) throw std::invalid_argument("score: the reference has no finite row");
-  Eigen::MatrixXf ref(static_cast<Eigen::Index>(rows.size()), reference.cols()), est(ref.rows(), ref.cols());
-  AngleView kept = view;
-  kept.pixels.clear();
-  kept.geometric.resize(ref.rows());
-  for (std::size_t j = 0; j < rows.size(); ++j) {
-    ref.row(static_cast<Eigen::Index>(j)) = reference.row(rows[j]);
-    // A non-finite estimate is scored as black: the display shows nothing there.
-    est.row(static_cast<Eigen::Index>(j)) = estimate.row(rows[j]).unaryExpr([](float v) { return std::isfinite(v) ? v : 0.0f; });
-    kept.geometric[static_cast<Eigen::Index>(j)] = view.geometric[rows[j]];
+  const Eigen::MatrixXd rgbR = (reference.cast<double>() * renderWeights).array().colwise() * view.geometric.array();
+  const Eigen::MatrixXd rgbE =
+      (estimate.unaryExpr([](float v) { return std::isfinite(v) ? v : 0.0f; }).cast<double>() * renderWeights).array().colwise() *
+      view.geometric.array();
+  std::vector<std::uint8_t> mask(static_cast<std::size_t>(rgbR.size()));
+  double peak = 0.0;
+  for (Eigen::Index i = 0; i < rgbR.rows(); ++i) {
+    const bool finite = reference.row(i).allFinite();
+    for (Eigen::Index c = 0; c < 3; ++c) mask[static_cast<std::size_t>(3 * i + c)] = finite ? 1 : 0;
+    if (finite) peak = std::max(peak, rgbR.row(i).maxCoeff());
   }
-  Score s = scoreAngle(kept, ref, est, renderWeights);  // ΔE and residual as on the linear rendering
-  const Eigen::MatrixXd rgbR = (ref.cast<double>() * renderWeights).array().colwise() * kept.geometric.array();
-  const Eigen::MatrixXd rgbE = (est.cast<double>() * renderWeights).array().colwise() * kept.geometric.array();
-  const double peak = rgbR.maxCoeff();
-  if (!(peak > 0.0)) throw std::invalid_argument("score: the reference renders black");
-  const auto display = [peak](double linear) { return std::clamp(encodeSrgb(std::max(linear, 0.0) / peak), 0.0, 1.0); };
-  double sseHighlight = 0, sseRest = 0;
-  std::size_t nHighlight = 0, nRest = 0;
+  if (!(peak > 0.0)) throw std::invalid_argument("score: the reference has no finite row that renders");
+  const auto display = [peak](double linear) { return static_cast<float>(std::clamp(encodeSrgb(std::max(linear, 0.0) / peak), 0.0, 1.0)); };
+  std::vector<float> refV(mask.size(), 0.0f), estV(mask.size(), 0.0f);
   for (Eigen::Index i = 0; i < rgbR.rows(); ++i)
     for (Eigen::Index c = 0; c < 3; ++c) {
-      const double d = display(rgbE(i, c)) - display(rgbR(i, c));
-      if (rgbR(i, c) > 0.5 * peak) sseHighlight += d * d, ++nHighlight;
-      else sseRest += d * d, ++nRest;
+      const auto k = static_cast<std::size_t>(3 * i + c);
+      if (!mask[k]) continue;
+      refV[k] = display(rgbR(i, c));
+      estV[k] = display(rgbE(i, c));
     }
-  const auto db = [](double sse, std::size_t n) {
-    if (n == 0) return std::numeric_limits<double>::quiet_NaN();
-    return 10.0 * std::log10(1.0 / std::max(sse / static_cast<double>(n), 1e-30));  // 300 dB for an exact match
-  };
-  s.psnrHighlightDb = db(sseHighlight, nHighlight);
-  s.psnrRestDb = db(sseRest, nRest);
-  return s;
+  return psnrHighlightSplit(refV, estV, mask, encodeSrgb(0.5));
 }
 
 Score meanScore(const std::vector<Score>& scores) {
