@@ -35,11 +35,13 @@ inline float floorScaleOf(double geometric, double medianGeometric) {
 }
 constexpr int kClosedLoopRounds = 4;
 
-/// The steered pairs of OURS and PCA_STEERED_METERED carry the whole reconstruction at their
-/// angles (their noise is its noise): a higher SNR, and a floor at the diffuse level (PSNR
-/// weighs absolute error, so pixels well below it need no more).
-constexpr double kSteeredSnr = 300.0;
-constexpr double kSteeredFloorFraction = 1.0;
+/// Every METERED step, basis or steered, meets the plan's bracket (snr, floor_fraction) on a
+/// display-referred curve once the diffuse level d is known: σ_r ≤ d·(max(r, floor)/d)^p / snr
+/// with p = 1 − 1/2.4 (core MeteringTarget::toneExponent) — the same error on every pixel of the
+/// sRGB-encoded image, so a dark pixel is measured as well as the paper's 16 s frames measure it
+/// where the old constant-SNR target with a floor at ½–1 × d left it 4–10× noisier, and every
+/// pixel costs about the same exposure. Chosen on the tuning set (docs/study.md, "The policy").
+constexpr double kMeteringToneExponent = 1.0 - 1.0 / 2.4;
 
 /// The highlight: pixels brighter than kHighlightOverDiffuse × the diffuse level or than
 /// kHighlightOfPeak × the brightest level seen (its 99.9th percentile, so one hot pixel does not
@@ -64,28 +66,31 @@ public:
 
   [[nodiscard]] bool enabled() const { return plan_.bracket.kind == BracketKind::kMetered; }
 
-  std::vector<double> first(const ExecStep& step, double darkRateDnPerS, bool steered) {
+  std::vector<double> first(const ExecStep& step, double darkRateDnPerS) {
     darkRateDnPerS_ = darkRateDnPerS;
     rounds_ = 0;
     if (!enabled()) return step.exposuresUs;
     const std::optional<Nearest> known = nearestKnown(static_cast<std::size_t>(step.pairIndex), step.turntableDeg);
     if (!known || known->rates->rates.empty()) return {probeUs(step)};
     return meterBracket(known->rates->rates, ExposureLadder{step.exposuresUs}, config_.noise,
-                        target(step, steered, *known->floorScale))
+                        target(step, *known->floorScale))
         .exposuresUs;
   }
 
   std::vector<double> more(const ExecStep& step, const std::vector<double>& taken, const HdrImage& hdr,
-                           const AngleGeometry& geometry, bool steered) {
+                           const AngleGeometry& geometry) {
     if (!enabled() || ++rounds_ > kClosedLoopRounds) return {};
     Samples now = sample(hdr, geometry, true);
-    MeteringTarget t = target(step, steered, now.floorScale);
+    MeteringTarget t = target(step, now.floorScale);
     // A diagonal pair measured before any other sets the diffuse level itself: its own median so
     // far (the probe shows it), not a floor of 0 that would ask every dark pixel for the full SNR.
     if (pairs_[static_cast<std::size_t>(step.pairIndex)].isDiagonal() && !now.rates.empty()) {
       const double level = medianOf(now.rates);
-      if (level > diffuseLevelDnPerS_)
-        t.floorRateDnPerS = (steered ? kSteeredFloorFraction : plan_.bracket.floorFraction) * level;
+      if (level > diffuseLevelDnPerS_) {
+        t.floorRateDnPerS = plan_.bracket.floorFraction * level;
+        t.toneExponent = kMeteringToneExponent;
+        t.toneReferenceDnPerS = level;
+      }
     }
     std::vector<double> add =
         closedLoopExposures(now.rates, now.variances, taken, ExposureLadder{step.exposuresUs}, config_.noise, t);
@@ -141,7 +146,7 @@ public:
     const std::vector<float>& floorScale = floorScaleAt_.begin()->second;
     const std::vector<float> dark(floorScale.size(), 0.0f);
     std::vector<double> bracket =
-        meterBracket(dark, ExposureLadder{step.exposuresUs}, config_.noise, target(step, steered, floorScale)).exposuresUs;
+        meterBracket(dark, ExposureLadder{step.exposuresUs}, config_.noise, target(step, floorScale)).exposuresUs;
     if (first) bracket.insert(bracket.begin(), probeUs(step));
     return bracket;
   }
@@ -171,7 +176,7 @@ public:
       // The closed loop's share: what the step took against the bracket metered on the rates
       // it started from (the dark rate left out: a replay does not know the live one).
       if (!known->rates->rates.empty()) {
-        MeteringTarget t = target(step, steered, *known->floorScale);
+        MeteringTarget t = target(step, *known->floorScale);
         t.darkRateDnPerS = 0.0;
         const double open = meterBracket(known->rates->rates, ExposureLadder{step.exposuresUs}, config_.noise, t).costS;
         auto& [takenS, openS] = closedLoop_[closedLoopKind(pairs_[pair].isDiagonal(), steered, known->rates->fromSurvey)];
@@ -238,7 +243,7 @@ private:
       std::vector<double> bracket =
           known.rates.empty() ? step.exposuresUs
                               : meterBracket(known.rates, ExposureLadder{step.exposuresUs}, config_.noise,
-                                             target(step, steered, floorScaleAt_.at(deg)))
+                                             target(step, floorScaleAt_.at(deg)))
                                     .exposuresUs;
       cached = meteredCache_.emplace(key, std::move(bracket)).first;
     }
@@ -285,11 +290,15 @@ private:
 
   static double probeUs(const ExecStep& step) { return probeExposureUs(step.exposuresUs); }
 
-  MeteringTarget target(const ExecStep& step, bool steered, const std::vector<float>& floorScale) const {
+  MeteringTarget target(const ExecStep& step, const std::vector<float>& floorScale) const {
     MeteringTarget t;
     t.floorScale = floorScale;
-    t.snr = steered ? kSteeredSnr : plan_.bracket.snr;
-    t.floorRateDnPerS = (steered ? kSteeredFloorFraction : plan_.bracket.floorFraction) * diffuseLevelDnPerS_;
+    t.snr = plan_.bracket.snr;
+    t.floorRateDnPerS = plan_.bracket.floorFraction * diffuseLevelDnPerS_;
+    if (diffuseLevelDnPerS_ > 0) {
+      t.toneExponent = kMeteringToneExponent;
+      t.toneReferenceDnPerS = diffuseLevelDnPerS_;
+    }
     t.maxExposureUs = step.exposuresUs.back();
     t.readoutS = config_.timing.readoutS;
     t.darkRateDnPerS = darkRateDnPerS_;
@@ -411,11 +420,11 @@ public:
     return steps;
   }
   std::vector<double> firstExposures(const ExecStep& step, double darkRateDnPerS) override {
-    return metering_.first(step, darkRateDnPerS, steered(step));
+    return metering_.first(step, darkRateDnPerS);
   }
   std::vector<double> moreExposures(const ExecStep& step, const std::vector<double>& taken, const HdrImage& hdr,
                                     const AngleGeometry& geometry) override {
-    return metering_.more(step, taken, hdr, geometry, steered(step));
+    return metering_.more(step, taken, hdr, geometry);
   }
   std::vector<double> predictedExposures(const ExecStep& step) const override {
     return metering_.predicted(step, steered(step));

@@ -149,6 +149,20 @@ struct Score {
   double chi2PerDof = 0.0;
 };
 
+/// The noise the steered measurement of a pair will have, in f (sr⁻¹, up to the calibration):
+/// the metering's display-referred target (metered_brackets.hpp) about the diffuse level.
+struct SteeredNoise {
+  double diffuseF = 0.0;  ///< the diffuse level in f at a pixel of median geometric factor
+  double floorFraction = 0.0, snr = 1.0;
+  /// σ of f at a pixel whose geometric factor is 1/`scale` of the median one (the metering's
+  /// reference and floor are rates: constant in r = f·g, so 1/g in f).
+  [[nodiscard]] double sigmaF(double f, double scale) const {
+    const double reference = diffuseF * scale;
+    const double level = std::max(f, floorFraction * reference);
+    return reference > 0 ? reference * std::pow(level / reference, kMeteringToneExponent) / snr : level / snr;
+  }
+};
+
 // What the steered plan would score at a held-out basis angle with this model, estimated from
 // the data alone. The reconstruction of the held-out angle from its k pairs is compared with
 // that angle's own measurement over the pairs it did not use, so that the reference noise and
@@ -159,7 +173,7 @@ struct Score {
 // channel value (D65), split into highlight (> ½ the peak) and rest.
 Score predictSteeredScore(const AngleSamples& ref, const Estimate& est, const PcaModel& model, const Saturation& domain,
                           std::size_t n, const std::vector<std::size_t>& chosen, const Eigen::MatrixXd& weights,
-                          double steeredFloorF, double steeredSnr) {
+                          const SteeredNoise& steeredNoise) {
   const Eigen::MatrixXd b = model.basis(n);
   const auto dim = b.rows();
   const auto k = static_cast<Eigen::Index>(chosen.size());
@@ -193,8 +207,7 @@ Score predictSteeredScore(const AngleSamples& ref, const Estimate& est, const Pc
     for (Eigen::Index j = 0; j < k; ++j) {
       const auto c = static_cast<Eigen::Index>(chosen[static_cast<std::size_t>(j)]);
       const double slope = domain.derivative(f[c]);
-      const double floorF = steeredFloorF * ref.medianGeometric / g;
-      const double vSteered = std::pow(std::max(f[c], floorF) / steeredSnr, 2);
+      const double vSteered = std::pow(steeredNoise.sigmaF(f[c], ref.medianGeometric / g), 2);
       wIn[j] = 1.0 / (slope * slope * var[c] + tau[c]);
       wSt[j] = 1.0 / (slope * slope * vSteered + tau[c]);
     }
@@ -336,7 +349,7 @@ private:
     o.regularized = true;
     return o;
   }
-  double steeredFloorF() const { return kSteeredFloorFraction * diffuseLevelF_; }
+  SteeredNoise steeredNoise() const { return {diffuseLevelF_, plan_.bracket.floorFraction, plan_.bracket.snr}; }
 
   std::vector<ExecStep> stepsFor(double deg, std::vector<std::size_t> chosen) const {
     std::sort(chosen.begin(), chosen.end());  // excitation-major: the illumination filter moves least
@@ -400,8 +413,12 @@ private:
           rates[static_cast<std::size_t>(i)] =
               static_cast<float>(std::max(0.0, double{a.f(i, static_cast<Eigen::Index>(p))} * a.geometric[i]));
         MeteringTarget t;
-        t.snr = kSteeredSnr;
-        t.floorRateDnPerS = steeredFloorF() * a.medianGeometric;
+        t.snr = plan_.bracket.snr;
+        t.floorRateDnPerS = plan_.bracket.floorFraction * diffuseLevelF_ * a.medianGeometric;
+        if (diffuseLevelF_ * a.medianGeometric > 0) {
+          t.toneExponent = kMeteringToneExponent;
+          t.toneReferenceDnPerS = diffuseLevelF_ * a.medianGeometric;
+        }
         t.maxExposureUs = ladder.exposuresUs.back();
         t.readoutS = config_.timing.readoutS;
         t.darkRateDnPerS = 0.0;
@@ -488,7 +505,7 @@ private:
           const PairSelection sel = select(model, n, k);
           const Reconstructor rec(model, saturation_, sel.pairs, options(n));
           const Estimate est = reconstructRows(rec, ref);
-          const Score score = predictSteeredScore(ref, est, model, saturation_, n, sel.pairs, weights_, steeredFloorF(), kSteeredSnr);
+          const Score score = predictSteeredScore(ref, est, model, saturation_, n, sel.pairs, weights_, steeredNoise());
           Worst& w = worst[{k, n}];
           w.rest = std::min(w.rest, std::isnan(score.restDb) ? 1e9 : score.restDb);
           w.highlight = std::min(w.highlight, std::isnan(score.highlightDb) ? 1e9 : score.highlightDb);

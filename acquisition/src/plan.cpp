@@ -201,7 +201,7 @@ BracketSpec paperFixedBracket() {
 }
 
 BracketSpec defaultMeteredBracket() {
-  return BracketSpec{BracketKind::kMetered, ExposureLadder::paper().exposuresUs, 300.0, 0.5};
+  return BracketSpec{BracketKind::kMetered, ExposureLadder::paper().exposuresUs, 350.0, 0.01};
 }
 
 std::optional<int> slotForExcitation(double excitationNm, const RigLimits& rig) {

@@ -298,10 +298,11 @@ v1::BuildPlanRequest buildPlanRequest(const PlanFlags& f) {
   r.set_pairs_per_angle(f.pairsPerAngle);
   if (!f.exposuresUs.empty()) {
     // pca-metered is defined by its metered brackets: the exposures are the ladder it meters
-    // from (at the daemon's default targets, SNR 300 and a floor of 50 % of the diffuse level, acquisition defaultMeteredBracket).
+    // from (at the daemon's default targets, SNR 350 at the diffuse level and a floor of 1 % of it,
+    // acquisition defaultMeteredBracket).
     const bool metered = r.strategy() == v1::Plan::PCA_STEERED_METERED;
     r.mutable_bracket()->set_kind(metered ? v1::Bracket::METERED : v1::Bracket::FIXED);
-    if (metered) r.mutable_bracket()->set_snr(300), r.mutable_bracket()->set_floor_fraction(0.5);
+    if (metered) r.mutable_bracket()->set_snr(350), r.mutable_bracket()->set_floor_fraction(0.01);
     for (double e : f.exposuresUs) r.mutable_bracket()->add_exposures_us(e);
   }
   if (!f.grid.empty()) {

@@ -66,6 +66,11 @@ void validateTarget(const MeteringTarget& target) {
   if (!std::isfinite(target.snr) || !(target.snr > 0.0))
     throw InvalidInput("metering: target.snr must be finite and > 0, got " +
                        std::to_string(target.snr));
+  if (!std::isfinite(target.toneExponent) || !(target.toneExponent > 0.0 && target.toneExponent <= 1.0))
+    throw InvalidInput("metering: target.toneExponent must be in (0, 1], got " + std::to_string(target.toneExponent));
+  if (target.toneExponent < 1.0 && !(std::isfinite(target.toneReferenceDnPerS) && target.toneReferenceDnPerS > 0.0))
+    throw InvalidInput("metering: target.toneReferenceDnPerS must be finite and > 0 DN/s with toneExponent < 1, got " +
+                       std::to_string(target.toneReferenceDnPerS));
   if (!std::isfinite(target.floorRateDnPerS) || !(target.floorRateDnPerS >= 0.0))
     throw InvalidInput("metering: target.floorRateDnPerS must be finite and ≥ 0 DN/s, got " +
                        std::to_string(target.floorRateDnPerS));
@@ -83,6 +88,14 @@ double cleanRate(double r) { return std::isfinite(r) && r > 0.0 ? r : 0.0; }
 double floorOf(const MeteringTarget& target, std::size_t i) {
   return target.floorScale.empty() ? target.floorRateDnPerS
                                    : target.floorRateDnPerS * cleanRate(double{target.floorScale[i]});
+}
+
+/// σ_r required of pixel i at rate r (its floor applied, then the tone curve; MeteringTarget).
+double sigmaRequired(const MeteringTarget& target, double r, std::size_t i) {
+  const double level = std::max(r, floorOf(target, i));
+  if (target.toneExponent >= 1.0) return level / target.snr;
+  const double ref = target.toneReferenceDnPerS;
+  return ref * std::pow(level / ref, target.toneExponent) / target.snr;
 }
 
 void checkFloorScale(const MeteringTarget& target, std::size_t rates) {
@@ -125,6 +138,14 @@ std::vector<std::size_t> stab(std::span<const double> costs, std::span<const std
 }
 
 }  // namespace
+
+double requiredSigma(const MeteringTarget& target, double rateDnPerS, std::size_t pixel) {
+  validateTarget(target);
+  if (!target.floorScale.empty() && pixel >= target.floorScale.size())
+    throw InvalidInput("metering: pixel " + std::to_string(pixel) + " beyond target.floorScale's " +
+                       std::to_string(target.floorScale.size()) + " entries");
+  return sigmaRequired(target, cleanRate(rateDnPerS), pixel);
+}
 
 ExposureLadder ExposureLadder::paper() { return geometric(1000.0, 16.384e6, 2.0); }
 
@@ -222,7 +243,6 @@ Bracket meterBracket(std::span<const float> predictedRatesDnPerS, const Exposure
   const double readVar = noise.readNoiseDn * noise.readNoiseDn * (1.0 + 1.0 / n);
   const double headroomDn =
       target.headroom * (static_cast<double>(noise.saturationDn) - noise.blackLevelDn);
-  const double snr2 = target.snr * target.snr;
   // Single-frame variance of the rate, as predictedMergedVariance computes it for one frame.
   const auto singleVariance = [&](double r, double t) {
     const double variance = gain * (r + dark) * t + gain * dark * t / n + readVar;
@@ -234,9 +254,9 @@ Bracket meterBracket(std::span<const float> predictedRatesDnPerS, const Exposure
   std::size_t unmet = 0;
   for (std::size_t pixel = 0; pixel < predictedRatesDnPerS.size(); ++pixel) {
     const double r = cleanRate(static_cast<double>(predictedRatesDnPerS[pixel]));
-    const double sigma = std::max(r, floorOf(target, pixel));
+    const double sigma = sigmaRequired(target, r, pixel);
     if (!(sigma > 0.0)) continue;  // zero rate, zero floor: nothing required
-    const double required = sigma * sigma / snr2;
+    const double required = sigma * sigma;
 
     // b: the longest exposure that does not saturate with headroom.
     std::size_t b = 0;
@@ -329,7 +349,7 @@ std::vector<double> closedLoopExposures(std::span<const float> ratesDnPerS, std:
       continue;
     }
     const double r = std::max(0.0, double{ratesDnPerS[i]});
-    const double need = std::max(r, floorOf(target, i)) / target.snr;
+    const double need = sigmaRequired(target, r, i);
     if (std::sqrt(var) > need * 1.05) {
       shortRates.push_back(static_cast<float>(r));
       shortVarianceRatio.push_back(var / (need * need));

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstdint>
 #include <limits>
+#include <numeric>
 #include <random>
 #include <utility>
 #include <vector>
@@ -430,4 +431,61 @@ TEST_CASE("the highlight pass: repeats bring the pixels above the threshold to t
   CHECK(highlightExposures(rates, clipped, taken.exposuresUs, threshold, highlight, noise, 4).empty());
   const std::vector<float> short1(3, 1.0f);
   CHECK_THROWS_AS(highlightExposures(rates, short1, taken.exposuresUs, threshold, highlight, noise, 4), InvalidInput);
+}
+
+TEST_CASE("a display-referred target: every pixel's sRGB error the same, about one exposure for all", "[metering]") {
+  const Camera camera;
+  const SensorNoiseModel noise = camera.model();
+  const ExposureLadder ladder = ExposureLadder::paper();
+  const double ref = 20000.0;  // DN/s: the level whose σ is ref / snr
+  MeteringTarget tone = camera.target(300.0, 0.01 * ref);
+  tone.toneExponent = 1.0 - 1.0 / 2.4;
+  tone.toneReferenceDnPerS = ref;
+
+  // The slope of the sRGB encoding above its linear toe, 1.055·(x^(1/2.4))′, at x = r / peak:
+  // σ_r times it is the display error, which must not depend on r.
+  const double peak = 10.0 * ref;
+  const auto slope = [&](double r) { return 1.055 / 2.4 * std::pow(r / peak, 1.0 / 2.4 - 1.0) / peak; };
+  const double atRef = slope(ref) * requiredSigma(tone, ref);
+  CHECK(requiredSigma(tone, ref) == Approx(ref / 300.0));
+  for (const double r : {0.02 * ref, 0.1 * ref, 3.0 * ref, 10.0 * ref}) {
+    CAPTURE(r);
+    CHECK(slope(r) * requiredSigma(tone, r) == Approx(atRef).epsilon(1e-9));
+  }
+  // Below the floor, the floor's σ; with p = 1 the constant SNR of before.
+  CHECK(requiredSigma(tone, 0.001 * ref) == Approx(requiredSigma(tone, 0.01 * ref)));
+  MeteringTarget plain = tone;
+  plain.toneExponent = 1.0;
+  CHECK(requiredSigma(plain, 0.1 * ref) == Approx(0.1 * ref / 300.0));
+
+  // Photons ∝ r^(2−2p): the exposure barely moves with the rate (t ∝ r^(1−2p) = r^−0.17), where
+  // a constant SNR needs 10× the time a decade down.
+  std::vector<double> toneUs, plainUs;
+  for (const double r : {0.05 * ref, 0.5 * ref}) {
+    const std::vector<float> rates{static_cast<float>(r)};
+    const Bracket a = meterBracket(rates, ladder, noise, tone);
+    const Bracket b = meterBracket(rates, ladder, noise, plain);
+    CHECK(a.pixelsUnmet == 0);
+    CHECK(predictedMergedVariance(r, a.exposuresUs, noise, tone.darkRateDnPerS) <=
+          std::pow(requiredSigma(tone, r), 2) * (1.0 + 1e-9));
+    toneUs.push_back(std::accumulate(a.exposuresUs.begin(), a.exposuresUs.end(), 0.0));
+    plainUs.push_back(std::accumulate(b.exposuresUs.begin(), b.exposuresUs.end(), 0.0));
+  }
+  CHECK(toneUs[0] <= 2.0 * toneUs[1]);
+  CHECK(plainUs[0] >= 4.0 * plainUs[1]);
+  // The closed loop asks the same: a merge that meets the tone target is done, a noisier one is not.
+  const std::vector<float> rates{static_cast<float>(0.05 * ref)};
+  const double need = requiredSigma(tone, 0.05 * ref);
+  const std::vector<float> met{static_cast<float>(0.9 * need * need)}, short_{static_cast<float>(4.0 * need * need)};
+  CHECK(closedLoopExposures(rates, met, {1e6}, ladder, noise, tone).empty());
+  CHECK_FALSE(closedLoopExposures(rates, short_, {1e6}, ladder, noise, tone).empty());
+
+  MeteringTarget bad = tone;
+  bad.toneExponent = 0.0;
+  CHECK_THROWS_WITH(meterBracket(rates, ladder, noise, bad), Contains("target.toneExponent"));
+  bad.toneExponent = 1.5;
+  CHECK_THROWS_AS(requiredSigma(bad, 1.0), InvalidInput);
+  bad = tone;
+  bad.toneReferenceDnPerS = 0.0;
+  CHECK_THROWS_WITH(meterBracket(rates, ladder, noise, bad), Contains("target.toneReferenceDnPerS"));
 }

@@ -98,7 +98,7 @@ TEST_CASE("a displaced sphere's rig keeps the light where it is about the axis",
 TEST_CASE("the outline puts a clean sphere where the config has it, on every material", "[sim][sphere]") {
   std::mt19937_64 rng(2026);
   int estimates = 0;
-  for (const auto& [w, h] : {std::pair{170, 128}, std::pair{255, 192}}) {
+  for (const auto& [w, h] : {std::pair{64, 48}, std::pair{170, 128}, std::pair{255, 192}}) {
     const SimRigConfig config = SimRigConfig::defaults().withResolution(w, h);
     for (const std::string name : {"spectralon", "fluorescent-orange", "glossy-paint", "speckled", "white-cloth"}) {
       const Renderer renderer(config, loadMaterialFile(kMaterials / (name + ".toml")), 7);

@@ -30,10 +30,10 @@ struct EvaluationSettings {
   int widthPx = 64;
   int heightPx = 48;
   std::vector<double> evalAnglesDeg = {35, 110};
-  /// The policy under evaluation, fixed before the run: brrdfd's own defaults for OURS (the
-  /// metered bracket's SNR 300 / floor 0.5 of acquisition::defaultMeteredBracket, the held-out
-  /// targets 70 / 65 dB OURS takes when a plan names none), not the study's older ones.
-  OursOptions ours = {.metering = {.snr = 300.0, .floorFraction = 0.5}, .targetRestDb = 70.0, .targetHighlightDb = 65.0};
+  /// The policy under evaluation, fixed on the tuning set before the run: brrdfd's own defaults
+  /// for OURS (acquisition::defaultMeteredBracket's SNR 350 / floor 0.01 on the display-referred
+  /// curve, the held-out targets 70 / 65 dB OURS takes when a plan names none).
+  OursOptions ours = {.metering = {.snr = 350.0, .floorFraction = 0.01}, .targetRestDb = 70.0, .targetHighlightDb = 65.0};
   bool plots = true;
   bool check = false;                  ///< assert the run's structural claims (the CI run)
 };

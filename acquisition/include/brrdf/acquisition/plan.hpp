@@ -126,7 +126,8 @@ inline constexpr unsigned kDefaultTableResolution = 32;
 
 /// The paper's fixed bracket (ExposureLadder::paper(), 15 exposures 1 ms … 16.384 s).
 [[nodiscard]] BracketSpec paperFixedBracket();
-/// OURS' default: METERED over the paper's ladder, snr 50, floor 0.05.
+/// The default METERED bracket (OURS, PCA_STEERED_METERED): the paper's ladder, snr 350 at the
+/// diffuse level on the display-referred curve, floor 1 % of it (docs/acquisition.md, "Metering").
 [[nodiscard]] BracketSpec defaultMeteredBracket();
 
 /// Checks every field; the first error wins, in the proto's field order (strategy,

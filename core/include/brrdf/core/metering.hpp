@@ -34,6 +34,14 @@ struct MeteringTarget {
   /// rate by a per-pixel factor g (the geometric factor) needs σ_r ≤ g·floor_f/snr for a floor
   /// floor_f on r/g, i.e. a floor scaled by g/g_ref — stricter where g is small (the rim).
   std::span<const float> floorScale;
+  /// How the required noise grows with the rate above the floor: σ_r ≤ ref·(r/ref)^p / snr with
+  /// p = toneExponent and ref = toneReferenceDnPerS. p = 1 (the default) is a constant SNR; p < 1
+  /// asks a pixel below ref for less than its own SNR but more than the floor alone would —
+  /// display-referred accuracy: an sRGB-encoded value v ∝ r^(1/2.4) moves by
+  /// dv ∝ r^(−0.583)·dr, so σ_r ∝ r^0.583 (p = 1 − 1/2.4) makes every pixel's display error
+  /// the same, and costs every pixel about the same exposure time (photons ∝ r^(2−2p)).
+  double toneExponent = 1.0;
+  double toneReferenceDnPerS = 0.0;  ///< > 0 when toneExponent < 1
   /// No exposure longer than this is used.
   double maxExposureUs = 16.384e6;
   /// Predicted rates may be wrong: a frame counts as unsaturated for metering only if the
@@ -44,6 +52,11 @@ struct MeteringTarget {
   /// Per-frame overhead (readout) the cost includes: cost = Σ (t + readoutS).
   double readoutS = 0.35;
 };
+
+/// σ_r (DN/s) a pixel of rate r must reach: its floor (floorRateDnPerS × floorScale[pixel])
+/// applied, then the tone curve — max(r, floor)/snr, or ref·(max(r, floor)/ref)^p/snr. Throws
+/// InvalidInput for an invalid target or a pixel beyond floorScale.
+[[nodiscard]] double requiredSigma(const MeteringTarget& target, double rateDnPerS, std::size_t pixel = 0);
 
 /// A chosen exposure set.
 struct Bracket {
