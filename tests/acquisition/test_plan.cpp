@@ -355,12 +355,12 @@ TEST_CASE("buildPlan: angles and defaults", "[acquisition][plan]") {
     const PlanSpec p = std::get<PlanSpec>(buildPlan(r, rig));
     CHECK(p.basisDeg == std::vector<double>{100.0, 110.0});
   }
-  SECTION("OURS: METERED snr 50, floor 0.05 on the paper ladder; k stays 0") {
+  SECTION("OURS: METERED snr 350, floor 0.01 on the paper ladder; k stays 0") {
     r.strategy = Strategy::kOurs;
     const PlanSpec p = std::get<PlanSpec>(buildPlan(r, rig));
     CHECK(p.bracket.kind == BracketKind::kMetered);
-    CHECK(p.bracket.snr == 300.0);
-    CHECK(p.bracket.floorFraction == 0.5);
+    CHECK(p.bracket.snr == 350.0);
+    CHECK(p.bracket.floorFraction == 0.01);
     CHECK(p.bracket.exposuresUs == paperFixedBracket().exposuresUs);
     CHECK(p.pairsPerAngle == 0);
     CHECK_FALSE(p.basisDeg.empty());

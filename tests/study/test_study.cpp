@@ -391,3 +391,33 @@ TEST_CASE("The display score: the reference's peak at 1, sRGB-encoded, the highl
   CHECK(displayPsnr(view, reference, black, weights).restDb == Approx(-10.0 * std::log10(dBlack * dBlack / 3.0)).epsilon(1e-6));
   CHECK_THROWS_AS(displayPsnr(view, reference, estimate.topRows(4), weights), std::invalid_argument);
 }
+
+TEST_CASE("The binned score: each bin's mean over its pixels, every (bin, pair) one value, split at ½ the peak bin",
+          "[study][score]") {
+  // Six pixels in three bins (pixel 5 not a sample), two pairs.
+  const std::vector<std::int32_t> bins{4, 4, 9, 9, 2, -1};
+  Eigen::MatrixXf reference(6, 2), estimate(6, 2);
+  reference.col(0) << 1.0f, 1.0f, 0.2f, 0.2f, 0.1f, 50.0f;
+  reference.col(1) << 0.3f, 0.3f, 0.05f, 0.05f, 0.02f, 50.0f;
+  // Within bin 4 the pixel errors cancel (±0.1): its mean is exact, where a pixel score is not.
+  estimate.col(0) << 1.1f, 0.9f, 0.25f, 0.25f, 0.1f, 0.0f;
+  estimate.col(1) << 0.3f, 0.3f, 0.05f, std::numeric_limits<float>::quiet_NaN(), 0.02f, 0.0f;
+  const HighlightPsnr s = binnedPsnr(bins, reference, estimate);
+  // Peak 1.0 (bin 4, pair 0): the one highlight value, exact. Rest: five values, one off by
+  // 0.05 (bin 9, pair 0); the NaN pixel leaves bin 9 of pair 1 its other pixel (exact).
+  CHECK(s.highlightPixels == 1);
+  CHECK(s.restPixels == 5);
+  CHECK(s.highlightDb >= 299.0);
+  CHECK(s.restDb == Approx(-10.0 * std::log10(0.05 * 0.05 / 5.0)).epsilon(1e-5));
+  CHECK_THROWS_AS(binnedPsnr(std::vector<std::int32_t>(5, 0), reference, estimate), std::invalid_argument);
+  CHECK_THROWS_AS(binnedPsnr(std::vector<std::int32_t>(6, -1), reference, estimate), std::invalid_argument);
+
+  // The bins of a real view: every sphere pixel in range, most of them samples.
+  StudyRig rig(sim::loadMaterial("pink"), small());
+  const AngleView& view = rig.view(35.0);
+  const std::vector<std::int32_t> viewBins = binsOfView(rig.config().geometry, view, 32);
+  REQUIRE(viewBins.size() == view.pixels.size());
+  const auto valid = std::count_if(viewBins.begin(), viewBins.end(), [](std::int32_t b) { return b >= 0 && b < 32 * 32 * 32; });
+  CHECK(std::all_of(viewBins.begin(), viewBins.end(), [](std::int32_t b) { return b >= -1 && b < 32 * 32 * 32; }));
+  CHECK(static_cast<double>(valid) >= 0.9 * static_cast<double>(viewBins.size()));
+}

@@ -69,6 +69,8 @@ METRICS = [  # column, short name
     ("rig_hours", "rig h"),
     ("measured_srgb_rest_db", "rest dB (display, vs measured)"),
     ("measured_srgb_highlight_db", "highlight dB (display, vs measured)"),
+    ("measured_bin_rest_db", "rest dB (table bins, vs measured)"),
+    ("measured_bin_highlight_db", "highlight dB (table bins, vs measured)"),
     ("truth_rest_db", "rest dB (linear, vs truth)"),
     ("truth_highlight_db", "highlight dB (linear, vs truth)"),
     ("delta_e", "ΔE00 vs truth"),
@@ -116,9 +118,12 @@ def read(report_dir):
         rows = list(csv.DictReader(f))
     if not rows:
         raise ValueError(f"{path}: no rows")
+    # A run made before a score existed lacks its column: its figures read "–".
+    absent = {col for col, _ in METRICS if col not in rows[0]}
     for r in rows:
+        r["absent"] = absent
         for col, _ in METRICS:
-            r[col] = fnum(r[col])
+            r[col] = fnum(r.get(col, "nan"))
         for col in ("target_rest_db", "target_highlight_db", "truth_srgb_rest_db", "truth_srgb_highlight_db"):
             r[col] = fnum(r[col])
         r["seed"] = int(r["seed"])
@@ -162,7 +167,8 @@ def check(rows):
                 continue
             needed = ["rig_hours", "truth_rest_db", "truth_highlight_db", "delta_e"]
             if s != "full":
-                needed += ["measured_srgb_rest_db", "measured_srgb_highlight_db"]
+                needed += [c for c in ("measured_srgb_rest_db", "measured_srgb_highlight_db", "measured_bin_rest_db",
+                                       "measured_bin_highlight_db") if c not in r["absent"]]
             bad = [c for c in needed if not math.isfinite(r[c])]
             if bad or r["rig_hours"] <= 0:
                 raise CheckFailed(f"{material} seed {seed} {s}: not finite or not positive: {bad or ['rig_hours']}")

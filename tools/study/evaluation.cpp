@@ -32,7 +32,7 @@ namespace {
 constexpr const char* kHeader =
     "task,set,material,kind,seed,strategy,label,pairs,rank,rig_hours,"
     "truth_rest_db,truth_highlight_db,truth_srgb_rest_db,truth_srgb_highlight_db,"
-    "measured_srgb_rest_db,measured_srgb_highlight_db,delta_e,residual,status,flagged,target_rest_db,target_highlight_db,wall_s";
+    "measured_srgb_rest_db,measured_srgb_highlight_db,measured_bin_rest_db,measured_bin_highlight_db,delta_e,residual,status,flagged,target_rest_db,target_highlight_db,wall_s";
 
 struct Task {
   std::string set;  ///< "tuning" or "evaluation"
@@ -42,10 +42,14 @@ struct Task {
   std::uint64_t seed = 0;
 };
 
+/// The table resolution the binned score bins at: brrdfd's default (acquisition::kDefaultTableResolution).
+constexpr int kBinnedScoreResolution = static_cast<int>(acquisition::kDefaultTableResolution);
+
 /// Per-angle scores averaged over the plan's evaluation angles (PSNR in dB).
 struct Scores {
   Score truthLinear;
   HighlightPsnr truthDisplay, measuredDisplay;
+  HighlightPsnr measuredBins;  ///< the binned table's, per bin (binnedPsnr at the default table resolution)
 };
 
 Scores scoreAll(StudyRig& rig, const PlanResult& r, const std::map<double, Eigen::MatrixXf>& measuredReference) {
@@ -59,9 +63,12 @@ Scores scoreAll(StudyRig& rig, const PlanResult& r, const std::map<double, Eigen
     const HighlightPsnr m = displayPsnr(rig.view(beta), measuredReference.at(beta), estimate, w);
     s.truthDisplay.restDb += t.restDb, s.truthDisplay.highlightDb += t.highlightDb;
     s.measuredDisplay.restDb += m.restDb, s.measuredDisplay.highlightDb += m.highlightDb;
+    const HighlightPsnr b = binnedPsnr(binsOfView(rig.config().geometry, rig.view(beta), kBinnedScoreResolution),
+                                       measuredReference.at(beta), estimate);
+    s.measuredBins.restDb += b.restDb, s.measuredBins.highlightDb += b.highlightDb;
   }
   const auto n = static_cast<double>(linear.size());
-  for (HighlightPsnr* p : {&s.truthDisplay, &s.measuredDisplay}) p->restDb /= n, p->highlightDb /= n;
+  for (HighlightPsnr* p : {&s.truthDisplay, &s.measuredDisplay, &s.measuredBins}) p->restDb /= n, p->highlightDb /= n;
   s.truthLinear = meanScore(linear);
   return s;
 }
@@ -92,7 +99,8 @@ void runTask(std::size_t index, const Task& task, const EvaluationSettings& sett
     rows.row(index, task.set, task.name, task.kind, task.seed, r.strategy, r.label, r.pairsPerAngle, r.rank,
              r.rigTime.totalS() / 3600.0, s.truthLinear.psnrRestDb, s.truthLinear.psnrHighlightDb, s.truthDisplay.restDb,
              s.truthDisplay.highlightDb, isReference ? nan : s.measuredDisplay.restDb,
-             isReference ? nan : s.measuredDisplay.highlightDb, s.truthLinear.deltaE, s.truthLinear.residual, r.status,
+             isReference ? nan : s.measuredDisplay.highlightDb, isReference ? nan : s.measuredBins.restDb,
+             isReference ? nan : s.measuredBins.highlightDb, s.truthLinear.deltaE, s.truthLinear.residual, r.status,
              r.flagged ? 1 : 0, targetRest, targetHighlight, wall);
     std::printf("%-10s %-22s seed %-4llu %-26s %-14s %6.2f h  truth rest %5.1f / hl %5.1f dB  display vs measured %5.1f / %5.1f dB  %s\n",
                 task.set.c_str(), task.name.c_str(), static_cast<unsigned long long>(task.seed), r.strategy.c_str(),
@@ -102,7 +110,7 @@ void runTask(std::size_t index, const Task& task, const EvaluationSettings& sett
   };
   // A strategy that fails is a row with its reason as the status, never a lost task.
   auto failed = [&](const std::string& strategy, const std::exception& e) {
-    rows.row(index, task.set, task.name, task.kind, task.seed, strategy, "-", 0, 0, nan, nan, nan, nan, nan, nan, nan, nan, nan,
+    rows.row(index, task.set, task.name, task.kind, task.seed, strategy, "-", 0, 0, nan, nan, nan, nan, nan, nan, nan, nan, nan, nan, nan,
              std::string("failed: ") + e.what(), 0, nan, nan,
              std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count());
     std::printf("%-10s %-22s seed %-4llu %-26s FAILED: %s\n", task.set.c_str(), task.name.c_str(),

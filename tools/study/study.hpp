@@ -147,6 +147,19 @@ private:
 [[nodiscard]] HighlightPsnr displayPsnr(const AngleView& view, const Eigen::MatrixXf& reference,
                                         const Eigen::MatrixXf& estimate, const Eigen::MatrixXd& renderWeights);
 
+/// The PSNR of an estimate against a reference on the binned table, per bin: both binned as the
+/// pipeline bins the angle's pixels (core computeBinIndexImage, `resolution`³ Rusinkiewicz
+/// bins; each bin's value the mean f of its pixels where both are finite), every (bin, pair)
+/// one value in sr⁻¹ — what a user of the HDF5 table reads — the highlight the bins above ½ the
+/// reference's brightest (core psnrHighlightSplit). `bins`: the angle's bin index per sphere
+/// pixel of `view` (binsOfView). Throws std::invalid_argument when sizes differ or no bin holds
+/// both.
+[[nodiscard]] HighlightPsnr binnedPsnr(const std::vector<std::int32_t>& bins, const Eigen::MatrixXf& reference,
+                                       const Eigen::MatrixXf& estimate);
+/// The bin index (flat AngularBinning(resolution)) of every sphere pixel of `view` on `rig`'s
+/// geometry at the view's angle (−1: not a valid sample).
+[[nodiscard]] std::vector<std::int32_t> binsOfView(const RigGeometry& rig, const AngleView& view, int resolution);
+
 // ---------------------------------------------------------------------------------------------
 // Strategies
 

@@ -9,6 +9,7 @@
 #include "brrdf/core/colour.hpp"
 #include "brrdf/core/geometry.hpp"
 #include "brrdf/core/metrics.hpp"
+#include "brrdf/core/rusinkiewicz.hpp"
 #include "brrdf/sim/sensor.hpp"
 #include "study.hpp"
 
@@ -248,6 +249,45 @@ HighlightPsnr displayPsnr(const AngleView& view, const Eigen::MatrixXf& referenc
       estV[k] = display(rgbE(i, c));
     }
   return psnrHighlightSplit(refV, estV, mask, encodeSrgb(0.5));
+}
+
+std::vector<std::int32_t> binsOfView(const RigGeometry& rig, const AngleView& view, int resolution) {
+  RigGeometry at = rig;
+  at.betaDeg = view.betaDeg;
+  const BinIndexImage image = computeBinIndexImage(at, AngularBinning(resolution));
+  std::vector<std::int32_t> bins;
+  bins.reserve(view.pixels.size());
+  for (const std::uint32_t pixel : view.pixels) bins.push_back(image.bin.at(pixel));
+  return bins;
+}
+
+HighlightPsnr binnedPsnr(const std::vector<std::int32_t>& bins, const Eigen::MatrixXf& reference,
+                         const Eigen::MatrixXf& estimate) {
+  if (reference.rows() != estimate.rows() || reference.cols() != estimate.cols() ||
+      static_cast<Eigen::Index>(bins.size()) != reference.rows())
+    throw std::invalid_argument("binned score: estimate, reference and bins differ in size");
+  struct Sums {
+    double reference = 0.0, estimate = 0.0;
+    std::uint32_t count = 0;
+  };
+  std::vector<float> refV, estV;
+  for (Eigen::Index p = 0; p < reference.cols(); ++p) {
+    std::map<std::int32_t, Sums> perBin;
+    for (Eigen::Index i = 0; i < reference.rows(); ++i) {
+      const float r = reference(i, p), e = estimate(i, p);
+      const std::int32_t b = bins[static_cast<std::size_t>(i)];
+      if (b < 0 || !std::isfinite(r) || !std::isfinite(e)) continue;
+      Sums& s = perBin[b];
+      s.reference += r, s.estimate += e, ++s.count;
+    }
+    for (const auto& [bin, s] : perBin) {
+      refV.push_back(static_cast<float>(s.reference / s.count));
+      estV.push_back(static_cast<float>(s.estimate / s.count));
+    }
+  }
+  if (refV.empty()) throw std::invalid_argument("binned score: no bin holds both the reference and the estimate");
+  const std::vector<std::uint8_t> mask(refV.size(), 1);
+  return psnrHighlightSplit(refV, estV, mask, 0.5);
 }
 
 Score meanScore(const std::vector<Score>& scores) {
