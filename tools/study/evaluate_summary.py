@@ -169,7 +169,9 @@ def check(rows):
             if s != "full":
                 needed += [c for c in ("measured_srgb_rest_db", "measured_srgb_highlight_db", "measured_bin_rest_db",
                                        "measured_bin_highlight_db") if c not in r["absent"]]
-            bad = [c for c in needed if not math.isfinite(r[c])]
+            # A PSNR of +inf is an exact match (a fixed-bracket analysis passes the pairs it
+            # measured through, and shares FULL's data: its binned highlight can equal it).
+            bad = [c for c in needed if not (math.isfinite(r[c]) or (c.endswith("_db") and r[c] == math.inf))]
             if bad or r["rig_hours"] <= 0:
                 raise CheckFailed(f"{material} seed {seed} {s}: not finite or not positive: {bad or ['rig_hours']}")
             if s in FIXED_BRACKET and not r["rig_hours"] < by["full"]["rig_hours"]:
