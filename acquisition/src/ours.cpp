@@ -566,6 +566,11 @@ private:
       warning << "OURS: no model order meets the targets on the held-out evidence (the best compromise, n = " << rank_ << ", k = " << k0_
         << ", shows rest " << w.rest << " / highlight " << w.highlight << " dB against " << restTarget << " / " << highlightTarget
         << " dB): the table is expected to fall short of them";
+      // Lowered too: the plan's own targets are beyond what the evidence could show at all.
+      if (restTarget < targetRestDb_ || highlightTarget < targetHighlightDb_)
+        warning << "; those are lowered, 1 dB below the best the held-out measurement can show (rest " << bestRest << " / highlight "
+                << bestHighlight << " dB), from the plan's, below the targets " << targetRestDb_ << " / " << targetHighlightDb_
+                << " dB: they cannot be verified (measure the basis angles to a higher SNR to verify more)";
       out.warnings.push_back(warning.str());
     } else if (restTarget < targetRestDb_ || highlightTarget < targetHighlightDb_) {
       std::ostringstream warning;
