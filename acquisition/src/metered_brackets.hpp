@@ -250,7 +250,7 @@ private:
     return cached->second;
   }
 
-  /// The closed loop's record of a kind of step: diagonal pair or not, steered target or not,
+  /// The closed loop's record of a kind of step: diagonal pair or not, steered step or not,
   /// metered on a survey probe or on a measured step's rates (a probe's noise leaves more to it).
   static std::uint8_t closedLoopKind(bool diagonal, bool steered, bool fromSurvey) {
     return static_cast<std::uint8_t>((diagonal ? 1 : 0) | (steered ? 2 : 0) | (fromSurvey ? 4 : 0));
@@ -405,8 +405,8 @@ private:
 };
 
 /// What every strategy of this library shares: the plan's steps as expanded (the dark series is
-/// the engine's), and brackets taken through Metering — steered() says which steps take the
-/// steered target.
+/// the engine's), and brackets taken through Metering — steered() says which steps are steered
+/// (one target for all; their costs are predicted and kept apart).
 class PlannedMeteredStrategy : public AcquisitionStrategy {
 public:
   PlannedMeteredStrategy(const PlanSpec& plan, const PairSet& pairs, const EngineConfig& config)
@@ -448,7 +448,7 @@ protected:
   /// The steered angles a PCA-family plan will measure once its model is built, as the ETA
   /// charges them before it is: `k` pairs at every angle that is not a basis angle — the k
   /// diagonal pairs spread over the grid (bright, cheap: what a cost-aware choice mostly takes;
-  /// every pair costs the same with a fixed bracket), metered to the steered target.
+  /// every pair costs the same with a fixed bracket), metered to the plan's target.
   std::vector<ExecStep> steeredAnglesGuess(std::size_t k) const {
     const std::vector<std::size_t> diagonal = pairs_.diagonalIndices();
     std::vector<std::int32_t> chosen;

@@ -394,7 +394,7 @@ private:
         diffuseLevelF_ = std::max(diffuseLevelF_, median(col));
       }
     }
-    // What each pair will cost at a steered angle: its bracket metered for the steered target on
+    // What each pair will cost at a steered angle: its bracket metered for the plan's target on
     // its basis measurements (mean over the basis angles), plus a filter settle at least.
     std::ostringstream basisCost;
     basisCost << "basis angles measured: " << basisCostS_ / 3600.0 << " h of exposure and readout; mean bracket per pair "

@@ -92,8 +92,8 @@ public:
   bool predictionsLearn() const override { return true; }
 
 private:
-  /// Measured to the steered target: a chosen pair at a non-basis angle (OURS and
-  /// PCA_STEERED_METERED), not an angle being measured fully.
+  /// A steered step: a chosen pair at a non-basis angle (OURS and PCA_STEERED_METERED), not an
+  /// angle being measured fully (metered to the same target; its costs are kept apart).
   bool steered(const ExecStep& step) const override {
     return steeredMetering_ && !step.basis && !fullyMeasured_.count(step.turntableDeg);
   }
