@@ -43,6 +43,20 @@ constexpr int kClosedLoopRounds = 4;
 /// pixel costs about the same exposure. Chosen on the tuning set (docs/study.md, "The policy").
 constexpr double kMeteringToneExponent = 1.0 - 1.0 / 2.4;
 
+/// The plan's bracket as a target about the diffuse level `level` (a rate, or f·g): its snr, a
+/// floor of floorFraction × level and, once the level is known (> 0), the display curve about
+/// it. The rest of the target (floor scales, exposure cap, readout, dark rate) is the caller's.
+inline MeteringTarget targetAbout(double level, const BracketSpec& bracket) {
+  MeteringTarget t;
+  t.snr = bracket.snr;
+  t.floorRateDnPerS = bracket.floorFraction * level;
+  if (level > 0) {
+    t.toneExponent = kMeteringToneExponent;
+    t.toneReferenceDnPerS = level;
+  }
+  return t;
+}
+
 /// The highlight: pixels brighter than kHighlightOverDiffuse × the diffuse level or than
 /// kHighlightOfPeak × the brightest level seen (its 99.9th percentile, so one hot pixel does not
 /// set it) — the values the PSNR's highlight counts. They take kHighlightSnrFactor × the step's
@@ -87,9 +101,10 @@ public:
     if (pairs_[static_cast<std::size_t>(step.pairIndex)].isDiagonal() && !now.rates.empty()) {
       const double level = medianOf(now.rates);
       if (level > diffuseLevelDnPerS_) {
-        t.floorRateDnPerS = plan_.bracket.floorFraction * level;
-        t.toneExponent = kMeteringToneExponent;
-        t.toneReferenceDnPerS = level;
+        const MeteringTarget about = targetAbout(level, plan_.bracket);
+        t.floorRateDnPerS = about.floorRateDnPerS;
+        t.toneExponent = about.toneExponent;
+        t.toneReferenceDnPerS = about.toneReferenceDnPerS;
       }
     }
     std::vector<double> add =
@@ -291,14 +306,8 @@ private:
   static double probeUs(const ExecStep& step) { return probeExposureUs(step.exposuresUs); }
 
   MeteringTarget target(const ExecStep& step, const std::vector<float>& floorScale) const {
-    MeteringTarget t;
+    MeteringTarget t = targetAbout(diffuseLevelDnPerS_, plan_.bracket);
     t.floorScale = floorScale;
-    t.snr = plan_.bracket.snr;
-    t.floorRateDnPerS = plan_.bracket.floorFraction * diffuseLevelDnPerS_;
-    if (diffuseLevelDnPerS_ > 0) {
-      t.toneExponent = kMeteringToneExponent;
-      t.toneReferenceDnPerS = diffuseLevelDnPerS_;
-    }
     t.maxExposureUs = step.exposuresUs.back();
     t.readoutS = config_.timing.readoutS;
     t.darkRateDnPerS = darkRateDnPerS_;

@@ -152,15 +152,12 @@ struct Score {
 /// The noise the steered measurement of a pair will have, in f (sr⁻¹, up to the calibration):
 /// the metering's display-referred target (metered_brackets.hpp) about the diffuse level.
 struct SteeredNoise {
-  double diffuseF = 0.0;  ///< the diffuse level in f at a pixel of median geometric factor
-  double floorFraction = 0.0, snr = 1.0;
-  /// σ of f at a pixel whose geometric factor is 1/`scale` of the median one (the metering's
-  /// reference and floor are rates: constant in r = f·g, so 1/g in f).
-  [[nodiscard]] double sigmaF(double f, double scale) const {
-    const double reference = diffuseF * scale;
-    const double level = std::max(f, floorFraction * reference);
-    return reference > 0 ? reference * std::pow(level / reference, kMeteringToneExponent) / snr : level / snr;
-  }
+  /// The target in f at a pixel of median geometric factor (targetAbout the diffuse level in f).
+  MeteringTarget atMedian;
+  /// σ of f at a pixel whose geometric factor is 1/`scale` of the median one: the metering's
+  /// reference and floor are rates, constant in r = f·g, so `scale` × larger in f — and the
+  /// target is linear in them, σ(f; scale·ref) = scale·σ(f/scale; ref).
+  [[nodiscard]] double sigmaF(double f, double scale) const { return scale * requiredSigma(atMedian, f / scale); }
 };
 
 // What the steered plan would score at a held-out basis angle with this model, estimated from
@@ -349,7 +346,7 @@ private:
     o.regularized = true;
     return o;
   }
-  SteeredNoise steeredNoise() const { return {diffuseLevelF_, plan_.bracket.floorFraction, plan_.bracket.snr}; }
+  SteeredNoise steeredNoise() const { return {targetAbout(diffuseLevelF_, plan_.bracket)}; }
 
   std::vector<ExecStep> stepsFor(double deg, std::vector<std::size_t> chosen) const {
     std::sort(chosen.begin(), chosen.end());  // excitation-major: the illumination filter moves least
@@ -412,13 +409,7 @@ private:
         for (Eigen::Index i = 0; i < a.f.rows(); ++i)
           rates[static_cast<std::size_t>(i)] =
               static_cast<float>(std::max(0.0, double{a.f(i, static_cast<Eigen::Index>(p))} * a.geometric[i]));
-        MeteringTarget t;
-        t.snr = plan_.bracket.snr;
-        t.floorRateDnPerS = plan_.bracket.floorFraction * diffuseLevelF_ * a.medianGeometric;
-        if (diffuseLevelF_ * a.medianGeometric > 0) {
-          t.toneExponent = kMeteringToneExponent;
-          t.toneReferenceDnPerS = diffuseLevelF_ * a.medianGeometric;
-        }
+        MeteringTarget t = targetAbout(diffuseLevelF_ * a.medianGeometric, plan_.bracket);
         t.maxExposureUs = ladder.exposuresUs.back();
         t.readoutS = config_.timing.readoutS;
         t.darkRateDnPerS = 0.0;

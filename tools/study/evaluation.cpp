@@ -63,8 +63,7 @@ Scores scoreAll(StudyRig& rig, const PlanResult& r, const std::map<double, Eigen
     const HighlightPsnr m = displayPsnr(rig.view(beta), measuredReference.at(beta), estimate, w);
     s.truthDisplay.restDb += t.restDb, s.truthDisplay.highlightDb += t.highlightDb;
     s.measuredDisplay.restDb += m.restDb, s.measuredDisplay.highlightDb += m.highlightDb;
-    const HighlightPsnr b = binnedPsnr(binsOfView(rig.config().geometry, rig.view(beta), kBinnedScoreResolution),
-                                       measuredReference.at(beta), estimate);
+    const HighlightPsnr b = binnedPsnr(rig.bins(beta, kBinnedScoreResolution), measuredReference.at(beta), estimate);
     s.measuredBins.restDb += b.restDb, s.measuredBins.highlightDb += b.highlightDb;
   }
   const auto n = static_cast<double>(linear.size());

@@ -93,6 +93,9 @@ public:
   /// The exact f at every sphere pixel and pair (noise-free image formation, calibrated),
   /// rendered once per angle: every plan is scored against it.
   [[nodiscard]] const Eigen::MatrixXf& truth(double betaDeg);
+  /// The table bin of every sphere pixel of view(betaDeg) (binsOfView), computed once per angle
+  /// and resolution: every plan's binned score uses it.
+  [[nodiscard]] const std::vector<std::int32_t>& bins(double betaDeg, int resolution);
   /// The noise-free signal rate (DN/s) of a pair at the sphere pixels: the oracle's knowledge.
   [[nodiscard]] Eigen::VectorXf trueRate(double betaDeg, std::size_t pair);
   /// DN/s that f = 1 sr⁻¹ gives on a pixel of geometric factor 1 for this pair (the Spectralon
@@ -130,6 +133,7 @@ private:
   Eigen::VectorXd normalisation_;
   std::map<double, AngleView> views_;
   std::map<double, Eigen::MatrixXf> truths_;
+  std::map<std::pair<double, int>, std::vector<std::int32_t>> bins_;
   std::map<double, std::vector<std::uint16_t>> darks_;
   std::uint64_t frameIndex_ = 0;
 };

@@ -251,6 +251,12 @@ HighlightPsnr displayPsnr(const AngleView& view, const Eigen::MatrixXf& referenc
   return psnrHighlightSplit(refV, estV, mask, encodeSrgb(0.5));
 }
 
+const std::vector<std::int32_t>& StudyRig::bins(double betaDeg, int resolution) {
+  const auto key = std::make_pair(betaDeg, resolution);
+  if (auto it = bins_.find(key); it != bins_.end()) return it->second;
+  return bins_.emplace(key, binsOfView(config_.geometry, view(betaDeg), resolution)).first->second;
+}
+
 std::vector<std::int32_t> binsOfView(const RigGeometry& rig, const AngleView& view, int resolution) {
   RigGeometry at = rig;
   at.betaDeg = view.betaDeg;
