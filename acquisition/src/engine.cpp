@@ -415,6 +415,9 @@ struct RunEngine::Run {
     std::size_t storedUnchecked = 0;  // steps stored here while no image could tell
     int fits = 0;                     // images fitted here (the check gives up after kMaxAngleFits)
     std::string lastReason;         // why the last image could not tell
+    /// An image found the angle off where a second look is needed before pausing (steps already
+    /// stored here, or re-homed once): what it said, until another pair's image confirms or refutes it.
+    std::string unconfirmedOff;
   } angleCheck;
 
   enum class AngleVerdict { kVerified, kUnknown, kOff };
@@ -449,9 +452,11 @@ struct RunEngine::Run {
     if (angleCheck.settled) return AngleVerdict::kVerified;
     // Fits are not free (~0.4 s at 255×192, 1.8 s at the full sensor): an angle whose images keep
     // failing to tell gets kMaxAngleFits of them, then is reported "not verified".
-    if (angleCheck.fits >= kMaxAngleFits) return AngleVerdict::kUnknown;
+    if (angleCheck.fits >= kMaxAngleFits + (angleCheck.unconfirmedOff.empty() ? 0 : 2)) return AngleVerdict::kUnknown;
     const std::optional<TurntableAngleEstimate> e =
-        estimateTurntableAngle(pipeline->rigAt(step.turntableDeg), hdr.radianceDnPerS, hdr.varianceDn2PerS2);
+        config.turntableAngleEstimator
+            ? config.turntableAngleEstimator(pipeline->rigAt(step.turntableDeg), hdr.radianceDnPerS, hdr.varianceDn2PerS2)
+            : estimateTurntableAngle(pipeline->rigAt(step.turntableDeg), hdr.radianceDnPerS, hdr.varianceDn2PerS2);
     if (e) ++angleCheck.fits;
     if (e && listener.angleMeasured) listener.angleMeasured(step.turntableDeg, *e);
     if (!e) {
@@ -498,7 +503,12 @@ struct RunEngine::Run {
     }
     angleCheck.settled = true;
     decide("turntable at " + degrees(step.turntableDeg, 2) + ": " + measured + (angleCheck.reHomed ? " after re-homing" : "") +
-           ", within " + degrees(tolerance, 3));
+           ", within " + degrees(tolerance, 3) +
+           (angleCheck.unconfirmedOff.empty()
+                ? std::string()
+                : " (an earlier image here, " + angleCheck.unconfirmedOff +
+                      ", was not confirmed: the terminator model failed on that image, not the table)"));
+    angleCheck.unconfirmedOff.clear();
     return AngleVerdict::kVerified;
   }
   std::string lastAngleError;
@@ -704,7 +714,20 @@ struct RunEngine::Run {
       if (checkAngle(step, hdr) != AngleVerdict::kOff) break;
       const std::string at = "at " + degrees(step.turntableDeg, 2) + " " + lastAngleError;
       if (angleCheck.reHomed || angleCheck.storedUnchecked > 0) {
+        // One image is a suspicion, two are evidence: the terminator model can fail on one pair's
+        // shading (a material it does not describe there), and a night's run must not pause on
+        // that. This step is stored like one no image could tell of; the next pair's image here
+        // confirms (pause) or refutes it — a real offset is in every image at the angle.
+        const WavelengthPair& wp = pairs[static_cast<std::size_t>(step.pairIndex)];
+        char pair[48];
+        std::snprintf(pair, sizeof pair, "%g/%g nm", wp.excitationNm, wp.emissionNm);
+        if (angleCheck.unconfirmedOff.empty()) {
+          angleCheck.unconfirmedOff = std::string("pair ") + pair + "'s, " + lastAngleError;
+          angleCheck.lastReason = "an image put it off, not yet confirmed by another";
+          break;
+        }
         throw Fault{"turntable", at + (angleCheck.reHomed ? " again after re-homing" : "") +
+                                     " (pair " + std::string(pair) + "; confirmed: an earlier image here, " + angleCheck.unconfirmedOff + ")" +
                                      (angleCheck.storedUnchecked > 0
                                           ? "; " + std::to_string(angleCheck.storedUnchecked) +
                                                 " steps stored at this angle before an image could tell are suspect"
@@ -727,6 +750,12 @@ struct RunEngine::Run {
     lastTaken = taken;
     if (!angleCheck.settled && config.rig.turntable.angleToleranceDeg > 0.0) {
       ++angleCheck.storedUnchecked;
+      if (lastAtAngle(i) && !angleCheck.unconfirmedOff.empty())
+        throw Fault{"turntable", "at " + degrees(step.turntableDeg, 2) + " an image put the table off (" + angleCheck.unconfirmedOff +
+                                     ") and no other image here could confirm or refute it; the " +
+                                     std::to_string(angleCheck.storedUnchecked) +
+                                     " steps stored at this angle are suspect: check the coupling and the home sensor, "
+                                     "then resume (angle_tolerance_deg = 0 measures without the check)"};
       if (lastAtAngle(i)) {
         const std::string what = "at " + degrees(step.turntableDeg, 2) + ": not verified — none of the " +
                                  std::to_string(angleCheck.storedUnchecked) + " images here could tell (" + angleCheck.lastReason + ")";

@@ -8,6 +8,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <iomanip>
 #include <limits>
 #include <map>
 #include <numeric>
@@ -513,11 +514,26 @@ private:
     }
     // The target, unless the data cannot show it: the held-out reference is itself a
     // measurement and its noise caps every score; then 1 dB below the best model is the target.
-    double bestRest = -1e9, bestHighlight = -1e9;
-    for (const auto& [key, w] : worst) bestRest = std::max(bestRest, w.rest), bestHighlight = std::max(bestHighlight, w.highlight);
-    const double restTarget = std::min(targetRestDb_, bestRest - 1.0);
-    const double highlightTarget = std::min(targetHighlightDb_, bestHighlight - 1.0);
+    // Lowered one after the other, the rest first: the best highlight is the best among the
+    // models that meet the rest's target (and the χ² check). Lowered apart, the two bests came
+    // from different models — at 255×192 px on fluorescent-orange the best held-out highlight
+    // was n = 1's (53.7 dB, rest 50.2 dB) while every n ≥ 2 read 35–43 dB — and no model met
+    // both, so the compromise chased a highlight figure no usable model had (n = 3, k = 5: the
+    // table's ΔE00 5× the paper plan's). The rest is the bulk of the held-out pixels; the
+    // highlight is a few, whose spectrum changes with the angle of incidence, which an angle held
+    // out 65–80° from the nearest other basis angle predicts worse than the plan's steered angles
+    // (≤ 35–40° from one) need (docs/acquisition.md "Model order").
     const double maxChi2 = ReconstructionOptions{}.maxChi2PerDof;
+    const bool anyChi2Ok = std::any_of(worst.begin(), worst.end(), [&](const auto& kv) { return kv.second.chi2 <= maxChi2; });
+    double bestRest = -1e9, bestHighlight = -1e9;
+    for (const auto& [key, w] : worst)
+      if (w.chi2 <= maxChi2 || !anyChi2Ok) bestRest = std::max(bestRest, w.rest);
+    const double restTarget = std::min(targetRestDb_, bestRest - 1.0);
+    for (const auto& [key, w] : worst)
+      if (w.rest >= restTarget && (w.chi2 <= maxChi2 || !anyChi2Ok)) bestHighlight = std::max(bestHighlight, w.highlight);
+    if (bestHighlight <= -1e9)
+      for (const auto& [key, w] : worst) bestHighlight = std::max(bestHighlight, w.highlight);
+    const double highlightTarget = std::min(targetHighlightDb_, bestHighlight - 1.0);
     auto meets = [&](const Worst& w) { return w.rest >= restTarget && w.highlight >= highlightTarget && w.chi2 <= maxChi2; };
     // The cheapest plan that meets it; among equally cheap ones (1 %) the smaller n.
     std::optional<std::pair<std::size_t, std::size_t>> best;
@@ -540,6 +556,30 @@ private:
     }
     std::tie(k0_, rank_) = *best;
     const Worst& w = worst[*best];
+    {
+      // The evidence behind the choice, one entry per model order: its cheapest k that meets the
+      // targets, or (none does) its best compromise — so the file shows what was weighed.
+      std::ostringstream e;
+      e << "held-out evidence per model order (n: k, worst rest / highlight dB, χ²/dof, steered h):";
+      for (std::size_t n = 1; n <= kMaxRank; ++n) {
+        std::optional<std::size_t> pick;
+        double pickScore = -1e300;
+        for (const auto& [key, cand] : worst) {
+          if (key.second != n) continue;
+          const double margin = std::min({cand.rest - restTarget, cand.highlight - highlightTarget,
+                                          10.0 * std::log10(maxChi2 / std::max(cand.chi2, 1e-12))});
+          // Meeting ones rank by cost (cheapest first), then the rest by margin.
+          const double score = margin >= 0 ? 1e12 - cand.costS : margin;
+          if (score > pickScore) pickScore = score, pick = key.first;
+        }
+        if (!pick) continue;
+        const Worst& c = worst[{*pick, n}];
+        e << (n > 1 ? ";" : "") << " " << n << ": " << *pick << ", " << std::fixed << std::setprecision(1) << c.rest << " / "
+          << c.highlight << ", " << std::setprecision(4) << c.chi2 << ", " << std::setprecision(2) << c.costS / 3600.0
+          << (meets(c) ? " meets" : "") << std::defaultfloat;
+      }
+      out.decisions.push_back(e.str());
+    }
     std::ostringstream s;
     s << "model order from held-out basis angle(s)";
     for (double h : heldOut) s << " " << h << "°";
@@ -548,7 +588,7 @@ private:
       << " dB, highlight " << w.highlight << " dB, predicted χ²/dof " << w.chi2 << "; target " << restTarget << " / " << highlightTarget << " dB";
     if (restTarget < targetRestDb_ || highlightTarget < targetHighlightDb_)
       s << ", lowered from " << targetRestDb_ << " / " << targetHighlightDb_
-        << " dB to 1 dB below the best the held-out measurement can show";
+        << " dB to 1 dB below the best the held-out measurement can show (the highlight: among the models that meet the rest)";
     s << (met ? "" : "; NO model meets both targets: best compromise taken") << "; predicted " << w.costS / 3600.0
       << " h for the steered angles)";
     out.decisions.push_back(s.str());

@@ -1,6 +1,7 @@
 // test_study.cpp — the study pipeline against the simulator's physics.
 #include <algorithm>
 #include <cmath>
+#include <sstream>
 #include <limits>
 #include <numeric>
 #include <string>
@@ -301,6 +302,36 @@ TEST_CASE("OURS warns when its held-out evidence cannot show its targets, and is
   // Whether a model also meets the lowered targets depends on the held-out data; either way the
   // status is not "stable".
   CHECK((unverifiable.status == "targets unverified" || unverifiable.status == "below its targets"));
+  // The targets are lowered the rest first: the chosen model's held-out rest is within 1 dB of
+  // the best any model order showed (its evidence line lists each order's; χ² within the check's).
+  {
+    auto number = [](const std::string& s, const std::string& after) {
+      const std::size_t at = s.find(after);
+      REQUIRE(at != std::string::npos);
+      return std::stod(s.substr(at + after.size()));
+    };
+    std::string chosen, evidence;
+    for (const std::string& d : unverifiable.decisions) {
+      if (d.rfind("model order from", 0) == 0) chosen = d;
+      if (d.rfind("held-out evidence per model order", 0) == 0) evidence = d;
+    }
+    REQUIRE_FALSE(chosen.empty());
+    REQUIRE_FALSE(evidence.empty());
+    const double chosenRest = number(chosen, "worst held-out PSNR rest ");
+    double bestListed = -1e9;
+    // Entries "n: k, rest / highlight, χ², h[ meets]" after the colon of the header.
+    std::stringstream entries(evidence.substr(evidence.find("): ") + 3));
+    for (std::string entry; std::getline(entries, entry, ';');) {
+      const std::size_t comma = entry.find(", ");
+      REQUIRE(comma != std::string::npos);
+      const double rest = std::stod(entry.substr(comma + 2));
+      const std::size_t chi = entry.find(", ", entry.find(" / "));
+      const double chi2 = std::stod(entry.substr(chi + 2));
+      if (chi2 <= 4.0) bestListed = std::max(bestListed, rest);
+    }
+    INFO(evidence << "\n" << chosen);
+    CHECK(chosenRest >= bestListed - 1.0 - 0.05);  // the list's rounding: 0.1 dB
+  }
   // 20 / 20 dB: any model shows that on the held-out angle.
   options.targetRestDb = 20.0, options.targetHighlightDb = 20.0;
   const PlanResult easy = runOurs(rig, plan, options);

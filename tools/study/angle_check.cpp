@@ -11,9 +11,11 @@
 namespace brrdf::study {
 
 AngleCheckRun runAngleCheck(const sim::Material& material, const sim::SimRigConfig& rig, std::uint64_t seed,
-                            const sim::TurntableFaults& faults, const AngleCheckPlan& plan) {
+                            const sim::TurntableFaults& faults, const AngleCheckPlan& plan,
+                            decltype(acquisition::EngineConfig::turntableAngleEstimator) estimator) {
   namespace acq = brrdf::acquisition;
-  const acq::EngineConfig engine = engineConfigFor(rig, halRigConfigFor(material, rig));
+  acq::EngineConfig engine = engineConfigFor(rig, halRigConfigFor(material, rig));
+  engine.turntableAngleEstimator = std::move(estimator);
   acq::PlanSpec spec;
   spec.strategy = acq::Strategy::kFull;
   spec.turntableDeg = plan.anglesDeg;

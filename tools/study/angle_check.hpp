@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "brrdf/acquisition/engine.hpp"
+#include "brrdf/acquisition/engine_config.hpp"
 #include "brrdf/acquisition/plan.hpp"
 #include "brrdf/core/turntable_check.hpp"
 #include "brrdf/sim/material.hpp"
@@ -34,9 +35,11 @@ struct AngleCheckRun {
   std::vector<std::string> decisions;
 };
 
-/// One FULL run of `plan` on `material` with the stage's `faults` from the start.
+/// One FULL run of `plan` on `material` with the stage's `faults` from the start; `estimator`
+/// (optional) replaces the engine's angle estimator (acquisition::EngineConfig).
 [[nodiscard]] AngleCheckRun runAngleCheck(const sim::Material& material, const sim::SimRigConfig& rig, std::uint64_t seed,
-                                          const sim::TurntableFaults& faults, const AngleCheckPlan& plan = {});
+                                          const sim::TurntableFaults& faults, const AngleCheckPlan& plan = {},
+                                          decltype(acquisition::EngineConfig::turntableAngleEstimator) estimator = {});
 
 /// The rig of the angle checks: 170×128 px (the sensor's aspect: the principal point where the
 /// engine assumes it), the simulator's other defaults.

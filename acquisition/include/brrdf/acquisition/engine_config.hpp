@@ -6,12 +6,16 @@
 
 #include <chrono>
 #include <cstdint>
+#include <functional>
 #include <memory>
+#include <optional>
+#include <span>
 
 #include "brrdf/acquisition/pipeline.hpp"
 #include "brrdf/acquisition/plan.hpp"
 #include "brrdf/core/calibration.hpp"
 #include "brrdf/core/hdr.hpp"
+#include "brrdf/core/turntable_check.hpp"
 #include "brrdf/hal/rig_config.hpp"
 
 namespace brrdf::acquisition {
@@ -39,6 +43,10 @@ struct EngineConfig {
   /// (brrdfd.toml storage.resume_checkpoint_s); 0: after every step. A resume then costs reading
   /// the checkpoint and at most this much replay, whatever the session's length.
   double resumeCheckpointS = 0.5;
+  /// How an image measures the turntable angle (empty: core's estimateTurntableAngle). A test
+  /// puts its own here to drive the engine's check through cases a clean rig rarely shows.
+  std::function<std::optional<TurntableAngleEstimate>(const RigGeometry&, std::span<const float> rate, std::span<const float> variance)>
+      turntableAngleEstimator;
 };
 
 /// A timeout of the config (seconds) as the HAL takes it.
