@@ -21,8 +21,17 @@ trap cleanup EXIT
 # the simulated turntable carries (brrdf-sim shows one per process).
 start_rig() {  # material, log suffix
   ./build/simulator/brrdf-sim --material "$1" --time-scale 100 --no-pty >"$out/brrdf-sim$2.log" 2>&1 &
-  pids+=($!)
-  sleep 1
+  local sim=$!
+  pids+=($sim)
+  # Every server of the rig up before the daemon opens it (its last startup line names the
+  # control socket): on a loaded machine the material's set-up takes seconds, and a daemon that
+  # finds no device only re-opens them when a session starts.
+  for _ in $(seq 600); do   # ≤ 60 s
+    kill -0 "$sim" 2>/dev/null || { cat "$out/brrdf-sim$2.log"; echo "run-demo: brrdf-sim exited at start" >&2; exit 1; }
+    grep -q "^control (status, faults)" "$out/brrdf-sim$2.log" && break
+    sleep 0.1
+  done
+  grep -q "^control (status, faults)" "$out/brrdf-sim$2.log" || { cat "$out/brrdf-sim$2.log"; echo "run-demo: brrdf-sim did not come up within 60 s" >&2; exit 1; }
   ./build/daemon/brrdfd --config deploy/brrdfd-sim.toml >"$out/brrdfd$2.log" 2>&1 &
   pids+=($!)
   for _ in $(seq 100); do grep -q "listening on" "$out/brrdfd$2.log" && break; sleep 0.1; done

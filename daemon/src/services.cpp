@@ -19,6 +19,7 @@
 #include "brrdf/daemon/client_limits.hpp"
 #include "brrdf/daemon/convert.hpp"
 #include "brrdf/daemon/parse_errors.hpp"
+#include "brrdf/core/error.hpp"
 #include "brrdf/store/session_file.hpp"
 #include "brrdf/v1/data.grpc.pb.h"
 #include "brrdf/v1/plan.grpc.pb.h"
@@ -258,11 +259,22 @@ struct Daemon::Services {
       const RigLimits limits = s_.rig.limits();
       if (std::optional<FieldError> error = validatePlan(plan, limits)) return toStatus(*error);
       int w = 0, h = 0;
+      std::string why = "camera: not connected";
       if (hal::Camera* camera = s_.rig.rigUnsafe().camera()) {
         hal::Result<hal::SensorInfo> info = camera->sensorInfo();
         if (info.ok()) w = info->widthPx, h = info->heightPx;
+        else why = info.error().what();
       }
-      toProto(estimatePlan(plan, limits, s_.config.timing, w, h), *out);
+      // The frames' size sets the file's bytes: without the camera there is no estimate to give,
+      // as CreateSession gives no session (brrdfd opens the rig at its start).
+      if (w <= 0 || h <= 0)
+        return toStatus(ApiError{ApiCode::kUnavailable, why + "; an estimate needs the camera's frame size (brrdfd opens the rig "
+                                                              "when it starts: bring the rig up, then restart brrdfd)"});
+      try {
+        toProto(estimatePlan(plan, limits, s_.config.timing, w, h), *out);
+      } catch (const InvalidInput& e) {
+        return toStatus(ApiError{ApiCode::kInvalidArgument, e.what()});
+      }
       return Status::OK;
     }
     Services& s_;

@@ -400,3 +400,24 @@ TEST_CASE("rig status: a device that stops answering reads disconnected with its
   CHECK(up.connected());
   CHECK(up.error().empty());
 }
+
+TEST_CASE("a daemon started while the camera is away refuses an estimate and a session naming the camera", "[daemon][faults][gige]") {
+  // Found by the README's first command on a loaded machine: brrdfd came up before brrdf-sim,
+  // and EstimatePlan answered UNKNOWN ("Unexpected error in RPC handling": an exception from a
+  // frame size of 0).
+  DaemonFixture f("camera-away", "", 20);
+  f.stopDaemon();
+  REQUIRE(f.sim.control("fault camera disconnect").rfind("ok", 0) == 0);
+  f.startDaemon();
+  const v1::Plan plan = smallFullPlan({30, 60});
+  grpc::ClientContext context;
+  v1::PlanEstimate estimate;
+  const grpc::Status s = f.clients->plans->EstimatePlan(&context, plan, &estimate);
+  INFO(s.error_message());
+  CHECK(s.error_code() == grpc::StatusCode::UNAVAILABLE);
+  CHECK_THAT(s.error_message(), Contains("camera") && Contains("frame size"));
+  grpc::Status created;
+  f.clients->create(plan, "camera away", &created);
+  CHECK(created.error_code() == grpc::StatusCode::UNAVAILABLE);
+  CHECK_THAT(created.error_message(), Contains("camera"));
+}
