@@ -525,16 +525,22 @@ private:
     // (≤ 35–40° from one) need (docs/acquisition.md "Model order").
     const double maxChi2 = ReconstructionOptions{}.maxChi2PerDof;
     const bool anyChi2Ok = std::any_of(worst.begin(), worst.end(), [&](const auto& kv) { return kv.second.chi2 <= maxChi2; });
+    // The models whose figures may set a lowered target: those the χ² check would pass (all, if none would).
+    auto usable = [&](const Worst& w) { return w.chi2 <= maxChi2 || !anyChi2Ok; };
     double bestRest = -1e9, bestHighlight = -1e9;
     for (const auto& [key, w] : worst)
-      if (w.chi2 <= maxChi2 || !anyChi2Ok) bestRest = std::max(bestRest, w.rest);
+      if (usable(w)) bestRest = std::max(bestRest, w.rest);
     const double restTarget = std::min(targetRestDb_, bestRest - 1.0);
     for (const auto& [key, w] : worst)
-      if (w.rest >= restTarget && (w.chi2 <= maxChi2 || !anyChi2Ok)) bestHighlight = std::max(bestHighlight, w.highlight);
+      if (w.rest >= restTarget && usable(w)) bestHighlight = std::max(bestHighlight, w.highlight);
     if (bestHighlight <= -1e9)
       for (const auto& [key, w] : worst) bestHighlight = std::max(bestHighlight, w.highlight);
     const double highlightTarget = std::min(targetHighlightDb_, bestHighlight - 1.0);
     auto meets = [&](const Worst& w) { return w.rest >= restTarget && w.highlight >= highlightTarget && w.chi2 <= maxChi2; };
+    // How far a model is from meeting both targets and the χ² check, in dB (≥ 0: it meets them).
+    auto margin = [&](const Worst& w) {
+      return std::min({w.rest - restTarget, w.highlight - highlightTarget, 10.0 * std::log10(maxChi2 / std::max(w.chi2, 1e-12))});
+    };
     // The cheapest plan that meets it; among equally cheap ones (1 %) the smaller n.
     std::optional<std::pair<std::size_t, std::size_t>> best;
     for (const auto& [key, w] : worst) {
@@ -549,10 +555,8 @@ private:
     const bool met = best.has_value();
     if (!met) {  // no model meets both at once: the best compromise, and say so
       double bestMargin = -1e300;
-      for (const auto& [key, w] : worst) {
-        const double margin = std::min({w.rest - restTarget, w.highlight - highlightTarget, 10.0 * std::log10(maxChi2 / std::max(w.chi2, 1e-12))});
-        if (margin > bestMargin) bestMargin = margin, best = key;
-      }
+      for (const auto& [key, w] : worst)
+        if (const double m = margin(w); m > bestMargin) bestMargin = m, best = key;
     }
     std::tie(k0_, rank_) = *best;
     const Worst& w = worst[*best];
@@ -566,10 +570,9 @@ private:
         double pickScore = -1e300;
         for (const auto& [key, cand] : worst) {
           if (key.second != n) continue;
-          const double margin = std::min({cand.rest - restTarget, cand.highlight - highlightTarget,
-                                          10.0 * std::log10(maxChi2 / std::max(cand.chi2, 1e-12))});
           // Meeting ones rank by cost (cheapest first), then the rest by margin.
-          const double score = margin >= 0 ? 1e12 - cand.costS : margin;
+          const double m = margin(cand);
+          const double score = m >= 0 ? 1e12 - cand.costS : m;
           if (score > pickScore) pickScore = score, pick = key.first;
         }
         if (!pick) continue;
